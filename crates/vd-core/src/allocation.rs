@@ -1,0 +1,471 @@
+//! Control allocation for the coaxial X8 (DESIGN §4.8): `[f, τ]` → 8 rotor thrusts → rotor speeds →
+//! normalised open-loop ESC commands.
+//!
+//! # Geometry
+//! Four arms at `β = 45°, 135°, 225°, 315°` from the body x axis towards the body y axis (FRD), each of
+//! length `l`; every arm carries an upper and a lower rotor at the same `(x, y) = l (cos β, sin β)`.
+//! Rotors `0..4` are the upper rotors of arms `0..4`, rotors `4..8` the lower rotors of the same arms.
+//! `s_i = ±1` is the sign of the rotor's reaction torque about `z_B`; upper and lower rotors on one arm
+//! spin in opposite directions, and diagonal arms share a direction (`s = [+1, −1, +1, −1, −1, +1, −1, +1]`).
+//!
+//! # Effectiveness
+//! Thrust acts along `−z_B`, so with rotor thrusts `T_i` (N):
+//! `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i (k_Q/k_T) T_i`, i.e. `[f, τ] = B T` with
+//! `B ∈ ℝ^{4×8}`. The allocator uses the *nominal* model (all rotors equal, no coaxial loss, the ESC map
+//! calibrated at `V_ref`): the lower rotors' loss and the battery sag are the disturbance the observers
+//! must find.
+//!
+//! # Saturation priority
+//! With the minimum-norm solution `T = B⁺ [f, τ]` split into its roll/pitch, collective and yaw parts:
+//! 1. **roll/pitch** first: if their differential alone does not fit in `[T_min, T_max]`, it is scaled down;
+//! 2. **collective** next: the common thrust is clamped to what fits beside roll/pitch (it may be raised
+//!    above the request to keep roll/pitch authority at low thrust);
+//! 3. **yaw** last: the yaw part is scaled by the largest factor in `[0, 1]` that keeps every rotor in range.
+//!
+//! The wrench actually allocated, `B T`, is reported so the observers can be fed what was really asked of
+//! the rotors.
+//!
+//! # ESC map
+//! `ω_i = √(T_i / k_T)` (rad/s), `u_i = ω_i / (K_v V)` with `V = V_ref` by default (the voltage the map was
+//! calibrated at), clamped to `[u_min, u_max]`. `T_min, T_max` follow from `u_min, u_max` at `V_ref`.
+
+use nalgebra::{SMatrix, SVector, Vector3};
+
+use crate::check;
+use crate::error::{Error, Result};
+use crate::scalar::{Real, lit};
+
+/// Number of rotors of the coaxial X8.
+pub const ROTOR_COUNT: usize = 8;
+
+/// Per-rotor vector (N, rad/s or normalised command, by context).
+pub type RotorVector<T> = SVector<T, ROTOR_COUNT>;
+
+/// Geometry of one rotor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RotorGeometry<T> {
+    /// Position along body x (forward) of the rotor hub (m).
+    pub x: T,
+    /// Position along body y (right) of the rotor hub (m).
+    pub y: T,
+    /// Sign of the rotor's reaction torque about body z (`+1` or `−1`, dimensionless).
+    pub spin: T,
+    /// `true` for a lower rotor of a coaxial pair (it works in the upper rotor's wake).
+    pub lower: bool,
+}
+
+/// The coaxial X8 rotor layout for arm length `arm_length` (m), in the order documented in the module.
+pub fn coaxial_x8_geometry<T: Real>(arm_length: T) -> [RotorGeometry<T>; ROTOR_COUNT] {
+    let h = arm_length * lit::<T>(core::f64::consts::FRAC_1_SQRT_2);
+    let one = T::one();
+    // arms: front-right, back-right, back-left, front-left
+    let arms = [(h, h), (-h, h), (-h, -h), (h, -h)];
+    let upper_spin = [one, -one, one, -one];
+    core::array::from_fn(|i| {
+        let arm = i % 4;
+        let (x, y) = arms.get(arm).copied().unwrap_or((h, h));
+        let s = upper_spin.get(arm).copied().unwrap_or(one);
+        let lower = i >= 4;
+        RotorGeometry {
+            x,
+            y,
+            spin: if lower { -s } else { s },
+            lower,
+        }
+    })
+}
+
+/// Parameters of the allocator and the nominal propulsion model it assumes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct AllocationParams<T> {
+    /// Arm length `l`, hub to rotor axis (m).
+    pub arm_length: T,
+    /// Rotor thrust coefficient `k_T`: `T = k_T ω²` (N s²).
+    pub thrust_coefficient: T,
+    /// Rotor drag-torque coefficient `k_Q`: `Q = k_Q ω²` (N m s²).
+    pub torque_coefficient: T,
+    /// ESC/motor speed constant `K_v`: steady rotor speed per command per volt (rad/s/V).
+    pub speed_constant: T,
+    /// Bus voltage `V_ref` at which the ESC map was calibrated (V).
+    pub reference_voltage: T,
+    /// Lowest normalised ESC command `u_min` (idle, dimensionless, in `[0, 1)`).
+    pub command_min: T,
+    /// Highest normalised ESC command `u_max` (dimensionless, in `(u_min, 1]`).
+    pub command_max: T,
+}
+
+impl<T: Real> Default for AllocationParams<T> {
+    fn default() -> Self {
+        Self {
+            arm_length: lit(0.30),
+            thrust_coefficient: lit(1.2e-5),
+            torque_coefficient: lit(2.4e-7),
+            speed_constant: lit(43.6),
+            reference_voltage: lit(25.2),
+            command_min: lit(0.05),
+            command_max: lit(1.0),
+        }
+    }
+}
+
+impl<T: Real> AllocationParams<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check::positive("allocation.arm_length", self.arm_length)?;
+        check::positive("allocation.thrust_coefficient", self.thrust_coefficient)?;
+        check::positive("allocation.torque_coefficient", self.torque_coefficient)?;
+        check::positive("allocation.speed_constant", self.speed_constant)?;
+        check::positive("allocation.reference_voltage", self.reference_voltage)?;
+        check::non_negative("allocation.command_min", self.command_min)?;
+        check::positive("allocation.command_max", self.command_max)?;
+        if self.command_max > T::one() {
+            return Err(Error::InvalidParameter {
+                field: "allocation.command_max",
+                value: crate::scalar::to_f64(self.command_max),
+                expected: "<= 1",
+            });
+        }
+        if self.command_min >= self.command_max {
+            return Err(Error::InvalidParameter {
+                field: "allocation.command_min",
+                value: crate::scalar::to_f64(self.command_min),
+                expected: "< allocation.command_max",
+            });
+        }
+        Ok(())
+    }
+
+    /// Rotor thrust (N) produced by command `u` at the reference voltage in the nominal model:
+    /// `k_T (K_v V_ref u)²`.
+    pub fn thrust_at_command(&self, u: T) -> T {
+        let w = self.speed_constant * self.reference_voltage * u;
+        self.thrust_coefficient * w * w
+    }
+}
+
+/// Which priorities had to give way in one allocation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SaturationFlags {
+    /// The roll/pitch torque had to be scaled down.
+    pub roll_pitch: bool,
+    /// The collective thrust differs from the request.
+    pub collective: bool,
+    /// The yaw torque had to be scaled down.
+    pub yaw: bool,
+}
+
+impl SaturationFlags {
+    /// `true` if anything saturated.
+    pub fn any(&self) -> bool {
+        self.roll_pitch || self.collective || self.yaw
+    }
+}
+
+/// Result of one allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AllocationOutput<T: Real> {
+    /// Rotor thrusts `T_i` after saturation (N).
+    pub thrusts: RotorVector<T>,
+    /// Rotor speeds `ω_i = √(T_i/k_T)` (rad/s).
+    pub rotor_speeds: RotorVector<T>,
+    /// Normalised ESC commands `u_i` in `[u_min, u_max]` (dimensionless).
+    pub commands: RotorVector<T>,
+    /// Collective thrust actually allocated, `Σ T_i` (N).
+    pub collective: T,
+    /// Body torque actually allocated (N m).
+    pub torque: Vector3<T>,
+    /// What saturated.
+    pub saturation: SaturationFlags,
+}
+
+/// The coaxial X8 allocator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Allocator<T: Real> {
+    params: AllocationParams<T>,
+    geometry: [RotorGeometry<T>; ROTOR_COUNT],
+    effectiveness: SMatrix<T, 4, ROTOR_COUNT>,
+    pseudo_inverse: SMatrix<T, ROTOR_COUNT, 4>,
+    thrust_min: T,
+    thrust_max: T,
+}
+
+impl<T: Real> Allocator<T> {
+    /// Builds the allocator; fails if a parameter is invalid.
+    pub fn new(params: AllocationParams<T>) -> Result<Self> {
+        params.validate()?;
+        let geometry = coaxial_x8_geometry(params.arm_length);
+        let ratio = params.torque_coefficient / params.thrust_coefficient;
+        let effectiveness = SMatrix::<T, 4, ROTOR_COUNT>::from_fn(|r, c| {
+            let g = geometry.get(c).copied().unwrap_or(RotorGeometry {
+                x: T::zero(),
+                y: T::zero(),
+                spin: T::zero(),
+                lower: false,
+            });
+            match r {
+                0 => T::one(),
+                1 => -g.y,
+                2 => g.x,
+                _ => g.spin * ratio,
+            }
+        });
+        let gram = effectiveness * effectiveness.transpose();
+        let gram_inv = gram.try_inverse().ok_or(Error::InvalidParameter {
+            field: "allocation.arm_length",
+            value: crate::scalar::to_f64(params.arm_length),
+            expected: "a geometry with full-rank effectiveness",
+        })?;
+        let pseudo_inverse = effectiveness.transpose() * gram_inv;
+        Ok(Self {
+            thrust_min: params.thrust_at_command(params.command_min),
+            thrust_max: params.thrust_at_command(params.command_max),
+            params,
+            geometry,
+            effectiveness,
+            pseudo_inverse,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &AllocationParams<T> {
+        &self.params
+    }
+
+    /// The rotor layout.
+    pub fn geometry(&self) -> &[RotorGeometry<T>; ROTOR_COUNT] {
+        &self.geometry
+    }
+
+    /// The effectiveness matrix `B` (`[f, τx, τy, τz] = B T`).
+    pub fn effectiveness(&self) -> &SMatrix<T, 4, ROTOR_COUNT> {
+        &self.effectiveness
+    }
+
+    /// Per-rotor thrust range `[T_min, T_max]` (N) of the nominal model.
+    pub fn thrust_limits(&self) -> (T, T) {
+        (self.thrust_min, self.thrust_max)
+    }
+
+    /// Allocates collective thrust `f` (N) and body torque `τ` (N m) with the ESC map at `V_ref`.
+    pub fn allocate(&self, collective: T, torque: &Vector3<T>) -> Result<AllocationOutput<T>> {
+        self.allocate_at_voltage(collective, torque, self.params.reference_voltage)
+    }
+
+    /// As [`Allocator::allocate`], but maps rotor speeds to commands at bus voltage `voltage` (V)
+    /// instead of `V_ref` (voltage feed-forward). The thrust limits stay those of `V_ref`.
+    pub fn allocate_at_voltage(
+        &self,
+        collective: T,
+        torque: &Vector3<T>,
+        voltage: T,
+    ) -> Result<AllocationOutput<T>> {
+        check::finite("collective", collective)?;
+        check::finite_vec("torque", torque)?;
+        check::positive("voltage", voltage)?;
+        let (t_min, t_max) = (self.thrust_min, self.thrust_max);
+        let p = &self.pseudo_inverse;
+        let mut saturation = SaturationFlags::default();
+
+        // 1. roll/pitch
+        let mut rp: RotorVector<T> = p.column(1) * torque.x + p.column(2) * torque.y;
+        let span = rp.max() - rp.min();
+        let room = t_max - t_min;
+        if span > room {
+            rp *= room / span;
+            saturation.roll_pitch = true;
+        }
+        // 2. collective (the collective column of B⁺ is uniform, 1/8, for this symmetric layout)
+        let per_rotor = collective / lit(ROTOR_COUNT as f64);
+        let lo = t_min - rp.min();
+        let hi = t_max - rp.max();
+        let common = per_rotor.max(lo).min(hi);
+        if common != per_rotor {
+            saturation.collective = true;
+        }
+        let base = rp.add_scalar(common);
+        // 3. yaw
+        let yaw: RotorVector<T> = p.column(3) * torque.z;
+        let mut k = T::one();
+        for (b, y) in base.iter().zip(yaw.iter()) {
+            let limit = if *y > T::zero() {
+                (t_max - *b) / *y
+            } else if *y < T::zero() {
+                (t_min - *b) / *y
+            } else {
+                continue;
+            };
+            if limit < k {
+                k = limit.max(T::zero());
+            }
+        }
+        if k < T::one() {
+            saturation.yaw = true;
+        }
+        let thrusts = (base + yaw * k).map(|t| t.max(t_min).min(t_max));
+        let wrench = self.effectiveness * thrusts;
+        let rotor_speeds = thrusts.map(|t| (t / self.params.thrust_coefficient).sqrt());
+        let scale = T::one() / (self.params.speed_constant * voltage);
+        let commands = rotor_speeds.map(|w| {
+            (w * scale)
+                .max(self.params.command_min)
+                .min(self.params.command_max)
+        });
+        Ok(AllocationOutput {
+            thrusts,
+            rotor_speeds,
+            commands,
+            collective: wrench.x,
+            torque: Vector3::new(wrench.y, wrench.z, wrench.w),
+            saturation,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    fn alloc() -> Allocator<f64> {
+        Allocator::new(AllocationParams::default()).unwrap()
+    }
+
+    #[test]
+    fn geometry_is_symmetric_and_pairs_counter_rotate() {
+        let g = coaxial_x8_geometry(0.3f64);
+        for arm in 0..4 {
+            let (u, l) = (g[arm], g[arm + 4]);
+            assert_eq!((u.x, u.y), (l.x, l.y));
+            assert_eq!(u.spin, -l.spin);
+            assert!(!u.lower && l.lower);
+            assert_relative_eq!((u.x * u.x + u.y * u.y).sqrt(), 0.3, epsilon = 1e-12);
+        }
+        let sum: f64 = g.iter().map(|r| r.spin).sum();
+        assert_eq!(sum, 0.0);
+    }
+
+    #[test]
+    fn hover_splits_evenly() {
+        let a = alloc();
+        let out = a.allocate(27.468, &Vector3::zeros()).unwrap();
+        for t in out.thrusts.iter() {
+            assert_relative_eq!(*t, 27.468 / 8.0, epsilon = 1e-12);
+        }
+        // ω = √(T/kT), u = ω/(Kv Vref): hand-computed golden value
+        let w = (27.468f64 / 8.0 / 1.2e-5).sqrt();
+        assert_relative_eq!(out.rotor_speeds[0], w, epsilon = 1e-9);
+        assert_relative_eq!(out.commands[0], w / (43.6 * 25.2), epsilon = 1e-12);
+        assert!(!out.saturation.any());
+    }
+
+    #[test]
+    fn roll_torque_uses_right_minus_left() {
+        let a = alloc();
+        let out = a.allocate(27.0, &Vector3::new(0.5, 0.0, 0.0)).unwrap();
+        // positive roll (right side down in FRD) needs more thrust on the left (y < 0)
+        let g = a.geometry();
+        for (r, t) in g.iter().zip(out.thrusts.iter()) {
+            if r.y < 0.0 {
+                assert!(*t > 27.0 / 8.0);
+            } else {
+                assert!(*t < 27.0 / 8.0);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn reproduces_any_feasible_wrench(f in 5.0f64..80.0, tx in -1.5f64..1.5, ty in -1.5f64..1.5, tz in -0.05f64..0.05) {
+            let a = alloc();
+            let tau = Vector3::new(tx, ty, tz);
+            let out = a.allocate(f, &tau).unwrap();
+            prop_assume!(!out.saturation.any());
+            let w = a.effectiveness() * out.thrusts;
+            prop_assert!((w.x - f).abs() < 1e-9);
+            prop_assert!((Vector3::new(w.y, w.z, w.w) - tau).norm() < 1e-9);
+            prop_assert!((out.collective - f).abs() < 1e-9);
+        }
+
+        #[test]
+        fn thrusts_always_within_limits(f in -50.0f64..200.0, tx in -20.0f64..20.0, ty in -20.0f64..20.0, tz in -5.0f64..5.0) {
+            let a = alloc();
+            let (lo, hi) = a.thrust_limits();
+            let out = a.allocate(f, &Vector3::new(tx, ty, tz)).unwrap();
+            for t in out.thrusts.iter() {
+                prop_assert!(*t >= lo - 1e-12 && *t <= hi + 1e-12);
+            }
+            for u in out.commands.iter() {
+                prop_assert!(*u >= 0.05 - 1e-12 && *u <= 1.0 + 1e-12);
+            }
+        }
+
+        #[test]
+        fn yaw_gives_way_before_roll_pitch(tx in -1.0f64..1.0, tz in 1.0f64..5.0) {
+            // a large yaw request at moderate thrust: roll must survive intact, yaw is cut
+            let a = alloc();
+            let out = a.allocate(30.0, &Vector3::new(tx, 0.0, tz)).unwrap();
+            prop_assert!(out.saturation.yaw);
+            prop_assert!(!out.saturation.roll_pitch);
+            prop_assert!((out.torque.x - tx).abs() < 1e-9);
+            prop_assert!((out.collective - 30.0).abs() < 1e-9);
+            prop_assert!(out.torque.z < tz);
+        }
+    }
+
+    #[test]
+    fn collective_gives_way_before_roll_pitch() {
+        let a = alloc();
+        let (_, hi) = a.thrust_limits();
+        // request more than the rotors can give, plus a roll torque
+        let out = a.allocate(8.0 * hi, &Vector3::new(1.0, 0.0, 0.0)).unwrap();
+        assert!(out.saturation.collective);
+        assert!(!out.saturation.roll_pitch);
+        assert_relative_eq!(out.torque.x, 1.0, epsilon = 1e-9);
+        assert!(out.collective < 8.0 * hi);
+    }
+
+    #[test]
+    fn roll_pitch_scaled_when_infeasible() {
+        let a = alloc();
+        let out = a.allocate(30.0, &Vector3::new(100.0, 50.0, 0.0)).unwrap();
+        assert!(out.saturation.roll_pitch);
+        // direction of the roll/pitch torque is preserved
+        assert_relative_eq!(out.torque.x / out.torque.y, 2.0, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn voltage_feed_forward_scales_commands() {
+        let a = alloc();
+        let n = a.allocate(27.0, &Vector3::zeros()).unwrap();
+        let v = a.allocate_at_voltage(27.0, &Vector3::zeros(), 22.0).unwrap();
+        assert_relative_eq!(v.commands[0], n.commands[0] * 25.2 / 22.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn bad_input_and_params_are_typed_errors() {
+        let a = alloc();
+        assert_eq!(a.allocate(f64::NAN, &Vector3::zeros()), Err(Error::NonFinite { field: "collective" }));
+        assert!(matches!(
+            a.allocate(1.0, &Vector3::new(0.0, f64::INFINITY, 0.0)),
+            Err(Error::NonFinite { field: "torque" })
+        ));
+        let p = AllocationParams::<f64> { arm_length: -1.0, ..Default::default() };
+        assert!(matches!(Allocator::new(p), Err(Error::InvalidParameter { field: "allocation.arm_length", .. })));
+        let p = AllocationParams::<f64> { command_min: 0.9, command_max: 0.5, ..Default::default() };
+        assert!(Allocator::new(p).is_err());
+    }
+
+    #[test]
+    fn f32_matches_f64() {
+        let a64 = alloc();
+        let a32 = Allocator::<f32>::new(AllocationParams::default()).unwrap();
+        let o64 = a64.allocate(28.0, &Vector3::new(0.2, -0.1, 0.02)).unwrap();
+        let o32 = a32.allocate(28.0, &Vector3::new(0.2, -0.1, 0.02)).unwrap();
+        for (a, b) in o64.commands.iter().zip(o32.commands.iter()) {
+            assert!((a - *b as f64).abs() < 1e-5);
+        }
+    }
+}

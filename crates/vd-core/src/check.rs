@@ -1,0 +1,104 @@
+//! Input and parameter checks shared by every module (each returns a typed [`Error`]).
+
+use nalgebra::{SVector, UnitQuaternion};
+
+use crate::error::{Error, Result};
+use crate::scalar::{Real, lit, to_f64};
+
+/// Largest accepted time step of any tick or observer update (s).
+pub const MAX_TIME_STEP: f64 = 1.0;
+
+/// Largest accepted deviation of an input quaternion's norm from 1.
+pub const UNIT_NORM_TOLERANCE: f64 = 1e-3;
+
+/// `dt` must be finite and in `(0, MAX_TIME_STEP]`.
+#[inline]
+pub fn time_step<T: Real>(dt: T) -> Result<()> {
+    if dt.is_finite() && dt > T::zero() && dt <= lit(MAX_TIME_STEP) {
+        Ok(())
+    } else {
+        Err(Error::InvalidTimeStep { dt: to_f64(dt) })
+    }
+}
+
+/// A scalar input must be finite.
+#[inline]
+pub fn finite<T: Real>(field: &'static str, x: T) -> Result<()> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { field })
+    }
+}
+
+/// Every component of a vector input must be finite.
+#[inline]
+pub fn finite_vec<T: Real, const N: usize>(field: &'static str, v: &SVector<T, N>) -> Result<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { field })
+    }
+}
+
+/// A quaternion input must be finite and of unit norm within [`UNIT_NORM_TOLERANCE`].
+#[inline]
+pub fn unit_quaternion<T: Real>(field: &'static str, q: &UnitQuaternion<T>) -> Result<()> {
+    let c = q.as_ref().coords;
+    finite_vec(field, &c)?;
+    let norm = c.norm();
+    if (norm - T::one()).abs() <= lit(UNIT_NORM_TOLERANCE) {
+        Ok(())
+    } else {
+        Err(Error::NotUnitQuaternion { norm: to_f64(norm) })
+    }
+}
+
+/// A parameter must be finite and strictly positive.
+#[inline]
+pub fn positive<T: Real>(field: &'static str, x: T) -> Result<()> {
+    if x.is_finite() && x > T::zero() {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            field,
+            value: to_f64(x),
+            expected: "finite and > 0",
+        })
+    }
+}
+
+/// A parameter must be finite and non-negative.
+#[inline]
+pub fn non_negative<T: Real>(field: &'static str, x: T) -> Result<()> {
+    if x.is_finite() && x >= T::zero() {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            field,
+            value: to_f64(x),
+            expected: "finite and >= 0",
+        })
+    }
+}
+
+/// Every component of a parameter vector must be finite and strictly positive.
+#[inline]
+pub fn positive_vec<T: Real, const N: usize>(field: &'static str, v: &SVector<T, N>) -> Result<()> {
+    for x in v.iter() {
+        positive(field, *x)?;
+    }
+    Ok(())
+}
+
+/// Every component of a parameter vector must be finite and non-negative.
+#[inline]
+pub fn non_negative_vec<T: Real, const N: usize>(
+    field: &'static str,
+    v: &SVector<T, N>,
+) -> Result<()> {
+    for x in v.iter() {
+        non_negative(field, *x)?;
+    }
+    Ok(())
+}

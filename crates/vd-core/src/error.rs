@@ -1,0 +1,84 @@
+//! The one error type of the core.
+//!
+//! Every fallible function returns [`Error`]; none of them panics. An error returned from a tick or an
+//! observer update guarantees that the callee's internal state is exactly what it was before the call.
+
+use core::fmt;
+
+/// Why an attitude reference cannot be built from a desired force (Hopf fibration, DESIGN §4.5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Singularity {
+    /// `‖F_d‖` is below the configured minimum: the thrust direction is undefined (free fall).
+    FreeFall,
+    /// The desired thrust points (almost) straight down in the earth frame: the Hopf chart
+    /// `1 + c → 0` is singular (inverted flight).
+    Inverted,
+}
+
+/// Every way a call into the core can fail.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Error {
+    /// An input value is NaN or ±∞.
+    NonFinite {
+        /// Name of the offending input, e.g. `"velocity"`.
+        field: &'static str,
+    },
+    /// The time step is not in `(0, MAX_TIME_STEP]` (or is not finite).
+    InvalidTimeStep {
+        /// The rejected step (s).
+        dt: f64,
+    },
+    /// The attitude quaternion given as input is not (close to) unit norm.
+    NotUnitQuaternion {
+        /// The norm that was found.
+        norm: f64,
+    },
+    /// The desired force does not define an attitude.
+    SingularAttitudeReference {
+        /// Which singularity was hit.
+        cause: Singularity,
+    },
+    /// A parameter is outside its valid range.
+    InvalidParameter {
+        /// Name of the parameter, e.g. `"smo.l1"` or `"translational.kp[2]"`.
+        field: &'static str,
+        /// The rejected value (as `f64`).
+        value: f64,
+        /// What is expected, e.g. `"> 0"`.
+        expected: &'static str,
+    },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::NonFinite { field } => write!(f, "input `{field}` is not finite"),
+            Error::InvalidTimeStep { dt } => write!(
+                f,
+                "time step dt = {dt} s is invalid (expected 0 < dt <= {} s)",
+                crate::MAX_TIME_STEP
+            ),
+            Error::NotUnitQuaternion { norm } => {
+                write!(f, "attitude quaternion has norm {norm} (expected 1)")
+            }
+            Error::SingularAttitudeReference { cause } => match cause {
+                Singularity::FreeFall => {
+                    write!(f, "desired force is too small to define an attitude (free fall)")
+                }
+                Singularity::Inverted => {
+                    write!(f, "desired force points downwards (inverted attitude reference)")
+                }
+            },
+            Error::InvalidParameter {
+                field,
+                value,
+                expected,
+            } => write!(f, "parameter `{field}` = {value} is invalid (expected {expected})"),
+        }
+    }
+}
+
+impl core::error::Error for Error {}
+
+/// Result alias of the core.
+pub type Result<T> = core::result::Result<T, Error>;
