@@ -13,6 +13,9 @@ pub enum Singularity {
     /// The desired thrust points (almost) straight down in the earth frame: the Hopf chart
     /// `1 + c → 0` is singular (inverted flight).
     Inverted,
+    /// The desired thrust axis is horizontal and perpendicular to the desired heading, so the ZYX yaw
+    /// does not determine the attitude.
+    YawUndefined,
 }
 
 /// Every way a call into the core can fail.
@@ -68,6 +71,10 @@ impl fmt::Display for Error {
                 Singularity::Inverted => {
                     write!(f, "desired force points downwards (inverted attitude reference)")
                 }
+                Singularity::YawUndefined => write!(
+                    f,
+                    "desired thrust axis is horizontal and perpendicular to the heading (yaw undefined)"
+                ),
             },
             Error::InvalidParameter {
                 field,

@@ -4,11 +4,30 @@
 #![cfg_attr(not(test), deny(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod allocation;
+pub mod attitude_reference;
+pub mod cascade;
 mod check;
 pub mod error;
 pub mod frames;
+pub mod observer;
+pub mod rotational;
 pub mod scalar;
+pub mod translational;
+pub mod vehicle;
 
+pub use allocation::{AllocationOutput, AllocationParams, Allocator, SaturationFlags};
+pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
+pub use cascade::{
+    AttitudeSetpoint, CascadeController, CascadeParams, ForceObserverKind, RotationalTickOutput,
+    TorqueObserverKind, TranslationalTickOutput,
+};
 pub use check::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
 pub use error::{Error, Result, Singularity};
+pub use observer::{
+    ForceObserverInput, NdoOutput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,
+    SmoInput, SmoOutput, SmoParams, VdoOutput, VdoParams, VdoVariant, VoltageDropObserver,
+};
+pub use rotational::{RotationalController, RotationalInput, RotationalOutput, RotationalParams};
 pub use scalar::Real;
+pub use translational::{ThrustMagnitude, TranslationalParams, TranslationalTerms};
+pub use vehicle::{TrajectoryPoint, VehicleParams, VehicleState};

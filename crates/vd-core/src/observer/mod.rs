@@ -1,0 +1,52 @@
+//! Disturbance observers: the paper's voltage drop observer ([`VoltageDropObserver`], §III-A-2),
+//! the nonlinear disturbance observer it is compared with ([`NonlinearDisturbanceObserver`], Chen's
+//! DOBC) and the fixed-time sliding mode observer of the rotational loop ([`SlidingModeObserver`], §III-C-2).
+//!
+//! # Discretisation
+//! Every observer is integrated by explicit Euler with its derivative evaluated at the previous
+//! sample, using the input that was *applied* over the interval (the thrust or torque commanded at
+//! the previous tick, which is only known once the controller has used the previous estimate). An
+//! update therefore takes the applied input of the last interval and the current measurement, and
+//! returns the estimate for the current sample. The first update only initialises the observer.
+//!
+//! Every update validates its inputs first and changes no state on error.
+
+mod ndo;
+mod smo;
+mod vdo;
+
+pub use ndo::{NdoOutput, NdoParams, NonlinearDisturbanceObserver};
+pub use smo::{SlidingModeObserver, SmoInput, SmoOutput, SmoParams};
+pub use vdo::{VdoOutput, VdoParams, VdoVariant, VoltageDropObserver};
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::check;
+use crate::error::Result;
+use crate::scalar::Real;
+
+/// What a translational (force) observer needs at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceObserverInput<T: Real> {
+    /// Measured velocity `v` in the earth frame (m/s).
+    pub velocity: Vector3<T>,
+    /// Measured attitude `R` (body → earth).
+    pub attitude: UnitQuaternion<T>,
+    /// Measured body rate `ω` (rad/s), used for `Θ̇` by the corrected VDO.
+    pub body_rate: Vector3<T>,
+    /// Collective thrust `f` applied over the interval that ends now (N).
+    pub applied_thrust: T,
+    /// Length of that interval (s).
+    pub dt: T,
+}
+
+impl<T: Real> ForceObserverInput<T> {
+    /// Checks every input.
+    pub fn validate(&self) -> Result<()> {
+        check::time_step(self.dt)?;
+        check::finite_vec("velocity", &self.velocity)?;
+        check::unit_quaternion("attitude", &self.attitude)?;
+        check::finite_vec("body_rate", &self.body_rate)?;
+        check::finite("applied_thrust", self.applied_thrust)
+    }
+}

@@ -1,0 +1,132 @@
+//! Nonlinear disturbance observer (NDO, Chen's DOBC), the paper's comparator (DESIGN §4.4).
+//!
+//! `ΔF̂ = z + L m v`, `ż = −L (z + L m v) − L (G + F)`, `L = diag(l) > 0` (s⁻¹),
+//! so `ΔF̃̇ = −L ΔF̃ − ΔḞ` per axis. It estimates a full 3-vector and does not use that the lift loss
+//! acts along the thrust axis. The fair comparison with the VDO is `L = λ I`.
+
+use nalgebra::Vector3;
+
+use super::ForceObserverInput;
+use crate::check;
+use crate::error::Result;
+use crate::frames::thrust_axis;
+use crate::scalar::Real;
+
+/// NDO parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct NdoParams<T: Real> {
+    /// Observer gains `l` of `L = diag(l)` (s⁻¹).
+    pub gain: Vector3<T>,
+    /// Initial estimate `ΔF̂₀` (N, earth frame).
+    pub initial_estimate: Vector3<T>,
+}
+
+impl<T: Real> Default for NdoParams<T> {
+    fn default() -> Self {
+        Self {
+            gain: Vector3::repeat(T::one()),
+            initial_estimate: Vector3::zeros(),
+        }
+    }
+}
+
+impl<T: Real> NdoParams<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check::positive_vec("ndo.gain", &self.gain)?;
+        check::finite_vec("ndo.initial_estimate", &self.initial_estimate)
+    }
+}
+
+/// Every term of one NDO update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NdoOutput<T: Real> {
+    /// Force-disturbance estimate `ΔF̂` (N, earth frame).
+    pub force: Vector3<T>,
+    /// Its component along the thrust axis, `Θᵀ ΔF̂` (N): comparable with the VDO's `Δf̂`.
+    pub lift_loss: T,
+    /// Thrust axis `Θ` at this sample.
+    pub thrust_axis: Vector3<T>,
+    /// Auxiliary state `z` (N).
+    pub auxiliary: Vector3<T>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct NdoState<T: Real> {
+    auxiliary: Vector3<T>,
+    estimate: Vector3<T>,
+    axis: Vector3<T>,
+}
+
+/// The nonlinear disturbance observer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonlinearDisturbanceObserver<T: Real> {
+    params: NdoParams<T>,
+    mass: T,
+    gravity: T,
+    state: Option<NdoState<T>>,
+}
+
+impl<T: Real> NonlinearDisturbanceObserver<T> {
+    /// An NDO for a vehicle of mass `mass` (kg) under gravity `gravity` (m/s²).
+    pub fn new(params: NdoParams<T>, mass: T, gravity: T) -> Result<Self> {
+        params.validate()?;
+        check::positive("vehicle.mass", mass)?;
+        check::positive("vehicle.gravity", gravity)?;
+        Ok(Self {
+            params,
+            mass,
+            gravity,
+            state: None,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &NdoParams<T> {
+        &self.params
+    }
+
+    /// The latest estimate `ΔF̂` (N), or `ΔF̂₀` before the first update.
+    pub fn force(&self) -> Vector3<T> {
+        self.state
+            .map_or(self.params.initial_estimate, |s| s.estimate)
+    }
+
+    /// Forgets all history; the next update re-initialises.
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
+    pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<NdoOutput<T>> {
+        input.validate()?;
+        let l = &self.params.gain;
+        let m = self.mass;
+        let axis = thrust_axis(&input.attitude);
+        let momentum = input.velocity * m;
+        let auxiliary = match self.state {
+            None => self.params.initial_estimate - l.component_mul(&momentum),
+            Some(prev) => {
+                // ż = −L (ΔF̂ + G + F), F = −f Θ
+                let mut residual = prev.estimate - prev.axis * input.applied_thrust;
+                residual.z += m * self.gravity;
+                prev.auxiliary - l.component_mul(&residual) * input.dt
+            }
+        };
+        let estimate = auxiliary + l.component_mul(&momentum);
+        check::finite_vec("ndo.estimate", &estimate)?;
+        self.state = Some(NdoState {
+            auxiliary,
+            estimate,
+            axis,
+        });
+        Ok(NdoOutput {
+            force: estimate,
+            lift_loss: axis.dot(&estimate),
+            thrust_axis: axis,
+            auxiliary,
+        })
+    }
+}

@@ -1,0 +1,179 @@
+//! Voltage drop observer (VDO), paper eq. (VDO) with the correction of DESIGN §4.3.
+//!
+//! The lift lost to the voltage drop acts along the thrust axis, `ΔF = Δf Θ`, so the VDO estimates the
+//! scalar `Δf` (N, positive = lift lost) instead of a 3-vector:
+//!
+//! `℘̇ = −ζ(G + F + Θ Δf̂) − ζ̇ m v`, `Δf̂ = ℘ + ζ m v`, `ζ = λ Θᵀ`, `ζ̇ = λ Θ̇ᵀ`, `Θ̇ = R (ω × e3)`,
+//!
+//! with `G = m g e3`, `F = −f Θ` the thrust that was commanded, and `λ > 0` (s⁻¹) the observer
+//! bandwidth (the paper's `ζ = Θᵀ` is `λ = 1`). Then `Δf̃ = Δf̂ − Δf` obeys `Δf̃̇ = −λ Δf̃ − Δḟ` exactly,
+//! so `|Δf̃|` converges to within `sup|Δḟ| / λ`.
+//!
+//! The paper differentiates `ζ m v` as if `ζ` were constant; without the `− ζ̇ m v` term
+//! ([`VdoVariant::PaperLiteral`]) the error has the extra drive `ζ̇ m v = λ Θ̇ᵀ m v`, which grows with
+//! speed × attitude rate. The literal form is kept to reproduce and compare.
+
+use nalgebra::Vector3;
+
+use super::ForceObserverInput;
+use crate::check;
+use crate::error::Result;
+use crate::frames::{thrust_axis, thrust_axis_rate};
+use crate::scalar::Real;
+
+/// Which VDO is run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum VdoVariant {
+    /// `℘̇` includes `− ζ̇ m v` (DESIGN §4.3): the error dynamics are exactly first order.
+    #[default]
+    Corrected,
+    /// The paper's equation as printed (no `ζ̇` term).
+    PaperLiteral,
+}
+
+/// VDO parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct VdoParams<T: Real> {
+    /// Observer bandwidth `λ` in `ζ = λ Θᵀ` (s⁻¹).
+    pub gain: T,
+    /// Initial estimate `Δf̂₀` (N).
+    pub initial_estimate: T,
+}
+
+impl<T: Real> Default for VdoParams<T> {
+    fn default() -> Self {
+        Self {
+            gain: T::one(),
+            initial_estimate: T::zero(),
+        }
+    }
+}
+
+impl<T: Real> VdoParams<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check::positive("vdo.gain", self.gain)?;
+        check::finite("vdo.initial_estimate", self.initial_estimate)
+    }
+}
+
+/// Every term of one VDO update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VdoOutput<T: Real> {
+    /// Lift-loss estimate `Δf̂` (N, positive = lift lost).
+    pub lift_loss: T,
+    /// Force-disturbance estimate `ΔF̂ = Δf̂ Θ` (N, earth frame).
+    pub force: Vector3<T>,
+    /// Thrust axis `Θ = R e3` at this sample.
+    pub thrust_axis: Vector3<T>,
+    /// Observer gain `ζᵀ = λ Θ` (s⁻¹).
+    pub gain: Vector3<T>,
+    /// Gain rate `ζ̇ᵀ = λ Θ̇` (s⁻²).
+    pub gain_rate: Vector3<T>,
+    /// Auxiliary state `℘` (N).
+    pub auxiliary: T,
+    /// The correction drive `ζ̇ m v` of this sample (N/s); zero contribution in the literal variant.
+    pub correction: T,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct VdoState<T: Real> {
+    auxiliary: T,
+    estimate: T,
+    axis: Vector3<T>,
+    correction: T,
+}
+
+/// The voltage drop observer.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VoltageDropObserver<T: Real> {
+    params: VdoParams<T>,
+    variant: VdoVariant,
+    mass: T,
+    gravity: T,
+    state: Option<VdoState<T>>,
+}
+
+impl<T: Real> VoltageDropObserver<T> {
+    /// A VDO of form `variant` for a vehicle of mass `mass` (kg) under gravity `gravity` (m/s²).
+    pub fn new(params: VdoParams<T>, variant: VdoVariant, mass: T, gravity: T) -> Result<Self> {
+        params.validate()?;
+        check::positive("vehicle.mass", mass)?;
+        check::positive("vehicle.gravity", gravity)?;
+        Ok(Self {
+            params,
+            variant,
+            mass,
+            gravity,
+            state: None,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &VdoParams<T> {
+        &self.params
+    }
+
+    /// The form being run.
+    pub fn variant(&self) -> VdoVariant {
+        self.variant
+    }
+
+    /// The latest estimate `Δf̂` (N), or `Δf̂₀` before the first update.
+    pub fn lift_loss(&self) -> T {
+        self.state
+            .map_or(self.params.initial_estimate, |s| s.estimate)
+    }
+
+    /// Forgets all history; the next update re-initialises.
+    pub fn reset(&mut self) {
+        self.state = None;
+    }
+
+    /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
+    pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<VdoOutput<T>> {
+        input.validate()?;
+        let lambda = self.params.gain;
+        let m = self.mass;
+        let axis = thrust_axis(&input.attitude);
+        let axis_rate = thrust_axis_rate(&input.attitude, &input.body_rate);
+        let momentum = input.velocity * m;
+        let correction = match self.variant {
+            VdoVariant::Corrected => lambda * axis_rate.dot(&momentum),
+            VdoVariant::PaperLiteral => T::zero(),
+        };
+        let auxiliary = match self.state {
+            None => self.params.initial_estimate - lambda * axis.dot(&momentum),
+            Some(prev) => {
+                // ℘̇ at the previous sample, G + F + Θ Δf̂ with F = −f Θ
+                let mut residual = prev.axis * (prev.estimate - input.applied_thrust);
+                residual.z += m * self.gravity;
+                let rate = -lambda * prev.axis.dot(&residual) - prev.correction;
+                prev.auxiliary + rate * input.dt
+            }
+        };
+        let estimate = auxiliary + lambda * axis.dot(&momentum);
+        if !estimate.is_finite() {
+            return Err(crate::Error::NonFinite { field: "vdo.estimate" });
+        }
+        self.state = Some(VdoState {
+            auxiliary,
+            estimate,
+            axis,
+            correction,
+        });
+        Ok(VdoOutput {
+            lift_loss: estimate,
+            force: axis * estimate,
+            thrust_axis: axis,
+            gain: axis * lambda,
+            gain_rate: axis_rate * lambda,
+            auxiliary,
+            correction,
+        })
+    }
+}

@@ -1,0 +1,158 @@
+//! Rigid-body parameters, state and trajectory reference shared by the loops.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+use crate::check;
+use crate::error::{Error, Result};
+use crate::scalar::{Real, lit, to_f64};
+
+/// Mass properties of the vehicle as the controller knows them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct VehicleParams<T: Real> {
+    /// Mass `m` (kg).
+    pub mass: T,
+    /// Gravitational acceleration `g` (m/s²), acting along `+z` of the NED earth frame.
+    pub gravity: T,
+    /// Inertia matrix `J` in the body frame (kg m²); symmetric positive definite.
+    pub inertia: Matrix3<T>,
+}
+
+impl<T: Real> Default for VehicleParams<T> {
+    fn default() -> Self {
+        Self {
+            mass: lit(2.8),
+            gravity: lit(9.81),
+            inertia: Matrix3::from_diagonal(&Vector3::new(lit(0.045), lit(0.045), lit(0.08))),
+        }
+    }
+}
+
+impl<T: Real> VehicleParams<T> {
+    /// Checks every field (`J` must be finite, symmetric and positive definite).
+    pub fn validate(&self) -> Result<()> {
+        check::positive("vehicle.mass", self.mass)?;
+        check::positive("vehicle.gravity", self.gravity)?;
+        self.inverse_inertia().map(|_| ())
+    }
+
+    /// `J⁻¹` (1/(kg m²)); fails unless `J` is finite, symmetric and positive definite.
+    pub fn inverse_inertia(&self) -> Result<Matrix3<T>> {
+        let j = &self.inertia;
+        let bad = |value: T| Error::InvalidParameter {
+            field: "vehicle.inertia",
+            value: to_f64(value),
+            expected: "finite, symmetric, positive definite",
+        };
+        if let Some(x) = j.iter().find(|x| !x.is_finite()) {
+            return Err(bad(*x));
+        }
+        let asym = (j - j.transpose()).abs().max();
+        if asym > lit::<T>(1e-9) * j.abs().max() {
+            return Err(bad(asym));
+        }
+        let chol = j.cholesky().ok_or_else(|| bad(j.determinant()))?;
+        Ok(chol.inverse())
+    }
+
+    /// The weight `m g` (N).
+    pub fn weight(&self) -> T {
+        self.mass * self.gravity
+    }
+}
+
+/// The state estimate a flight stack hands to the controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleState<T: Real> {
+    /// Position `p` in the NED earth frame (m).
+    pub position: Vector3<T>,
+    /// Velocity `v` in the NED earth frame (m/s).
+    pub velocity: Vector3<T>,
+    /// Attitude `R` (body FRD → earth NED) as a unit quaternion.
+    pub attitude: UnitQuaternion<T>,
+    /// Body rate `ω` in the body frame (rad/s).
+    pub body_rate: Vector3<T>,
+}
+
+impl<T: Real> VehicleState<T> {
+    /// At rest, level, heading north, at `position` (m, NED).
+    pub fn at_rest(position: Vector3<T>) -> Self {
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            body_rate: Vector3::zeros(),
+        }
+    }
+
+    /// Checks that every value is finite and the quaternion is unit-norm.
+    pub fn validate(&self) -> Result<()> {
+        check::finite_vec("state.position", &self.position)?;
+        check::finite_vec("state.velocity", &self.velocity)?;
+        check::unit_quaternion("state.attitude", &self.attitude)?;
+        check::finite_vec("state.body_rate", &self.body_rate)
+    }
+}
+
+/// One sample of the desired trajectory (NED), with the derivatives the feed-forward needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectoryPoint<T: Real> {
+    /// Desired position `p_d` (m).
+    pub position: Vector3<T>,
+    /// Desired velocity `v_d = ṗ_d` (m/s).
+    pub velocity: Vector3<T>,
+    /// Desired acceleration `p̈_d` (m/s²).
+    pub acceleration: Vector3<T>,
+    /// Desired jerk `p⃛_d` (m/s³), used for the attitude-rate feed-forward.
+    pub jerk: Vector3<T>,
+    /// Desired yaw `ψ_d` (rad).
+    pub yaw: T,
+    /// Desired yaw rate `ψ̇_d` (rad/s).
+    pub yaw_rate: T,
+}
+
+impl<T: Real> TrajectoryPoint<T> {
+    /// Hold `position` (m) at yaw `yaw` (rad).
+    pub fn hold(position: Vector3<T>, yaw: T) -> Self {
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            acceleration: Vector3::zeros(),
+            jerk: Vector3::zeros(),
+            yaw,
+            yaw_rate: T::zero(),
+        }
+    }
+
+    /// Checks that every value is finite.
+    pub fn validate(&self) -> Result<()> {
+        check::finite_vec("reference.position", &self.position)?;
+        check::finite_vec("reference.velocity", &self.velocity)?;
+        check::finite_vec("reference.acceleration", &self.acceleration)?;
+        check::finite_vec("reference.jerk", &self.jerk)?;
+        check::finite("reference.yaw", self.yaw)?;
+        check::finite("reference.yaw_rate", self.yaw_rate)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inertia_validation() {
+        let mut p = VehicleParams::<f64>::default();
+        assert!(p.validate().is_ok());
+        let ji = p.inverse_inertia().unwrap();
+        assert!((ji * p.inertia - Matrix3::identity()).norm() < 1e-12);
+        p.inertia[(0, 1)] = 0.01; // asymmetric
+        assert!(matches!(p.validate(), Err(Error::InvalidParameter { field: "vehicle.inertia", .. })));
+        p.inertia = Matrix3::from_diagonal(&Vector3::new(0.1, -0.1, 0.1));
+        assert!(p.validate().is_err());
+        p.inertia = Matrix3::identity() * f64::NAN;
+        assert!(p.validate().is_err());
+        let p = VehicleParams::<f64> { mass: 0.0, ..Default::default() };
+        assert!(matches!(p.validate(), Err(Error::InvalidParameter { field: "vehicle.mass", .. })));
+    }
+}
