@@ -1,0 +1,465 @@
+//! Thevenin equivalent-circuit battery pack with voltage sag (DESIGN §5).
+//!
+//! Per cell: open-circuit voltage `OCV(SoC)` (piecewise linear table, clamped outside), an ohmic
+//! resistance `R0(SoC, T)` and one or two RC branches `(R_k, C_k)`. `N` identical cells in series
+//! plus a wiring resistance give the bus voltage at discharge current `I` (A, positive = discharge):
+//!
+//! * `V_bus = N (OCV(SoC) − I R0(SoC, T) − Σ v_k) − I R_wire` (V)
+//! * `v̇_k = −v_k / (R_k C_k) + I / C_k` (V/s), per cell
+//! * `SoĊ = −I / (3600 Q)` with `Q` in A h (coulomb counting; SoC may leave `[0, 1]`, the tables clamp)
+//! * `R0(SoC, T) = R0 (1 + ρ max(0, (s_k − SoC)/s_k)) exp(k (T_ref − T))`: linear rise by `ρ` below the
+//!   knee `s_k` (+60 % at SoC 0 below 30 % by default), Arrhenius-like temperature factor
+//! * `C_th Ṫ = I² N R0 + N Σ v_k² / R_k − hA (T − T_amb)` (W), temperatures in °C
+//!
+//! The electrical load is a power `P` (W) drawn at the bus, so `I V_bus = P` closes an algebraic loop.
+//! With `E = N (OCV − Σ v_k)` and `R = N R0 + R_wire`, `V_bus = E − I R` and `R I² − E I + P = 0`;
+//! the physical (smaller) root is `I = (E − √(E² − 4 R P)) / (2 R) = 2P / (E + √(E² − 4 R P))`
+//! (the second form has no cancellation and also covers `R = 0`). If `E² < 4 R P` the pack cannot
+//! deliver `P` at all (`P_max = E² / (4 R)`): [`Battery::solve_load`] reports it instead of a NaN.
+//!
+//! [`Battery::step`] advances the state over `dt` at constant current with the *exact* solution of
+//! the linear RC and thermal equations (heat input evaluated at the start of the step) and exact
+//! coulomb counting.
+
+use crate::config::{BatteryConfig, RcBranch};
+use crate::error::{Result, check_finite, check_time_step};
+
+/// Largest number of RC branches per cell.
+pub const MAX_RC_BRANCHES: usize = 2;
+
+/// Piecewise-linear open-circuit-voltage table, clamped outside its range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OcvTable {
+    points: Vec<[f64; 2]>,
+}
+
+impl OcvTable {
+    /// Builds a table from `[SoC, V]` points that are strictly increasing in both coordinates.
+    pub fn new(points: &[[f64; 2]]) -> Result<Self> {
+        crate::config::validate_ocv_table("ocv_table", points)?;
+        Ok(Self {
+            points: points.to_vec(),
+        })
+    }
+
+    /// The `[SoC, V]` points.
+    pub fn points(&self) -> &[[f64; 2]] {
+        &self.points
+    }
+
+    /// OCV per cell (V) at state of charge `soc` (dimensionless), clamped to the table's end values.
+    pub fn voltage(&self, soc: f64) -> f64 {
+        let (first, last) = match (self.points.first(), self.points.last()) {
+            (Some(f), Some(l)) => (*f, *l),
+            _ => return 0.0,
+        };
+        if soc.is_nan() || soc <= first[0] {
+            return first[1];
+        }
+        if soc >= last[0] {
+            return last[1];
+        }
+        for w in self.points.windows(2) {
+            if let [a, b] = w
+                && soc <= b[0]
+            {
+                let t = (soc - a[0]) / (b[0] - a[0]);
+                return a[1] + t * (b[1] - a[1]);
+            }
+        }
+        last[1]
+    }
+
+    /// Highest OCV of the table (V), at the highest SoC.
+    pub fn max_voltage(&self) -> f64 {
+        self.points.last().map(|p| p[1]).unwrap_or(0.0)
+    }
+}
+
+/// Solution of the load loop `I V_bus = P`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Load {
+    /// Discharge current `I` (A).
+    pub current: f64,
+    /// Bus voltage `V_bus` at that current (V).
+    pub bus_voltage: f64,
+    /// Cell terminal voltage `OCV − I R0 − Σ v_k` at that current (V).
+    pub cell_voltage: f64,
+    /// The power that was asked for `P` (W).
+    pub power: f64,
+}
+
+/// Why the pack cannot deliver a demanded power.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerLimit {
+    /// The demanded power `P` (W).
+    pub demanded_power: f64,
+    /// The largest power the pack can deliver now, `E² / (4 R)` (W); `∞` for `R = 0` with `E > 0`.
+    pub max_power: f64,
+    /// Current at the maximum-power point, `E / (2 R)` (A).
+    pub current_at_max_power: f64,
+    /// Bus voltage at the maximum-power point, `E / 2` (V).
+    pub voltage_at_max_power: f64,
+}
+
+/// One sample of a discharge simulation ([`Battery::discharge`]), taken after a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DischargeSample {
+    /// Time since the start of the discharge (s).
+    pub time: f64,
+    /// Discharge current during the step (A).
+    pub current: f64,
+    /// Bus voltage at that current after the step (V).
+    pub bus_voltage: f64,
+    /// Cell terminal voltage at that current after the step (V).
+    pub cell_voltage: f64,
+    /// State of charge after the step (dimensionless).
+    pub soc: f64,
+    /// Pack temperature after the step (°C).
+    pub temperature: f64,
+}
+
+/// The battery pack: parameters and state (SoC, RC voltages, temperature, last current).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Battery {
+    config: BatteryConfig,
+    ocv: OcvTable,
+    branches: [RcBranch; MAX_RC_BRANCHES],
+    branch_count: usize,
+    soc: f64,
+    rc_voltages: [f64; MAX_RC_BRANCHES],
+    temperature: f64,
+    current: f64,
+}
+
+impl Battery {
+    /// A fresh pack at `soc0`, relaxed RC branches, temperature `T0`, no current. Validates `config`.
+    pub fn new(config: &BatteryConfig) -> Result<Self> {
+        config.validate()?;
+        let mut branches = [RcBranch { r: 1.0, c: 1.0 }; MAX_RC_BRANCHES];
+        for (dst, src) in branches.iter_mut().zip(config.rc_branches.iter()) {
+            *dst = *src;
+        }
+        Ok(Self {
+            ocv: OcvTable {
+                points: config.ocv_table.clone(),
+            },
+            branches,
+            branch_count: config.rc_branches.len().min(MAX_RC_BRANCHES),
+            soc: config.soc0,
+            rc_voltages: [0.0; MAX_RC_BRANCHES],
+            temperature: config.initial_temperature(),
+            current: 0.0,
+            config: config.clone(),
+        })
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> &BatteryConfig {
+        &self.config
+    }
+
+    /// The OCV table.
+    pub fn ocv_table(&self) -> &OcvTable {
+        &self.ocv
+    }
+
+    /// State of charge (dimensionless; 1 = full).
+    pub fn soc(&self) -> f64 {
+        self.soc
+    }
+
+    /// RC branch voltages per cell `v_k` (V), one per branch.
+    pub fn rc_voltages(&self) -> &[f64] {
+        self.rc_voltages.get(..self.branch_count).unwrap_or(&[])
+    }
+
+    /// Pack temperature `T` (°C).
+    pub fn temperature(&self) -> f64 {
+        self.temperature
+    }
+
+    /// Discharge current of the last [`Battery::step`] (A); 0 for a fresh pack.
+    pub fn current(&self) -> f64 {
+        self.current
+    }
+
+    /// Number of cells in series `N`.
+    pub fn cells(&self) -> f64 {
+        f64::from(self.config.cells)
+    }
+
+    /// Open-circuit voltage per cell `OCV(SoC)` (V).
+    pub fn ocv(&self) -> f64 {
+        self.ocv.voltage(self.soc)
+    }
+
+    /// Ohmic resistance per cell `R0(SoC, T)` (Ω).
+    pub fn r0(&self) -> f64 {
+        let c = &self.config;
+        let soc = self.soc.clamp(0.0, 1.0);
+        let rise = c.r0_rise_at_empty * ((c.r0_knee_soc - soc) / c.r0_knee_soc).max(0.0);
+        let thermal = (c.r0_temperature_coefficient
+            * (c.reference_temperature_c - self.temperature))
+            .clamp(-50.0, 50.0)
+            .exp();
+        c.r0_per_cell * (1.0 + rise) * thermal
+    }
+
+    /// Internal EMF of the pack `E = N (OCV − Σ v_k)` (V).
+    pub fn emf(&self) -> f64 {
+        self.cells() * (self.ocv() - self.rc_voltages().iter().sum::<f64>())
+    }
+
+    /// Total series resistance seen by the load `R = N R0 + R_wire` (Ω).
+    pub fn series_resistance(&self) -> f64 {
+        self.cells() * self.r0() + self.config.wire_resistance
+    }
+
+    /// Cell terminal voltage `OCV − I R0 − Σ v_k` at discharge current `current` (A) (V).
+    pub fn cell_voltage_at(&self, current: f64) -> f64 {
+        self.ocv() - current * self.r0() - self.rc_voltages().iter().sum::<f64>()
+    }
+
+    /// Bus voltage `V_bus = E − I R` at discharge current `current` (A) (V).
+    pub fn bus_voltage_at(&self, current: f64) -> f64 {
+        self.emf() - current * self.series_resistance()
+    }
+
+    /// Cell terminal voltage at the last step's current (V).
+    pub fn cell_voltage(&self) -> f64 {
+        self.cell_voltage_at(self.current)
+    }
+
+    /// Bus (terminal) voltage at the last step's current (V).
+    pub fn terminal_voltage(&self) -> f64 {
+        self.bus_voltage_at(self.current)
+    }
+
+    /// `true` if the cell terminal voltage at the last step's current is below the cut-off.
+    pub fn is_cut_off(&self) -> bool {
+        self.cell_voltage() < self.config.cutoff_cell_voltage
+    }
+
+    /// `true` if the cell terminal voltage at `current` (A) would be below the cut-off.
+    pub fn is_cut_off_at(&self, current: f64) -> bool {
+        self.cell_voltage_at(current) < self.config.cutoff_cell_voltage
+    }
+
+    /// Largest power the pack can deliver now, `E² / (4 R)` (W) (`∞` for `R = 0`, 0 for `E ≤ 0`).
+    pub fn max_power(&self) -> f64 {
+        let e = self.emf();
+        let r = self.series_resistance();
+        if e <= 0.0 {
+            0.0
+        } else if r <= 0.0 {
+            f64::INFINITY
+        } else {
+            e * e / (4.0 * r)
+        }
+    }
+
+    /// Solves `I V_bus = P` for the power `power` (W) drawn at the bus (closed form, module docs).
+    ///
+    /// `Err(PowerLimit)` if the pack cannot deliver `power` (or `power` is not finite, or `E ≤ 0`).
+    /// Does not change the state.
+    pub fn solve_load(&self, power: f64) -> Result<Load, PowerLimit> {
+        let e = self.emf();
+        let r = self.series_resistance();
+        let limit = || {
+            let (i_max, v_max) = if r > 0.0 && e > 0.0 {
+                (e / (2.0 * r), e / 2.0)
+            } else {
+                (0.0, e.max(0.0))
+            };
+            PowerLimit {
+                demanded_power: power,
+                max_power: self.max_power(),
+                current_at_max_power: i_max,
+                voltage_at_max_power: v_max,
+            }
+        };
+        if !power.is_finite() || e <= 0.0 {
+            return Err(limit());
+        }
+        let disc = e * e - 4.0 * r * power;
+        if disc < 0.0 {
+            return Err(limit());
+        }
+        let current = 2.0 * power / (e + disc.sqrt());
+        Ok(Load {
+            current,
+            bus_voltage: e - current * r,
+            cell_voltage: self.cell_voltage_at(current),
+            power,
+        })
+    }
+
+    /// Advances the state over `dt` (s) at constant discharge current `current` (A):
+    /// exact RC and thermal exponentials, exact coulomb counting.
+    pub fn step(&mut self, current: f64, dt: f64) -> Result<()> {
+        check_time_step(dt)?;
+        check_finite("current", current)?;
+        let n = self.cells();
+        // heat input at the start of the step (W)
+        let branch_heat: f64 = self
+            .rc_voltages()
+            .iter()
+            .zip(self.branches.iter())
+            .map(|(v, b)| v * v / b.r)
+            .sum();
+        let heat = current * current * n * self.r0() + n * branch_heat;
+        // RC branches: v(t+dt) = v e^{-dt/τ} + I R (1 − e^{-dt/τ})
+        for k in 0..self.branch_count {
+            if let (Some(v), Some(b)) = (self.rc_voltages.get_mut(k), self.branches.get(k)) {
+                let decay = -(-dt / (b.r * b.c)).exp_m1(); // 1 − e^{−dt/τ}
+                *v += (current * b.r - *v) * decay;
+            }
+        }
+        // coulomb counting
+        self.soc -= current * dt / (3600.0 * self.config.capacity_ah);
+        // thermal: C Ṫ = heat − hA (T − T_amb), exact for constant heat
+        let c = &self.config;
+        let x = c.heat_transfer * dt / c.thermal_capacity;
+        if x > 1e-12 {
+            let target = c.ambient_temperature_c + heat / c.heat_transfer;
+            self.temperature += (target - self.temperature) * (-(-x).exp_m1());
+        } else {
+            self.temperature += dt
+                * (heat - c.heat_transfer * (self.temperature - c.ambient_temperature_c))
+                / c.thermal_capacity;
+        }
+        self.current = current;
+        Ok(())
+    }
+
+    /// Draws the power `power` (W) for `dt` (s): solves the load, then steps at that current.
+    /// Returns the load at the start of the step; on `Err(PowerLimit)` the state is unchanged.
+    pub fn step_power(&mut self, power: f64, dt: f64) -> Result<Result<Load, PowerLimit>> {
+        check_time_step(dt)?;
+        match self.solve_load(power) {
+            Ok(load) => {
+                self.step(load.current, dt)?;
+                Ok(Ok(load))
+            }
+            Err(limit) => Ok(Err(limit)),
+        }
+    }
+
+    /// Sets the state of charge (dimensionless, finite).
+    pub fn set_soc(&mut self, soc: f64) -> Result<()> {
+        check_finite("soc", soc)?;
+        self.soc = soc;
+        Ok(())
+    }
+
+    /// Sets the pack temperature (°C, finite).
+    pub fn set_temperature(&mut self, temperature: f64) -> Result<()> {
+        check_finite("temperature", temperature)?;
+        self.temperature = temperature;
+        Ok(())
+    }
+
+    /// Steps through a current profile (A, one value per step of `dt` s) and samples after each step.
+    pub fn discharge(&mut self, currents: &[f64], dt: f64) -> Result<Vec<DischargeSample>> {
+        check_time_step(dt)?;
+        let mut out = Vec::with_capacity(currents.len());
+        for (i, &current) in currents.iter().enumerate() {
+            check_finite(format!("currents[{i}]"), current)?;
+            self.step(current, dt)?;
+            out.push(DischargeSample {
+                time: (i as f64 + 1.0) * dt,
+                current,
+                bus_voltage: self.terminal_voltage(),
+                cell_voltage: self.cell_voltage(),
+                soc: self.soc,
+                temperature: self.temperature,
+            });
+        }
+        Ok(out)
+    }
+
+    /// Steps through a bus-power profile (W, one value per step of `dt` s); stops early (shorter
+    /// output) when the pack cannot deliver the power or a cell falls below the cut-off.
+    pub fn discharge_power(&mut self, powers: &[f64], dt: f64) -> Result<Vec<DischargeSample>> {
+        check_time_step(dt)?;
+        let mut out = Vec::with_capacity(powers.len());
+        for (i, &power) in powers.iter().enumerate() {
+            check_finite(format!("powers[{i}]"), power)?;
+            let Ok(load) = self.solve_load(power) else {
+                break;
+            };
+            if load.cell_voltage < self.config.cutoff_cell_voltage {
+                break;
+            }
+            self.step(load.current, dt)?;
+            out.push(DischargeSample {
+                time: (i as f64 + 1.0) * dt,
+                current: load.current,
+                bus_voltage: self.terminal_voltage(),
+                cell_voltage: self.cell_voltage(),
+                soc: self.soc,
+                temperature: self.temperature,
+            });
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn ocv_interpolates_and_clamps() {
+        let b = Battery::new(&BatteryConfig::default()).unwrap();
+        let t = b.ocv_table();
+        assert_relative_eq!(t.voltage(1.0), 4.173);
+        assert_relative_eq!(t.voltage(2.0), 4.173);
+        assert_relative_eq!(t.voltage(0.0), 3.091);
+        assert_relative_eq!(t.voltage(-1.0), 3.091);
+        // midpoint of [0.5, 3.742] – [0.577, 3.801]
+        assert_relative_eq!(t.voltage(0.5385), 0.5 * (3.742 + 3.801), epsilon = 1e-12);
+        assert_relative_eq!(t.voltage(0.654), 3.854, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn r0_rises_linearly_below_the_knee_and_with_cold() {
+        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
+        assert_relative_eq!(b.r0(), 0.008, epsilon = 1e-15);
+        b.set_soc(0.0).unwrap();
+        assert_relative_eq!(b.r0(), 0.008 * 1.6, epsilon = 1e-15);
+        b.set_soc(0.15).unwrap();
+        assert_relative_eq!(b.r0(), 0.008 * 1.3, epsilon = 1e-15);
+        b.set_soc(0.5).unwrap();
+        b.set_temperature(15.0).unwrap();
+        assert_relative_eq!(b.r0(), 0.008 * (0.2f64).exp(), epsilon = 1e-15);
+    }
+
+    #[test]
+    fn load_solution_satisfies_the_power_balance() {
+        let b = Battery::new(&BatteryConfig::default()).unwrap();
+        let load = b.solve_load(600.0).unwrap();
+        assert_relative_eq!(load.current * load.bus_voltage, 600.0, epsilon = 1e-9);
+        assert_relative_eq!(
+            load.bus_voltage,
+            b.bus_voltage_at(load.current),
+            epsilon = 1e-12
+        );
+        // the physical root: the voltage is above E/2
+        assert!(load.bus_voltage > b.emf() / 2.0);
+        let lim = b.solve_load(2.0 * b.max_power()).unwrap_err();
+        assert_relative_eq!(lim.max_power, b.max_power());
+        assert!(b.solve_load(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn bad_inputs_are_errors() {
+        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
+        assert!(b.step(f64::NAN, 1e-3).is_err());
+        assert!(b.step(1.0, 0.0).is_err());
+        assert!(b.step(1.0, -1.0).is_err());
+        assert_eq!(b.soc(), 0.95);
+    }
+}

@@ -1,0 +1,21 @@
+//! # vd-sim — the simulated plant of vdrone
+//!
+//! A coaxial X8 multirotor (DESIGN §5): 6-DoF rigid body ([`rigid_body`]), open-loop ESC propulsion
+//! with motor lag, coaxial loss and per-motor mismatch ([`propulsion`]), a Thevenin battery with
+//! voltage sag, SoC- and temperature-dependent resistance and a lumped thermal model ([`battery`]),
+//! optional sensor noise, bias and latency ([`sensors`]), all assembled in [`plant::Plant`] and
+//! configured by [`config::PlantConfig`] (TOML).
+//!
+//! Frames: earth NED (x north, y east, z down), body FRD; `R` maps body to earth. SI units
+//! throughout (temperatures in °C, battery capacity in A h).
+#![warn(missing_docs)]
+
+pub mod battery;
+pub mod config;
+pub mod error;
+pub mod plant;
+pub mod propulsion;
+pub mod rigid_body;
+pub mod sensors;
+
+pub use error::{Result, SimError};

@@ -1,0 +1,511 @@
+//! The assembled plant: rigid body + eight rotors + battery (DESIGN §5).
+//!
+//! One [`Plant::step`] of `dt` (s) with ESC commands `u` (dimensionless):
+//!
+//! 1. the electrical load of the **current** rotor speeds, `P = Σ Q_i ω_i / η + P_aux` (W), is drawn
+//!    from the battery: `I V_bus = P` is solved in closed form ([`Battery::solve_load`]);
+//! 2. rigid body and rotor speeds are integrated together in **one** RK4 step, with `u` and `V_bus`
+//!    held: `ω̇_i = (K_v,i u_i V_bus − ω_i)/τ_m`, and the body driven by the rotor wrench of the stage's
+//!    rotor speeds (plus an optional external wrench);
+//! 3. the battery is advanced over `dt` at the current `I` of step 1.
+//!
+//! If the pack cannot deliver `P` (`E² < 4 R P`), the step runs at the pack's maximum-power point
+//! (`V_bus = E/2`, `I = E/(2R)`) and reports [`PowerStatus::CannotDeliver`]; if a cell's terminal
+//! voltage is below the cut-off it reports [`PowerStatus::CutOff`]. Either ends a flight; neither
+//! produces a NaN. Bad input (non-finite commands, bad `dt`) is a typed error and leaves the plant
+//! unchanged.
+//!
+//! Frames: earth NED, body FRD; thrust along `−z_B`.
+
+use nalgebra::{SVector, Vector3};
+
+use crate::battery::{Battery, Load, PowerLimit};
+use crate::config::PlantConfig;
+use crate::error::{Result, SimError, check_finite, check_time_step};
+use crate::propulsion::{PerRotor, Propulsion, ROTORS, Wrench};
+use crate::rigid_body::{
+    RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, StateVector, rk4_step,
+};
+
+const FULL_LEN: usize = STATE_LEN + ROTORS;
+type FullVector = SVector<f64, FULL_LEN>;
+
+/// What the battery could do during a step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PowerStatus {
+    /// The pack delivered the demanded power with every cell above the cut-off voltage.
+    Nominal,
+    /// The pack delivered the power, but a cell's terminal voltage is below the cut-off: the flight ends.
+    CutOff {
+        /// Cell terminal voltage under the step's load (V).
+        cell_voltage: f64,
+    },
+    /// The pack cannot deliver the demanded power; the step ran at its maximum-power point. The flight ends.
+    CannotDeliver(PowerLimit),
+}
+
+impl PowerStatus {
+    /// `true` for [`PowerStatus::Nominal`].
+    pub fn is_nominal(&self) -> bool {
+        matches!(self, PowerStatus::Nominal)
+    }
+
+    /// `true` if this status ends a flight (cut-off or power limit).
+    pub fn ends_flight(&self) -> bool {
+        !self.is_nominal()
+    }
+}
+
+/// Everything the plant did in one step.
+///
+/// Battery quantities (`bus_voltage`, `current`, `power`, `cell_voltage`) are the values held over the
+/// step (solved at its start); rotor and wrench quantities are at the **end** of the step, consistent
+/// with [`Plant::state`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantStep {
+    /// Simulation time at the end of the step (s).
+    pub time: f64,
+    /// Step length (s).
+    pub dt: f64,
+    /// ESC commands as applied, after clamping (dimensionless).
+    pub commands: PerRotor,
+    /// Bus voltage `V_bus` held over the step (V).
+    pub bus_voltage: f64,
+    /// Battery discharge current `I` over the step (A).
+    pub current: f64,
+    /// Electrical power drawn from the bus `I V_bus` (W).
+    pub power: f64,
+    /// Electrical power the rotors and avionics demanded at the start of the step (W).
+    pub demanded_power: f64,
+    /// Cell terminal voltage under the step's load (V).
+    pub cell_voltage: f64,
+    /// Mechanical shaft power at the end of the step `Σ Q_i ω_i` (W).
+    pub shaft_power: f64,
+    /// Produced collective thrust along `−z_B` at the end of the step (N).
+    pub collective_thrust: f64,
+    /// Produced body torque at the end of the step, FRD (N m).
+    pub torque: Vector3<f64>,
+    /// Rotor speeds at the end of the step (rad/s).
+    pub rotor_speeds: PerRotor,
+    /// Rotor thrusts at the end of the step (N).
+    pub rotor_thrusts: PerRotor,
+    /// What the battery could do.
+    pub status: PowerStatus,
+}
+
+/// The simulated vehicle.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    config: PlantConfig,
+    body: RigidBody,
+    propulsion: Propulsion,
+    battery: Battery,
+    state: RigidBodyState,
+    rotor_speeds: PerRotor,
+    time: f64,
+}
+
+impl Plant {
+    /// Builds the plant from `config` (validated); the motor mismatch is drawn from `seed`.
+    /// Starts level and at rest at the origin with the rotors stopped, at time 0.
+    pub fn new(config: &PlantConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        Ok(Self {
+            body: RigidBody::new(&config.vehicle)?,
+            propulsion: Propulsion::new(&config.rotors, &config.electrical, seed)?,
+            battery: Battery::new(&config.battery)?,
+            config: config.clone(),
+            state: RigidBodyState::default(),
+            rotor_speeds: [0.0; ROTORS],
+            time: 0.0,
+        })
+    }
+
+    /// As [`Plant::new`], starting from `state` with rotor speeds `rotor_speeds` (rad/s).
+    pub fn with_initial(
+        config: &PlantConfig,
+        seed: u64,
+        state: RigidBodyState,
+        rotor_speeds: PerRotor,
+    ) -> Result<Self> {
+        let mut plant = Self::new(config, seed)?;
+        plant.set_state(state)?;
+        plant.set_rotor_speeds(rotor_speeds)?;
+        Ok(plant)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &PlantConfig {
+        &self.config
+    }
+
+    /// Rigid-body state (NED/FRD).
+    pub fn state(&self) -> &RigidBodyState {
+        &self.state
+    }
+
+    /// Rotor speeds (rad/s).
+    pub fn rotor_speeds(&self) -> &PerRotor {
+        &self.rotor_speeds
+    }
+
+    /// Simulation time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The battery.
+    pub fn battery(&self) -> &Battery {
+        &self.battery
+    }
+
+    /// The battery, mutable (e.g. to set SoC or temperature for a study).
+    pub fn battery_mut(&mut self) -> &mut Battery {
+        &mut self.battery
+    }
+
+    /// The propulsion model.
+    pub fn propulsion(&self) -> &Propulsion {
+        &self.propulsion
+    }
+
+    /// The rigid-body model.
+    pub fn rigid_body(&self) -> &RigidBody {
+        &self.body
+    }
+
+    /// Per-motor speed constants `K_v,i` (rad/s/V).
+    pub fn speed_constants(&self) -> &PerRotor {
+        self.propulsion.speed_constants()
+    }
+
+    /// The wrench the rotors produce now.
+    pub fn wrench(&self) -> Wrench {
+        self.propulsion.wrench(&self.rotor_speeds)
+    }
+
+    /// Sets the rigid-body state (must be finite).
+    pub fn set_state(&mut self, state: RigidBodyState) -> Result<()> {
+        let state = RigidBodyState::from_vector(&state.to_vector())?;
+        self.state = state;
+        Ok(())
+    }
+
+    /// Sets the rotor speeds (rad/s, finite, ≥ 0).
+    pub fn set_rotor_speeds(&mut self, rotor_speeds: PerRotor) -> Result<()> {
+        check_speeds(&rotor_speeds)?;
+        self.rotor_speeds = rotor_speeds;
+        Ok(())
+    }
+
+    /// Sets the simulation time (s, finite).
+    pub fn set_time(&mut self, time: f64) -> Result<()> {
+        check_finite("time", time)?;
+        self.time = time;
+        Ok(())
+    }
+
+    /// Rotor speeds (rad/s) that produce thrust `m g` with zero torque ([`Propulsion::balanced_speeds`]).
+    pub fn hover_speeds(&self) -> Result<PerRotor> {
+        self.propulsion
+            .balanced_speeds(self.config.vehicle.weight())
+    }
+
+    /// The battery's operating point (now) while the rotors turn at [`Plant::hover_speeds`].
+    pub fn hover_load(&self) -> Result<Load> {
+        let p = self.propulsion.electrical_power(&self.hover_speeds()?);
+        self.battery.solve_load(p).map_err(|l| {
+            SimError::invalid_input(
+                "hover power",
+                l.demanded_power,
+                format!("<= {} W (pack maximum)", l.max_power),
+            )
+        })
+    }
+
+    /// The exact per-rotor hover commands: their steady state, at the bus voltage the battery gives
+    /// now under that load, is [`Plant::hover_speeds`] (thrust `m g`, zero torque, despite mismatch).
+    pub fn hover_commands(&self) -> Result<PerRotor> {
+        let load = self.hover_load()?;
+        self.propulsion
+            .commands_for_speeds(&self.hover_speeds()?, load.bus_voltage)
+    }
+
+    /// The exact single hover command `u` (the same for every rotor): steady thrust `m g` at the bus
+    /// voltage the battery gives now under that load. With motor mismatch the torque is not zero.
+    pub fn hover_command_uniform(&self) -> Result<f64> {
+        // thrust depends on s = u V only: s = √(m g / Σ c_i K_v,i²); the speeds K_v,i s fix the load
+        let weight = self.config.vehicle.weight();
+        let gain: f64 = self
+            .propulsion
+            .thrust_coefficients()
+            .iter()
+            .zip(self.propulsion.speed_constants().iter())
+            .map(|(c, k)| c * k * k)
+            .sum();
+        let s = (weight / gain).sqrt();
+        let speeds = self.propulsion.speed_constants().map(|k| k * s);
+        let p = self.propulsion.electrical_power(&speeds);
+        let load = self.battery.solve_load(p).map_err(|l| {
+            SimError::invalid_input(
+                "hover power",
+                l.demanded_power,
+                format!("<= {} W (pack maximum)", l.max_power),
+            )
+        })?;
+        self.propulsion.uniform_command(weight, load.bus_voltage)
+    }
+
+    /// Puts the vehicle level and at rest at `position` (m, NED) with the rotors at
+    /// [`Plant::hover_speeds`]; returns [`Plant::hover_commands`], which keep it there.
+    pub fn set_hover(&mut self, position: Vector3<f64>) -> Result<PerRotor> {
+        let speeds = self.hover_speeds()?;
+        let state = RigidBodyState::at_rest(position);
+        state.is_finite().then_some(()).ok_or_else(|| {
+            SimError::invalid_input("position", format!("{position:?}"), "finite")
+        })?;
+        let commands = {
+            let mut probe = self.clone();
+            probe.rotor_speeds = speeds;
+            probe.hover_commands()?
+        };
+        self.state = state;
+        self.rotor_speeds = speeds;
+        Ok(commands)
+    }
+
+    /// One step of `dt` (s) with ESC commands `commands` (dimensionless, clamped to the ESC range).
+    pub fn step(&mut self, commands: &PerRotor, dt: f64) -> Result<PlantStep> {
+        self.step_with_external(commands, &RigidBodyInput::default(), dt)
+    }
+
+    /// As [`Plant::step`], with an additional external wrench held over the step (added to the rotors').
+    pub fn step_with_external(
+        &mut self,
+        commands: &PerRotor,
+        external: &RigidBodyInput,
+        dt: f64,
+    ) -> Result<PlantStep> {
+        check_time_step(dt)?;
+        for (i, u) in commands.iter().enumerate() {
+            check_finite(format!("commands[{i}]"), *u)?;
+        }
+        check_external(external)?;
+        let applied = self.propulsion.clamp_commands(commands);
+
+        // 1. battery loop at the current rotor speeds
+        let demanded = self.propulsion.electrical_power(&self.rotor_speeds);
+        let (current, bus_voltage, status) = match self.battery.solve_load(demanded) {
+            Ok(load) => {
+                let status = if load.cell_voltage < self.battery.config().cutoff_cell_voltage {
+                    PowerStatus::CutOff {
+                        cell_voltage: load.cell_voltage,
+                    }
+                } else {
+                    PowerStatus::Nominal
+                };
+                (load.current, load.bus_voltage, status)
+            }
+            Err(limit) => (
+                limit.current_at_max_power,
+                limit.voltage_at_max_power,
+                PowerStatus::CannotDeliver(limit),
+            ),
+        };
+        let cell_voltage = self.battery.cell_voltage_at(current);
+
+        // 2. one RK4 over body + rotors, commands and V_bus held
+        let steady = self.propulsion.steady_speeds(&applied, bus_voltage);
+        let x0 = pack(&self.state.to_vector(), &self.rotor_speeds);
+        let x1 = rk4_step(&x0, dt, |x| self.full_derivative(x, &steady, external));
+        let body_vec: StateVector = x1.fixed_rows::<STATE_LEN>(0).into_owned();
+        let new_state = RigidBodyState::from_vector(&body_vec)?;
+        let mut speeds = [0.0; ROTORS];
+        for (i, s) in speeds.iter_mut().enumerate() {
+            *s = x1[STATE_LEN + i];
+            check_finite(format!("rotor_speeds[{i}]"), *s)?;
+        }
+
+        // 3. battery
+        self.battery.step(current, dt)?;
+        self.state = new_state;
+        self.rotor_speeds = speeds;
+        self.time += dt;
+        Ok(self.report(
+            dt,
+            applied,
+            bus_voltage,
+            current,
+            demanded,
+            cell_voltage,
+            status,
+        ))
+    }
+
+    /// One step of `dt` (s) with the rotor speeds set directly to `rotor_speeds` (rad/s, held over the
+    /// step): bypasses ESCs, motor lag and battery (for comparison with other simulators). The battery
+    /// is not advanced; the report's battery fields describe it at zero current (`bus_voltage` = EMF),
+    /// `demanded_power` is what the rotors would draw.
+    pub fn step_rotor_speeds(&mut self, rotor_speeds: &PerRotor, dt: f64) -> Result<PlantStep> {
+        check_time_step(dt)?;
+        check_speeds(rotor_speeds)?;
+        let w = self.propulsion.wrench(rotor_speeds);
+        let input = RigidBodyInput {
+            force_body: w.force_body(),
+            torque_body: w.torque,
+            ..Default::default()
+        };
+        let new_state = self.body.step(&self.state, &input, dt)?;
+        self.state = new_state;
+        self.rotor_speeds = *rotor_speeds;
+        self.time += dt;
+        let demanded = self.propulsion.electrical_power(rotor_speeds);
+        let v = self.battery.emf();
+        Ok(self.report(
+            dt,
+            [0.0; ROTORS],
+            v,
+            0.0,
+            demanded,
+            self.battery.cell_voltage_at(0.0),
+            PowerStatus::Nominal,
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn report(
+        &self,
+        dt: f64,
+        commands: PerRotor,
+        bus_voltage: f64,
+        current: f64,
+        demanded_power: f64,
+        cell_voltage: f64,
+        status: PowerStatus,
+    ) -> PlantStep {
+        let w = self.propulsion.wrench(&self.rotor_speeds);
+        PlantStep {
+            time: self.time,
+            dt,
+            commands,
+            bus_voltage,
+            current,
+            power: bus_voltage * current,
+            demanded_power,
+            cell_voltage,
+            shaft_power: self.propulsion.shaft_power(&self.rotor_speeds),
+            collective_thrust: w.collective,
+            torque: w.torque,
+            rotor_speeds: self.rotor_speeds,
+            rotor_thrusts: self.propulsion.thrusts(&self.rotor_speeds),
+            status,
+        }
+    }
+
+    fn full_derivative(
+        &self,
+        x: &FullVector,
+        steady: &PerRotor,
+        external: &RigidBodyInput,
+    ) -> FullVector {
+        let body: StateVector = x.fixed_rows::<STATE_LEN>(0).into_owned();
+        let speeds: PerRotor = core::array::from_fn(|i| x[STATE_LEN + i]);
+        let w = self.propulsion.wrench(&speeds);
+        let input = RigidBodyInput {
+            force_body: w.force_body() + external.force_body,
+            force_earth: external.force_earth,
+            torque_body: w.torque + external.torque_body,
+        };
+        let db = self.body.derivative(&body, &input);
+        let ds = self.propulsion.speed_derivatives(&speeds, steady);
+        pack(&db, &ds)
+    }
+}
+
+fn pack(body: &StateVector, speeds: &PerRotor) -> FullVector {
+    let mut x = FullVector::zeros();
+    x.fixed_rows_mut::<STATE_LEN>(0).copy_from(body);
+    for (i, s) in speeds.iter().enumerate() {
+        x[STATE_LEN + i] = *s;
+    }
+    x
+}
+
+fn check_speeds(speeds: &PerRotor) -> Result<()> {
+    for (i, s) in speeds.iter().enumerate() {
+        if !(s.is_finite() && *s >= 0.0) {
+            return Err(SimError::invalid_input(
+                format!("rotor_speeds[{i}]"),
+                s,
+                ">= 0 rad/s",
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn check_external(e: &RigidBodyInput) -> Result<()> {
+    for (name, v) in [
+        ("external.force_body", e.force_body),
+        ("external.force_earth", e.force_earth),
+        ("external.torque_body", e.torque_body),
+    ] {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::invalid_input(name, format!("{v:?}"), "finite"));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn bad_input_leaves_the_plant_unchanged() {
+        let mut p = Plant::new(&PlantConfig::default(), 1).unwrap();
+        let u = p.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
+        let before = (*p.state(), *p.rotor_speeds(), p.battery().soc(), p.time());
+        let mut bad = u;
+        bad[3] = f64::NAN;
+        assert!(p.step(&bad, 1e-3).is_err());
+        assert!(p.step(&u, 0.0).is_err());
+        assert!(p.step(&u, f64::INFINITY).is_err());
+        assert_eq!(
+            before,
+            (*p.state(), *p.rotor_speeds(), p.battery().soc(), p.time())
+        );
+    }
+
+    #[test]
+    fn hover_commands_are_an_equilibrium_of_the_rotors() {
+        let mut p = Plant::new(&PlantConfig::default(), 5).unwrap();
+        let u = p.set_hover(Vector3::zeros()).unwrap();
+        let s = p.step(&u, 1e-3).unwrap();
+        assert_relative_eq!(s.collective_thrust, 2.8 * 9.81, epsilon = 1e-9);
+        assert!(s.torque.norm() < 1e-12);
+        assert!(s.status.is_nominal());
+        assert_relative_eq!(s.power, s.demanded_power, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn uniform_hover_command_gives_the_weight() {
+        let mut p = Plant::new(&PlantConfig::default(), 5).unwrap();
+        let u = p.hover_command_uniform().unwrap();
+        // independent check: iterate speeds = K_v,i u V(speeds) to its fixed point
+        let mut v = 25.0;
+        let mut speeds = [0.0; ROTORS];
+        for _ in 0..100 {
+            speeds = p.propulsion().steady_speeds(&[u; ROTORS], v);
+            v = p
+                .battery()
+                .solve_load(p.propulsion().electrical_power(&speeds))
+                .unwrap()
+                .bus_voltage;
+        }
+        p.set_rotor_speeds(speeds).unwrap();
+        let s = p.step(&[u; ROTORS], 1e-3).unwrap();
+        assert_relative_eq!(s.collective_thrust, 2.8 * 9.81, epsilon = 1e-9);
+    }
+}

@@ -1,0 +1,276 @@
+//! 6-DoF rigid body with a quaternion attitude, integrated with classical RK4 (DESIGN §5).
+//!
+//! Frames: earth NED (position `p`, velocity `v`), body FRD (body rate `ω`, body force `F_b`, torque
+//! `τ`); the attitude `q` maps body to earth (`R = R(q)`). With mass `m` (kg), inertia `J` (kg m²) and
+//! gravity `g` (m/s²) along earth `+z`:
+//!
+//! * `ṗ = v` (m/s)
+//! * `m v̇ = R F_b + F_e + m g e3` (N), `F_e` an optional earth-frame external force
+//! * `J ω̇ = −ω × J ω + τ` (N m)
+//! * `q̇ = ½ q ⊗ [0, ω]`
+//!
+//! Inputs are held constant over a step. The quaternion is integrated as a plain 4-vector (the
+//! rotation inside a stage uses its normalised value) and renormalised after every step.
+//! There is no ground contact and no aerodynamic drag.
+
+use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
+
+use crate::config::VehicleConfig;
+use crate::error::{Result, SimError, check_time_step};
+
+/// Length of the packed state `[p, v, q (w, x, y, z), ω]`.
+pub const STATE_LEN: usize = 13;
+
+/// Packed rigid-body state `[p (m), v (m/s), q (w, x, y, z), ω (rad/s)]`.
+pub type StateVector = SVector<f64, STATE_LEN>;
+
+/// Kinematic state of the body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidBodyState {
+    /// Position of the centre of mass, earth NED (m).
+    pub position: Vector3<f64>,
+    /// Velocity of the centre of mass, earth NED (m/s).
+    pub velocity: Vector3<f64>,
+    /// Attitude, body FRD → earth NED.
+    pub attitude: UnitQuaternion<f64>,
+    /// Body angular rate, body FRD (rad/s).
+    pub body_rate: Vector3<f64>,
+}
+
+impl Default for RigidBodyState {
+    fn default() -> Self {
+        Self::at_rest(Vector3::zeros())
+    }
+}
+
+impl RigidBodyState {
+    /// Level, at rest, at `position` (m, NED).
+    pub fn at_rest(position: Vector3<f64>) -> Self {
+        Self {
+            position,
+            velocity: Vector3::zeros(),
+            attitude: UnitQuaternion::identity(),
+            body_rate: Vector3::zeros(),
+        }
+    }
+
+    /// Packs the state as `[p, v, q (w, x, y, z), ω]`.
+    pub fn to_vector(&self) -> StateVector {
+        let q = self.attitude.quaternion();
+        let mut x = StateVector::zeros();
+        x.fixed_rows_mut::<3>(0).copy_from(&self.position);
+        x.fixed_rows_mut::<3>(3).copy_from(&self.velocity);
+        x[6] = q.w;
+        x[7] = q.i;
+        x[8] = q.j;
+        x[9] = q.k;
+        x.fixed_rows_mut::<3>(10).copy_from(&self.body_rate);
+        x
+    }
+
+    /// Unpacks `[p, v, q, ω]`, normalising the quaternion; fails on a non-finite entry or a zero quaternion.
+    pub fn from_vector(x: &StateVector) -> Result<Self> {
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::invalid_input(
+                format!("state[{i}]"),
+                x[i],
+                "a finite number",
+            ));
+        }
+        let q = Quaternion::new(x[6], x[7], x[8], x[9]);
+        let n = q.norm();
+        if !(n > 1e-9) {
+            return Err(SimError::invalid_input("state.attitude norm", n, "> 0"));
+        }
+        Ok(Self {
+            position: x.fixed_rows::<3>(0).into_owned(),
+            velocity: x.fixed_rows::<3>(3).into_owned(),
+            attitude: UnitQuaternion::from_quaternion(q),
+            body_rate: x.fixed_rows::<3>(10).into_owned(),
+        })
+    }
+
+    /// `true` if every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.to_vector().iter().all(|v| v.is_finite())
+    }
+}
+
+/// Forces and torques acting on the body, held constant over a step.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RigidBodyInput {
+    /// Force in body FRD axes (rotor thrust is `[0, 0, −f]`) (N).
+    pub force_body: Vector3<f64>,
+    /// External force in earth NED axes (e.g. a disturbance), gravity excluded (N).
+    pub force_earth: Vector3<f64>,
+    /// Torque about the centre of mass in body FRD axes (N m).
+    pub torque_body: Vector3<f64>,
+}
+
+/// Mass properties and gravity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigidBody {
+    mass: f64,
+    inertia: Matrix3<f64>,
+    inertia_inv: Matrix3<f64>,
+    gravity: f64,
+}
+
+impl RigidBody {
+    /// Builds the body from `vehicle` (validated).
+    pub fn new(vehicle: &VehicleConfig) -> Result<Self> {
+        vehicle.validate()?;
+        let inertia = vehicle.inertia_matrix();
+        let inertia_inv = inertia.cholesky().map(|c| c.inverse()).ok_or_else(|| {
+            SimError::invalid_config(
+                "vehicle.inertia",
+                format!("{:?}", vehicle.inertia),
+                "a positive-definite matrix",
+            )
+        })?;
+        Ok(Self {
+            mass: vehicle.mass,
+            inertia,
+            inertia_inv,
+            gravity: vehicle.gravity,
+        })
+    }
+
+    /// Mass `m` (kg).
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    /// Inertia `J` (kg m²), body axes.
+    pub fn inertia(&self) -> &Matrix3<f64> {
+        &self.inertia
+    }
+
+    /// Gravity `g` (m/s²).
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// Time derivative of the packed state `x` under `input`.
+    pub fn derivative(&self, x: &StateVector, input: &RigidBodyInput) -> StateVector {
+        let v = x.fixed_rows::<3>(3);
+        let q = Quaternion::new(x[6], x[7], x[8], x[9]);
+        let w: Vector3<f64> = x.fixed_rows::<3>(10).into_owned();
+        let rot = UnitQuaternion::new_normalize(q);
+        let acc = (rot * input.force_body + input.force_earth) / self.mass
+            + Vector3::new(0.0, 0.0, self.gravity);
+        let qdot = q * Quaternion::from_parts(0.0, w) * 0.5;
+        let wdot = self.inertia_inv * (input.torque_body - w.cross(&(self.inertia * w)));
+        let mut d = StateVector::zeros();
+        d.fixed_rows_mut::<3>(0).copy_from(&v);
+        d.fixed_rows_mut::<3>(3).copy_from(&acc);
+        d[6] = qdot.w;
+        d[7] = qdot.i;
+        d[8] = qdot.j;
+        d[9] = qdot.k;
+        d.fixed_rows_mut::<3>(10).copy_from(&wdot);
+        d
+    }
+
+    /// One RK4 step of `dt` (s) from `state` with `input` held; the quaternion is renormalised.
+    /// Fails (and returns no state) on a bad `dt` or if the result is not finite.
+    pub fn step(
+        &self,
+        state: &RigidBodyState,
+        input: &RigidBodyInput,
+        dt: f64,
+    ) -> Result<RigidBodyState> {
+        check_time_step(dt)?;
+        let x = rk4_step(&state.to_vector(), dt, |x| self.derivative(x, input));
+        RigidBodyState::from_vector(&x)
+    }
+
+    /// Angular momentum in the earth frame `R J ω` (kg m²/s).
+    pub fn angular_momentum_earth(&self, state: &RigidBodyState) -> Vector3<f64> {
+        state.attitude * (self.inertia * state.body_rate)
+    }
+
+    /// Rotational kinetic energy `½ ωᵀ J ω` (J).
+    pub fn rotational_energy(&self, state: &RigidBodyState) -> f64 {
+        0.5 * state.body_rate.dot(&(self.inertia * state.body_rate))
+    }
+}
+
+/// One classical fourth-order Runge–Kutta step of `dt` for `ẋ = f(x)`.
+pub fn rk4_step<const N: usize>(
+    x: &SVector<f64, N>,
+    dt: f64,
+    mut f: impl FnMut(&SVector<f64, N>) -> SVector<f64, N>,
+) -> SVector<f64, N> {
+    let k1 = f(x);
+    let k2 = f(&(x + k1 * (0.5 * dt)));
+    let k3 = f(&(x + k2 * (0.5 * dt)));
+    let k4 = f(&(x + k3 * dt));
+    x + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn pack_round_trip() {
+        let s = RigidBodyState {
+            position: Vector3::new(1.0, 2.0, 3.0),
+            velocity: Vector3::new(-1.0, 0.5, 0.2),
+            attitude: UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3),
+            body_rate: Vector3::new(0.3, 0.2, 0.1),
+        };
+        let back = RigidBodyState::from_vector(&s.to_vector()).unwrap();
+        assert_relative_eq!(back.position, s.position);
+        assert_relative_eq!(
+            back.attitude.quaternion().coords,
+            s.attitude.quaternion().coords,
+            epsilon = 1e-15
+        );
+        assert_relative_eq!(back.body_rate, s.body_rate);
+    }
+
+    #[test]
+    fn body_force_is_rotated_to_earth() {
+        // pitched nose-up by 90°: body +z points north, so the thrust (−z_B) points south (−x earth)
+        let body = RigidBody::new(&VehicleConfig {
+            gravity: 0.0,
+            ..VehicleConfig::default()
+        })
+        .unwrap();
+        let s = RigidBodyState {
+            attitude: UnitQuaternion::from_euler_angles(0.0, core::f64::consts::FRAC_PI_2, 0.0),
+            ..RigidBodyState::default()
+        };
+        let input = RigidBodyInput {
+            force_body: Vector3::new(0.0, 0.0, -2.8),
+            ..Default::default()
+        };
+        let d = body.derivative(&s.to_vector(), &input);
+        assert_relative_eq!(
+            d.fixed_rows::<3>(3).into_owned(),
+            Vector3::new(-1.0, 0.0, 0.0),
+            epsilon = 1e-12
+        );
+    }
+
+    #[test]
+    fn non_finite_results_are_errors() {
+        let body = RigidBody::new(&VehicleConfig::default()).unwrap();
+        let input = RigidBodyInput {
+            force_body: Vector3::new(f64::INFINITY, 0.0, 0.0),
+            ..Default::default()
+        };
+        assert!(body.step(&RigidBodyState::default(), &input, 1e-3).is_err());
+        assert!(
+            body.step(
+                &RigidBodyState::default(),
+                &RigidBodyInput::default(),
+                f64::NAN
+            )
+            .is_err()
+        );
+    }
+}
