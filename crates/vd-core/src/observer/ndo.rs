@@ -10,7 +10,7 @@ use super::ForceObserverInput;
 use crate::check;
 use crate::error::Result;
 use crate::frames::thrust_axis;
-use crate::scalar::Real;
+use crate::scalar::{Real, lit};
 
 /// NDO parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -58,6 +58,8 @@ struct NdoState<T: Real> {
     auxiliary: Vector3<T>,
     estimate: Vector3<T>,
     axis: Vector3<T>,
+    /// `ż` at the previous sample without its thrust term: `−L (ΔF̂ + G)` (N/s).
+    rate_without_thrust: Vector3<T>,
 }
 
 /// The nonlinear disturbance observer.
@@ -106,13 +108,19 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
         let m = self.mass;
         let axis = thrust_axis(&input.attitude);
         let momentum = input.velocity * m;
+        let mut gravity = Vector3::zeros();
+        gravity.z = m * self.gravity;
         let auxiliary = match self.state {
             None => self.params.initial_estimate - l.component_mul(&momentum),
             Some(prev) => {
-                // ż = −L (ΔF̂ + G + F), F = −f Θ
-                let mut residual = prev.estimate - prev.axis * input.applied_thrust;
-                residual.z += m * self.gravity;
-                prev.auxiliary - l.component_mul(&residual) * input.dt
+                // trapezoidal step of ż = −L (z + L m v + G + F), F = −f Θ, implicit in z_k
+                let h = input.dt * lit::<T>(0.5);
+                let previous = prev.rate_without_thrust + l.component_mul(&prev.axis) * input.applied_thrust;
+                let current_explicit = -l.component_mul(
+                    &(l.component_mul(&momentum) + gravity - axis * input.applied_thrust),
+                );
+                (prev.auxiliary + (previous + current_explicit) * h)
+                    .component_div(&l.map(|x| T::one() + x * h))
             }
         };
         let estimate = auxiliary + l.component_mul(&momentum);
@@ -121,6 +129,7 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
             auxiliary,
             estimate,
             axis,
+            rate_without_thrust: -l.component_mul(&(estimate + gravity)),
         });
         Ok(NdoOutput {
             force: estimate,

@@ -19,7 +19,7 @@ use super::ForceObserverInput;
 use crate::check;
 use crate::error::Result;
 use crate::frames::{thrust_axis, thrust_axis_rate};
-use crate::scalar::Real;
+use crate::scalar::{Real, lit};
 
 /// Which VDO is run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -84,8 +84,8 @@ pub struct VdoOutput<T: Real> {
 struct VdoState<T: Real> {
     auxiliary: T,
     estimate: T,
-    axis: Vector3<T>,
-    correction: T,
+    /// `℘̇` at the previous sample without its thrust term: `−ζ G − λ Δf̂ − ζ̇ m v` (N/s).
+    rate_without_thrust: T,
 }
 
 /// The voltage drop observer.
@@ -146,25 +146,30 @@ impl<T: Real> VoltageDropObserver<T> {
             VdoVariant::Corrected => lambda * axis_rate.dot(&momentum),
             VdoVariant::PaperLiteral => T::zero(),
         };
+        // ζ G = λ Θᵀ m g e3; ζ F = −λ f ΘᵀΘ = −λ f
+        let gravity_term = lambda * axis.z * m * self.gravity;
         let auxiliary = match self.state {
             None => self.params.initial_estimate - lambda * axis.dot(&momentum),
             Some(prev) => {
-                // ℘̇ at the previous sample, G + F + Θ Δf̂ with F = −f Θ
-                let mut residual = prev.axis * (prev.estimate - input.applied_thrust);
-                residual.z += m * self.gravity;
-                let rate = -lambda * prev.axis.dot(&residual) - prev.correction;
-                prev.auxiliary + rate * input.dt
+                // trapezoidal step of ℘̇ = −ζG + λf − λ(℘ + ζ m v) − ζ̇ m v, implicit in ℘_k
+                let thrust_term = lambda * input.applied_thrust;
+                let h = input.dt * lit::<T>(0.5);
+                let previous = prev.rate_without_thrust + thrust_term;
+                let current_explicit =
+                    thrust_term - gravity_term - correction - lambda * lambda * axis.dot(&momentum);
+                (prev.auxiliary + h * (previous + current_explicit)) / (T::one() + lambda * h)
             }
         };
         let estimate = auxiliary + lambda * axis.dot(&momentum);
         if !estimate.is_finite() {
-            return Err(crate::Error::NonFinite { field: "vdo.estimate" });
+            return Err(crate::Error::NonFinite {
+                field: "vdo.estimate",
+            });
         }
         self.state = Some(VdoState {
             auxiliary,
             estimate,
-            axis,
-            correction,
+            rate_without_thrust: -gravity_term - lambda * estimate - correction,
         });
         Ok(VdoOutput {
             lift_loss: estimate,
