@@ -440,21 +440,41 @@ mod tests {
     fn voltage_feed_forward_scales_commands() {
         let a = alloc();
         let n = a.allocate(27.0, &Vector3::zeros()).unwrap();
-        let v = a.allocate_at_voltage(27.0, &Vector3::zeros(), 22.0).unwrap();
+        let v = a
+            .allocate_at_voltage(27.0, &Vector3::zeros(), 22.0)
+            .unwrap();
         assert_relative_eq!(v.commands[0], n.commands[0] * 25.2 / 22.0, epsilon = 1e-12);
     }
 
     #[test]
     fn bad_input_and_params_are_typed_errors() {
         let a = alloc();
-        assert_eq!(a.allocate(f64::NAN, &Vector3::zeros()), Err(Error::NonFinite { field: "collective" }));
+        assert_eq!(
+            a.allocate(f64::NAN, &Vector3::zeros()),
+            Err(Error::NonFinite {
+                field: "collective"
+            })
+        );
         assert!(matches!(
             a.allocate(1.0, &Vector3::new(0.0, f64::INFINITY, 0.0)),
             Err(Error::NonFinite { field: "torque" })
         ));
-        let p = AllocationParams::<f64> { arm_length: -1.0, ..Default::default() };
-        assert!(matches!(Allocator::new(p), Err(Error::InvalidParameter { field: "allocation.arm_length", .. })));
-        let p = AllocationParams::<f64> { command_min: 0.9, command_max: 0.5, ..Default::default() };
+        let p = AllocationParams::<f64> {
+            arm_length: -1.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            Allocator::new(p),
+            Err(Error::InvalidParameter {
+                field: "allocation.arm_length",
+                ..
+            })
+        ));
+        let p = AllocationParams::<f64> {
+            command_min: 0.9,
+            command_max: 0.5,
+            ..Default::default()
+        };
         assert!(Allocator::new(p).is_err());
     }
 

@@ -133,16 +133,19 @@ pub fn attitude_reference<T: Real>(
         });
     }
     let two = lit::<T>(2.0);
-    let big_a_rate = cp * psi_rate - (two * a * ad * sp + a * a * cp * psi_rate) * u - a * a * sp * ud
-        + (abd * cp - ab * sp * psi_rate) * u
-        + ab * cp * ud;
-    let big_b_rate = -sp * psi_rate - (two * b * bd * cp - b * b * sp * psi_rate) * u - b * b * cp * ud
-        + (abd * sp + ab * cp * psi_rate) * u
-        + ab * sp * ud;
+    let big_a_rate =
+        cp * psi_rate - (two * a * ad * sp + a * a * cp * psi_rate) * u - a * a * sp * ud
+            + (abd * cp - ab * sp * psi_rate) * u
+            + ab * cp * ud;
+    let big_b_rate =
+        -sp * psi_rate - (two * b * bd * cp - b * b * sp * psi_rate) * u - b * b * cp * ud
+            + (abd * sp + ab * cp * psi_rate) * u
+            + ab * sp * ud;
     let mut gamma = big_a.atan2(big_b);
     let (mut sg, mut cg) = gamma.sin_cos();
     // nose forwards: body x · heading > 0
-    let heading_dot = cg * ((one - a * a * u) * cp - ab * u * sp) + sg * ((one - b * b * u) * sp - ab * u * cp);
+    let heading_dot =
+        cg * ((one - a * a * u) * cp - ab * u * sp) + sg * ((one - b * b * u) * sp - ab * u * cp);
     if heading_dot < T::zero() {
         gamma = crate::frames::wrap_angle(gamma + T::pi());
         sg = -sg;
@@ -185,14 +188,21 @@ mod tests {
 
     fn force_strategy() -> impl Strategy<Value = Vector3<f64>> {
         // up to ~80° tilt, any heading of the lateral component
-        (0.0f64..1.4, -3.14f64..3.14, 5.0f64..60.0).prop_map(|(tilt, az, mag)| {
+        (0.0f64..1.4, -3.1f64..3.1, 5.0f64..60.0).prop_map(|(tilt, az, mag)| {
             Vector3::new(tilt.sin() * az.cos(), tilt.sin() * az.sin(), -tilt.cos()) * mag
         })
     }
 
     #[test]
     fn hover_is_level() {
-        let r = attitude_reference(&p(), &Vector3::new(0.0, 0.0, -27.0), &Vector3::zeros(), 0.3, 0.0).unwrap();
+        let r = attitude_reference(
+            &p(),
+            &Vector3::new(0.0, 0.0, -27.0),
+            &Vector3::zeros(),
+            0.3,
+            0.0,
+        )
+        .unwrap();
         assert_relative_eq!(r.euler, Vector3::new(0.0, 0.0, 0.3), epsilon = 1e-12);
         assert_relative_eq!(r.body_rate, Vector3::zeros(), epsilon = 1e-12);
     }
@@ -200,11 +210,25 @@ mod tests {
     #[test]
     fn forward_force_pitches_nose_down() {
         // accelerate north: force has +x component; FRD pitch is negative (nose down)
-        let r = attitude_reference(&p(), &Vector3::new(5.0, 0.0, -27.0), &Vector3::zeros(), 0.0, 0.0).unwrap();
+        let r = attitude_reference(
+            &p(),
+            &Vector3::new(5.0, 0.0, -27.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        )
+        .unwrap();
         assert!(r.euler.y < 0.0);
         assert_relative_eq!(r.euler.x, 0.0, epsilon = 1e-12);
         // accelerate east: roll right (positive)
-        let r = attitude_reference(&p(), &Vector3::new(0.0, 5.0, -27.0), &Vector3::zeros(), 0.0, 0.0).unwrap();
+        let r = attitude_reference(
+            &p(),
+            &Vector3::new(0.0, 5.0, -27.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        )
+        .unwrap();
         assert!(r.euler.x > 0.0);
     }
 
@@ -237,20 +261,77 @@ mod tests {
 
     #[test]
     fn singularities_are_typed_errors() {
-        let e = attitude_reference(&p(), &Vector3::new(0.0, 0.0, 0.01), &Vector3::zeros(), 0.0, 0.0);
-        assert_eq!(e.unwrap_err(), Error::SingularAttitudeReference { cause: Singularity::FreeFall });
-        let e = attitude_reference(&p(), &Vector3::new(0.0, 0.0, 10.0), &Vector3::zeros(), 0.0, 0.0);
-        assert_eq!(e.unwrap_err(), Error::SingularAttitudeReference { cause: Singularity::Inverted });
+        let e = attitude_reference(
+            &p(),
+            &Vector3::new(0.0, 0.0, 0.01),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        );
+        assert_eq!(
+            e.unwrap_err(),
+            Error::SingularAttitudeReference {
+                cause: Singularity::FreeFall
+            }
+        );
+        let e = attitude_reference(
+            &p(),
+            &Vector3::new(0.0, 0.0, 10.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        );
+        assert_eq!(
+            e.unwrap_err(),
+            Error::SingularAttitudeReference {
+                cause: Singularity::Inverted
+            }
+        );
         // nearly inverted but inside the margin: finite
-        let r = attitude_reference(&p(), &Vector3::new(0.5, 0.0, 10.0), &Vector3::new(1.0, 2.0, 3.0), 0.0, 0.0).unwrap();
+        let r = attitude_reference(
+            &p(),
+            &Vector3::new(0.5, 0.0, 10.0),
+            &Vector3::new(1.0, 2.0, 3.0),
+            0.0,
+            0.0,
+        )
+        .unwrap();
         assert!(r.body_rate.iter().all(|x| x.is_finite()));
         // horizontal thrust perpendicular to heading (ψ = 0 ⇒ thrust along ±y)
-        let e = attitude_reference(&p(), &Vector3::new(0.0, 10.0, 0.0), &Vector3::zeros(), 0.0, 0.0);
-        assert_eq!(e.unwrap_err(), Error::SingularAttitudeReference { cause: Singularity::YawUndefined });
+        let e = attitude_reference(
+            &p(),
+            &Vector3::new(0.0, 10.0, 0.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        );
+        assert_eq!(
+            e.unwrap_err(),
+            Error::SingularAttitudeReference {
+                cause: Singularity::YawUndefined
+            }
+        );
         // horizontal thrust along the heading is fine: pitch −90°
-        let r = attitude_reference(&p(), &Vector3::new(10.0, 0.0, 0.0), &Vector3::zeros(), 0.0, 0.0).unwrap();
-        assert_relative_eq!(thrust_axis(&r.attitude), Vector3::new(-1.0, 0.0, 0.0), epsilon = 1e-9);
-        let e = attitude_reference(&p(), &Vector3::new(f64::NAN, 0.0, -1.0), &Vector3::zeros(), 0.0, 0.0);
+        let r = attitude_reference(
+            &p(),
+            &Vector3::new(10.0, 0.0, 0.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        )
+        .unwrap();
+        assert_relative_eq!(
+            thrust_axis(&r.attitude),
+            Vector3::new(-1.0, 0.0, 0.0),
+            epsilon = 1e-9
+        );
+        let e = attitude_reference(
+            &p(),
+            &Vector3::new(f64::NAN, 0.0, -1.0),
+            &Vector3::zeros(),
+            0.0,
+            0.0,
+        );
         assert_eq!(e.unwrap_err(), Error::NonFinite { field: "force" });
     }
 
@@ -259,7 +340,14 @@ mod tests {
         let f = Vector3::new(3.0, -4.0, -25.0);
         let fd = Vector3::new(1.0, 2.0, -0.5);
         let a = attitude_reference(&p(), &f, &fd, 0.7, 0.1).unwrap();
-        let b = attitude_reference(&AttitudeReferenceParams::<f32>::default(), &f.cast(), &fd.cast(), 0.7f32, 0.1f32).unwrap();
+        let b = attitude_reference(
+            &AttitudeReferenceParams::<f32>::default(),
+            &f.cast(),
+            &fd.cast(),
+            0.7f32,
+            0.1f32,
+        )
+        .unwrap();
         assert!((a.euler - b.euler.cast::<f64>()).norm() < 1e-5);
         assert!((a.body_rate - b.body_rate.cast::<f64>()).norm() < 1e-5);
     }

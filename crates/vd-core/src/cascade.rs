@@ -28,7 +28,9 @@ use crate::observer::{
     ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
     SmoOutput, SmoParams, VdoParams, VdoVariant, VoltageDropObserver,
 };
-use crate::rotational::{RotationalController, RotationalInput, RotationalOutput, RotationalParams};
+use crate::rotational::{
+    RotationalController, RotationalInput, RotationalOutput, RotationalParams,
+};
 use crate::scalar::Real;
 use crate::translational::{TranslationalParams, TranslationalTerms, translational_law};
 use crate::vehicle::{TrajectoryPoint, VehicleParams, VehicleState};
@@ -252,7 +254,8 @@ impl<T: Real> CascadeController<T> {
         state.validate()?;
         let v = &self.params.vehicle;
         let applied_thrust = if self.allocated_thrust_count > 0 {
-            self.allocated_thrust_sum / nalgebra::convert::<f64, T>(f64::from(self.allocated_thrust_count))
+            self.allocated_thrust_sum
+                / nalgebra::convert::<f64, T>(f64::from(self.allocated_thrust_count))
         } else {
             self.setpoint.thrust
         };

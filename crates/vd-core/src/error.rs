@@ -66,10 +66,16 @@ impl fmt::Display for Error {
             }
             Error::SingularAttitudeReference { cause } => match cause {
                 Singularity::FreeFall => {
-                    write!(f, "desired force is too small to define an attitude (free fall)")
+                    write!(
+                        f,
+                        "desired force is too small to define an attitude (free fall)"
+                    )
                 }
                 Singularity::Inverted => {
-                    write!(f, "desired force points downwards (inverted attitude reference)")
+                    write!(
+                        f,
+                        "desired force points downwards (inverted attitude reference)"
+                    )
                 }
                 Singularity::YawUndefined => write!(
                     f,
@@ -80,7 +86,10 @@ impl fmt::Display for Error {
                 field,
                 value,
                 expected,
-            } => write!(f, "parameter `{field}` = {value} is invalid (expected {expected})"),
+            } => write!(
+                f,
+                "parameter `{field}` = {value} is invalid (expected {expected})"
+            ),
         }
     }
 }

@@ -33,7 +33,10 @@ pub fn thrust_axis_from_euler<T: Real>(euler: &Vector3<T>) -> Vector3<T> {
 
 /// `Θ̇ = R (ω × e3) = R [ω_y, −ω_x, 0]ᵀ` for body rate `ω` (rad/s): the rate of the thrust axis (1/s).
 #[inline]
-pub fn thrust_axis_rate<T: Real>(attitude: &UnitQuaternion<T>, body_rate: &Vector3<T>) -> Vector3<T> {
+pub fn thrust_axis_rate<T: Real>(
+    attitude: &UnitQuaternion<T>,
+    body_rate: &Vector3<T>,
+) -> Vector3<T> {
     attitude.transform_vector(&Vector3::new(body_rate.y, -body_rate.x, T::zero()))
 }
 
@@ -64,9 +67,15 @@ pub fn euler_rate_matrix_inverse<T: Real>(euler: &Vector3<T>) -> Matrix3<T> {
     let (stheta, ctheta) = euler.y.sin_cos();
     let (o, z) = (T::one(), T::zero());
     Matrix3::new(
-        o, z, -stheta, //
-        z, cphi, sphi * ctheta, //
-        z, -sphi, cphi * ctheta,
+        o,
+        z,
+        -stheta, //
+        z,
+        cphi,
+        sphi * ctheta, //
+        z,
+        -sphi,
+        cphi * ctheta,
     )
 }
 

@@ -154,8 +154,8 @@ impl<T: Real> RotationalController<T> {
         let w = input.body_rate;
         let euler = euler_from_quaternion(&input.attitude);
         let attitude_error = (input.euler_reference - euler).map(wrap_angle);
-        let rate_reference =
-            input.rate_feed_forward + euler_rate_matrix_inverse(&euler) * p.k_eta.component_mul(&attitude_error);
+        let rate_reference = input.rate_feed_forward
+            + euler_rate_matrix_inverse(&euler) * p.k_eta.component_mul(&attitude_error);
         let rate_error = rate_reference - w;
         let elapsed = self.elapsed + input.dt;
         let mut integral = self.integral;
@@ -166,7 +166,8 @@ impl<T: Real> RotationalController<T> {
                 *x = x.max(-*lim).min(*lim);
             }
         }
-        let angular_acceleration = p.kpp.component_mul(&rate_error) + p.kii.component_mul(&integral);
+        let angular_acceleration =
+            p.kpp.component_mul(&rate_error) + p.kii.component_mul(&integral);
         let gyroscopic = w.cross(&(self.inertia * w));
         let torque = self.inertia * angular_acceleration - input.disturbance + gyroscopic;
         check::finite_vec("rotational.torque", &torque)?;
@@ -230,8 +231,16 @@ mod tests {
         // hand computation: e_η = (0.1,0,0), C⁻¹ = I, q_d = (1.2,0,0), α = 32·1.2 = 38.4, τ = 0.045·38.4
         let mut c = ctrl();
         let out = c.update(&input(0.002)).unwrap();
-        assert_relative_eq!(out.rate_reference, Vector3::new(1.2, 0.0, 0.0), epsilon = 1e-12);
-        assert_relative_eq!(out.torque, Vector3::new(0.045 * 38.4, 0.0, 0.0), epsilon = 1e-12);
+        assert_relative_eq!(
+            out.rate_reference,
+            Vector3::new(1.2, 0.0, 0.0),
+            epsilon = 1e-12
+        );
+        assert_relative_eq!(
+            out.torque,
+            Vector3::new(0.045 * 38.4, 0.0, 0.0),
+            epsilon = 1e-12
+        );
     }
 
     #[test]
@@ -241,7 +250,11 @@ mod tests {
         i.attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, 3.1);
         i.euler_reference = Vector3::new(0.0, 0.0, -3.1);
         let out = c.update(&i).unwrap();
-        assert_relative_eq!(out.attitude_error.z, 2.0 * core::f64::consts::PI - 6.2, epsilon = 1e-9);
+        assert_relative_eq!(
+            out.attitude_error.z,
+            2.0 * core::f64::consts::PI - 6.2,
+            epsilon = 1e-9
+        );
     }
 
     #[test]

@@ -125,8 +125,21 @@ mod tests {
     fn hover_at_reference_needs_exactly_the_weight() {
         let p = TranslationalParams::<f64>::default();
         let r = TrajectoryPoint::hold(Vector3::new(1.0, 2.0, -3.0), 0.0);
-        let out = translational_law(&p, 2.8, 9.81, &r.position, &Vector3::zeros(), &r, &Vector3::z(), &Vector3::zeros());
-        assert_relative_eq!(out.force, Vector3::new(0.0, 0.0, -2.8 * 9.81), epsilon = 1e-12);
+        let out = translational_law(
+            &p,
+            2.8,
+            9.81,
+            &r.position,
+            &Vector3::zeros(),
+            &r,
+            &Vector3::z(),
+            &Vector3::zeros(),
+        );
+        assert_relative_eq!(
+            out.force,
+            Vector3::new(0.0, 0.0, -2.8 * 9.81),
+            epsilon = 1e-12
+        );
         assert_relative_eq!(out.thrust, 2.8 * 9.81, epsilon = 1e-12);
     }
 
@@ -135,8 +148,26 @@ mod tests {
         let p = TranslationalParams::<f64>::default();
         let r = TrajectoryPoint::hold(Vector3::zeros(), 0.0);
         let axis = Vector3::new(0.1, -0.2, 0.97).normalize();
-        let base = translational_law(&p, 2.8, 9.81, &Vector3::zeros(), &Vector3::zeros(), &r, &axis, &Vector3::zeros());
-        let comp = translational_law(&p, 2.8, 9.81, &Vector3::zeros(), &Vector3::zeros(), &r, &axis, &(axis * 3.0));
+        let base = translational_law(
+            &p,
+            2.8,
+            9.81,
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            &r,
+            &axis,
+            &Vector3::zeros(),
+        );
+        let comp = translational_law(
+            &p,
+            2.8,
+            9.81,
+            &Vector3::zeros(),
+            &Vector3::zeros(),
+            &r,
+            &axis,
+            &(axis * 3.0),
+        );
         assert_relative_eq!(comp.thrust - base.thrust, 3.0, epsilon = 1e-12);
     }
 
@@ -144,16 +175,50 @@ mod tests {
     fn gains_act_on_errors() {
         let p = TranslationalParams::<f64>::default();
         let r = TrajectoryPoint::hold(Vector3::zeros(), 0.0);
-        let out = translational_law(&p, 1.0, 0.0, &Vector3::new(-1.0, 0.0, 0.5), &Vector3::new(0.0, 0.2, 0.0), &r, &Vector3::z(), &Vector3::zeros());
-        assert_relative_eq!(out.acceleration, Vector3::new(31.36, -11.2 * 0.2, -7.84 * 0.5), epsilon = 1e-12);
-        let norm = TranslationalParams { thrust_magnitude: ThrustMagnitude::Norm, ..p };
-        let out2 = translational_law(&norm, 1.0, 0.0, &Vector3::new(-1.0, 0.0, 0.5), &Vector3::new(0.0, 0.2, 0.0), &r, &Vector3::z(), &Vector3::zeros());
+        let out = translational_law(
+            &p,
+            1.0,
+            0.0,
+            &Vector3::new(-1.0, 0.0, 0.5),
+            &Vector3::new(0.0, 0.2, 0.0),
+            &r,
+            &Vector3::z(),
+            &Vector3::zeros(),
+        );
+        assert_relative_eq!(
+            out.acceleration,
+            Vector3::new(31.36, -11.2 * 0.2, -7.84 * 0.5),
+            epsilon = 1e-12
+        );
+        let norm = TranslationalParams {
+            thrust_magnitude: ThrustMagnitude::Norm,
+            ..p
+        };
+        let out2 = translational_law(
+            &norm,
+            1.0,
+            0.0,
+            &Vector3::new(-1.0, 0.0, 0.5),
+            &Vector3::new(0.0, 0.2, 0.0),
+            &r,
+            &Vector3::z(),
+            &Vector3::zeros(),
+        );
         assert_relative_eq!(out2.thrust, out2.force.norm(), epsilon = 1e-12);
     }
 
     #[test]
     fn validation_names_field() {
-        let p = TranslationalParams::<f64> { kp: Vector3::new(1.0, -1.0, 1.0), ..Default::default() };
-        assert!(matches!(p.validate(), Err(crate::Error::InvalidParameter { field: "translational.kp", .. })));
+        let p = TranslationalParams::<f64> {
+            kp: Vector3::new(1.0, -1.0, 1.0),
+            ..Default::default()
+        };
+        assert!(matches!(
+            p.validate(),
+            Err(crate::Error::InvalidParameter {
+                field: "translational.kp",
+                ..
+            })
+        ));
     }
 }

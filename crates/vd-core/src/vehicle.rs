@@ -147,12 +147,27 @@ mod tests {
         let ji = p.inverse_inertia().unwrap();
         assert!((ji * p.inertia - Matrix3::identity()).norm() < 1e-12);
         p.inertia[(0, 1)] = 0.01; // asymmetric
-        assert!(matches!(p.validate(), Err(Error::InvalidParameter { field: "vehicle.inertia", .. })));
+        assert!(matches!(
+            p.validate(),
+            Err(Error::InvalidParameter {
+                field: "vehicle.inertia",
+                ..
+            })
+        ));
         p.inertia = Matrix3::from_diagonal(&Vector3::new(0.1, -0.1, 0.1));
         assert!(p.validate().is_err());
         p.inertia = Matrix3::identity() * f64::NAN;
         assert!(p.validate().is_err());
-        let p = VehicleParams::<f64> { mass: 0.0, ..Default::default() };
-        assert!(matches!(p.validate(), Err(Error::InvalidParameter { field: "vehicle.mass", .. })));
+        let p = VehicleParams::<f64> {
+            mass: 0.0,
+            ..Default::default()
+        };
+        assert!(matches!(
+            p.validate(),
+            Err(Error::InvalidParameter {
+                field: "vehicle.mass",
+                ..
+            })
+        ));
     }
 }

@@ -37,7 +37,9 @@ impl Body {
             let wd = ji * (torque - s.3.cross(&(jm * s.3)));
             (s.1, a, qd, wd)
         };
-        let add = |s: &S, k: &S, h: f64| -> S { (s.0 + k.0 * h, s.1 + k.1 * h, s.2 + k.2 * h, s.3 + k.3 * h) };
+        let add = |s: &S, k: &S, h: f64| -> S {
+            (s.0 + k.0 * h, s.1 + k.1 * h, s.2 + k.2 * h, s.3 + k.3 * h)
+        };
         let s0: S = (self.p, self.v, *self.q.quaternion(), self.w);
         let k1 = f(&s0);
         let k2 = f(&add(&s0, &k1, dt / 2.0));
@@ -55,7 +57,12 @@ impl Body {
         self.w = s.3;
     }
     fn state<T: Real>(&self) -> VehicleState<T> {
-        VehicleState { position: self.p.cast(), velocity: self.v.cast(), attitude: self.q.cast(), body_rate: self.w.cast() }
+        VehicleState {
+            position: self.p.cast(),
+            velocity: self.v.cast(),
+            attitude: self.q.cast(),
+            body_rate: self.w.cast(),
+        }
     }
 }
 
@@ -72,7 +79,11 @@ fn circle(t: f64, period: f64) -> TrajectoryPoint<f64> {
         position: Vector3::new(2.0 * s, 2.0 * c, -2.0 - 0.5 * s),
         velocity: Vector3::new(2.0 * w * c, -2.0 * w * s, -0.5 * w * c),
         acceleration: Vector3::new(-2.0 * w * w * s, -2.0 * w * w * c, 0.5 * w * w * s),
-        jerk: Vector3::new(-2.0 * w.powi(3) * c, 2.0 * w.powi(3) * s, 0.5 * w.powi(3) * c),
+        jerk: Vector3::new(
+            -2.0 * w.powi(3) * c,
+            2.0 * w.powi(3) * s,
+            0.5 * w.powi(3) * c,
+        ),
         yaw: 0.0,
         yaw_rate: 0.0,
     }
@@ -87,8 +98,17 @@ fn fly<T: Real>(
     duration: f64,
 ) -> Log {
     let mut ctrl = CascadeController::new(params).unwrap();
-    let mut body = Body { p: start, v: Vector3::zeros(), q: UnitQuaternion::identity(), w: Vector3::zeros() };
-    let mut log = Log { t: vec![], err: vec![], lift_loss_estimate: vec![] };
+    let mut body = Body {
+        p: start,
+        v: Vector3::zeros(),
+        q: UnitQuaternion::identity(),
+        w: Vector3::zeros(),
+    };
+    let mut log = Log {
+        t: vec![],
+        err: vec![],
+        lift_loss_estimate: vec![],
+    };
     let (mut thrust, mut torque) = (M * G, Vector3::zeros());
     let steps = (duration * 1000.0).round() as usize;
     let dt_r: T = nalgebra::convert(0.002);
@@ -108,13 +128,19 @@ fn fly<T: Real>(
             let out = ctrl.translational_tick(&r_t, &body.state(), dt_t).unwrap();
             log.t.push(t);
             log.err.push(r.position - body.p);
-            log.lift_loss_estimate.push(nalgebra::try_convert(out.lift_loss).unwrap());
+            log.lift_loss_estimate
+                .push(nalgebra::try_convert(out.lift_loss).unwrap());
         }
         if k % 2 == 0 {
             let s = body.state::<T>();
-            let out = ctrl.rotational_tick(&s.attitude, &s.body_rate, dt_r).unwrap();
+            let out = ctrl
+                .rotational_tick(&s.attitude, &s.body_rate, dt_r)
+                .unwrap();
             thrust = nalgebra::try_convert(out.allocation.collective).unwrap();
-            torque = out.allocation.torque.map(|x| nalgebra::try_convert(x).unwrap());
+            torque = out
+                .allocation
+                .torque
+                .map(|x| nalgebra::try_convert(x).unwrap());
         }
         body.step(thrust - lift_loss(t), &(torque + tau_dis), 1e-3);
     }
@@ -122,18 +148,37 @@ fn fly<T: Real>(
 }
 
 fn params(force: ForceObserverKind) -> CascadeParams<f64> {
-    CascadeParams { force_observer: force, ..Default::default() }
+    CascadeParams {
+        force_observer: force,
+        ..Default::default()
+    }
 }
 
 fn settled_max(log: &Log, after: f64, axis: usize) -> f64 {
-    log.t.iter().zip(&log.err).filter(|(t, _)| **t > after).map(|(_, e)| e[axis].abs()).fold(0.0, f64::max)
+    log.t
+        .iter()
+        .zip(&log.err)
+        .filter(|(t, _)| **t > after)
+        .map(|(_, e)| e[axis].abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
 fn vdo_hover_converges_and_estimates_the_lift_loss() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
-    let log = fly(params(ForceObserverKind::Vdo), hold, Vector3::new(0.3, -0.2, -1.5), |_| 3.0, Vector3::new(0.01, -0.005, 0.002), 20.0);
-    assert!(settled_max(&log, 15.0, 2) < 2e-3, "z error {}", settled_max(&log, 15.0, 2));
+    let log = fly(
+        params(ForceObserverKind::Vdo),
+        hold,
+        Vector3::new(0.3, -0.2, -1.5),
+        |_| 3.0,
+        Vector3::new(0.01, -0.005, 0.002),
+        20.0,
+    );
+    assert!(
+        settled_max(&log, 15.0, 2) < 2e-3,
+        "z error {}",
+        settled_max(&log, 15.0, 2)
+    );
     assert!(settled_max(&log, 15.0, 0) < 2e-3 && settled_max(&log, 15.0, 1) < 2e-3);
     let est = *log.lift_loss_estimate.last().unwrap();
     assert!((est - 3.0).abs() < 0.03, "Δf̂ = {est}");
@@ -143,29 +188,70 @@ fn vdo_hover_converges_and_estimates_the_lift_loss() {
 fn baseline_hover_sags_by_the_closed_form_offset() {
     // steady state: f − Δf = m g with f = −m(K_p,z e_z − g) ⇒ e_z = −Δf / (m K_p,z)
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
-    let log = fly(params(ForceObserverKind::None), hold, Vector3::new(0.0, 0.0, -2.0), |_| 3.0, Vector3::zeros(), 20.0);
+    let log = fly(
+        params(ForceObserverKind::None),
+        hold,
+        Vector3::new(0.0, 0.0, -2.0),
+        |_| 3.0,
+        Vector3::zeros(),
+        20.0,
+    );
     let expected = -3.0 / (M * 7.84);
     let last = log.err.last().unwrap().z;
-    assert!((last - expected).abs() < 1e-3 * expected.abs() + 1e-4, "e_z = {last}, closed form {expected}");
+    assert!(
+        (last - expected).abs() < 1e-3 * expected.abs() + 1e-4,
+        "e_z = {last}, closed form {expected}"
+    );
 }
 
 #[test]
 fn ndo_and_vdo_track_the_paper_circle_under_a_sagging_lift() {
     let sag = |t: f64| 3.0 + 0.02 * t; // lift loss growing as the battery drains
     for kind in [ForceObserverKind::Ndo, ForceObserverKind::Vdo] {
-        let log = fly(params(kind), |t| circle(t, 10.0), Vector3::new(0.0, 2.0, -2.0), sag, Vector3::zeros(), 30.0);
+        let log = fly(
+            params(kind),
+            |t| circle(t, 10.0),
+            Vector3::new(0.0, 2.0, -2.0),
+            sag,
+            Vector3::zeros(),
+            30.0,
+        );
         let ez = settled_max(&log, 10.0, 2);
         assert!(ez < 0.02, "{kind:?}: max |e_z| after 10 s = {ez}");
     }
-    let base = fly(params(ForceObserverKind::None), |t| circle(t, 10.0), Vector3::new(0.0, 2.0, -2.0), sag, Vector3::zeros(), 30.0);
+    let base = fly(
+        params(ForceObserverKind::None),
+        |t| circle(t, 10.0),
+        Vector3::new(0.0, 2.0, -2.0),
+        sag,
+        Vector3::zeros(),
+        30.0,
+    );
     assert!(settled_max(&base, 10.0, 2) > 0.1);
 }
 
 #[test]
 fn f32_controller_flies_like_f64() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.5, 0.0, -2.0), 0.3);
-    let a = fly(params(ForceObserverKind::Vdo), hold, Vector3::new(0.0, 0.0, -1.5), |_| 2.0, Vector3::zeros(), 8.0);
-    let b = fly(CascadeParams::<f32> { force_observer: ForceObserverKind::Vdo, ..Default::default() }, hold, Vector3::new(0.0, 0.0, -1.5), |_| 2.0, Vector3::zeros(), 8.0);
+    let a = fly(
+        params(ForceObserverKind::Vdo),
+        hold,
+        Vector3::new(0.0, 0.0, -1.5),
+        |_| 2.0,
+        Vector3::zeros(),
+        8.0,
+    );
+    let b = fly(
+        CascadeParams::<f32> {
+            force_observer: ForceObserverKind::Vdo,
+            ..Default::default()
+        },
+        hold,
+        Vector3::new(0.0, 0.0, -1.5),
+        |_| 2.0,
+        Vector3::zeros(),
+        8.0,
+    );
     for (x, y) in a.err.iter().zip(&b.err) {
         assert!((x - y).norm() < 2e-3, "f64 {x:?} f32 {y:?}");
     }
@@ -174,8 +260,18 @@ fn f32_controller_flies_like_f64() {
 #[test]
 fn without_smo_the_torque_disturbance_is_left_to_the_integrator() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
-    let p = CascadeParams { torque_observer: TorqueObserverKind::None, ..params(ForceObserverKind::Vdo) };
-    let log = fly(p, hold, Vector3::new(0.0, 0.0, -2.0), |_| 0.0, Vector3::new(0.05, 0.0, 0.0), 30.0);
+    let p = CascadeParams {
+        torque_observer: TorqueObserverKind::None,
+        ..params(ForceObserverKind::Vdo)
+    };
+    let log = fly(
+        p,
+        hold,
+        Vector3::new(0.0, 0.0, -2.0),
+        |_| 0.0,
+        Vector3::new(0.05, 0.0, 0.0),
+        30.0,
+    );
     assert!(settled_max(&log, 25.0, 1) < 0.05);
 }
 
@@ -193,8 +289,16 @@ fn a_failed_tick_changes_nothing() {
     let before = c.clone();
     let mut bad = s;
     bad.velocity.y = f64::NAN;
-    assert_eq!(c.translational_tick(&r, &bad, 0.01).unwrap_err(), Error::NonFinite { field: "state.velocity" });
-    assert!(matches!(c.translational_tick(&r, &s, -1.0), Err(Error::InvalidTimeStep { .. })));
+    assert_eq!(
+        c.translational_tick(&r, &bad, 0.01).unwrap_err(),
+        Error::NonFinite {
+            field: "state.velocity"
+        }
+    );
+    assert!(matches!(
+        c.translational_tick(&r, &s, -1.0),
+        Err(Error::InvalidTimeStep { .. })
+    ));
     let mut bad_r = r;
     bad_r.jerk.x = f64::INFINITY;
     assert!(c.translational_tick(&bad_r, &s, 0.01).is_err());
@@ -204,9 +308,15 @@ fn a_failed_tick_changes_nothing() {
     fall.acceleration.z = G;
     fall.position = s.position;
     let base_before = base.clone();
-    assert!(matches!(base.translational_tick(&fall, &s, 0.01), Err(Error::SingularAttitudeReference { .. })));
+    assert!(matches!(
+        base.translational_tick(&fall, &s, 0.01),
+        Err(Error::SingularAttitudeReference { .. })
+    ));
     assert_eq!(base, base_before);
-    assert!(c.rotational_tick(&s.attitude, &Vector3::new(0.0, f64::NAN, 0.0), 0.002).is_err());
+    assert!(
+        c.rotational_tick(&s.attitude, &Vector3::new(0.0, f64::NAN, 0.0), 0.002)
+            .is_err()
+    );
     assert!(c.rotational_tick(&s.attitude, &s.body_rate, 0.0).is_err());
     assert_eq!(c, before);
 }
@@ -215,10 +325,22 @@ fn a_failed_tick_changes_nothing() {
 fn invalid_parameters_name_the_field() {
     let mut p = params(ForceObserverKind::Vdo);
     p.vdo.gain = 0.0;
-    assert!(matches!(CascadeController::new(p), Err(Error::InvalidParameter { field: "vdo.gain", .. })));
+    assert!(matches!(
+        CascadeController::new(p),
+        Err(Error::InvalidParameter {
+            field: "vdo.gain",
+            ..
+        })
+    ));
     let mut p = params(ForceObserverKind::Vdo);
     p.rotational.kpp.y = f64::NAN;
     let e = CascadeController::new(p).unwrap_err();
-    assert!(matches!(e, Error::InvalidParameter { field: "rotational.kpp", .. }));
+    assert!(matches!(
+        e,
+        Error::InvalidParameter {
+            field: "rotational.kpp",
+            ..
+        }
+    ));
     assert!(e.to_string().contains("rotational.kpp"));
 }

@@ -28,10 +28,20 @@ struct Motion {
 
 impl Motion {
     fn still() -> Self {
-        Motion { amp: [0.2, -0.1, 0.0], freq: [0.0; 3], phase: [1.0, 1.0, 0.0], yaw_rate: 0.0 }
+        Motion {
+            amp: [0.2, -0.1, 0.0],
+            freq: [0.0; 3],
+            phase: [1.0, 1.0, 0.0],
+            yaw_rate: 0.0,
+        }
     }
     fn lively() -> Self {
-        Motion { amp: [0.35, 0.3, 0.0], freq: [1.3, 0.9, 0.0], phase: [0.0, 1.0, 0.0], yaw_rate: 0.5 }
+        Motion {
+            amp: [0.35, 0.3, 0.0],
+            freq: [1.3, 0.9, 0.0],
+            phase: [0.0, 1.0, 0.0],
+            yaw_rate: 0.5,
+        }
     }
     fn eta(&self, t: f64) -> Vector3<f64> {
         let a = |i: usize| self.amp[i] * (self.freq[i] * t + self.phase[i]).sin();
@@ -58,7 +68,14 @@ struct Sample {
 }
 
 /// Integrates the truth and returns the observer-rate samples.
-fn fly(motion: Motion, lift_loss: impl Fn(f64) -> f64, thrust: impl Fn(f64) -> f64, v0: Vector3<f64>, dt: f64, duration: f64) -> Vec<Sample> {
+fn fly(
+    motion: Motion,
+    lift_loss: impl Fn(f64) -> f64,
+    thrust: impl Fn(f64) -> f64,
+    v0: Vector3<f64>,
+    dt: f64,
+    duration: f64,
+) -> Vec<Sample> {
     let sub = 20;
     let h = dt / sub as f64;
     let mut v = v0;
@@ -67,7 +84,13 @@ fn fly(motion: Motion, lift_loss: impl Fn(f64) -> f64, thrust: impl Fn(f64) -> f
     let steps = (duration / dt).round() as usize;
     for k in 0..=steps {
         let t = k as f64 * dt;
-        out.push(Sample { t, velocity: v, attitude: motion.attitude(t), body_rate: motion.body_rate(t), applied_thrust: f_held });
+        out.push(Sample {
+            t,
+            velocity: v,
+            attitude: motion.attitude(t),
+            body_rate: motion.body_rate(t),
+            applied_thrust: f_held,
+        });
         f_held = thrust(t);
         let acc = |s: f64, _v: &Vector3<f64>| {
             let axis = thrust_axis_from_euler(&motion.eta(s));
@@ -86,13 +109,31 @@ fn fly(motion: Motion, lift_loss: impl Fn(f64) -> f64, thrust: impl Fn(f64) -> f
 }
 
 fn input(s: &Sample, dt: f64) -> ForceObserverInput<f64> {
-    ForceObserverInput { velocity: s.velocity, attitude: s.attitude, body_rate: s.body_rate, applied_thrust: s.applied_thrust, dt }
+    ForceObserverInput {
+        velocity: s.velocity,
+        attitude: s.attitude,
+        body_rate: s.body_rate,
+        applied_thrust: s.applied_thrust,
+        dt,
+    }
 }
 
 /// Runs a VDO over the samples; returns (t, Δf̂) pairs.
 fn run_vdo(samples: &[Sample], variant: VdoVariant, gain: f64, dt: f64) -> Vec<(f64, f64)> {
-    let mut obs = VoltageDropObserver::new(VdoParams { gain, initial_estimate: 0.0 }, variant, M, G).unwrap();
-    samples.iter().map(|s| (s.t, obs.update(&input(s, dt)).unwrap().lift_loss)).collect()
+    let mut obs = VoltageDropObserver::new(
+        VdoParams {
+            gain,
+            initial_estimate: 0.0,
+        },
+        variant,
+        M,
+        G,
+    )
+    .unwrap();
+    samples
+        .iter()
+        .map(|s| (s.t, obs.update(&input(s, dt)).unwrap().lift_loss))
+        .collect()
 }
 
 fn hover_thrust(t: f64) -> f64 {
@@ -103,7 +144,14 @@ fn hover_thrust(t: f64) -> f64 {
 fn vdo_step_follows_closed_form_under_attitude_motion() {
     // Δf = D for t ≥ 0, Δf̂₀ = 0 ⇒ Δf̃(t) = −D e^{−λt}
     let (d, lambda, dt) = (3.0, 1.0, 0.01);
-    let samples = fly(Motion::lively(), |_| d, hover_thrust, Vector3::new(2.0, -1.0, 0.5), dt, 10.0);
+    let samples = fly(
+        Motion::lively(),
+        |_| d,
+        hover_thrust,
+        Vector3::new(2.0, -1.0, 0.5),
+        dt,
+        10.0,
+    );
     let est = run_vdo(&samples, VdoVariant::Corrected, lambda, dt);
     let mut worst = 0.0f64;
     for (t, e) in &est {
@@ -119,12 +167,22 @@ fn vdo_ramp_error_stays_within_bound() {
     // Δf = r t ⇒ Δf̃(t) = −(r/λ)(1 − e^{−λt}), |Δf̃| ≤ sup|Δḟ|/λ = r/λ
     for lambda in [0.5, 1.0, 2.0, 5.0] {
         let (r, dt) = (0.4, 0.01);
-        let samples = fly(Motion::lively(), |t| r * t, hover_thrust, Vector3::new(1.0, 2.0, 0.0), dt, 12.0);
+        let samples = fly(
+            Motion::lively(),
+            |t| r * t,
+            hover_thrust,
+            Vector3::new(1.0, 2.0, 0.0),
+            dt,
+            12.0,
+        );
         let est = run_vdo(&samples, VdoVariant::Corrected, lambda, dt);
         for (t, e) in &est {
             let err = e - r * t;
             let closed = -(r / lambda) * (1.0 - (-lambda * t).exp());
-            assert!((err - closed).abs() < 1e-3, "λ={lambda} t={t}: {err} vs {closed}");
+            assert!(
+                (err - closed).abs() < 1e-3,
+                "λ={lambda} t={t}: {err} vs {closed}"
+            );
             assert!(err.abs() <= r / lambda + 1e-3);
         }
     }
@@ -133,17 +191,33 @@ fn vdo_ramp_error_stays_within_bound() {
 #[test]
 fn literal_vdo_violates_the_bound_when_the_axis_rotates_while_moving() {
     let (d, lambda, dt) = (3.0, 1.0, 0.01);
-    let samples = fly(Motion::lively(), |_| d, hover_thrust, Vector3::new(4.0, -3.0, 0.5), dt, 10.0);
+    let samples = fly(
+        Motion::lively(),
+        |_| d,
+        hover_thrust,
+        Vector3::new(4.0, -3.0, 0.5),
+        dt,
+        10.0,
+    );
     let corrected = run_vdo(&samples, VdoVariant::Corrected, lambda, dt);
     let literal = run_vdo(&samples, VdoVariant::PaperLiteral, lambda, dt);
     let dev = |est: &[(f64, f64)]| {
-        est.iter().map(|(t, e)| ((e - d) + d * (-lambda * t).exp()).abs()).fold(0.0f64, f64::max)
+        est.iter()
+            .map(|(t, e)| ((e - d) + d * (-lambda * t).exp()).abs())
+            .fold(0.0f64, f64::max)
     };
     let (c, l) = (dev(&corrected), dev(&literal));
     assert!(l > 10.0 * c, "literal {l} vs corrected {c}");
     assert!(l > 0.3 * d, "literal deviation {l} is not material");
     // and with a still attitude the two forms are identical
-    let still = fly(Motion::still(), |_| d, hover_thrust, Vector3::new(4.0, -3.0, 0.5), dt, 5.0);
+    let still = fly(
+        Motion::still(),
+        |_| d,
+        hover_thrust,
+        Vector3::new(4.0, -3.0, 0.5),
+        dt,
+        5.0,
+    );
     let a = run_vdo(&still, VdoVariant::Corrected, lambda, dt);
     let b = run_vdo(&still, VdoVariant::PaperLiteral, lambda, dt);
     for ((_, x), (_, y)) in a.iter().zip(b.iter()) {
@@ -154,9 +228,33 @@ fn literal_vdo_violates_the_bound_when_the_axis_rotates_while_moving() {
 #[test]
 fn ndo_and_vdo_agree_at_constant_attitude() {
     let (d, lambda, dt) = (2.5, 1.5, 0.01);
-    let samples = fly(Motion::still(), |t| d + 0.2 * t, hover_thrust, Vector3::new(1.0, 0.0, -0.5), dt, 8.0);
-    let mut vdo = VoltageDropObserver::new(VdoParams { gain: lambda, initial_estimate: 0.0 }, VdoVariant::Corrected, M, G).unwrap();
-    let mut ndo = NonlinearDisturbanceObserver::new(NdoParams { gain: Vector3::repeat(lambda), initial_estimate: Vector3::zeros() }, M, G).unwrap();
+    let samples = fly(
+        Motion::still(),
+        |t| d + 0.2 * t,
+        hover_thrust,
+        Vector3::new(1.0, 0.0, -0.5),
+        dt,
+        8.0,
+    );
+    let mut vdo = VoltageDropObserver::new(
+        VdoParams {
+            gain: lambda,
+            initial_estimate: 0.0,
+        },
+        VdoVariant::Corrected,
+        M,
+        G,
+    )
+    .unwrap();
+    let mut ndo = NonlinearDisturbanceObserver::new(
+        NdoParams {
+            gain: Vector3::repeat(lambda),
+            initial_estimate: Vector3::zeros(),
+        },
+        M,
+        G,
+    )
+    .unwrap();
     for s in &samples {
         let v = vdo.update(&input(s, dt)).unwrap();
         let n = ndo.update(&input(s, dt)).unwrap();
@@ -170,11 +268,27 @@ fn ndo_follows_its_closed_form_per_axis() {
     // ΔF = Δf Θ(t) with Δf = D: ΔF̃̇ = −λ ΔF̃ − ΔḞ, ΔḞ = D Θ̇; integrate that ODE finely as the truth
     let (d, lambda, dt) = (3.0, 2.0, 0.01);
     let motion = Motion::lively();
-    let samples = fly(motion, |_| d, hover_thrust, Vector3::new(2.0, -1.0, 0.5), dt, 10.0);
-    let mut ndo = NonlinearDisturbanceObserver::new(NdoParams { gain: Vector3::repeat(lambda), initial_estimate: Vector3::zeros() }, M, G).unwrap();
+    let samples = fly(
+        motion,
+        |_| d,
+        hover_thrust,
+        Vector3::new(2.0, -1.0, 0.5),
+        dt,
+        10.0,
+    );
+    let mut ndo = NonlinearDisturbanceObserver::new(
+        NdoParams {
+            gain: Vector3::repeat(lambda),
+            initial_estimate: Vector3::zeros(),
+        },
+        M,
+        G,
+    )
+    .unwrap();
     let axis_rate = |t: f64| {
         let h = 1e-6;
-        (thrust_axis_from_euler(&motion.eta(t + h)) - thrust_axis_from_euler(&motion.eta(t - h))) / (2.0 * h)
+        (thrust_axis_from_euler(&motion.eta(t + h)) - thrust_axis_from_euler(&motion.eta(t - h)))
+            / (2.0 * h)
     };
     let mut err = -thrust_axis_from_euler(&motion.eta(0.0)) * d; // ΔF̂₀ − ΔF(0)
     let n = 200;
@@ -196,8 +310,16 @@ fn ndo_follows_its_closed_form_per_axis() {
 
 #[test]
 fn errors_leave_observers_unchanged() {
-    let samples = fly(Motion::lively(), |_| 1.0, hover_thrust, Vector3::new(1.0, 0.0, 0.0), 0.01, 1.0);
-    let mut vdo = VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, M, G).unwrap();
+    let samples = fly(
+        Motion::lively(),
+        |_| 1.0,
+        hover_thrust,
+        Vector3::new(1.0, 0.0, 0.0),
+        0.01,
+        1.0,
+    );
+    let mut vdo =
+        VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, M, G).unwrap();
     let mut ndo = NonlinearDisturbanceObserver::new(NdoParams::default(), M, G).unwrap();
     for s in &samples {
         vdo.update(&input(s, 0.01)).unwrap();
@@ -208,12 +330,27 @@ fn errors_leave_observers_unchanged() {
     let bads = [
         ForceObserverInput { dt: 0.0, ..good },
         ForceObserverInput { dt: -0.01, ..good },
-        ForceObserverInput { dt: f64::NAN, ..good },
+        ForceObserverInput {
+            dt: f64::NAN,
+            ..good
+        },
         ForceObserverInput { dt: 5.0, ..good },
-        ForceObserverInput { velocity: Vector3::new(f64::NAN, 0.0, 0.0), ..good },
-        ForceObserverInput { body_rate: Vector3::new(0.0, f64::INFINITY, 0.0), ..good },
-        ForceObserverInput { applied_thrust: f64::NEG_INFINITY, ..good },
-        ForceObserverInput { attitude: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(2.0, 0.0, 0.0, 0.0)), ..good },
+        ForceObserverInput {
+            velocity: Vector3::new(f64::NAN, 0.0, 0.0),
+            ..good
+        },
+        ForceObserverInput {
+            body_rate: Vector3::new(0.0, f64::INFINITY, 0.0),
+            ..good
+        },
+        ForceObserverInput {
+            applied_thrust: f64::NEG_INFINITY,
+            ..good
+        },
+        ForceObserverInput {
+            attitude: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(2.0, 0.0, 0.0, 0.0)),
+            ..good
+        },
     ];
     for bad in &bads {
         assert!(vdo.update(bad).is_err());
@@ -221,16 +358,39 @@ fn errors_leave_observers_unchanged() {
         assert_eq!(vdo, v0);
         assert_eq!(ndo, n0);
     }
-    assert!(matches!(vdo.update(&bads[0]), Err(Error::InvalidTimeStep { .. })));
-    assert!(matches!(vdo.update(&bads[4]), Err(Error::NonFinite { field: "velocity" })));
-    assert!(matches!(vdo.update(&bads[7]), Err(Error::NotUnitQuaternion { .. })));
+    assert!(matches!(
+        vdo.update(&bads[0]),
+        Err(Error::InvalidTimeStep { .. })
+    ));
+    assert!(matches!(
+        vdo.update(&bads[4]),
+        Err(Error::NonFinite { field: "velocity" })
+    ));
+    assert!(matches!(
+        vdo.update(&bads[7]),
+        Err(Error::NotUnitQuaternion { .. })
+    ));
 }
 
 #[test]
 fn vdo_f32_tracks_f64() {
-    let samples = fly(Motion::lively(), |_| 2.0, hover_thrust, Vector3::new(1.0, 1.0, 0.0), 0.01, 10.0);
-    let mut a = VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, M, G).unwrap();
-    let mut b = VoltageDropObserver::<f32>::new(VdoParams::default(), VdoVariant::Corrected, M as f32, G as f32).unwrap();
+    let samples = fly(
+        Motion::lively(),
+        |_| 2.0,
+        hover_thrust,
+        Vector3::new(1.0, 1.0, 0.0),
+        0.01,
+        10.0,
+    );
+    let mut a =
+        VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, M, G).unwrap();
+    let mut b = VoltageDropObserver::<f32>::new(
+        VdoParams::default(),
+        VdoVariant::Corrected,
+        M as f32,
+        G as f32,
+    )
+    .unwrap();
     for s in &samples {
         let x = a.update(&input(s, 0.01)).unwrap().lift_loss;
         let y = b
@@ -257,7 +417,13 @@ fn spin(tau_dis: Vector3<f64>, dt: f64, duration: f64) -> Vec<(f64, Vector3<f64>
     let sub = 20;
     let h = dt / sub as f64;
     let mut w = Vector3::new(0.2, -0.1, 0.3);
-    let torque = |t: f64| Vector3::new(0.02 * (2.0 * t).sin(), 0.015 * (1.3 * t).cos(), 0.01 * (0.7 * t).sin());
+    let torque = |t: f64| {
+        Vector3::new(
+            0.02 * (2.0 * t).sin(),
+            0.015 * (1.3 * t).cos(),
+            0.01 * (0.7 * t).sin(),
+        )
+    };
     let mut out = Vec::new();
     let mut tau_held = torque(0.0);
     let steps = (duration / dt).round() as usize;
@@ -265,7 +431,9 @@ fn spin(tau_dis: Vector3<f64>, dt: f64, duration: f64) -> Vec<(f64, Vector3<f64>
         let t = k as f64 * dt;
         out.push((t, w, tau_held));
         tau_held = torque(t);
-        let f = |w: &Vector3<f64>| (tau_held + tau_dis - w.cross(&j.component_mul(w))).component_div(&j);
+        let f = |w: &Vector3<f64>| {
+            (tau_held + tau_dis - w.cross(&j.component_mul(w))).component_div(&j)
+        };
         for _ in 0..sub {
             let k1 = f(&w);
             let k2 = f(&(w + k1 * h / 2.0));
@@ -290,7 +458,13 @@ fn smo_converges_to_a_constant_torque_and_chatters_by_l3_dt() {
     let mut prev_xi2: Option<Vector3<f64>> = None;
     let band = 3.0 * J[2] * params.l3 * dt; // a few chattering quanta of J l3 dt
     for (t, w, tau) in &data {
-        let out = smo.update(&SmoInput { body_rate: *w, applied_torque: *tau, dt }).unwrap();
+        let out = smo
+            .update(&SmoInput {
+                body_rate: *w,
+                applied_torque: *tau,
+                dt,
+            })
+            .unwrap();
         let err = (out.torque - tau_dis).abs().max();
         if err < band && converged_at.is_none() {
             converged_at = Some(*t);
@@ -314,15 +488,36 @@ fn smo_rejects_bad_input_without_state_change() {
     let inertia = nalgebra::Matrix3::from_diagonal(&Vector3::from(J));
     let mut smo = SlidingModeObserver::new(SmoParams::default(), inertia).unwrap();
     for (_, w, tau) in spin(Vector3::zeros(), 0.002, 0.2) {
-        smo.update(&SmoInput { body_rate: w, applied_torque: tau, dt: 0.002 }).unwrap();
+        smo.update(&SmoInput {
+            body_rate: w,
+            applied_torque: tau,
+            dt: 0.002,
+        })
+        .unwrap();
     }
     let before = smo;
-    let bad = SmoInput { body_rate: Vector3::new(f64::NAN, 0.0, 0.0), applied_torque: Vector3::zeros(), dt: 0.002 };
-    assert_eq!(smo.update(&bad), Err(Error::NonFinite { field: "body_rate" }));
+    let bad = SmoInput {
+        body_rate: Vector3::new(f64::NAN, 0.0, 0.0),
+        applied_torque: Vector3::zeros(),
+        dt: 0.002,
+    };
+    assert_eq!(
+        smo.update(&bad),
+        Err(Error::NonFinite { field: "body_rate" })
+    );
     assert!(smo.update(&SmoInput { dt: 0.0, ..bad }).is_err());
     assert_eq!(smo, before);
-    let p = SmoParams { l1: -1.0, ..Default::default() };
-    assert!(matches!(SlidingModeObserver::new(p, inertia), Err(Error::InvalidParameter { field: "smo.l1", .. })));
+    let p = SmoParams {
+        l1: -1.0,
+        ..Default::default()
+    };
+    assert!(matches!(
+        SlidingModeObserver::new(p, inertia),
+        Err(Error::InvalidParameter {
+            field: "smo.l1",
+            ..
+        })
+    ));
 }
 
 proptest! {

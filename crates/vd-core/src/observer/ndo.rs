@@ -115,7 +115,8 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
             Some(prev) => {
                 // trapezoidal step of ż = −L (z + L m v + G + F), F = −f Θ, implicit in z_k
                 let h = input.dt * lit::<T>(0.5);
-                let previous = prev.rate_without_thrust + l.component_mul(&prev.axis) * input.applied_thrust;
+                let previous =
+                    prev.rate_without_thrust + l.component_mul(&prev.axis) * input.applied_thrust;
                 let current_explicit = -l.component_mul(
                     &(l.component_mul(&momentum) + gravity - axis * input.applied_thrust),
                 );

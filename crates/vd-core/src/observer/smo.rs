@@ -144,9 +144,8 @@ impl<T: Real> SlidingModeObserver<T> {
         let norm = e1.norm();
         let (direction, xi1) = if norm > T::zero() {
             let direction = e1 / norm;
-            let xi1 = -direction * (self.params.l1 * norm.sqrt())
-                - e1 * (self.params.l2 * norm)
-                + xi2;
+            let xi1 =
+                -direction * (self.params.l1 * norm.sqrt()) - e1 * (self.params.l2 * norm) + xi2;
             (direction, xi1)
         } else {
             (Vector3::zeros(), xi2)
