@@ -45,6 +45,9 @@ fn main() -> Result<(), vd_core::Error> {
         state.attitude *= UnitQuaternion::from_scaled_axis(w * dt);
         state.body_rate += wdot * dt;
     }
-    println!("final z = {:+.4} m (reference −2), last thrust {thrust:.2} N", state.position.z);
+    println!(
+        "final z = {:+.4} m (reference −2), last thrust {thrust:.2} N",
+        state.position.z
+    );
     Ok(())
 }
