@@ -79,7 +79,7 @@ impl RigidBodyState {
         }
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
         let n = q.norm();
-        if !(n > 1e-9) {
+        if n.is_nan() || n <= 1e-9 {
             return Err(SimError::invalid_input("state.attitude norm", n, "> 0"));
         }
         Ok(Self {
