@@ -292,6 +292,9 @@ impl Default for RcBranch {
     }
 }
 
+/// Nominal full-charge cell voltage of a LiPo cell, used for the controller's `V_ref` (V).
+pub const FULL_CELL_VOLTAGE: f64 = 4.2;
+
 /// The LiPo open-circuit voltage per cell of DESIGN §5 (ArduPilot SITL), `[SoC, V]` pairs ascending.
 pub const LIPO_OCV_TABLE: [[f64; 2]; 13] = [
     [0.0385, 3.091],
@@ -579,6 +582,20 @@ impl PlantConfig {
         Ok(())
     }
 
+    /// The controller's *nominal* allocation model matching this plant: the same arm length, `k_T`,
+    /// `k_Q` and nominal `K_v`, calibrated at full charge `V_ref = N × 4.2 V` (DESIGN §4.8), with
+    /// `vd_core`'s default command range. It knows neither the coaxial loss, the mismatch nor the sag.
+    pub fn nominal_allocation_params(&self) -> vd_core::allocation::AllocationParams<f64> {
+        vd_core::allocation::AllocationParams {
+            arm_length: self.rotors.arm_length,
+            thrust_coefficient: self.rotors.thrust_coefficient,
+            torque_coefficient: self.rotors.torque_coefficient,
+            speed_constant: self.rotors.speed_constant,
+            reference_voltage: f64::from(self.battery.cells) * FULL_CELL_VOLTAGE,
+            ..Default::default()
+        }
+    }
+
     /// Parses a TOML document (missing keys take their default) and validates it.
     pub fn from_toml_str(text: &str) -> Result<Self> {
         let config: Self = parse_toml(text)?;
@@ -647,6 +664,24 @@ mod tests {
         let s = c.to_toml_string().unwrap();
         let back = PlantConfig::from_toml_str(&s).unwrap();
         assert_eq!(back, c);
+    }
+
+    #[test]
+    fn nominal_allocation_matches_vd_core_defaults_for_the_paper_preset() {
+        let a = PlantConfig::default().nominal_allocation_params();
+        let d = vd_core::allocation::AllocationParams::<f64>::default();
+        approx::assert_relative_eq!(
+            a.reference_voltage,
+            d.reference_voltage,
+            max_relative = 1e-15
+        );
+        assert_eq!(
+            a,
+            vd_core::allocation::AllocationParams {
+                reference_voltage: a.reference_voltage,
+                ..d
+            }
+        );
     }
 
     #[test]
