@@ -13,9 +13,15 @@
 pub mod battery;
 pub mod config;
 pub mod error;
+pub mod metrics;
 pub mod plant;
 pub mod propulsion;
 pub mod rigid_body;
+pub mod runner;
+pub mod scenario;
 pub mod sensors;
+pub mod sim_config;
 
 pub use error::{Result, SimError};
+pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
+pub use sim_config::{ControllerKind, SimConfig};

@@ -1,0 +1,382 @@
+//! The whole simulation configuration (`SimConfig`), one TOML document, preset `paper` by default.
+//!
+//! Sections: `seed`; the plant (`[vehicle]`, `[rotors]`, `[electrical]`, `[battery]`, `[sensors]`,
+//! see [`crate::config`]); `[controller]` (the vd-core gains); `[scenario]`; `[run]` (rates and
+//! abort limits). Unknown keys are errors naming their path; every value is validated.
+//!
+//! The controller's *model* (mass, inertia, rotor coefficients, arm length, ESC range) is the plant's
+//! nominal one: the controller knows the airframe but not the coaxial loss, the motor mismatch or the
+//! battery state — those are the disturbances. `controller.reference_voltage` is the bus voltage the
+//! ESC map was calibrated at.
+
+use serde::{Deserialize, Serialize};
+use vd_core::{
+    AllocationParams, AttitudeReferenceParams, CascadeParams, ForceObserverKind, NdoParams,
+    RotationalParams, SmoParams, TorqueObserverKind, TranslationalParams, VdoParams, VehicleParams,
+};
+
+use crate::config::{
+    BatteryConfig, ElectricalConfig, PlantConfig, RotorConfig, SensorConfig, VehicleConfig,
+    parse_toml, to_toml_string,
+};
+use crate::error::{Result, SimError};
+use crate::scenario::ScenarioConfig;
+
+/// The gains of the vd-core cascade.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// Translational loop gains.
+    pub translational: TranslationalParams<f64>,
+    /// VDO bandwidth and initial estimate.
+    pub vdo: VdoParams<f64>,
+    /// NDO gains and initial estimate.
+    pub ndo: NdoParams<f64>,
+    /// Attitude-reference singularity limits.
+    pub attitude_reference: AttitudeReferenceParams<f64>,
+    /// Rotational loop gains.
+    pub rotational: RotationalParams<f64>,
+    /// SMO gains.
+    pub smo: SmoParams<f64>,
+    /// Bus voltage the ESC map was calibrated at, `V_ref` (V).
+    pub reference_voltage: f64,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        Self {
+            translational: TranslationalParams::default(),
+            vdo: VdoParams::default(),
+            ndo: NdoParams::default(),
+            attitude_reference: AttitudeReferenceParams::default(),
+            rotational: RotationalParams::default(),
+            smo: SmoParams::default(),
+            reference_voltage: 25.2,
+        }
+    }
+}
+
+/// Loop rates and abort limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Plant integration rate (Hz).
+    pub plant_hz: u32,
+    /// Rotational tick rate (Hz); must divide `plant_hz`.
+    pub rotational_hz: u32,
+    /// Translational tick rate (Hz); must divide `rotational_hz`.
+    pub translational_hz: u32,
+    /// Log / record rate (Hz); must divide `plant_hz`.
+    pub log_hz: u32,
+    /// Position error beyond which the flight is declared diverged (m).
+    pub abort_distance: f64,
+    /// How long the runner keeps flying on the last good command while the controller rejects its
+    /// input before ending the flight (s).
+    pub fault_hold_time: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            plant_hz: 1000,
+            rotational_hz: 500,
+            translational_hz: 100,
+            log_hz: 100,
+            abort_distance: 20.0,
+            fault_hold_time: 0.5,
+        }
+    }
+}
+
+impl RunConfig {
+    /// Checks rates (positive, exact integer ratios) and limits.
+    pub fn validate(&self) -> Result<()> {
+        for (k, v) in [
+            ("plant_hz", self.plant_hz),
+            ("rotational_hz", self.rotational_hz),
+            ("translational_hz", self.translational_hz),
+            ("log_hz", self.log_hz),
+        ] {
+            if v == 0 {
+                return Err(SimError::invalid_config(format!("run.{k}"), v, "> 0"));
+            }
+        }
+        let ratio = |k: &str, a: u32, b: u32, what: &str| {
+            if a.is_multiple_of(b) {
+                Ok(())
+            } else {
+                Err(SimError::invalid_config(
+                    format!("run.{k}"),
+                    b,
+                    format!("a divisor of {what} = {a}"),
+                ))
+            }
+        };
+        ratio(
+            "rotational_hz",
+            self.plant_hz,
+            self.rotational_hz,
+            "run.plant_hz",
+        )?;
+        ratio(
+            "translational_hz",
+            self.rotational_hz,
+            self.translational_hz,
+            "run.rotational_hz",
+        )?;
+        ratio("log_hz", self.plant_hz, self.log_hz, "run.plant_hz")?;
+        if !(self.abort_distance.is_finite() && self.abort_distance > 0.0) {
+            return Err(SimError::invalid_config(
+                "run.abort_distance",
+                self.abort_distance,
+                "finite and > 0",
+            ));
+        }
+        if !(self.fault_hold_time.is_finite() && self.fault_hold_time >= 0.0) {
+            return Err(SimError::invalid_config(
+                "run.fault_hold_time",
+                self.fault_hold_time,
+                "finite and >= 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The complete configuration of a flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Seed of the motor mismatch and the sensor noise.
+    pub seed: u64,
+    /// Rigid body.
+    pub vehicle: VehicleConfig,
+    /// Rotors, ESCs, coaxial loss, mismatch.
+    pub rotors: RotorConfig,
+    /// Electrical load.
+    pub electrical: ElectricalConfig,
+    /// Battery.
+    pub battery: BatteryConfig,
+    /// Sensor model.
+    pub sensors: SensorConfig,
+    /// Controller gains.
+    pub controller: ControllerConfig,
+    /// Reference trajectory and duration.
+    pub scenario: ScenarioConfig,
+    /// Rates and limits.
+    pub run: RunConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+/// Which controller flies (the names of `vd-sim --controllers`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The paper's baseline: PD + feed-forward, no observers.
+    Baseline,
+    /// NDO in the translational loop, SMO in the rotational loop.
+    Ndo,
+    /// Corrected VDO + SMO (the proposed scheme).
+    Vdo,
+    /// The paper-literal VDO (no `ζ̇ m v` term) + SMO.
+    VdoLiteral,
+}
+
+impl ControllerKind {
+    /// Every controller, in table order.
+    pub const ALL: [ControllerKind; 4] = [Self::Baseline, Self::Ndo, Self::Vdo, Self::VdoLiteral];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Baseline => "baseline",
+            Self::Ndo => "ndo",
+            Self::Vdo => "vdo",
+            Self::VdoLiteral => "vdo-literal",
+        }
+    }
+
+    /// Parses a command-line name.
+    pub fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == name)
+            .ok_or_else(|| {
+                SimError::invalid_input(
+                    "controller",
+                    name,
+                    "one of baseline, ndo, vdo, vdo-literal",
+                )
+            })
+    }
+
+    /// The observers this controller runs.
+    pub fn observers(self) -> (ForceObserverKind, TorqueObserverKind) {
+        match self {
+            Self::Baseline => (ForceObserverKind::None, TorqueObserverKind::None),
+            Self::Ndo => (ForceObserverKind::Ndo, TorqueObserverKind::Smo),
+            Self::Vdo => (ForceObserverKind::Vdo, TorqueObserverKind::Smo),
+            Self::VdoLiteral => (ForceObserverKind::VdoLiteral, TorqueObserverKind::Smo),
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl SimConfig {
+    /// The built-in preset `paper` (DESIGN §5).
+    pub fn paper() -> Self {
+        Self {
+            seed: 1,
+            vehicle: VehicleConfig::default(),
+            rotors: RotorConfig::default(),
+            electrical: ElectricalConfig::default(),
+            battery: BatteryConfig::default(),
+            sensors: SensorConfig::default(),
+            controller: ControllerConfig::default(),
+            scenario: ScenarioConfig::default(),
+            run: RunConfig::default(),
+        }
+    }
+
+    /// The preset called `name` (only `paper` today).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            _ => Err(SimError::invalid_input("preset", name, "one of paper")),
+        }
+    }
+
+    /// Parses and validates a TOML document (missing keys take the `paper` values).
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let c: Self = parse_toml(text)?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Reads, parses and validates a TOML file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            SimError::invalid_input("config", path.display(), format!("a readable file ({e})"))
+        })?;
+        Self::from_toml_str(&text)
+    }
+
+    /// The config as TOML.
+    pub fn to_toml_string(&self) -> Result<String> {
+        to_toml_string(self)
+    }
+
+    /// The plant part.
+    pub fn plant(&self) -> PlantConfig {
+        PlantConfig {
+            vehicle: self.vehicle.clone(),
+            rotors: self.rotors.clone(),
+            electrical: self.electrical.clone(),
+            battery: self.battery.clone(),
+            sensors: self.sensors.clone(),
+        }
+    }
+
+    /// The vd-core parameters of `controller`: gains from `[controller]`, model from the plant's
+    /// nominal airframe.
+    pub fn cascade_params(&self, controller: ControllerKind) -> CascadeParams<f64> {
+        let c = &self.controller;
+        let (force_observer, torque_observer) = controller.observers();
+        CascadeParams {
+            vehicle: VehicleParams {
+                mass: self.vehicle.mass,
+                gravity: self.vehicle.gravity,
+                inertia: self.vehicle.inertia_matrix(),
+            },
+            translational: c.translational,
+            force_observer,
+            vdo: c.vdo,
+            ndo: c.ndo,
+            attitude_reference: c.attitude_reference,
+            rotational: c.rotational,
+            torque_observer,
+            smo: c.smo,
+            allocation: AllocationParams {
+                arm_length: self.rotors.arm_length,
+                thrust_coefficient: self.rotors.thrust_coefficient,
+                torque_coefficient: self.rotors.torque_coefficient,
+                speed_constant: self.rotors.speed_constant,
+                reference_voltage: c.reference_voltage,
+                command_min: self.rotors.command_min,
+                command_max: self.rotors.command_max,
+            },
+        }
+    }
+
+    /// Checks every section; errors name the key path.
+    pub fn validate(&self) -> Result<()> {
+        self.plant().validate()?;
+        self.scenario.validate()?;
+        self.run.validate()?;
+        self.cascade_params(ControllerKind::Vdo)
+            .validate()
+            .map_err(|e| match e {
+                vd_core::Error::InvalidParameter {
+                    field,
+                    value,
+                    expected,
+                } => SimError::invalid_config(format!("controller.{field}"), value, expected),
+                other => SimError::Core(other),
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_round_trips_through_toml() {
+        let c = SimConfig::paper();
+        let text = c.to_toml_string().unwrap();
+        assert_eq!(SimConfig::from_toml_str(&text).unwrap(), c);
+        assert_eq!(SimConfig::from_toml_str("").unwrap(), c);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = SimConfig::from_toml_str("[controller.smo]\nl1 = -5.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("controller.smo.l1") && e.contains("-5"), "{e}");
+        let e = SimConfig::from_toml_str("[run]\nrotational_hz = 300\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run.rotational_hz"), "{e}");
+        let e = SimConfig::from_toml_str("[scenario]\nperiodd = 3.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scenario") && e.contains("periodd"), "{e}");
+        let e = SimConfig::from_toml_str("[scenario]\nkind = \"loop\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scenario.kind"), "{e}");
+        let e = SimConfig::from_toml_str("[controller.translational]\nkp = [1.0, 2.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("controller.translational.kp"), "{e}");
+    }
+
+    #[test]
+    fn controller_names_round_trip() {
+        for k in ControllerKind::ALL {
+            assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
+        }
+        assert!(ControllerKind::from_name("pid").is_err());
+    }
+}
