@@ -261,7 +261,7 @@ pub fn simulate(
     let progress_every = u64::from(run.plant_hz);
 
     for k in 0..steps {
-        let t = k as f64 * plant_dt;
+        let t = k as f64 / f64::from(run.plant_hz);
         if k % 1000 == 0 && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
             end_reason = EndReason::Interrupted;
             break;
@@ -329,7 +329,9 @@ pub fn simulate(
             }
         }
         let s = plant.state();
-        let next_ref = config.scenario.reference((k + 1) as f64 * plant_dt);
+        let next_ref = config
+            .scenario
+            .reference((k + 1) as f64 / f64::from(run.plant_hz));
         if !s.is_finite() || (s.position - next_ref.position).norm() > run.abort_distance {
             end_reason = EndReason::Diverged;
             break;
@@ -339,7 +341,7 @@ pub fn simulate(
         controller,
         config: config.clone(),
         end_reason,
-        duration: flown as f64 * plant_dt,
+        duration: flown as f64 / f64::from(run.plant_hz),
         controller_faults: faults,
         wall_time: started.elapsed().as_secs_f64(),
         record,

@@ -1,0 +1,158 @@
+//! Closed-loop flights through the runner: determinism, end reasons, scheduling, and the shape of
+//! the paper's claims on a short, faster-draining flight.
+
+use std::sync::atomic::AtomicBool;
+
+use vd_sim::runner::RunHooks;
+use vd_sim::{ControllerKind, EndReason, SimConfig, simulate};
+
+fn short(duration: f64) -> SimConfig {
+    let mut c = SimConfig::paper();
+    c.scenario.duration = duration;
+    c
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    s / n as f64
+}
+
+#[test]
+fn same_seed_same_flight_other_seed_other_flight() {
+    let c = short(6.0);
+    let a = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    let b = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    assert_eq!(a.record, b.record);
+    let mut c2 = c.clone();
+    c2.seed = 2;
+    let d = simulate(&c2, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    assert_ne!(a.record.rotor_speed, d.record.rotor_speed);
+}
+
+#[test]
+fn samples_are_on_an_exact_grid() {
+    let mut c = short(4.0);
+    c.run.log_hz = 50;
+    let f = simulate(&c, ControllerKind::Baseline, RunHooks::default()).unwrap();
+    assert_eq!(f.end_reason, EndReason::Completed);
+    assert_eq!(f.record.len(), 200);
+    for (i, t) in f.record.t.iter().enumerate() {
+        assert_eq!(*t, (i * 20) as f64 / 1000.0, "sample {i}");
+    }
+    assert!((f.duration - 4.0).abs() < 1e-12);
+}
+
+#[test]
+fn baseline_sinks_more_as_the_battery_drains_and_the_observers_hold_height() {
+    // a small pack drains in ~2 minutes: the same physics as the paper flight, compressed
+    let mut c = short(100.0);
+    c.battery.capacity_ah = 1.2;
+    let base = simulate(&c, ControllerKind::Baseline, RunHooks::default()).unwrap();
+    assert_eq!(base.end_reason, EndReason::Completed);
+    let r = &base.record;
+    // NED: e_z = z_d − z < 0 means the vehicle is below the reference
+    let ez = |from: f64, to: f64| {
+        mean(
+            (0..r.len())
+                .filter(|&i| r.t[i] >= from && r.t[i] < to)
+                .map(|i| r.position_ref[i][2] - r.position[i][2]),
+        )
+    };
+    let (early, late) = (ez(10.0, 30.0), ez(80.0, 100.0));
+    assert!(
+        early < -0.1,
+        "baseline starts low because of the coaxial loss: {early}"
+    );
+    assert!(
+        late < early - 0.05,
+        "baseline sinks further as V drops: early {early}, late {late}"
+    );
+    let v = &r.battery_voltage;
+    assert!(v.last().unwrap() < &(v[0] - 1.0), "voltage sags");
+
+    for kind in [ControllerKind::Ndo, ControllerKind::Vdo] {
+        let f = simulate(&c, kind, RunHooks::default()).unwrap();
+        let m = f.metrics_after_transient();
+        assert!(m.z.rmse < 0.02, "{kind}: z RMSE {}", m.z.rmse);
+        assert!(
+            m.lift_loss.rmse < 0.5,
+            "{kind}: Δf̂ error RMSE {} N",
+            m.lift_loss.rmse
+        );
+        assert!(m.z.rmse < 0.1 * base.metrics_after_transient().z.rmse);
+    }
+}
+
+#[test]
+fn soc_follows_coulomb_counting_of_the_recorded_current() {
+    let f = simulate(&short(20.0), ControllerKind::Vdo, RunHooks::default()).unwrap();
+    let r = &f.record;
+    let dt = r.t[1] - r.t[0];
+    let charge: f64 = r.battery_current.iter().skip(1).map(|i| i * dt).sum();
+    let expected = r.soc[0] - charge / (3600.0 * f.config.battery.capacity_ah);
+    let last = *r.soc.last().unwrap();
+    assert!(
+        (last - expected).abs() < 1e-3 * (r.soc[0] - last),
+        "soc {last} vs {expected}"
+    );
+}
+
+#[test]
+fn a_small_pack_cuts_off_cleanly() {
+    let mut c = short(300.0);
+    c.battery.capacity_ah = 0.25;
+    let f = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    assert_eq!(f.end_reason, EndReason::BatteryCutoff);
+    assert!(f.duration < 300.0);
+    let r = &f.record;
+    assert!(r.position.iter().flatten().all(|x| x.is_finite()));
+    assert!(r.battery_voltage.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn divergence_and_interruption_end_the_flight() {
+    let mut c = short(10.0);
+    c.run.abort_distance = 1e-4;
+    let f = simulate(&c, ControllerKind::Baseline, RunHooks::default()).unwrap();
+    assert_eq!(f.end_reason, EndReason::Diverged);
+    let cancel = AtomicBool::new(true);
+    let f = simulate(
+        &short(10.0),
+        ControllerKind::Vdo,
+        RunHooks {
+            cancel: Some(&cancel),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(f.end_reason, EndReason::Interrupted);
+    assert_eq!(f.duration, 0.0);
+}
+
+#[test]
+fn invalid_configs_are_rejected_before_flying() {
+    let mut c = short(10.0);
+    c.run.rotational_hz = 333;
+    assert!(
+        simulate(&c, ControllerKind::Vdo, RunHooks::default())
+            .unwrap_err()
+            .to_string()
+            .contains("run.rotational_hz")
+    );
+    let mut c = short(10.0);
+    c.scenario.duration = f64::NAN;
+    assert!(
+        simulate(&c, ControllerKind::Vdo, RunHooks::default())
+            .unwrap_err()
+            .to_string()
+            .contains("scenario.duration")
+    );
+    let mut c = short(10.0);
+    c.controller.vdo.gain = -1.0;
+    assert!(
+        simulate(&c, ControllerKind::Vdo, RunHooks::default())
+            .unwrap_err()
+            .to_string()
+            .contains("controller.vdo.gain")
+    );
+}
