@@ -22,7 +22,7 @@
 //! coulomb counting.
 
 use crate::config::{BatteryConfig, RcBranch};
-use crate::error::{Result, check_finite, check_time_step};
+use crate::error::{Result, check_finite, check_finite_at, check_time_step};
 
 /// Largest number of RC branches per cell.
 pub const MAX_RC_BRANCHES: usize = 2;
@@ -365,7 +365,7 @@ impl Battery {
         check_time_step(dt)?;
         let mut out = Vec::with_capacity(currents.len());
         for (i, &current) in currents.iter().enumerate() {
-            check_finite(format!("currents[{i}]"), current)?;
+            check_finite_at("currents", i, current)?;
             self.step(current, dt)?;
             out.push(DischargeSample {
                 time: (i as f64 + 1.0) * dt,
@@ -385,7 +385,7 @@ impl Battery {
         check_time_step(dt)?;
         let mut out = Vec::with_capacity(powers.len());
         for (i, &power) in powers.iter().enumerate() {
-            check_finite(format!("powers[{i}]"), power)?;
+            check_finite_at("powers", i, power)?;
             let Ok(load) = self.solve_load(power) else {
                 break;
             };

@@ -103,6 +103,20 @@ pub(crate) fn check_finite(name: impl Into<String>, x: f64) -> Result<()> {
     }
 }
 
+/// As [`check_finite`] for element `index` of the input `name` (the message, `name[index]`, is only
+/// built on error, so the check does not allocate on the hot path).
+pub(crate) fn check_finite_at(name: &str, index: usize, x: f64) -> Result<()> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(SimError::invalid_input(
+            format!("{name}[{index}]"),
+            x,
+            "a finite number",
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -13,6 +13,7 @@
 pub mod battery;
 pub mod config;
 pub mod error;
+pub mod mcap_log;
 pub mod metrics;
 pub mod plant;
 pub mod propulsion;

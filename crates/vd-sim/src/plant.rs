@@ -21,7 +21,7 @@ use nalgebra::{SVector, Vector3};
 
 use crate::battery::{Battery, Load, PowerLimit};
 use crate::config::PlantConfig;
-use crate::error::{Result, SimError, check_finite, check_time_step};
+use crate::error::{Result, SimError, check_finite, check_finite_at, check_time_step};
 use crate::propulsion::{PerRotor, Propulsion, ROTORS, Wrench};
 use crate::rigid_body::{
     RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, StateVector, rk4_step,
@@ -288,7 +288,7 @@ impl Plant {
     ) -> Result<PlantStep> {
         check_time_step(dt)?;
         for (i, u) in commands.iter().enumerate() {
-            check_finite(format!("commands[{i}]"), *u)?;
+            check_finite_at("commands", i, *u)?;
         }
         check_external(external)?;
         let applied = self.propulsion.clamp_commands(commands);
@@ -323,7 +323,7 @@ impl Plant {
         let mut speeds = [0.0; ROTORS];
         for (i, s) in speeds.iter_mut().enumerate() {
             *s = x1[STATE_LEN + i];
-            check_finite(format!("rotor_speeds[{i}]"), *s)?;
+            check_finite_at("rotor_speeds", i, *s)?;
         }
 
         // 3. battery

@@ -1,0 +1,825 @@
+//! MCAP logs of a flight, readable by Foxglove (DESIGN §6).
+//!
+//! Layout — every message is JSON (`message_encoding = "json"`) with a `jsonschema` schema; one
+//! message per [`FlightRecord`] sample on every topic; log time = publish time = simulation time in
+//! nanoseconds (`round(t · 1e9)`); the message sequence number is the sample index.
+//!
+//! | topic | schema | content |
+//! |---|---|---|
+//! | `/tf` | `foxglove.FrameTransform` | true pose, `ned` → `base_link` |
+//! | `/pose` | `foxglove.PoseInFrame` | true pose in frame `ned` |
+//! | `/reference/pose` | `foxglove.PoseInFrame` | reference position, orientation from `euler_ref` |
+//! | `/state` | `vdrone.State` | `t`, `position`, `velocity`, `attitude` `[w,x,y,z]`, `euler`, `body_rate` |
+//! | `/reference` | `vdrone.Reference` | `t`, `position`, `velocity`, `euler` |
+//! | `/control` | `vdrone.Control` | `t`, `thrust`, `torque`, `throttle[8]`, `rotor_speed[8]`, `saturated` |
+//! | `/battery` | `vdrone.Battery` | `t`, `voltage`, `current`, `soc`, `temperature`, `ocv` |
+//! | `/observers` | `vdrone.Observers` | `t`, `lift_loss`, `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
+//!
+//! Units as in [`FlightRecord`]: SI (m, m/s, rad, rad/s, N, N m, V, A, rad/s), °C, SoC in 0–1.
+//!
+//! Metadata records: `vdrone` = `{version, controller, seed, end_reason, duration_s,
+//! controller_faults, wall_time_s}` (numbers as Rust's shortest round-trip text) and `config` =
+//! `{toml}` (the [`SimConfig`] as TOML). Every field of a [`Flight`] can be recovered from the file
+//! ([`read_flight`]).
+//!
+//! Files are written atomically: to `<name>.partial` beside the target, renamed on success, removed
+//! on any error.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, BufWriter};
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata, Record};
+use nalgebra::UnitQuaternion;
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use crate::error::{Result, SimError};
+use crate::propulsion::ROTORS;
+use crate::runner::{EndReason, Flight, FlightRecord};
+use crate::sim_config::{ControllerKind, SimConfig};
+
+/// Name of the fixed earth frame (NED) in the log.
+pub const WORLD_FRAME: &str = "ned";
+/// Name of the body frame (FRD) in the log.
+pub const BODY_FRAME: &str = "base_link";
+
+/// The topics of a flight log, in the order they are written per sample.
+pub const TOPICS: [&str; 8] = [
+    "/tf",
+    "/pose",
+    "/reference/pose",
+    "/state",
+    "/reference",
+    "/control",
+    "/battery",
+    "/observers",
+];
+
+/// Schema name of each topic of [`TOPICS`] (same order).
+pub const SCHEMA_NAMES: [&str; 8] = [
+    "foxglove.FrameTransform",
+    "foxglove.PoseInFrame",
+    "foxglove.PoseInFrame",
+    "vdrone.State",
+    "vdrone.Reference",
+    "vdrone.Control",
+    "vdrone.Battery",
+    "vdrone.Observers",
+];
+
+// ---------------------------------------------------------------------------------------------
+// Message types
+
+#[derive(Serialize, Deserialize)]
+struct Time {
+    sec: u32,
+    nsec: u32,
+}
+
+#[derive(Serialize)]
+struct Vec3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize)]
+struct Quat {
+    x: f64,
+    y: f64,
+    z: f64,
+    w: f64,
+}
+
+#[derive(Serialize)]
+struct FrameTransform<'a> {
+    timestamp: &'a Time,
+    parent_frame_id: &'static str,
+    child_frame_id: &'static str,
+    translation: Vec3,
+    rotation: Quat,
+}
+
+#[derive(Serialize)]
+struct Pose {
+    position: Vec3,
+    orientation: Quat,
+}
+
+#[derive(Serialize)]
+struct PoseInFrame<'a> {
+    timestamp: &'a Time,
+    frame_id: &'static str,
+    pose: Pose,
+}
+
+#[derive(Serialize, Deserialize)]
+struct StateMsg {
+    t: f64,
+    position: [f64; 3],
+    velocity: [f64; 3],
+    attitude: [f64; 4],
+    euler: [f64; 3],
+    body_rate: [f64; 3],
+}
+
+#[derive(Serialize, Deserialize)]
+struct ReferenceMsg {
+    t: f64,
+    position: [f64; 3],
+    velocity: [f64; 3],
+    euler: [f64; 3],
+}
+
+#[derive(Serialize, Deserialize)]
+struct ControlMsg {
+    t: f64,
+    thrust: f64,
+    torque: [f64; 3],
+    throttle: [f64; ROTORS],
+    rotor_speed: [f64; ROTORS],
+    saturated: bool,
+}
+
+#[derive(Serialize, Deserialize)]
+struct BatteryMsg {
+    t: f64,
+    voltage: f64,
+    current: f64,
+    soc: f64,
+    temperature: f64,
+    ocv: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ObserversMsg {
+    t: f64,
+    lift_loss: f64,
+    lift_loss_estimate: f64,
+    force_estimate: [f64; 3],
+    torque_disturbance: [f64; 3],
+    torque_disturbance_estimate: [f64; 3],
+}
+
+// ---------------------------------------------------------------------------------------------
+// JSON Schemas
+
+fn num(description: &str) -> Value {
+    json!({"type": "number", "description": description})
+}
+
+fn array(n: usize, description: &str) -> Value {
+    json!({
+        "type": "array",
+        "items": {"type": "number"},
+        "minItems": n,
+        "maxItems": n,
+        "description": description,
+    })
+}
+
+fn object(title: &str, description: &str, properties: Value) -> Value {
+    let required: Vec<String> = properties
+        .as_object()
+        .map(|m| m.keys().cloned().collect())
+        .unwrap_or_default();
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+        "required": required,
+    })
+}
+
+fn time_schema() -> Value {
+    json!({
+        "type": "object",
+        "title": "time",
+        "description": "Simulation time",
+        "properties": {
+            "sec": {"type": "integer", "minimum": 0},
+            "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999},
+        },
+        "required": ["sec", "nsec"],
+    })
+}
+
+fn vector3_schema(description: &str) -> Value {
+    json!({
+        "type": "object",
+        "title": "foxglove.Vector3",
+        "description": description,
+        "properties": {"x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}},
+        "required": ["x", "y", "z"],
+    })
+}
+
+fn quaternion_schema(description: &str) -> Value {
+    json!({
+        "type": "object",
+        "title": "foxglove.Quaternion",
+        "description": description,
+        "properties": {
+            "x": {"type": "number"}, "y": {"type": "number"},
+            "z": {"type": "number"}, "w": {"type": "number"},
+        },
+        "required": ["x", "y", "z", "w"],
+    })
+}
+
+fn pose_schema() -> Value {
+    json!({
+        "type": "object",
+        "title": "foxglove.Pose",
+        "description": "A position and orientation for an object or reference frame in 3D space",
+        "properties": {
+            "position": vector3_schema("Point denoting position in 3D space (m)"),
+            "orientation": quaternion_schema("Quaternion denoting orientation in 3D space"),
+        },
+        "required": ["position", "orientation"],
+    })
+}
+
+fn schema(name: &str) -> Value {
+    let v3 = |d: &str| array(3, d);
+    match name {
+        "foxglove.FrameTransform" => object(
+            name,
+            "A transform between two reference frames in 3D space",
+            json!({
+                "timestamp": time_schema(),
+                "parent_frame_id": {"type": "string", "description": "Name of the parent frame"},
+                "child_frame_id": {"type": "string", "description": "Name of the child frame"},
+                "translation": vector3_schema("Translation component of the transform (m)"),
+                "rotation": quaternion_schema("Rotation component of the transform"),
+            }),
+        ),
+        "foxglove.PoseInFrame" => object(
+            name,
+            "A timestamped pose for an object or reference frame in 3D space",
+            json!({
+                "timestamp": time_schema(),
+                "frame_id": {"type": "string", "description": "Frame of reference for pose position and orientation"},
+                "pose": pose_schema(),
+            }),
+        ),
+        "vdrone.State" => object(
+            name,
+            "True vehicle state (NED earth frame, FRD body frame)",
+            json!({
+                "t": num("Simulation time (s)"),
+                "position": v3("Position, NED (m)"),
+                "velocity": v3("Velocity, NED (m/s)"),
+                "attitude": array(4, "Attitude quaternion [w, x, y, z], body -> NED"),
+                "euler": v3("Euler angles [roll, pitch, yaw] (rad)"),
+                "body_rate": v3("Body angular rate (rad/s)"),
+            }),
+        ),
+        "vdrone.Reference" => object(
+            name,
+            "Reference trajectory and desired attitude",
+            json!({
+                "t": num("Simulation time (s)"),
+                "position": v3("Reference position, NED (m)"),
+                "velocity": v3("Reference velocity, NED (m/s)"),
+                "euler": v3("Desired Euler angles [roll, pitch, yaw] (rad)"),
+            }),
+        ),
+        "vdrone.Control" => object(
+            name,
+            "Controller outputs and rotor state",
+            json!({
+                "t": num("Simulation time (s)"),
+                "thrust": num("Collective thrust command f (N)"),
+                "torque": v3("Desired torque tau_d, body (N m)"),
+                "throttle": array(ROTORS, "ESC commands u (dimensionless)"),
+                "rotor_speed": array(ROTORS, "Rotor speeds (rad/s)"),
+                "saturated": {"type": "boolean", "description": "Whether the allocation saturated"},
+            }),
+        ),
+        "vdrone.Battery" => object(
+            name,
+            "Battery pack state",
+            json!({
+                "t": num("Simulation time (s)"),
+                "voltage": num("Bus voltage (V)"),
+                "current": num("Battery current (A)"),
+                "soc": num("State of charge (0-1)"),
+                "temperature": num("Pack temperature (degC)"),
+                "ocv": num("Pack open-circuit voltage N*OCV(SoC) (V)"),
+            }),
+        ),
+        "vdrone.Observers" => object(
+            name,
+            "True disturbances and their observer estimates",
+            json!({
+                "t": num("Simulation time (s)"),
+                "lift_loss": num("True lift loss, allocated minus produced collective thrust (N)"),
+                "lift_loss_estimate": num("Estimated lift loss along the thrust axis (N)"),
+                "force_estimate": v3("Force-disturbance estimate, NED (N)"),
+                "torque_disturbance": v3("True torque disturbance, produced minus allocated (N m)"),
+                "torque_disturbance_estimate": v3("Estimated torque disturbance (N m)"),
+            }),
+        ),
+        _ => json!({}),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing
+
+fn mcap_err(path: &Path, e: impl std::fmt::Display) -> SimError {
+    SimError::Io(io::Error::other(format!(
+        "MCAP `{}`: {e}",
+        path.display()
+    )))
+}
+
+/// The temporary file a log is written to before it is renamed to `path`: `<name>.partial`.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().map(|n| n.to_owned()).unwrap_or_default();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// Log time of a sample at `t` (s): nanoseconds, rounded.
+fn nanos(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
+}
+
+fn check_finite(r: &FlightRecord) -> Result<()> {
+    fn check<const N: usize>(name: &str, v: &[[f64; N]]) -> Result<()> {
+        for (i, a) in v.iter().enumerate() {
+            if let Some(j) = a.iter().position(|x| !x.is_finite()) {
+                return Err(SimError::invalid_input(
+                    format!("record.{name}[{i}][{j}]"),
+                    a[j],
+                    "a finite number",
+                ));
+            }
+        }
+        Ok(())
+    }
+    let scalar = |name: &str, v: &[f64]| match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(SimError::invalid_input(
+            format!("record.{name}[{i}]"),
+            v[i],
+            "a finite number",
+        )),
+        None => Ok(()),
+    };
+    scalar("t", &r.t)?;
+    check("position", &r.position)?;
+    check("position_ref", &r.position_ref)?;
+    check("velocity", &r.velocity)?;
+    check("velocity_ref", &r.velocity_ref)?;
+    check("attitude", &r.attitude)?;
+    check("euler", &r.euler)?;
+    check("euler_ref", &r.euler_ref)?;
+    check("body_rate", &r.body_rate)?;
+    scalar("thrust_command", &r.thrust_command)?;
+    check("torque_command", &r.torque_command)?;
+    check("throttle", &r.throttle)?;
+    check("rotor_speed", &r.rotor_speed)?;
+    scalar("battery_voltage", &r.battery_voltage)?;
+    scalar("battery_current", &r.battery_current)?;
+    scalar("soc", &r.soc)?;
+    scalar("battery_temperature", &r.battery_temperature)?;
+    scalar("battery_ocv", &r.battery_ocv)?;
+    scalar("lift_loss", &r.lift_loss)?;
+    scalar("lift_loss_estimate", &r.lift_loss_estimate)?;
+    check("force_estimate", &r.force_estimate)?;
+    check("torque_disturbance", &r.torque_disturbance)?;
+    check("torque_disturbance_estimate", &r.torque_disturbance_estimate)?;
+    if r.t.iter().any(|t| *t < 0.0 || *t * 1e9 >= u64::MAX as f64) {
+        return Err(SimError::invalid_input(
+            "record.t",
+            "out of range",
+            "0 <= t < 1.8e10 s",
+        ));
+    }
+    Ok(())
+}
+
+fn check_lengths(r: &FlightRecord) -> Result<()> {
+    let n = r.len();
+    let lens = [
+        ("position", r.position.len()),
+        ("position_ref", r.position_ref.len()),
+        ("velocity", r.velocity.len()),
+        ("velocity_ref", r.velocity_ref.len()),
+        ("attitude", r.attitude.len()),
+        ("euler", r.euler.len()),
+        ("euler_ref", r.euler_ref.len()),
+        ("body_rate", r.body_rate.len()),
+        ("thrust_command", r.thrust_command.len()),
+        ("torque_command", r.torque_command.len()),
+        ("throttle", r.throttle.len()),
+        ("rotor_speed", r.rotor_speed.len()),
+        ("battery_voltage", r.battery_voltage.len()),
+        ("battery_current", r.battery_current.len()),
+        ("soc", r.soc.len()),
+        ("battery_temperature", r.battery_temperature.len()),
+        ("battery_ocv", r.battery_ocv.len()),
+        ("lift_loss", r.lift_loss.len()),
+        ("lift_loss_estimate", r.lift_loss_estimate.len()),
+        ("force_estimate", r.force_estimate.len()),
+        ("torque_disturbance", r.torque_disturbance.len()),
+        (
+            "torque_disturbance_estimate",
+            r.torque_disturbance_estimate.len(),
+        ),
+        ("saturated", r.saturated.len()),
+    ];
+    for (name, len) in lens {
+        if len != n {
+            return Err(SimError::invalid_input(
+                format!("record.{name}.len()"),
+                len,
+                format!("{n} (= record.t.len())"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Writes `flight` (its whole [`FlightRecord`], config and summary) as an MCAP file at `path`.
+///
+/// Atomic: the file is written to [`partial_path`]`(path)` and renamed to `path` when finished; on
+/// any error the temporary file is removed and `path` is left untouched. An existing file at `path`
+/// is replaced. Fails (before creating anything) if the record's fields differ in length or hold a
+/// non-finite value, which JSON cannot carry.
+pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
+    check_lengths(&flight.record)?;
+    check_finite(&flight.record)?;
+    let toml = flight.config.to_toml_string()?;
+    let tmp = partial_path(path);
+    let result = File::create(&tmp)
+        .map_err(|e| {
+            SimError::Io(io::Error::new(
+                e.kind(),
+                format!("cannot create `{}`: {e}", tmp.display()),
+            ))
+        })
+        .and_then(|file| write_to(path, BufWriter::new(file), flight, &toml))
+        .and_then(|()| {
+            std::fs::rename(&tmp, path).map_err(|e| {
+                SimError::Io(io::Error::new(
+                    e.kind(),
+                    format!("cannot rename `{}`: {e}", tmp.display()),
+                ))
+            })
+        });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> Result<()> {
+    let err = |e: mcap::McapError| mcap_err(path, e);
+    let options = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
+        .profile("");
+    let mut w = options.create(out).map_err(err)?;
+
+    let mut channels = [0u16; TOPICS.len()];
+    let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
+    for (i, (topic, schema_name)) in TOPICS.iter().zip(SCHEMA_NAMES).enumerate() {
+        let id = match schema_ids.get(schema_name) {
+            Some(id) => *id,
+            None => {
+                let text = serde_json::to_vec(&schema(schema_name))
+                    .map_err(|e| mcap_err(path, e))?;
+                let id = w
+                    .add_schema(schema_name, "jsonschema", &text)
+                    .map_err(err)?;
+                schema_ids.insert(schema_name, id);
+                id
+            }
+        };
+        channels[i] = w
+            .add_channel(id, topic, "json", &BTreeMap::new())
+            .map_err(err)?;
+    }
+
+    let r = &flight.record;
+    let mut buf = Vec::with_capacity(512);
+    for i in 0..r.len() {
+        let t = r.t[i];
+        let ns = nanos(t);
+        let stamp = Time {
+            sec: (ns / 1_000_000_000) as u32,
+            nsec: (ns % 1_000_000_000) as u32,
+        };
+        let p = r.position[i];
+        let q = r.attitude[i];
+        let pos = || Vec3 {
+            x: p[0],
+            y: p[1],
+            z: p[2],
+        };
+        let att = || Quat {
+            x: q[1],
+            y: q[2],
+            z: q[3],
+            w: q[0],
+        };
+        let pr = r.position_ref[i];
+        let er = r.euler_ref[i];
+        let qr = UnitQuaternion::from_euler_angles(er[0], er[1], er[2]);
+
+        let mut emit = |k: usize, value: &dyn erased::Ser| -> Result<()> {
+            buf.clear();
+            value.to_json(&mut buf).map_err(|e| mcap_err(path, e))?;
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channels[k],
+                    sequence: i as u32,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                &buf,
+            )
+            .map_err(err)
+        };
+        emit(
+            0,
+            &FrameTransform {
+                timestamp: &stamp,
+                parent_frame_id: WORLD_FRAME,
+                child_frame_id: BODY_FRAME,
+                translation: pos(),
+                rotation: att(),
+            },
+        )?;
+        emit(
+            1,
+            &PoseInFrame {
+                timestamp: &stamp,
+                frame_id: WORLD_FRAME,
+                pose: Pose {
+                    position: pos(),
+                    orientation: att(),
+                },
+            },
+        )?;
+        emit(
+            2,
+            &PoseInFrame {
+                timestamp: &stamp,
+                frame_id: WORLD_FRAME,
+                pose: Pose {
+                    position: Vec3 {
+                        x: pr[0],
+                        y: pr[1],
+                        z: pr[2],
+                    },
+                    orientation: Quat {
+                        x: qr.i,
+                        y: qr.j,
+                        z: qr.k,
+                        w: qr.w,
+                    },
+                },
+            },
+        )?;
+        emit(
+            3,
+            &StateMsg {
+                t,
+                position: p,
+                velocity: r.velocity[i],
+                attitude: q,
+                euler: r.euler[i],
+                body_rate: r.body_rate[i],
+            },
+        )?;
+        emit(
+            4,
+            &ReferenceMsg {
+                t,
+                position: pr,
+                velocity: r.velocity_ref[i],
+                euler: er,
+            },
+        )?;
+        emit(
+            5,
+            &ControlMsg {
+                t,
+                thrust: r.thrust_command[i],
+                torque: r.torque_command[i],
+                throttle: r.throttle[i],
+                rotor_speed: r.rotor_speed[i],
+                saturated: r.saturated[i],
+            },
+        )?;
+        emit(
+            6,
+            &BatteryMsg {
+                t,
+                voltage: r.battery_voltage[i],
+                current: r.battery_current[i],
+                soc: r.soc[i],
+                temperature: r.battery_temperature[i],
+                ocv: r.battery_ocv[i],
+            },
+        )?;
+        emit(
+            7,
+            &ObserversMsg {
+                t,
+                lift_loss: r.lift_loss[i],
+                lift_loss_estimate: r.lift_loss_estimate[i],
+                force_estimate: r.force_estimate[i],
+                torque_disturbance: r.torque_disturbance[i],
+                torque_disturbance_estimate: r.torque_disturbance_estimate[i],
+            },
+        )?;
+    }
+
+    let metadata: BTreeMap<String, String> = [
+        ("version", env!("CARGO_PKG_VERSION").to_string()),
+        ("controller", flight.controller.name().to_string()),
+        ("seed", flight.config.seed.to_string()),
+        ("end_reason", flight.end_reason.name().to_string()),
+        ("duration_s", flight.duration.to_string()),
+        ("controller_faults", flight.controller_faults.to_string()),
+        ("wall_time_s", flight.wall_time.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    w.write_metadata(&Metadata {
+        name: "vdrone".into(),
+        metadata,
+    })
+    .map_err(err)?;
+    w.write_metadata(&Metadata {
+        name: "config".into(),
+        metadata: BTreeMap::from([("toml".to_string(), toml.to_string())]),
+    })
+    .map_err(err)?;
+    w.finish().map_err(err)?;
+    let out = w.into_inner();
+    let file = out
+        .into_inner()
+        .map_err(|e| mcap_err(path, e.into_error()))?;
+    file.sync_all().map_err(|e| mcap_err(path, e))?;
+    Ok(())
+}
+
+/// Object-safe JSON serialisation of the message structs (so `emit` takes any of them).
+mod erased {
+    pub trait Ser {
+        fn to_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()>;
+    }
+    impl<T: serde::Serialize> Ser for T {
+        fn to_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()> {
+            serde_json::to_writer(out, self)
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading
+
+fn bad(path: &Path, what: impl std::fmt::Display) -> SimError {
+    SimError::Io(io::Error::new(
+        io::ErrorKind::InvalidData,
+        format!("MCAP `{}`: {what}", path.display()),
+    ))
+}
+
+fn end_reason_from_name(name: &str) -> Option<EndReason> {
+    [
+        EndReason::Completed,
+        EndReason::BatteryCutoff,
+        EndReason::PowerLimit,
+        EndReason::Diverged,
+        EndReason::ControllerFault,
+        EndReason::Interrupted,
+    ]
+    .into_iter()
+    .find(|r| r.name() == name)
+}
+
+/// Reads a flight log written by [`write_flight`] back into a [`Flight`] (config from the `config`
+/// metadata, summary from the `vdrone` metadata, the record from the `vdrone.*` topics).
+///
+/// The result equals the flight that was written (numbers round-trip exactly through JSON).
+pub fn read_flight(path: &Path) -> Result<Flight> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        SimError::Io(io::Error::new(
+            e.kind(),
+            format!("cannot read `{}`: {e}", path.display()),
+        ))
+    })?;
+    let mut meta: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
+    for record in mcap::read::LinearReader::new(&bytes).map_err(|e| bad(path, e))? {
+        if let Record::Metadata(m) = record.map_err(|e| bad(path, e))? {
+            meta.insert(m.name, m.metadata);
+        }
+    }
+    let get = |section: &str, key: &str| -> Result<&String> {
+        meta.get(section)
+            .and_then(|m| m.get(key))
+            .ok_or_else(|| bad(path, format!("missing metadata `{section}.{key}`")))
+    };
+    let parse_num = |key: &str| -> Result<f64> {
+        let v = get("vdrone", key)?;
+        v.parse()
+            .map_err(|_| bad(path, format!("metadata `vdrone.{key}` = {v} is not a number")))
+    };
+    let config = SimConfig::from_toml_str(get("config", "toml")?)?;
+    let controller = ControllerKind::from_name(get("vdrone", "controller")?)?;
+    let reason = get("vdrone", "end_reason")?;
+    let end_reason = end_reason_from_name(reason)
+        .ok_or_else(|| bad(path, format!("unknown end reason `{reason}`")))?;
+    let faults = get("vdrone", "controller_faults")?;
+    let controller_faults = faults
+        .parse()
+        .map_err(|_| bad(path, format!("metadata `vdrone.controller_faults` = {faults}")))?;
+    let duration = parse_num("duration_s")?;
+    let wall_time = parse_num("wall_time_s")?;
+
+    let mut r = FlightRecord::default();
+    let mut counts = [0usize; TOPICS.len()];
+    for message in mcap::MessageStream::new(&bytes).map_err(|e| bad(path, e))? {
+        let m = message.map_err(|e| bad(path, e))?;
+        let Some(k) = TOPICS.iter().position(|t| *t == m.channel.topic) else {
+            continue;
+        };
+        counts[k] += 1;
+        let data: &[u8] = &m.data;
+        let de = |e: serde_json::Error| bad(path, format!("{}: {e}", m.channel.topic));
+        match k {
+            3 => {
+                let s: StateMsg = serde_json::from_slice(data).map_err(de)?;
+                r.t.push(s.t);
+                r.position.push(s.position);
+                r.velocity.push(s.velocity);
+                r.attitude.push(s.attitude);
+                r.euler.push(s.euler);
+                r.body_rate.push(s.body_rate);
+            }
+            4 => {
+                let s: ReferenceMsg = serde_json::from_slice(data).map_err(de)?;
+                r.position_ref.push(s.position);
+                r.velocity_ref.push(s.velocity);
+                r.euler_ref.push(s.euler);
+            }
+            5 => {
+                let s: ControlMsg = serde_json::from_slice(data).map_err(de)?;
+                r.thrust_command.push(s.thrust);
+                r.torque_command.push(s.torque);
+                r.throttle.push(s.throttle);
+                r.rotor_speed.push(s.rotor_speed);
+                r.saturated.push(s.saturated);
+            }
+            6 => {
+                let s: BatteryMsg = serde_json::from_slice(data).map_err(de)?;
+                r.battery_voltage.push(s.voltage);
+                r.battery_current.push(s.current);
+                r.soc.push(s.soc);
+                r.battery_temperature.push(s.temperature);
+                r.battery_ocv.push(s.ocv);
+            }
+            7 => {
+                let s: ObserversMsg = serde_json::from_slice(data).map_err(de)?;
+                r.lift_loss.push(s.lift_loss);
+                r.lift_loss_estimate.push(s.lift_loss_estimate);
+                r.force_estimate.push(s.force_estimate);
+                r.torque_disturbance.push(s.torque_disturbance);
+                r.torque_disturbance_estimate
+                    .push(s.torque_disturbance_estimate);
+            }
+            _ => {}
+        }
+    }
+    if let Some(k) = counts.iter().position(|c| *c != counts[0]) {
+        return Err(bad(
+            path,
+            format!(
+                "topic {} has {} messages, {} has {}",
+                TOPICS[k], counts[k], TOPICS[0], counts[0]
+            ),
+        ));
+    }
+    check_lengths(&r).map_err(|e| bad(path, e))?;
+    Ok(Flight {
+        controller,
+        config,
+        end_reason,
+        duration,
+        controller_faults,
+        wall_time,
+        record: r,
+    })
+}
