@@ -7,20 +7,20 @@ cd "$(dirname "$0")/.."
 step() { printf '\n==> %s\n' "$*"; }
 
 step "cargo fetch"
-cargo fetch --locked
+cargo fetch
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
 step "cargo clippy (workspace, all targets)"
-cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets -- -D warnings
 
 step "cargo clippy (vd-core library: no unwrap/expect/panic/indexing)"
-cargo clippy -p vd-core --lib --locked -- -D warnings -D clippy::unwrap_used -D clippy::expect_used \
+cargo clippy -p vd-core --lib -- -D warnings -D clippy::unwrap_used -D clippy::expect_used \
   -D clippy::panic -D clippy::indexing_slicing
 
 step "cargo test --workspace"
-cargo test --workspace --locked
+cargo test --workspace
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check

@@ -1,0 +1,32 @@
+//! Simulator throughput (criterion): one plant RK4 step, and a whole 300 s paper flight
+//! (plant 1 kHz, controller 500/100 Hz, one thread).
+//! `cargo bench -p vd-benches --bench sim`
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::Vector3;
+use vd_sim::config::PlantConfig;
+use vd_sim::plant::Plant;
+use vd_sim::{ControllerKind, SimConfig, simulate};
+
+fn plant_step(c: &mut Criterion) {
+    let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
+    let u = plant.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
+    c.bench_function("plant_rk4_step", |b| {
+        b.iter(|| plant.step(black_box(&u), 1e-3))
+    });
+}
+
+fn paper_flight(c: &mut Criterion) {
+    let config = SimConfig::paper();
+    let mut g = c.benchmark_group("paper_flight_300s");
+    g.sample_size(10);
+    g.bench_function("vdo_no_log", |b| {
+        b.iter(|| simulate(black_box(&config), ControllerKind::Vdo, Default::default()))
+    });
+    g.finish();
+}
+
+criterion_group!(benches, plant_step, paper_flight);
+criterion_main!(benches);
