@@ -161,9 +161,20 @@ fn main() -> ExitCode {
                     ExitCode::from(2)
                 }
                 _ => {
+                    // The message proper: the lines before the first blank one (usage and
+                    // tips follow it), joined into one line.
                     let text = e.render().to_string();
-                    let line = text.lines().next().unwrap_or("error: invalid arguments");
-                    eprintln!("{line}");
+                    let line = text
+                        .lines()
+                        .map(str::trim)
+                        .take_while(|l| !l.is_empty())
+                        .collect::<Vec<_>>()
+                        .join(" ");
+                    if line.is_empty() {
+                        eprintln!("error: invalid arguments");
+                    } else {
+                        eprintln!("{line}");
+                    }
                     ExitCode::from(2)
                 }
             };
@@ -200,11 +211,10 @@ fn preset(name: &str) -> Result<ExitCode, Failure> {
 fn load_config(args: &ConfigArgs) -> Result<(SimConfig, String), Failure> {
     let (mut config, label) = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                usage(format!("cannot read config file `{}`: {e}", path.display()))
-            })?;
-            let config: SimConfig = parse_toml(&text)
-                .map_err(|e| usage(format!("{}: {e}", path.display())))?;
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| usage(format!("cannot read config file `{}`: {e}", path.display())))?;
+            let config: SimConfig =
+                parse_toml(&text).map_err(|e| usage(format!("{}: {e}", path.display())))?;
             let stem = path
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -266,8 +276,12 @@ fn prepare_dir(dir: &Path, what: &str) -> Result<(), Failure> {
     std::fs::create_dir_all(shown)
         .map_err(|e| usage(format!("cannot create {what} `{}`: {e}", shown.display())))?;
     let probe = shown.join(format!(".vd-sim-probe-{}", std::process::id()));
-    std::fs::File::create(&probe)
-        .map_err(|e| usage(format!("cannot write into {what} `{}`: {e}", shown.display())))?;
+    std::fs::File::create(&probe).map_err(|e| {
+        usage(format!(
+            "cannot write into {what} `{}`: {e}",
+            shown.display()
+        ))
+    })?;
     let _ = std::fs::remove_file(&probe);
     Ok(())
 }
@@ -487,7 +501,12 @@ fn table(
         o,
         "vd-sim — {label}: scenario {} (T = {} s), {} s, seed {}; plant {} Hz, rotational {} Hz, translational {} Hz",
         scenario_name(s.kind),
-        s.period, s.duration, config.seed, r.plant_hz, r.rotational_hz, r.translational_hz
+        s.period,
+        s.duration,
+        config.seed,
+        r.plant_hz,
+        r.rotational_hz,
+        r.translational_hz
     );
     let _ = writeln!(o);
     let _ = writeln!(
@@ -567,7 +586,10 @@ fn table(
                 continue;
             };
             let (vw, ow) = (vdo.metrics_whole(), other.metrics_whole());
-            let (va, oa) = (vdo.metrics_after_transient(), other.metrics_after_transient());
+            let (va, oa) = (
+                vdo.metrics_after_transient(),
+                other.metrics_after_transient(),
+            );
             let _ = writeln!(
                 o,
                 "  VDO vs {name:<9} RMSE {:>7} %  MAE {:>7} %  | RMSE {:>7} %  MAE {:>7} % | RMSE {:.2} %  MAE {:.2} %",

@@ -333,10 +333,7 @@ fn schema(name: &str) -> Value {
 // Writing
 
 fn mcap_err(path: &Path, e: impl std::fmt::Display) -> SimError {
-    SimError::Io(io::Error::other(format!(
-        "MCAP `{}`: {e}",
-        path.display()
-    )))
+    SimError::Io(io::Error::other(format!("MCAP `{}`: {e}", path.display())))
 }
 
 /// The temporary file a log is written to before it is renamed to `path`: `<name>.partial`.
@@ -394,7 +391,10 @@ fn check_finite(r: &FlightRecord) -> Result<()> {
     scalar("lift_loss_estimate", &r.lift_loss_estimate)?;
     check("force_estimate", &r.force_estimate)?;
     check("torque_disturbance", &r.torque_disturbance)?;
-    check("torque_disturbance_estimate", &r.torque_disturbance_estimate)?;
+    check(
+        "torque_disturbance_estimate",
+        &r.torque_disturbance_estimate,
+    )?;
     if r.t.iter().any(|t| *t < 0.0 || *t * 1e9 >= u64::MAX as f64) {
         return Err(SimError::invalid_input(
             "record.t",
@@ -494,8 +494,8 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
         let id = match schema_ids.get(schema_name) {
             Some(id) => *id,
             None => {
-                let text = serde_json::to_vec(&schema(schema_name))
-                    .map_err(|e| mcap_err(path, e))?;
+                let text =
+                    serde_json::to_vec(&schema(schema_name)).map_err(|e| mcap_err(path, e))?;
                 let id = w
                     .add_schema(schema_name, "jsonschema", &text)
                     .map_err(err)?;
@@ -734,8 +734,12 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
     };
     let parse_num = |key: &str| -> Result<f64> {
         let v = get("vdrone", key)?;
-        v.parse()
-            .map_err(|_| bad(path, format!("metadata `vdrone.{key}` = {v} is not a number")))
+        v.parse().map_err(|_| {
+            bad(
+                path,
+                format!("metadata `vdrone.{key}` = {v} is not a number"),
+            )
+        })
     };
     let config = SimConfig::from_toml_str(get("config", "toml")?)?;
     let controller = ControllerKind::from_name(get("vdrone", "controller")?)?;
@@ -743,9 +747,12 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
     let end_reason = end_reason_from_name(reason)
         .ok_or_else(|| bad(path, format!("unknown end reason `{reason}`")))?;
     let faults = get("vdrone", "controller_faults")?;
-    let controller_faults = faults
-        .parse()
-        .map_err(|_| bad(path, format!("metadata `vdrone.controller_faults` = {faults}")))?;
+    let controller_faults = faults.parse().map_err(|_| {
+        bad(
+            path,
+            format!("metadata `vdrone.controller_faults` = {faults}"),
+        )
+    })?;
     let duration = parse_num("duration_s")?;
     let wall_time = parse_num("wall_time_s")?;
 
