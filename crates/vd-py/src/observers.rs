@@ -1,0 +1,410 @@
+//! The VDO, NDO and SMO of vd-core, usable alone: per-tick `update` and a vectorised `run`
+//! (a loop of the core's `update`, committed only if every sample succeeds).
+
+use nalgebra::{Matrix3, Vector3};
+use numpy::PyArray1;
+use numpy::PyArray2;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use vd_core::{
+    ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
+    SmoParams, VdoParams, VdoVariant, VoltageDropObserver,
+};
+use vd_sim::SimConfig;
+
+use crate::convert::{
+    array, check_dt, core_err, finite, py_rows, py_vec, quaternion, rows, same_len, series,
+    time_steps, vec3, vector, with_context,
+};
+
+fn vehicle_mass_gravity(mass: Option<f64>, gravity: Option<f64>) -> PyResult<(f64, f64)> {
+    let v = SimConfig::paper().vehicle;
+    Ok((
+        finite(mass.unwrap_or(v.mass), "mass")?,
+        finite(gravity.unwrap_or(v.gravity), "gravity")?,
+    ))
+}
+
+/// A scalar (every axis) or a `(3,)` array.
+fn vec3_or_scalar(
+    py: Python<'_>,
+    obj: Option<&Bound<'_, PyAny>>,
+    name: &str,
+    default: Vector3<f64>,
+) -> PyResult<Vector3<f64>> {
+    match obj {
+        None => Ok(default),
+        Some(o) => {
+            let a = array(py, o, name)?;
+            if a.ndim() == 0 {
+                Ok(Vector3::repeat(
+                    a.iter().copied().next().unwrap_or(f64::NAN),
+                ))
+            } else {
+                vec3(py, o, name)
+            }
+        }
+    }
+}
+
+fn force_input(
+    py: Python<'_>,
+    velocity: &Bound<'_, PyAny>,
+    attitude: &Bound<'_, PyAny>,
+    body_rate: &Bound<'_, PyAny>,
+    applied_thrust: f64,
+    dt: f64,
+) -> PyResult<ForceObserverInput<f64>> {
+    check_dt(dt)?;
+    Ok(ForceObserverInput {
+        velocity: vec3(py, velocity, "velocity")?,
+        attitude: quaternion(vector::<4>(py, attitude, "attitude")?, "attitude")?,
+        body_rate: vec3(py, body_rate, "body_rate")?,
+        applied_thrust: finite(applied_thrust, "applied_thrust")?,
+        dt,
+    })
+}
+
+/// Per-sample inputs of a force observer's `run`, checked.
+fn force_inputs(
+    py: Python<'_>,
+    velocity: &Bound<'_, PyAny>,
+    attitude: &Bound<'_, PyAny>,
+    body_rate: &Bound<'_, PyAny>,
+    applied_thrust: &Bound<'_, PyAny>,
+    dt: &Bound<'_, PyAny>,
+) -> PyResult<Vec<ForceObserverInput<f64>>> {
+    let v = rows::<3>(py, velocity, "velocity")?;
+    let n = v.len();
+    let q = rows::<4>(py, attitude, "attitude")?;
+    let w = rows::<3>(py, body_rate, "body_rate")?;
+    let f = series(py, applied_thrust, "applied_thrust")?;
+    same_len(n, "attitude", q.len(), "velocity")?;
+    same_len(n, "body_rate", w.len(), "velocity")?;
+    same_len(n, "applied_thrust", f.len(), "velocity")?;
+    let dts = time_steps(py, dt, n)?;
+    (0..n)
+        .map(|i| {
+            Ok(ForceObserverInput {
+                velocity: Vector3::from(v[i]),
+                attitude: quaternion(q[i], &format!("attitude[{i}]"))?,
+                body_rate: Vector3::from(w[i]),
+                applied_thrust: f[i],
+                dt: dts[i],
+            })
+        })
+        .collect()
+}
+
+/// The voltage drop observer (VDO, DESIGN §4.3): estimates the lift loss `Δf` (N) along the
+/// thrust axis.
+#[pyclass(module = "vdrone._vdrone", name = "VDO")]
+pub struct Vdo {
+    inner: VoltageDropObserver<f64>,
+}
+
+#[pymethods]
+impl Vdo {
+    #[new]
+    #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None, variant="corrected"))]
+    fn new(
+        gain: Option<f64>,
+        initial_estimate: Option<f64>,
+        mass: Option<f64>,
+        gravity: Option<f64>,
+        variant: &str,
+    ) -> PyResult<Self> {
+        let d = VdoParams::<f64>::default();
+        let variant = match variant {
+            "corrected" => VdoVariant::Corrected,
+            "literal" | "paper-literal" => VdoVariant::PaperLiteral,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "`variant` = {other:?} (expected \"corrected\" or \"literal\")"
+                )));
+            }
+        };
+        let (m, g) = vehicle_mass_gravity(mass, gravity)?;
+        let params = VdoParams {
+            gain: gain.unwrap_or(d.gain),
+            initial_estimate: initial_estimate.unwrap_or(d.initial_estimate),
+        };
+        Ok(Self {
+            inner: VoltageDropObserver::new(params, variant, m, g).map_err(core_err)?,
+        })
+    }
+
+    /// Latest estimate `Δf̂` (N).
+    #[getter]
+    fn lift_loss(&self) -> f64 {
+        self.inner.lift_loss()
+    }
+
+    /// Observer bandwidth `λ` (1/s).
+    #[getter]
+    fn gain(&self) -> f64 {
+        self.inner.params().gain
+    }
+
+    /// Forget all history; the next update re-initialises.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// One update; returns `Δf̂` (N).
+    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+    fn update(
+        &mut self,
+        py: Python<'_>,
+        velocity: &Bound<'_, PyAny>,
+        attitude: &Bound<'_, PyAny>,
+        body_rate: &Bound<'_, PyAny>,
+        applied_thrust: f64,
+        dt: f64,
+    ) -> PyResult<f64> {
+        let input = force_input(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+        Ok(self.inner.update(&input).map_err(core_err)?.lift_loss)
+    }
+
+    /// One update per sample; returns `Δf̂` per sample (N), shape `(N,)`.
+    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        velocity: &Bound<'py, PyAny>,
+        attitude: &Bound<'py, PyAny>,
+        body_rate: &Bound<'py, PyAny>,
+        applied_thrust: &Bound<'py, PyAny>,
+        dt: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+        let mut obs = self.inner;
+        let mut out = Vec::with_capacity(inputs.len());
+        for (i, input) in inputs.iter().enumerate() {
+            let o = obs
+                .update(input)
+                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
+            out.push(o.lift_loss);
+        }
+        self.inner = obs;
+        Ok(py_vec(py, &out))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "VDO(gain={}, initial_estimate={}, variant={:?})",
+            p.gain,
+            p.initial_estimate,
+            self.inner.variant()
+        )
+    }
+}
+
+/// The nonlinear disturbance observer (NDO, DESIGN §4.4): estimates the force disturbance
+/// `ΔF` (N, NED 3-vector).
+#[pyclass(module = "vdrone._vdrone", name = "NDO")]
+pub struct Ndo {
+    inner: NonlinearDisturbanceObserver<f64>,
+}
+
+#[pymethods]
+impl Ndo {
+    #[new]
+    #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None))]
+    fn new(
+        py: Python<'_>,
+        gain: Option<&Bound<'_, PyAny>>,
+        initial_estimate: Option<&Bound<'_, PyAny>>,
+        mass: Option<f64>,
+        gravity: Option<f64>,
+    ) -> PyResult<Self> {
+        let d = NdoParams::<f64>::default();
+        let (m, g) = vehicle_mass_gravity(mass, gravity)?;
+        let params = NdoParams {
+            gain: vec3_or_scalar(py, gain, "gain", d.gain)?,
+            initial_estimate: vec3_or_scalar(
+                py,
+                initial_estimate,
+                "initial_estimate",
+                d.initial_estimate,
+            )?,
+        };
+        Ok(Self {
+            inner: NonlinearDisturbanceObserver::new(params, m, g).map_err(core_err)?,
+        })
+    }
+
+    /// Latest estimate `ΔF̂` (N, NED), shape `(3,)`.
+    #[getter]
+    fn force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        py_vec(py, self.inner.force().as_slice())
+    }
+
+    /// Forget all history; the next update re-initialises.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// One update; returns `ΔF̂` (N, NED), shape `(3,)`.
+    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        velocity: &Bound<'py, PyAny>,
+        attitude: &Bound<'py, PyAny>,
+        body_rate: &Bound<'py, PyAny>,
+        applied_thrust: f64,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let input = force_input(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+        let o = self.inner.update(&input).map_err(core_err)?;
+        Ok(py_vec(py, o.force.as_slice()))
+    }
+
+    /// One update per sample; returns `ΔF̂` per sample (N, NED), shape `(N, 3)`.
+    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        velocity: &Bound<'py, PyAny>,
+        attitude: &Bound<'py, PyAny>,
+        body_rate: &Bound<'py, PyAny>,
+        applied_thrust: &Bound<'py, PyAny>,
+        dt: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+        let mut obs = self.inner;
+        let mut out = Vec::with_capacity(inputs.len());
+        for (i, input) in inputs.iter().enumerate() {
+            let o = obs
+                .update(input)
+                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
+            out.push([o.force.x, o.force.y, o.force.z]);
+        }
+        self.inner = obs;
+        Ok(py_rows(py, &out))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!(
+            "NDO(gain={:?}, initial_estimate={:?})",
+            p.gain.as_slice(),
+            p.initial_estimate.as_slice()
+        )
+    }
+}
+
+/// The fixed-time sliding mode observer (SMO, DESIGN §4.7): estimates the torque disturbance
+/// `τ_dis` (N m, body FRD).
+#[pyclass(module = "vdrone._vdrone", name = "SMO")]
+pub struct Smo {
+    inner: SlidingModeObserver<f64>,
+}
+
+#[pymethods]
+impl Smo {
+    #[new]
+    #[pyo3(signature = (l1=None, l2=None, l3=None, *, inertia=None))]
+    fn new(
+        py: Python<'_>,
+        l1: Option<f64>,
+        l2: Option<f64>,
+        l3: Option<f64>,
+        inertia: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let d = SmoParams::<f64>::default();
+        let j = match inertia {
+            None => SimConfig::paper().vehicle.inertia_matrix(),
+            Some(o) => {
+                let r = rows::<3>(py, o, "inertia")?;
+                if r.len() != 3 {
+                    return Err(PyValueError::new_err(format!(
+                        "`inertia` must have shape (3, 3), got ({}, 3)",
+                        r.len()
+                    )));
+                }
+                Matrix3::from_fn(|i, k| r[i][k])
+            }
+        };
+        let params = SmoParams {
+            l1: l1.unwrap_or(d.l1),
+            l2: l2.unwrap_or(d.l2),
+            l3: l3.unwrap_or(d.l3),
+        };
+        Ok(Self {
+            inner: SlidingModeObserver::new(params, j).map_err(|e| match e {
+                vd_core::Error::InvalidParameter { field, .. } if field.starts_with("vehicle") => {
+                    PyValueError::new_err(format!("`inertia`: {e}"))
+                }
+                other => core_err(other),
+            })?,
+        })
+    }
+
+    /// Latest `τ̂_dis` (N m, body FRD), shape `(3,)`.
+    #[getter]
+    fn torque<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        py_vec(py, self.inner.torque().as_slice())
+    }
+
+    /// Forget all history; the next update re-initialises.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// One update; returns `τ̂_dis` (N m), shape `(3,)`.
+    #[pyo3(signature = (body_rate, applied_torque, dt))]
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        body_rate: &Bound<'py, PyAny>,
+        applied_torque: &Bound<'py, PyAny>,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        check_dt(dt)?;
+        let input = SmoInput {
+            body_rate: vec3(py, body_rate, "body_rate")?,
+            applied_torque: vec3(py, applied_torque, "applied_torque")?,
+            dt,
+        };
+        let o = self.inner.update(&input).map_err(core_err)?;
+        Ok(py_vec(py, o.torque.as_slice()))
+    }
+
+    /// One update per sample; returns `τ̂_dis` per sample (N m), shape `(N, 3)`.
+    #[pyo3(signature = (body_rate, applied_torque, dt))]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        body_rate: &Bound<'py, PyAny>,
+        applied_torque: &Bound<'py, PyAny>,
+        dt: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let w = rows::<3>(py, body_rate, "body_rate")?;
+        let tau = rows::<3>(py, applied_torque, "applied_torque")?;
+        same_len(w.len(), "applied_torque", tau.len(), "body_rate")?;
+        let dts = time_steps(py, dt, w.len())?;
+        let mut obs = self.inner;
+        let mut out = Vec::with_capacity(w.len());
+        for i in 0..w.len() {
+            let input = SmoInput {
+                body_rate: Vector3::from(w[i]),
+                applied_torque: Vector3::from(tau[i]),
+                dt: dts[i],
+            };
+            let o = obs
+                .update(&input)
+                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
+            out.push([o.torque.x, o.torque.y, o.torque.z]);
+        }
+        self.inner = obs;
+        Ok(py_rows(py, &out))
+    }
+
+    fn __repr__(&self) -> String {
+        let p = self.inner.params();
+        format!("SMO(l1={}, l2={}, l3={})", p.l1, p.l2, p.l3)
+    }
+}

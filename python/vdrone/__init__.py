@@ -1,0 +1,72 @@
+"""vdrone — accurate multirotor control under battery voltage drop.
+
+A Rust implementation of "Accurate Control under Voltage Drop for Rotor Drones" (Liu et al.,
+arXiv 2503.09017): the cascade controller with the voltage drop observer (VDO), the NDO it is
+compared with and the fixed-time sliding mode observer (SMO), a coaxial-octocopter simulator with
+a sagging Thevenin battery, and analysis tools.
+
+Units are SI everywhere (temperatures °C, capacity A h); earth frame NED, body frame FRD.
+
+Quick start::
+
+    import vdrone
+    flight = vdrone.simulate("paper", controller="vdo", duration=20.0)
+    print(flight.metrics("transient")["z"])
+    cmp = vdrone.compare(duration=20.0)
+    print(cmp.to_markdown())
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ._vdrone import (
+    NDO,
+    SMO,
+    VDO,
+    Battery,
+    CascadeController,
+    Plant,
+    __version__,
+)
+from .config import Config, preset
+from .flight import (
+    ARRAYS,
+    CONTROLLERS,
+    Comparison,
+    Flight,
+    compare,
+    simulate,
+    simulate_many,
+)
+from .mcap_io import read_mcap
+
+__all__ = [
+    "ARRAYS",
+    "CONTROLLERS",
+    "NDO",
+    "SMO",
+    "VDO",
+    "Battery",
+    "CascadeController",
+    "Comparison",
+    "Config",
+    "Flight",
+    "Plant",
+    "__version__",
+    "compare",
+    "plot",
+    "preset",
+    "read_mcap",
+    "simulate",
+    "simulate_many",
+]
+
+
+def __getattr__(name: str) -> Any:
+    """Import ``vdrone.plot`` (matplotlib) lazily."""
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,54 @@
+"""Command line: ``python -m vdrone paper --out DIR [--duration S]``.
+
+Runs the paper comparison (baseline, NDO, VDO on the ``paper`` preset), writes the metrics table
+as Markdown (``table.md``) and JSON (``table.json``) and the figures (PNG) into ``DIR``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status."""
+    parser = argparse.ArgumentParser(prog="python -m vdrone", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("paper", help="run the paper comparison, write table and figures")
+    p.add_argument("--out", required=True, type=Path, help="output directory")
+    p.add_argument("--config", default=None,
+                   help="preset name or TOML file (default: the paper preset)")
+    p.add_argument("--duration", type=float, default=None, help="flight duration (s)")
+    p.add_argument("--controllers", default="baseline,ndo,vdo",
+                   help="comma-separated controllers (default: baseline,ndo,vdo)")
+    p.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+
+    import vdrone
+    from vdrone import plot
+
+    try:
+        cmp = vdrone.compare(
+            args.config,
+            controllers=[c.strip() for c in args.controllers.split(",") if c.strip()],
+            duration=args.duration,
+            workers=args.workers,
+            progress=not args.no_progress,
+        )
+    except (ValueError, TypeError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.md").write_text(cmp.to_markdown(), encoding="utf-8")
+    (out / "table.json").write_text(cmp.to_json(), encoding="utf-8")
+    figures = plot.paper_figures(cmp, out)
+    print(cmp.to_markdown())
+    print(f"wrote {out / 'table.md'}, {out / 'table.json'} and {len(figures)} figures in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,477 @@
+"""Flights: running the closed loop (:func:`simulate`, :func:`simulate_many`, :func:`compare`) and
+the :class:`Flight` record of one run (numpy arrays, SI units, NED earth frame, FRD body frame).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import numbers
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _vdrone
+from .config import Config, resolve
+
+if TYPE_CHECKING:
+    import pandas
+
+__all__ = [
+    "ARRAYS",
+    "CONTROLLERS",
+    "Comparison",
+    "Flight",
+    "compare",
+    "simulate",
+    "simulate_many",
+]
+
+#: Every controller name, in table order.
+CONTROLLERS: tuple[str, ...] = tuple(_vdrone.controllers())
+
+#: The per-sample arrays of a :class:`Flight` with their unit and shape (N samples).
+ARRAYS: dict[str, tuple[str, str]] = {
+    "t": ("s", "N"),
+    "position": ("m, NED", "N×3"),
+    "position_ref": ("m, NED", "N×3"),
+    "velocity": ("m/s, NED", "N×3"),
+    "velocity_ref": ("m/s, NED", "N×3"),
+    "attitude": ("quaternion [w, x, y, z], body FRD → NED", "N×4"),
+    "euler": ("rad, [roll, pitch, yaw] ZYX", "N×3"),
+    "euler_ref": ("rad, desired [roll, pitch, yaw]", "N×3"),
+    "body_rate": ("rad/s, FRD", "N×3"),
+    "thrust_command": ("N, collective thrust command", "N"),
+    "torque_command": ("N m, desired torque", "N×3"),
+    "throttle": ("dimensionless ESC commands", "N×8"),
+    "rotor_speed": ("rad/s", "N×8"),
+    "battery_voltage": ("V, bus", "N"),
+    "battery_current": ("A", "N"),
+    "soc": ("state of charge, 0–1", "N"),
+    "battery_temperature": ("°C", "N"),
+    "battery_ocv": ("V, pack open-circuit voltage", "N"),
+    "lift_loss": ("N, true Δf = allocated − produced thrust", "N"),
+    "lift_loss_estimate": ("N, Δf̂ (VDO), Θᵀ ΔF̂ (NDO) or 0", "N"),
+    "force_estimate": ("N, ΔF̂ (NED)", "N×3"),
+    "torque_disturbance": ("N m, true τ_dis", "N×3"),
+    "torque_disturbance_estimate": ("N m, τ̂_dis", "N×3"),
+    "saturated": ("bool, allocation saturated", "N"),
+}
+
+_META = ("controller", "end_reason", "duration", "controller_faults", "wall_time")
+
+
+class Flight:
+    """One flight: per-sample numpy arrays (see :data:`ARRAYS` for units and shapes) plus
+    ``controller``, ``end_reason``, ``duration`` (s), ``controller_faults``, ``wall_time`` (s)
+    and ``config`` (the :class:`~vdrone.Config` flown).
+
+    Returned by :func:`simulate` and :func:`vdrone.read_mcap`; both are interchangeable.
+    """
+
+    t: npt.NDArray[np.float64]
+    position: npt.NDArray[np.float64]
+    position_ref: npt.NDArray[np.float64]
+    velocity: npt.NDArray[np.float64]
+    velocity_ref: npt.NDArray[np.float64]
+    attitude: npt.NDArray[np.float64]
+    euler: npt.NDArray[np.float64]
+    euler_ref: npt.NDArray[np.float64]
+    body_rate: npt.NDArray[np.float64]
+    thrust_command: npt.NDArray[np.float64]
+    torque_command: npt.NDArray[np.float64]
+    throttle: npt.NDArray[np.float64]
+    rotor_speed: npt.NDArray[np.float64]
+    battery_voltage: npt.NDArray[np.float64]
+    battery_current: npt.NDArray[np.float64]
+    soc: npt.NDArray[np.float64]
+    battery_temperature: npt.NDArray[np.float64]
+    battery_ocv: npt.NDArray[np.float64]
+    lift_loss: npt.NDArray[np.float64]
+    lift_loss_estimate: npt.NDArray[np.float64]
+    force_estimate: npt.NDArray[np.float64]
+    torque_disturbance: npt.NDArray[np.float64]
+    torque_disturbance_estimate: npt.NDArray[np.float64]
+    saturated: npt.NDArray[np.bool_]
+    controller: str
+    end_reason: str
+    duration: float
+    controller_faults: int
+    wall_time: float
+    config: Config
+
+    def __init__(self, data: Mapping[str, Any]) -> None:
+        """Build from a mapping with every array of :data:`ARRAYS`, the metadata fields and
+        ``config`` (a config-like) or ``config_json`` (JSON text)."""
+        for name in ARRAYS:
+            if name not in data:
+                raise ValueError(f"flight data has no `{name}`")
+            dtype = np.bool_ if name == "saturated" else np.float64
+            arr = np.ascontiguousarray(np.asarray(data[name], dtype=dtype))
+            arr.setflags(write=False)
+            setattr(self, name, arr)
+        self.controller = str(data["controller"])
+        self.end_reason = str(data["end_reason"])
+        self.duration = float(data["duration"])
+        self.controller_faults = int(data["controller_faults"])
+        self.wall_time = float(data["wall_time"])
+        if "config_json" in data:
+            self.config = Config(json.loads(data["config_json"]))
+        else:
+            self.config = resolve(data.get("config"))
+
+    def __len__(self) -> int:
+        """Number of samples N."""
+        return int(self.t.shape[0])
+
+    def __repr__(self) -> str:
+        return (
+            f"Flight(controller={self.controller!r}, end_reason={self.end_reason!r}, "
+            f"duration={self.duration:.3f} s, samples={len(self)})"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every array and metadata field as a dict, the config as ``config_json`` (JSON text)."""
+        d: dict[str, Any] = {name: getattr(self, name) for name in ARRAYS}
+        for k in _META:
+            d[k] = getattr(self, k)
+        d["config_json"] = self.config.to_json()
+        return d
+
+    def equals(self, other: Flight) -> bool:
+        """``True`` if every array is bit-identical and the metadata (except wall time) agrees."""
+        return (
+            all(np.array_equal(getattr(self, n), getattr(other, n)) for n in ARRAYS)
+            and all(getattr(self, k) == getattr(other, k) for k in _META if k != "wall_time")
+            and self.config == other.config
+        )
+
+    def window(self, window: Any = None) -> tuple[float, float]:
+        """Resolve a metrics window (s): ``None`` (or ``"whole"``) = whole flight,
+        ``"transient"`` = after ``scenario.transient`` (an error if the flight is not longer),
+        ``"auto"`` = after the transient if the flight is longer, else whole, a number = from
+        that time to the end, or ``(start, end)``."""
+        end = self.duration
+        if window is None:
+            return (0.0, end)
+        if isinstance(window, str):
+            if window == "transient":
+                start = float(self.config["scenario"]["transient"])
+                if start >= end:
+                    raise ValueError(
+                        f'`window` = "transient": the flight ({end:g} s) is not longer than '
+                        f"scenario.transient ({start:g} s); use window=None"
+                    )
+                return (start, end)
+            if window == "auto":
+                start = float(self.config["scenario"]["transient"])
+                return (start if start < end else 0.0, end)
+            if window == "whole":
+                return (0.0, end)
+            raise ValueError(
+                f'`window` = {window!r} (expected None, "whole", "transient" or "auto")'
+            )
+        if isinstance(window, numbers.Real) and not isinstance(window, bool):
+            return (float(window), end)
+        if isinstance(window, Sequence) and len(window) == 2:
+            a, b = window
+            return (float(a), float(b))
+        raise TypeError(
+            f"`window` must be None, 'transient', a start time or (start, end), got {window!r}"
+        )
+
+    def metrics(self, window: Any = None) -> dict[str, Any]:
+        """The paper's tracking metrics over a window (see :meth:`window`), computed by the Rust
+        ``vd_sim::metrics`` (as the CLI): ``{"from", "to" (s), "samples", "x", "y", "z", "norm"
+        (position error, m), "lift_loss" (Δf̂ − Δf, N)}``, each ``{"rmse", "mae", "max"}``."""
+        start, end = self.window(window)
+        for name, v in (("window start", start), ("window end", end)):
+            if not math.isfinite(v):
+                raise ValueError(f"`window`: {name} = {v} (expected a finite time in s)")
+        result: dict[str, Any] = _vdrone.metrics(
+            self.t, self.position, self.position_ref, self.lift_loss,
+            self.lift_loss_estimate, start, end,
+        )
+        return result
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """The samples as a ``pandas.DataFrame`` indexed by ``t`` (s); vector arrays become one
+        column per component (``position_x``, ``throttle_0``, ``attitude_w``, ...)."""
+        try:
+            import pandas as pd
+        except ImportError as e:  # pragma: no cover - depends on the environment
+            raise ImportError("Flight.to_pandas() needs pandas: pip install vdrone[pandas]") from e
+        cols: dict[str, Any] = {}
+        for name in ARRAYS:
+            if name == "t":
+                continue
+            a = getattr(self, name)
+            if a.ndim == 1:
+                cols[name] = a
+            else:
+                names = {3: "xyz", 4: "wxyz"}.get(a.shape[1])
+                for i in range(a.shape[1]):
+                    suffix = names[i] if names else str(i)
+                    cols[f"{name}_{suffix}"] = a[:, i]
+        return pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
+
+    def to_mcap(self, path: str | os.PathLike[str]) -> None:
+        """Write the flight as an MCAP log (Foxglove-readable; written by the Rust writer)."""
+        _vdrone.write_mcap(os.fspath(path), self.to_dict())
+
+
+# --- running ----------------------------------------------------------------------------------
+
+def _positive(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"`{name}` must be a number (s), got {type(value).__name__}")
+    v = float(value)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"`{name}` = {v} s (expected finite and > 0)")
+    return v
+
+
+def _prepare(
+    config: Any,
+    duration: Any = None,
+    period: Any = None,
+    seed: Any = None,
+) -> Config:
+    cfg = resolve(config)
+    if duration is not None:
+        cfg["scenario.duration"] = _positive("duration", duration)
+    if period is not None:
+        cfg["scenario.period"] = _positive("period", period)
+    if seed is not None:
+        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+            raise TypeError(f"`seed` must be an int, got {type(seed).__name__}")
+        if not 0 <= int(seed) < 2**64:
+            raise ValueError(f"`seed` = {seed} (expected 0 <= seed < 2**64)")
+        cfg["seed"] = int(seed)
+    return cfg
+
+
+def _controller(controller: Any) -> str:
+    if not isinstance(controller, str):
+        raise TypeError(f"`controller` must be a string, got {type(controller).__name__}")
+    if controller not in CONTROLLERS:
+        raise ValueError(f"`controller` = {controller!r} (expected one of {', '.join(CONTROLLERS)})")
+    return controller
+
+
+def _mcap_path(mcap: Any) -> str | None:
+    if mcap is None:
+        return None
+    if not isinstance(mcap, str | os.PathLike):
+        raise TypeError(f"`mcap` must be a path, got {type(mcap).__name__}")
+    return os.fspath(mcap)
+
+
+def _run(
+    jobs: list[tuple[Config, str, str | None]],
+    workers: int | None,
+    progress: bool,
+    desc: str = "simulating",
+) -> list[Flight]:
+    if workers is not None:
+        if isinstance(workers, bool) or not isinstance(workers, numbers.Integral):
+            raise TypeError(f"`workers` must be an int or None, got {type(workers).__name__}")
+        if workers < 1:
+            raise ValueError(f"`workers` = {workers} (expected >= 1, or None for one per core)")
+    raw = [(c.to_json(), k, m) for c, k, m in jobs]
+    callback = None
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        total = sum(float(c["scenario"]["duration"]) for c, _, _ in jobs)
+        bar = tqdm(total=round(total, 3), desc=desc, unit="sim-s")
+
+        def callback(times: list[float]) -> None:
+            assert bar is not None
+            bar.n = round(min(sum(times), total), 3)
+            bar.refresh()
+
+    try:
+        out = _vdrone.simulate_many(raw, None if workers is None else int(workers), callback)
+    finally:
+        if bar is not None:
+            bar.close()
+    return [Flight(d) for d in out]
+
+
+def simulate(
+    config: Any = None,
+    *,
+    controller: str = "vdo",
+    duration: float | None = None,
+    period: float | None = None,
+    seed: int | None = None,
+    mcap: str | os.PathLike[str] | None = None,
+    progress: bool = False,
+) -> Flight:
+    """Fly ``controller`` through the config's scenario and return the :class:`Flight`.
+
+    ``config``: ``None`` (the ``paper`` preset), a preset name, a path to a TOML file, a dict or a
+    :class:`~vdrone.Config`. ``controller``: ``"baseline"``, ``"ndo"``, ``"vdo"`` or
+    ``"vdo-literal"``. ``duration`` (s) and ``period`` (s, of the circle) override
+    ``scenario.duration`` / ``scenario.period``; ``seed`` overrides ``seed``. ``mcap``: also write
+    the flight to this MCAP file. ``progress``: show a tqdm bar (simulated seconds). The GIL is
+    released while the Rust simulation runs; Ctrl-C interrupts it.
+    """
+    cfg = _prepare(config, duration, period, seed)
+    return _run([(cfg, _controller(controller), _mcap_path(mcap))], 1, progress)[0]
+
+
+def simulate_many(
+    configs: Iterable[Any],
+    workers: int | None = None,
+    *,
+    controller: str = "vdo",
+    progress: bool = False,
+) -> list[Flight]:
+    """Run many flights in parallel in Rust (rayon, GIL released); results in input order.
+
+    Each item of ``configs`` is a config-like (see :func:`simulate`, flown with ``controller``)
+    or a ``(config, controller)`` pair. ``workers``: number of threads (default one per core).
+    Each flight is bit-identical to the same :func:`simulate` call.
+    """
+    if isinstance(configs, str | bytes | Mapping | Config):
+        raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
+    default = _controller(controller)
+    jobs: list[tuple[Config, str, str | None]] = []
+    for i, item in enumerate(configs):
+        if isinstance(item, tuple) and len(item) == 2:
+            cfg_like, kind = item
+        else:
+            cfg_like, kind = item, default
+        try:
+            jobs.append((resolve(cfg_like), _controller(kind), None))
+        except (TypeError, ValueError) as e:
+            raise type(e)(f"configs[{i}]: {e}") from None
+    if not jobs:
+        return []
+    return _run(jobs, workers, progress)
+
+
+class Comparison:
+    """Several controllers flown on one config: ``flights`` (name → :class:`Flight`) and the
+    metrics table of :meth:`table`."""
+
+    def __init__(self, flights: Mapping[str, Flight]) -> None:
+        """Wrap ``flights`` (controller name → Flight)."""
+        self.flights: dict[str, Flight] = dict(flights)
+
+    def __getitem__(self, controller: str) -> Flight:
+        """The flight of ``controller``."""
+        return self.flights[controller]
+
+    def __iter__(self) -> Any:
+        return iter(self.flights)
+
+    def __len__(self) -> int:
+        return len(self.flights)
+
+    def __repr__(self) -> str:
+        return f"Comparison({list(self.flights)})"
+
+    def table(self, window: Any = "auto") -> list[dict[str, Any]]:
+        """One row per controller: RMSE/MAE (m) of e_x, e_y, e_z, of the 3-D error, the lift-loss
+        estimate RMSE (N), end reason and battery at the end (V, SoC), over ``window`` (see
+        :meth:`Flight.window`; default after the transient when the flights are longer)."""
+        rows = []
+        for name, f in self.flights.items():
+            m = f.metrics(window)
+            rows.append({
+                "controller": name,
+                "from_s": m["from"],
+                "to_s": m["to"],
+                "samples": m["samples"],
+                **{f"{ax}_rmse_m": m[ax]["rmse"] for ax in ("x", "y", "z", "norm")},
+                **{f"{ax}_mae_m": m[ax]["mae"] for ax in ("x", "y", "z", "norm")},
+                "lift_loss_rmse_n": m["lift_loss"]["rmse"],
+                "end_reason": f.end_reason,
+                "duration_s": f.duration,
+                "battery_v_end": float(f.battery_voltage[-1]) if len(f) else float("nan"),
+                "soc_end": float(f.soc[-1]) if len(f) else float("nan"),
+            })
+        return rows
+
+    def improvements(self, window: Any = "auto") -> dict[str, dict[str, float]]:
+        """Relative improvement (%) of e_z RMSE and MAE of ``vdo`` over the other controllers
+        (the paper's claim: 8.08 % / 13.22 % over NDO, ~97 % over baseline)."""
+        if "vdo" not in self.flights:
+            return {}
+        ref = self.flights["vdo"].metrics(window)["z"]
+        out = {}
+        for name, f in self.flights.items():
+            if name == "vdo":
+                continue
+            z = f.metrics(window)["z"]
+            out[name] = {
+                k: (100.0 * (z[k] - ref[k]) / z[k]) if z[k] > 0 else float("nan")
+                for k in ("rmse", "mae")
+            }
+        return out
+
+    def to_markdown(self, window: Any = "auto") -> str:
+        """The table as Markdown (e_z first, as the paper's Table II)."""
+        rows = self.table(window)
+        head = ("| controller | e_z RMSE (m) | e_z MAE (m) | e_x RMSE (m) | e_y RMSE (m) | "
+                "‖e‖ RMSE (m) | Δf̂ RMSE (N) | end | V_end (V) | SoC_end |")
+        lines = [head, "|" + "---|" * 10]
+        for r in rows:
+            lines.append(
+                f"| {r['controller']} | {r['z_rmse_m']:.4f} | {r['z_mae_m']:.4f} | "
+                f"{r['x_rmse_m']:.4f} | {r['y_rmse_m']:.4f} | {r['norm_rmse_m']:.4f} | "
+                f"{r['lift_loss_rmse_n']:.4f} | {r['end_reason']} | {r['battery_v_end']:.2f} | "
+                f"{r['soc_end']:.3f} |"
+            )
+        if rows:
+            lines.append("")
+            lines.append(f"Window: {rows[0]['from_s']:g}–{rows[0]['to_s']:g} s.")
+        for name, imp in self.improvements(window).items():
+            lines.append(
+                f"VDO vs {name}: e_z RMSE {imp['rmse']:+.2f} %, MAE {imp['mae']:+.2f} % "
+                "(positive = VDO better)."
+            )
+        return "\n".join(lines) + "\n"
+
+    def to_json(self, window: Any = "auto") -> str:
+        """The table, the improvements and both windows' metrics as JSON text."""
+        doc = {
+            "table": self.table(window),
+            "improvements": self.improvements(window),
+            "metrics": {
+                name: {"whole": f.metrics(None), "after_transient": f.metrics("auto")}
+                for name, f in self.flights.items()
+            },
+        }
+        return json.dumps(doc, indent=2, allow_nan=True)
+
+
+def compare(
+    config: Any = None,
+    *,
+    controllers: Sequence[str] = ("baseline", "ndo", "vdo"),
+    duration: float | None = None,
+    period: float | None = None,
+    seed: int | None = None,
+    workers: int | None = None,
+    progress: bool = False,
+) -> Comparison:
+    """Fly several controllers on the same config in parallel (Rust, GIL released) and return a
+    :class:`Comparison` (flights + metrics table). Arguments as :func:`simulate`."""
+    if isinstance(controllers, str):
+        controllers = (controllers,)
+    names = [_controller(c) for c in controllers]
+    if not names:
+        raise ValueError("`controllers` is empty (expected at least one controller)")
+    if len(set(names)) != len(names):
+        raise ValueError(f"`controllers` has duplicates: {names}")
+    cfg = _prepare(config, duration, period, seed)
+    flights = _run([(cfg, n, None) for n in names], workers, progress, desc="comparing")
+    return Comparison(dict(zip(names, flights, strict=True)))
