@@ -110,7 +110,7 @@ class Flight:
             if name not in data:
                 raise ValueError(f"flight data has no `{name}`")
             dtype = np.bool_ if name == "saturated" else np.float64
-            arr = np.ascontiguousarray(np.asarray(data[name], dtype=dtype))
+            arr: npt.NDArray[Any] = np.ascontiguousarray(np.asarray(data[name], dtype=dtype))
             arr.setflags(write=False)
             setattr(self, name, arr)
         self.controller = str(data["controller"])
@@ -258,7 +258,8 @@ def _controller(controller: Any) -> str:
     if not isinstance(controller, str):
         raise TypeError(f"`controller` must be a string, got {type(controller).__name__}")
     if controller not in CONTROLLERS:
-        raise ValueError(f"`controller` = {controller!r} (expected one of {', '.join(CONTROLLERS)})")
+        expected = ", ".join(CONTROLLERS)
+        raise ValueError(f"`controller` = {controller!r} (expected one of {expected})")
     return controller
 
 

@@ -1,0 +1,260 @@
+"""Type stubs of the Rust extension module ``vdrone._vdrone`` (crate ``vd-py``).
+
+Units: SI (m, m/s, rad, rad/s, N, N m, V, A, s), temperatures in °C; earth NED, body FRD;
+quaternions ``[w, x, y, z]`` (body → earth).
+"""
+
+from collections.abc import Callable, Iterable
+from typing import Any, final
+
+import numpy as np
+import numpy.typing as npt
+
+__all__ = [
+    "FLIGHT_ARRAYS",
+    "MAX_TIME_STEP",
+    "NDO",
+    "SMO",
+    "VDO",
+    "Battery",
+    "CascadeController",
+    "Plant",
+    "__version__",
+    "controllers",
+    "json_to_toml",
+    "metrics",
+    "normalize_json",
+    "preset_json",
+    "simulate_many",
+    "toml_to_json",
+    "write_mcap",
+]
+
+__version__: str
+MAX_TIME_STEP: float
+FLIGHT_ARRAYS: list[str]
+
+_F64 = npt.NDArray[np.float64]
+_ArrayLike = npt.ArrayLike
+
+def preset_json(name: str) -> str:
+    """JSON text of the preset ``name`` (only ``paper``)."""
+
+def toml_to_json(text: str) -> str:
+    """Parse and validate a TOML config; returns JSON text."""
+
+def json_to_toml(json: str) -> str:
+    """Validate a JSON config; returns TOML text."""
+
+def normalize_json(json: str) -> str:
+    """Validate a JSON config; returns it with every key present."""
+
+def simulate_many(
+    jobs: Iterable[tuple[str, str, str | None]],
+    workers: int | None = None,
+    progress: Callable[[list[float]], object] | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``(config_json, controller, mcap_path)`` jobs in parallel; one flight dict each."""
+
+def write_mcap(path: str, flight: dict[str, Any]) -> None:
+    """Write a flight dict to an MCAP file."""
+
+def metrics(
+    t: _ArrayLike,
+    position: _ArrayLike,
+    position_ref: _ArrayLike,
+    lift_loss: _ArrayLike,
+    lift_loss_estimate: _ArrayLike,
+    start: float,
+    end: float,
+) -> dict[str, Any]:
+    """Paper metrics (RMSE, MAE, max per axis) over ``[start, end]`` s."""
+
+def controllers() -> tuple[str, ...]:
+    """Every controller name."""
+
+@final
+class VDO:
+    """Voltage drop observer: lift-loss estimate Δf̂ (N)."""
+
+    def __new__(
+        cls,
+        gain: float | None = None,
+        initial_estimate: float | None = None,
+        *,
+        mass: float | None = None,
+        gravity: float | None = None,
+        variant: str = "corrected",
+    ) -> VDO: ...
+    @property
+    def lift_loss(self) -> float: ...
+    @property
+    def gain(self) -> float: ...
+    def reset(self) -> None: ...
+    def update(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: float,
+        dt: float,
+    ) -> float: ...
+    def run(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: _ArrayLike,
+        dt: _ArrayLike,
+    ) -> _F64: ...
+
+@final
+class NDO:
+    """Nonlinear disturbance observer: force-disturbance estimate ΔF̂ (N, NED)."""
+
+    def __new__(
+        cls,
+        gain: _ArrayLike | None = None,
+        initial_estimate: _ArrayLike | None = None,
+        *,
+        mass: float | None = None,
+        gravity: float | None = None,
+    ) -> NDO: ...
+    @property
+    def force(self) -> _F64: ...
+    def reset(self) -> None: ...
+    def update(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: float,
+        dt: float,
+    ) -> _F64: ...
+    def run(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: _ArrayLike,
+        dt: _ArrayLike,
+    ) -> _F64: ...
+
+@final
+class SMO:
+    """Fixed-time sliding mode observer: torque-disturbance estimate τ̂_dis (N m, FRD)."""
+
+    def __new__(
+        cls,
+        l1: float | None = None,
+        l2: float | None = None,
+        l3: float | None = None,
+        *,
+        inertia: _ArrayLike | None = None,
+    ) -> SMO: ...
+    @property
+    def torque(self) -> _F64: ...
+    def reset(self) -> None: ...
+    def update(self, body_rate: _ArrayLike, applied_torque: _ArrayLike, dt: float) -> _F64: ...
+    def run(self, body_rate: _ArrayLike, applied_torque: _ArrayLike, dt: _ArrayLike) -> _F64: ...
+
+@final
+class CascadeController:
+    """The vd-core cascade controller with the gains of a simulation config."""
+
+    def __new__(cls, config: Any = None, *, controller: str = "vdo") -> CascadeController: ...
+    @property
+    def controller(self) -> str: ...
+    @property
+    def setpoint(self) -> dict[str, Any]: ...
+    def translational_tick(
+        self,
+        position: _ArrayLike,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        position_ref: _ArrayLike,
+        dt: float,
+        *,
+        velocity_ref: _ArrayLike | None = None,
+        acceleration_ref: _ArrayLike | None = None,
+        jerk_ref: _ArrayLike | None = None,
+        yaw_ref: float = 0.0,
+        yaw_rate_ref: float = 0.0,
+    ) -> dict[str, Any]: ...
+    def rotational_tick(
+        self,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        dt: float,
+        *,
+        bus_voltage: float | None = None,
+    ) -> dict[str, Any]: ...
+
+@final
+class Battery:
+    """Thevenin battery pack of a simulation config."""
+
+    def __new__(cls, config: Any = None) -> Battery: ...
+    @property
+    def soc(self) -> float: ...
+    @soc.setter
+    def soc(self, soc: float) -> None: ...
+    @property
+    def temperature(self) -> float: ...
+    @temperature.setter
+    def temperature(self, temperature: float) -> None: ...
+    @property
+    def voltage(self) -> float: ...
+    @property
+    def cell_voltage(self) -> float: ...
+    @property
+    def ocv(self) -> float: ...
+    @property
+    def emf(self) -> float: ...
+    @property
+    def current(self) -> float: ...
+    @property
+    def capacity_ah(self) -> float: ...
+    @property
+    def cut_off(self) -> bool: ...
+    def step(self, current: float, dt: float) -> float: ...
+    def discharge(self, currents: _ArrayLike, dt: float) -> dict[str, _F64]: ...
+    def discharge_power(self, powers: _ArrayLike, dt: float) -> dict[str, _F64]: ...
+
+@final
+class Plant:
+    """The simulated vehicle: rigid body, 8 rotors, battery."""
+
+    def __new__(cls, config: Any = None, *, seed: int | None = None) -> Plant: ...
+    @property
+    def position(self) -> _F64: ...
+    @property
+    def velocity(self) -> _F64: ...
+    @property
+    def attitude(self) -> _F64: ...
+    @property
+    def body_rate(self) -> _F64: ...
+    @property
+    def rotor_speeds(self) -> _F64: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def soc(self) -> float: ...
+    @property
+    def speed_constants(self) -> _F64: ...
+    def set_state(
+        self,
+        *,
+        position: _ArrayLike | None = None,
+        velocity: _ArrayLike | None = None,
+        attitude: _ArrayLike | None = None,
+        body_rate: _ArrayLike | None = None,
+        rotor_speeds: _ArrayLike | None = None,
+        time: float | None = None,
+    ) -> None: ...
+    def hover_speeds(self) -> _F64: ...
+    def set_hover(self, position: _ArrayLike) -> _F64: ...
+    def step(self, commands: _ArrayLike, dt: float) -> dict[str, Any]: ...
+    def step_rotor_speeds(self, rotor_speeds: _ArrayLike, dt: float) -> dict[str, Any]: ...
+    def run_rotor_speeds(self, rotor_speeds: _ArrayLike, dt: float) -> dict[str, Any]: ...

@@ -1,0 +1,168 @@
+"""Components on synthetic data against closed-form answers: observers, battery, plant."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vdrone
+
+M, G = 2.8, 9.81
+LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def level_hover_data(n: int, dt: float, lift_loss: float) -> dict[str, np.ndarray]:
+    """Level attitude, constant thrust f = m g, constant true lift loss D along Θ = e3 (down):
+    m v̇_z = m g − f + D, so v_z = (D/m) t exactly."""
+    t = np.arange(n) * dt
+    v = np.zeros((n, 3))
+    v[:, 2] = lift_loss / M * t
+    return {
+        "t": t,
+        "velocity": v,
+        "attitude": np.tile(LEVEL, (n, 1)),
+        "body_rate": np.zeros((n, 3)),
+        "applied_thrust": np.full(n, M * G),
+    }
+
+
+@pytest.mark.parametrize("gain", [0.5, 1.0, 4.0])
+def test_vdo_error_is_exponential(gain: float) -> None:
+    """Δf̃(t) = −D e^{−λt} for a constant lift loss D, level attitude, zero initial estimate."""
+    d, dt = 3.0, 0.01
+    data = level_hover_data(1000, dt, d)
+    vdo = vdrone.VDO(gain=gain, mass=M, gravity=G)
+    est = vdo.run(data["velocity"], data["attitude"], data["body_rate"],
+                  data["applied_thrust"], dt)
+    assert est.shape == (1000,) and est.dtype == np.float64
+    err = est - d
+    np.testing.assert_allclose(err, -d * np.exp(-gain * data["t"]), atol=1e-4 * d)
+    assert vdo.lift_loss == est[-1]
+
+
+def test_vdo_update_equals_run_and_literal_variant_agrees_at_zero_rate() -> None:
+    d, dt = 2.0, 0.01
+    data = level_hover_data(200, dt, d)
+    a = vdrone.VDO()
+    per_tick = [a.update(data["velocity"][i], data["attitude"][i], data["body_rate"][i],
+                         float(data["applied_thrust"][i]), dt) for i in range(200)]
+    b = vdrone.VDO()
+    vec = b.run(data["velocity"], data["attitude"], data["body_rate"],
+                data["applied_thrust"], np.full(200, dt))
+    np.testing.assert_array_equal(per_tick, vec)
+    lit = vdrone.VDO(variant="literal")
+    np.testing.assert_allclose(lit.run(data["velocity"], data["attitude"], data["body_rate"],
+                                       data["applied_thrust"], dt), vec, atol=1e-12)
+    a.reset()
+    assert a.lift_loss == 0.0
+
+
+def test_ndo_error_is_exponential_per_axis() -> None:
+    """ΔF̃_i(t) = −D_i e^{−l_i t} for a constant force disturbance D (NED)."""
+    dt, n = 0.01, 800
+    dist = np.array([0.4, -0.3, 2.0])
+    gains = np.array([1.0, 2.0, 3.0])
+    t = np.arange(n) * dt
+    # m v̇ = m g e3 − f e3 + D with f = m g: v = D t / m
+    v = np.outer(t, dist) / M
+    ndo = vdrone.NDO(gain=gains, mass=M, gravity=G)
+    est = ndo.run(v, np.tile(LEVEL, (n, 1)), np.zeros((n, 3)), np.full(n, M * G), dt)
+    assert est.shape == (n, 3)
+    np.testing.assert_allclose(est - dist, -dist * np.exp(-np.outer(t, gains)), atol=1e-4)
+    np.testing.assert_array_equal(ndo.force, est[-1])
+
+
+def test_smo_converges_to_a_constant_torque_disturbance() -> None:
+    """A constant disturbance about x with no applied torque: J ω̇ = d, ω = J⁻¹ d t exactly
+    (ω × Jω = 0). The SMO converges in fixed time; its chatter is about J l3 dt."""
+    inertia = np.diag([0.045, 0.045, 0.08])
+    d = np.array([0.05, 0.0, 0.0])
+    dt, n = 0.002, 2000
+    t = np.arange(n) * dt
+    w = np.outer(t, d / np.diag(inertia))
+    smo = vdrone.SMO(inertia=inertia)
+    est = smo.run(w, np.zeros((n, 3)), dt)
+    assert est.shape == (n, 3)
+    tail = est[t > 2.0]
+    chatter = 0.045 * 5.0 * dt  # J_xx l3 dt
+    assert np.max(np.abs(tail[:, 0] - d[0])) < 5 * chatter
+    assert np.max(np.abs(tail[:, 1:])) < 1e-9
+    per_tick = vdrone.SMO(inertia=inertia)
+    for i in range(50):
+        np.testing.assert_array_equal(per_tick.update(w[i], [0.0, 0.0, 0.0], dt), est[i])
+
+
+def test_battery_discharge_matches_coulomb_counting() -> None:
+    bat = vdrone.Battery()
+    soc0, q = bat.soc, bat.capacity_ah
+    dt = 0.1
+    currents = np.concatenate([np.full(3000, 40.0), np.full(3000, 10.0), np.full(3000, 60.0)])
+    out = bat.discharge(currents, dt)
+    assert set(out) == {"t", "current", "voltage", "cell_voltage", "soc", "temperature"}
+    for v in out.values():
+        assert v.shape == currents.shape and v.dtype == np.float64
+    expected = soc0 - np.cumsum(currents) * dt / (3600.0 * q)
+    np.testing.assert_allclose(out["soc"], expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out["t"], np.arange(1, currents.size + 1) * dt)
+    # sag: the voltage is lower at high current; the pack warms up
+    assert out["voltage"][5999] > out["voltage"][6001]
+    assert out["temperature"][-1] > out["temperature"][0]
+    assert bat.soc == out["soc"][-1]
+    # per-step stepping gives the same state
+    b2 = vdrone.Battery()
+    for c in currents[:100]:
+        b2.step(float(c), dt)
+    b3 = vdrone.Battery()
+    o3 = b3.discharge(currents[:100], dt)
+    assert b2.soc == o3["soc"][-1] and b2.voltage == o3["voltage"][-1]
+    assert b2.temperature == o3["temperature"][-1]
+
+
+def test_battery_power_profile_stops_at_cutoff() -> None:
+    bat = vdrone.Battery({"battery": {"soc0": 0.2}})
+    out = bat.discharge_power(np.full(100_000, 600.0), 0.1)
+    assert 0 < out["t"].size < 100_000
+    # it stopped because the next step would start below the 3.0 V cut-off
+    assert out["cell_voltage"][-1] < 3.05
+    assert np.all(np.diff(out["soc"]) < 0)
+
+
+def test_plant_free_fall() -> None:
+    """Rotors stopped: p = p0 + ½ g t² e3, v = g t e3, attitude and body rate unchanged."""
+    plant = vdrone.Plant()
+    p0 = np.array([1.0, -2.0, -10.0])
+    plant.set_state(position=p0, rotor_speeds=np.zeros(8))
+    dt, n = 0.001, 1500
+    out = plant.run_rotor_speeds(np.zeros((n, 8)), dt)
+    t = out["t"]
+    np.testing.assert_allclose(t, np.arange(1, n + 1) * dt, rtol=1e-12)
+    expected = p0 + np.outer(0.5 * G * t**2, [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(out["position"], expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(out["velocity"][:, 2], G * t, rtol=1e-12)
+    np.testing.assert_array_equal(out["attitude"], np.tile(LEVEL, (n, 1)))
+    np.testing.assert_array_equal(out["body_rate"], 0.0)
+    np.testing.assert_array_equal(out["rotor_speed"], 0.0)
+    np.testing.assert_array_equal(plant.position, out["position"][-1])
+    assert plant.time == pytest.approx(n * dt)
+
+
+def test_plant_hover_with_rotor_speeds_and_with_esc_commands() -> None:
+    plant = vdrone.Plant()
+    p0 = np.array([0.0, 0.0, -2.0])
+    commands = plant.set_hover(p0)
+    speeds = plant.hover_speeds()
+    assert speeds.shape == (8,) and commands.shape == (8,)
+    out = plant.run_rotor_speeds(np.tile(speeds, (2000, 1)), 0.001)
+    np.testing.assert_allclose(out["position"], np.tile(p0, (2000, 1)), atol=1e-9)
+    np.testing.assert_allclose(out["collective_thrust"], M * G, rtol=1e-12)
+    # through ESCs and the battery: the hover commands hold it too (the sag is slow)
+    esc = vdrone.Plant()
+    u = esc.set_hover(p0)
+    for _ in range(500):
+        step = esc.step(u, 0.001)
+    assert step["status"] == "nominal"
+    # the RC branch charges: the bus voltage sags and the open-loop ESCs lose thrust
+    assert step["collective_thrust"] < M * G
+    assert step["collective_thrust"] == pytest.approx(M * G, rel=1e-2)
+    np.testing.assert_allclose(esc.position, p0, atol=1e-2)
+    assert esc.soc < 0.95
