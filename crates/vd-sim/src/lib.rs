@@ -4,7 +4,9 @@
 //! with motor lag, coaxial loss and per-motor mismatch ([`propulsion`]), a Thevenin battery with
 //! voltage sag, SoC- and temperature-dependent resistance and a lumped thermal model ([`battery`]),
 //! optional sensor noise, bias and latency ([`sensors`]), all assembled in [`plant::Plant`] and
-//! configured by [`config::PlantConfig`] (TOML).
+//! configured by [`config::PlantConfig`] (TOML). [`runner`] flies the vd-core cascade on it
+//! ([`simulate`], [`compare`]); [`mcap_log`] writes and reads flight logs for Foxglove; the `vd-sim`
+//! binary is the command line (`vd-sim compare`, `run`, `preset`).
 //!
 //! Frames: earth NED (x north, y east, z down), body FRD; `R` maps body to earth. SI units
 //! throughout (temperatures in °C, battery capacity in A h).
@@ -24,5 +26,6 @@ pub mod sensors;
 pub mod sim_config;
 
 pub use error::{Result, SimError};
+pub use mcap_log::{read_flight, write_flight};
 pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
 pub use sim_config::{ControllerKind, SimConfig};

@@ -335,7 +335,12 @@ fn fly_all(
                 bar.set_message("writing log");
                 write_flight(p, &flight).map_err(runtime)?;
             }
-            bar.finish_with_message(flight.end_reason.name());
+            if flight.end_reason == EndReason::Completed {
+                bar.finish_with_message(flight.end_reason.name());
+            } else {
+                // keep the bar where the flight ended
+                bar.abandon_with_message(flight.end_reason.name());
+            }
             Ok((flight, path))
         })
         .collect();
@@ -396,8 +401,12 @@ fn finish(flights: &[(Flight, Option<PathBuf>)]) -> Result<ExitCode, Failure> {
             .any(|(f, _)| f.end_reason == EndReason::Interrupted)
     {
         let logs = flights.iter().filter(|(_, p)| p.is_some()).count();
+        let early = flights
+            .iter()
+            .filter(|(f, _)| f.end_reason != EndReason::Completed)
+            .count();
         eprintln!(
-            "error: interrupted; {} flight(s) ended early, {logs} finished log(s) of the partial flights written",
+            "error: interrupted; {early} of {} flight(s) ended early, {logs} finished log(s) written",
             flights.len()
         );
         return Ok(ExitCode::from(130));
@@ -531,22 +540,29 @@ fn table(
         let w = f.metrics_whole();
         let a = f.metrics_after_transient();
         let b = f.battery();
+        let battery = |x: f64, width: usize, digits: usize| {
+            if w.samples == 0 {
+                format!("{:>width$}", "—")
+            } else {
+                format!("{x:>width$.digits$}")
+            }
+        };
         let _ = writeln!(
             o,
-            "{:<12} {:<16} {:>7.1} | {:>8.4} {:>8.4} | {:>8} {:>8} | {:>8.4} {:>8.4} | {:>9.4} | {:>6.2} → {:>6.2} | {:>6.3} | {:>7.2}",
+            "{:<12} {:<16} {:>7.1} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>9} | {} → {} | {} | {:>7.2}",
             f.controller.name(),
             f.end_reason.name(),
             f.duration,
-            w.z.rmse,
-            w.z.mae,
+            cell(&w, w.z.rmse),
+            cell(&w, w.z.mae),
             cell(&a, a.z.rmse),
             cell(&a, a.z.mae),
-            w.norm.rmse,
-            w.norm.mae,
-            w.lift_loss.rmse,
-            b.v_start,
-            b.v_end,
-            b.soc_end,
+            cell(&w, w.norm.rmse),
+            cell(&w, w.norm.mae),
+            cell(&w, w.lift_loss.rmse),
+            battery(b.v_start, 6, 2),
+            battery(b.v_end, 6, 2),
+            battery(b.soc_end, 6, 3),
             f.wall_time
         );
     }
@@ -590,17 +606,27 @@ fn table(
                 vdo.metrics_after_transient(),
                 other.metrics_after_transient(),
             );
+            let (nw, na) = (vw.samples.min(ow.samples), va.samples.min(oa.samples));
             let _ = writeln!(
                 o,
                 "  VDO vs {name:<9} RMSE {:>7} %  MAE {:>7} %  | RMSE {:>7} %  MAE {:>7} % | RMSE {:.2} %  MAE {:.2} %",
-                percent(ow.z.rmse, vw.z.rmse, ow.samples),
-                percent(ow.z.mae, vw.z.mae, ow.samples),
-                percent(oa.z.rmse, va.z.rmse, oa.samples),
-                percent(oa.z.mae, va.z.mae, oa.samples),
+                percent(ow.z.rmse, vw.z.rmse, nw),
+                percent(ow.z.mae, vw.z.mae, nw),
+                percent(oa.z.rmse, va.z.rmse, na),
+                percent(oa.z.mae, va.z.mae, na),
                 improvement(paper.1, p_vdo.1),
                 improvement(paper.2, p_vdo.2),
             );
         }
+    }
+    if flights
+        .windows(2)
+        .any(|p| p[0].0.duration != p[1].0.duration)
+    {
+        let _ = writeln!(
+            o,
+            "  (the flights differ in length: the comparison is indicative only)"
+        );
     }
     o
 }
