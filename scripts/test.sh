@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The one test command of vdrone (README "Test"); .ci/run calls exactly this script.
-# Runs formatting, lints, the Rust tests and the no_std proof of vd-core.
+# Runs formatting, lints, the Rust tests, the no_std proof of vd-core, then builds the Python wheel
+# into .venv and runs its stub check, mypy, ruff and pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,5 +33,35 @@ if rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 \
 else
   echo "note: thumbv7em-none-eabihf target unavailable on this machine; host no_std check only"
 fi
+
+# ---------------------------------------------------------------------------------------------
+# Python: build the wheel into a venv (.venv) and test it as a user sees it
+# ---------------------------------------------------------------------------------------------
+PIP_FLAGS=(-q --disable-pip-version-check --no-input)
+step "python: venv .venv with the build and test tools"
+if [ ! -x .venv/bin/python ]; then
+  "${PYTHON:-python3}" -m venv .venv
+fi
+VPY=.venv/bin/python
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap tqdm pandas
+RUFF=1
+"$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
+
+step "python: pip install . (builds the vdrone wheel with maturin)"
+"$VPY" -m pip install "${PIP_FLAGS[@]}" --no-build-isolation --no-deps --force-reinstall .
+
+step "python: stubtest of vdrone._vdrone against python/vdrone/_vdrone.pyi"
+"$VPY" -m mypy.stubtest vdrone._vdrone
+
+step "python: mypy --strict python/vdrone"
+"$VPY" -m mypy python/vdrone
+
+if [ "$RUFF" = 1 ]; then
+  step "python: ruff check python tests"
+  "$VPY" -m ruff check python tests
+fi
+
+step "python: pytest (warnings are errors)"
+"$VPY" -m pytest -q tests
 
 printf '\nall checks passed\n'

@@ -125,12 +125,14 @@ class Config(MutableMapping[str, Any]):
         return Config(self._data)
 
     # --- mapping protocol ---------------------------------------------------------------------
-    def _walk(self, key: str) -> tuple[dict[str, Any], str]:
+    def _walk(self, key: str, create: bool = False) -> tuple[dict[str, Any], str]:
         if not isinstance(key, str):
             raise TypeError(f"config keys are strings, got {type(key).__name__}")
         parts = key.split(".")
         node: Any = self._data
         for i, p in enumerate(parts[:-1]):
+            if create and isinstance(node, dict) and p not in node:
+                node[p] = {}
             nxt = node.get(p) if isinstance(node, dict) else None
             if not isinstance(nxt, dict):
                 raise KeyError(".".join(parts[: i + 1]))
@@ -142,7 +144,7 @@ class Config(MutableMapping[str, Any]):
         return node[last]
 
     def __setitem__(self, key: str, value: Any) -> None:
-        node, last = self._walk(key)
+        node, last = self._walk(key, create=True)
         node[last] = _plain(value)
 
     def __delitem__(self, key: str) -> None:
@@ -182,11 +184,12 @@ def resolve(config: Any) -> Config:
 
     ``None`` → the ``paper`` preset; a preset name; a path (``str`` or ``os.PathLike``) to a TOML
     file; a mapping (nested dict, missing keys take the ``paper`` values); or a :class:`Config`.
+    The result is validated and normalised (every key present).
     """
     if config is None:
         return Config.preset("paper")
     if isinstance(config, Config):
-        return config.copy()
+        return config.validate()
     if isinstance(config, str):
         if config in PRESETS:
             return Config.preset(config)
@@ -201,7 +204,7 @@ def resolve(config: Any) -> Config:
             raise ValueError(f"`config` = {str(p)!r}: no such TOML file")
         return Config.from_file(p)
     if isinstance(config, Mapping):
-        return Config(config)
+        return Config(config).validate()
     raise TypeError(
         "`config` must be None, a preset name, a TOML path, a dict or a Config, "
         f"got {type(config).__name__}"
