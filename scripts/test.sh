@@ -34,6 +34,18 @@ else
   echo "note: thumbv7em-none-eabihf target unavailable on this machine; host no_std check only"
 fi
 
+step "instruction counts of the control ticks (callgrind via gungraun) against benches/instructions.json"
+GUNGRAUN_VERSION=0.20.0
+if ! command -v valgrind >/dev/null 2>&1; then
+  echo "error: valgrind is required for the instruction-count check" >&2
+  exit 1
+fi
+if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
+  cargo install --locked gungraun-runner --version "$GUNGRAUN_VERSION"
+fi
+cargo bench -p vd-benches --bench instructions > target/instructions.txt
+python3 scripts/check_instructions.py < target/instructions.txt
+
 # ---------------------------------------------------------------------------------------------
 # Python: build the wheel into a venv (.venv) and test it as a user sees it
 # ---------------------------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-//! Instruction counts (callgrind, via gungraun) of the control ticks in f32 and f64.
+//! Instruction counts (callgrind, via gungraun) of the control ticks in f32 and f64. Only the tick
+//! is measured: the warmed-up controller, the state and the reference are built in `setup`.
 //! Deterministic: `scripts/check_instructions.py` compares them with `benches/instructions.json`.
 //!
 //! `cargo bench -p vd-benches --bench instructions` (needs valgrind and gungraun-runner 0.20.0).
@@ -7,52 +8,68 @@ use std::hint::black_box;
 
 use gungraun::{library_benchmark, library_benchmark_group, main};
 use vd_benches::{flight_state, reference, warm_cascade};
-use vd_core::CascadeController;
+use vd_core::{CascadeController, Real, TrajectoryPoint, VehicleState};
 
-#[library_benchmark]
-#[bench::f64(setup = warm_cascade::<f64>)]
-fn translational_tick_f64(mut c: CascadeController<f64>) -> CascadeController<f64> {
-    let s = flight_state::<f64>();
-    let r = reference::<f64>(1.0);
-    black_box(
-        c.translational_tick(black_box(&r), black_box(&s), 0.01)
-            .ok(),
-    );
-    c
+type Fixture<T> = Box<(CascadeController<T>, VehicleState<T>, TrajectoryPoint<T>)>;
+
+fn fixture<T: Real>() -> Fixture<T> {
+    Box::new((
+        warm_cascade::<T>(),
+        flight_state::<T>(),
+        reference::<T>(1.0),
+    ))
 }
 
 #[library_benchmark]
-#[bench::f32(setup = warm_cascade::<f32>)]
-fn translational_tick_f32(mut c: CascadeController<f32>) -> CascadeController<f32> {
-    let s = flight_state::<f32>();
-    let r = reference::<f32>(1.0);
+#[bench::f64(setup = fixture::<f64>)]
+fn translational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
+    let (c, s, r) = &mut *fx;
     black_box(
-        c.translational_tick(black_box(&r), black_box(&s), 0.01)
+        c.translational_tick(black_box(&*r), black_box(&*s), black_box(0.01))
             .ok(),
     );
-    c
+    fx
 }
 
 #[library_benchmark]
-#[bench::f64(setup = warm_cascade::<f64>)]
-fn rotational_tick_f64(mut c: CascadeController<f64>) -> CascadeController<f64> {
-    let s = flight_state::<f64>();
+#[bench::f32(setup = fixture::<f32>)]
+fn translational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
+    let (c, s, r) = &mut *fx;
     black_box(
-        c.rotational_tick(black_box(&s.attitude), black_box(&s.body_rate), 0.002)
+        c.translational_tick(black_box(&*r), black_box(&*s), black_box(0.01))
             .ok(),
     );
-    c
+    fx
 }
 
 #[library_benchmark]
-#[bench::f32(setup = warm_cascade::<f32>)]
-fn rotational_tick_f32(mut c: CascadeController<f32>) -> CascadeController<f32> {
-    let s = flight_state::<f32>();
+#[bench::f64(setup = fixture::<f64>)]
+fn rotational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
+    let (c, s, r) = &mut *fx;
     black_box(
-        c.rotational_tick(black_box(&s.attitude), black_box(&s.body_rate), 0.002)
-            .ok(),
+        c.rotational_tick(
+            black_box(&s.attitude),
+            black_box(&s.body_rate),
+            black_box(0.002),
+        )
+        .ok(),
     );
-    c
+    fx
+}
+
+#[library_benchmark]
+#[bench::f32(setup = fixture::<f32>)]
+fn rotational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
+    let (c, s, r) = &mut *fx;
+    black_box(
+        c.rotational_tick(
+            black_box(&s.attitude),
+            black_box(&s.body_rate),
+            black_box(0.002),
+        )
+        .ok(),
+    );
+    fx
 }
 
 library_benchmark_group!(

@@ -17,7 +17,7 @@ fn main() -> Result<(), vd_core::Error> {
     let mut ctrl = CascadeController::new(params)?;
     let reference = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let mut state = VehicleState::at_rest(Vector3::new(0.0, 0.0, -1.0));
-    let (mut thrust, mut torque) = (m * g, Vector3::zeros());
+    let mut thrust = m * g;
     let dt = 0.002f32; // the rotational rate drives the loop
     for k in 0..5000 {
         if k % 5 == 0 {
@@ -34,7 +34,7 @@ fn main() -> Result<(), vd_core::Error> {
         }
         let out = ctrl.rotational_tick(&state.attitude, &state.body_rate, dt)?;
         thrust = out.allocation.collective;
-        torque = out.allocation.torque;
+        let torque = out.allocation.torque;
         // toy plant: 10 % of the thrust is lost, explicit Euler
         let axis = state.attitude.transform_vector(&Vector3::z());
         let accel = -axis * (0.9 * thrust / m) + Vector3::new(0.0, 0.0, g);

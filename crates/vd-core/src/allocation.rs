@@ -189,6 +189,7 @@ pub struct Allocator<T: Real> {
     pseudo_inverse: SMatrix<T, ROTOR_COUNT, 4>,
     thrust_min: T,
     thrust_max: T,
+    gains: RotorGains<T>,
 }
 
 impl<T: Real> Allocator<T> {
@@ -218,7 +219,22 @@ impl<T: Real> Allocator<T> {
             expected: "a geometry with full-rank effectiveness",
         })?;
         let pseudo_inverse = effectiveness.transpose() * gram_inv;
+        let entry = |m: &SMatrix<T, ROTOR_COUNT, 4>, c: usize| -> [T; ROTOR_COUNT] {
+            core::array::from_fn(|r| m.get((r, c)).copied().unwrap_or(T::zero()))
+        };
+        let row = |r: usize| -> [T; ROTOR_COUNT] {
+            core::array::from_fn(|c| effectiveness.get((r, c)).copied().unwrap_or(T::zero()))
+        };
+        let gains = RotorGains {
+            roll: entry(&pseudo_inverse, 1),
+            pitch: entry(&pseudo_inverse, 2),
+            yaw: entry(&pseudo_inverse, 3),
+            torque_x: row(1),
+            torque_y: row(2),
+            torque_z: row(3),
+        };
         Ok(Self {
+            gains,
             thrust_min: params.thrust_at_command(params.command_min),
             thrust_max: params.thrust_at_command(params.command_max),
             params,
@@ -255,6 +271,7 @@ impl<T: Real> Allocator<T> {
 
     /// As [`Allocator::allocate`], but maps rotor speeds to commands at bus voltage `voltage` (V)
     /// instead of `V_ref` (voltage feed-forward). The thrust limits stay those of `V_ref`.
+    #[inline]
     pub fn allocate_at_voltage(
         &self,
         collective: T,
@@ -264,63 +281,121 @@ impl<T: Real> Allocator<T> {
         check::finite("collective", collective)?;
         check::finite_vec("torque", torque)?;
         check::positive("voltage", voltage)?;
+        Ok(self.allocate_unchecked(collective, torque, voltage))
+    }
+
+    /// The allocation for inputs the caller has validated (finite, `voltage > 0`).
+    #[inline]
+    pub(crate) fn allocate_unchecked(
+        &self,
+        collective: T,
+        torque: &Vector3<T>,
+        voltage: T,
+    ) -> AllocationOutput<T> {
         let (t_min, t_max) = (self.thrust_min, self.thrust_max);
-        let p = &self.pseudo_inverse;
+        let zero = T::zero();
         let mut saturation = SaturationFlags::default();
 
-        // 1. roll/pitch
-        let mut rp: RotorVector<T> = p.column(1) * torque.x + p.column(2) * torque.y;
-        let span = rp.max() - rp.min();
+        // 1. roll/pitch: T_rp = B⁺[0, τx, τy, 0]
+        let g = &self.gains;
+        let mut rp = [zero; ROTOR_COUNT];
+        let (mut rp_min, mut rp_max) = (zero, zero);
+        for ((t, cx), cy) in rp.iter_mut().zip(&g.roll).zip(&g.pitch) {
+            *t = *cx * torque.x + *cy * torque.y;
+            rp_min = if *t < rp_min { *t } else { rp_min };
+            rp_max = if *t > rp_max { *t } else { rp_max };
+        }
         let room = t_max - t_min;
-        if span > room {
-            rp *= room / span;
+        if rp_max - rp_min > room {
+            let scale = room / (rp_max - rp_min);
+            for t in rp.iter_mut() {
+                *t *= scale;
+            }
+            rp_min *= scale;
+            rp_max *= scale;
             saturation.roll_pitch = true;
         }
         // 2. collective (the collective column of B⁺ is uniform, 1/8, for this symmetric layout)
         let per_rotor = collective / lit(ROTOR_COUNT as f64);
-        let lo = t_min - rp.min();
-        let hi = t_max - rp.max();
-        let common = per_rotor.max(lo).min(hi);
-        if common != per_rotor {
-            saturation.collective = true;
-        }
-        let base = rp.add_scalar(common);
-        // 3. yaw
-        let yaw: RotorVector<T> = p.column(3) * torque.z;
+        let (lo, hi) = (t_min - rp_min, t_max - rp_max);
+        let common = clamp(per_rotor, lo, hi);
+        saturation.collective = common != per_rotor;
+        // 3. yaw: the largest k in [0, 1] keeping every rotor in range
+        let mut yaw = [zero; ROTOR_COUNT];
         let mut k = T::one();
-        for (b, y) in base.iter().zip(yaw.iter()) {
-            let limit = if *y > T::zero() {
-                (t_max - *b) / *y
-            } else if *y < T::zero() {
-                (t_min - *b) / *y
+        for ((t, y), cz) in rp.iter_mut().zip(yaw.iter_mut()).zip(&g.yaw) {
+            *t += common;
+            *y = *cz * torque.z;
+            let limit = if *y > zero {
+                (t_max - *t) / *y
+            } else if *y < zero {
+                (t_min - *t) / *y
             } else {
                 continue;
             };
             if limit < k {
-                k = limit.max(T::zero());
+                k = if limit > zero { limit } else { zero };
             }
         }
-        if k < T::one() {
-            saturation.yaw = true;
+        saturation.yaw = k < T::one();
+        // thrusts (clamped against rounding), allocated wrench B T, speeds and commands
+        let speed_scale = T::one() / self.params.thrust_coefficient;
+        let command_scale = T::one() / (self.params.speed_constant * voltage);
+        let (u_min, u_max) = (self.params.command_min, self.params.command_max);
+        let mut thrusts = [zero; ROTOR_COUNT];
+        let mut rotor_speeds = [zero; ROTOR_COUNT];
+        let mut commands = [zero; ROTOR_COUNT];
+        let (mut f, mut tx, mut ty, mut tz) = (zero, zero, zero, zero);
+        for i in 0..ROTOR_COUNT {
+            let (Some(t), Some(w), Some(u), Some(base), Some(y)) = (
+                thrusts.get_mut(i),
+                rotor_speeds.get_mut(i),
+                commands.get_mut(i),
+                rp.get(i),
+                yaw.get(i),
+            ) else {
+                continue;
+            };
+            *t = clamp(*base + *y * k, t_min, t_max);
+            f += *t;
+            tx += g.torque_x.get(i).copied().unwrap_or(zero) * *t;
+            ty += g.torque_y.get(i).copied().unwrap_or(zero) * *t;
+            tz += g.torque_z.get(i).copied().unwrap_or(zero) * *t;
+            *w = (*t * speed_scale).sqrt();
+            *u = clamp(*w * command_scale, u_min, u_max);
         }
-        let thrusts = (base + yaw * k).map(|t| t.max(t_min).min(t_max));
-        let wrench = self.effectiveness * thrusts;
-        let rotor_speeds = thrusts.map(|t| (t / self.params.thrust_coefficient).sqrt());
-        let scale = T::one() / (self.params.speed_constant * voltage);
-        let commands = rotor_speeds.map(|w| {
-            (w * scale)
-                .max(self.params.command_min)
-                .min(self.params.command_max)
-        });
-        Ok(AllocationOutput {
-            thrusts,
-            rotor_speeds,
-            commands,
-            collective: wrench.x,
-            torque: Vector3::new(wrench.y, wrench.z, wrench.w),
+        AllocationOutput {
+            thrusts: thrusts.into(),
+            rotor_speeds: rotor_speeds.into(),
+            commands: commands.into(),
+            collective: f,
+            torque: Vector3::new(tx, ty, tz),
             saturation,
-        })
+        }
     }
+}
+
+/// `x` clamped to `[lo, hi]` with plain comparisons (no NaN handling: inputs are validated).
+#[inline(always)]
+fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    if x < lo {
+        lo
+    } else if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+/// Per-rotor rows of `B⁺` and `B`, unpacked for the hot loop.
+#[derive(Debug, Clone, PartialEq)]
+struct RotorGains<T> {
+    roll: [T; ROTOR_COUNT],
+    pitch: [T; ROTOR_COUNT],
+    yaw: [T; ROTOR_COUNT],
+    torque_x: [T; ROTOR_COUNT],
+    torque_y: [T; ROTOR_COUNT],
+    torque_z: [T; ROTOR_COUNT],
 }
 
 #[cfg(test)]

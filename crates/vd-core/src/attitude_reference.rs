@@ -86,6 +86,7 @@ pub struct AttitudeReference<T: Real> {
 
 /// The attitude reference for desired force `force` (N, NED) and its rate `force_rate` (N/s),
 /// desired yaw `yaw` (rad) and yaw rate `yaw_rate` (rad/s).
+#[inline]
 pub fn attitude_reference<T: Real>(
     params: &AttitudeReferenceParams<T>,
     force: &Vector3<T>,

@@ -121,6 +121,12 @@ impl<T: Real> CascadeParams<T> {
     }
 }
 
+enum PendingForceState<T: Real> {
+    None,
+    Ndo(crate::observer::NdoState<T>),
+    Vdo(crate::observer::VdoState<T>),
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum ForceObserver<T: Real> {
     None,
@@ -266,17 +272,16 @@ impl<T: Real> CascadeController<T> {
             applied_thrust,
             dt,
         };
-        let mut observer = self.force_observer;
         let axis = crate::frames::thrust_axis(&state.attitude);
-        let (disturbance, lift_loss) = match &mut observer {
-            ForceObserver::None => (Vector3::zeros(), T::zero()),
+        let (disturbance, lift_loss, pending) = match &self.force_observer {
+            ForceObserver::None => (Vector3::zeros(), T::zero(), PendingForceState::None),
             ForceObserver::Ndo(o) => {
-                let out = o.update(&input)?;
-                (out.force, out.lift_loss)
+                let (out, s) = o.evaluate(&input)?;
+                (out.force, out.lift_loss, PendingForceState::Ndo(s))
             }
             ForceObserver::Vdo(o) => {
-                let out = o.update(&input)?;
-                (out.force, out.lift_loss)
+                let (out, s) = o.evaluate(&input)?;
+                (out.force, out.lift_loss, PendingForceState::Vdo(s))
             }
         };
         let terms = translational_law(
@@ -298,7 +303,11 @@ impl<T: Real> CascadeController<T> {
             reference.yaw_rate,
         )?;
         // commit
-        self.force_observer = observer;
+        match (&mut self.force_observer, pending) {
+            (ForceObserver::Ndo(o), PendingForceState::Ndo(s)) => o.commit(s),
+            (ForceObserver::Vdo(o), PendingForceState::Vdo(s)) => o.commit(s),
+            _ => {}
+        }
         self.setpoint = AttitudeSetpoint {
             euler: attitude.euler,
             body_rate: attitude.body_rate,
@@ -339,18 +348,19 @@ impl<T: Real> CascadeController<T> {
         check::time_step(dt)?;
         check::unit_quaternion("attitude", attitude)?;
         check::finite_vec("body_rate", body_rate)?;
-        let mut smo = self.torque_observer;
-        let observer = match &mut smo {
-            Some(o) => Some(o.update(&SmoInput {
-                body_rate: *body_rate,
-                applied_torque: self.allocated_torque,
-                dt,
-            })?),
-            None => None,
+        let (observer, smo_state) = match &self.torque_observer {
+            Some(o) => {
+                let (out, state) = o.evaluate(&SmoInput {
+                    body_rate: *body_rate,
+                    applied_torque: self.allocated_torque,
+                    dt,
+                })?;
+                (Some(out), Some(state))
+            }
+            None => (None, None),
         };
         let disturbance = observer.map_or(Vector3::zeros(), |o| o.torque);
-        let mut rotational = self.rotational;
-        let control = rotational.update(&RotationalInput {
+        let control = self.rotational.evaluate(&RotationalInput {
             attitude: *attitude,
             body_rate: *body_rate,
             euler_reference: self.setpoint.euler,
@@ -359,13 +369,22 @@ impl<T: Real> CascadeController<T> {
             dt,
         })?;
         let thrust_command = self.setpoint.thrust;
-        let voltage = bus_voltage.unwrap_or(self.params.allocation.reference_voltage);
+        let voltage = match bus_voltage {
+            Some(v) => {
+                check::positive("bus_voltage", v)?;
+                v
+            }
+            None => self.params.allocation.reference_voltage,
+        };
+        // the torque is finite (checked by the rotational law) and the set-point came from a valid tick
         let allocation =
             self.allocator
-                .allocate_at_voltage(thrust_command, &control.torque, voltage)?;
+                .allocate_unchecked(thrust_command, &control.torque, voltage);
         // commit
-        self.torque_observer = smo;
-        self.rotational = rotational;
+        if let (Some(o), Some(s)) = (&mut self.torque_observer, smo_state) {
+            o.commit(s);
+        }
+        self.rotational.commit(&control);
         self.allocated_torque = allocation.torque;
         self.allocated_thrust_sum += allocation.collective;
         self.allocated_thrust_count = self.allocated_thrust_count.saturating_add(1);

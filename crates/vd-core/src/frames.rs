@@ -43,8 +43,51 @@ pub fn thrust_axis_rate<T: Real>(
 /// Euler angles `[φ, θ, ψ]` (rad, ZYX) of an attitude; `θ ∈ [−π/2, π/2]`, `φ, ψ ∈ (−π, π]`.
 #[inline]
 pub fn euler_from_quaternion<T: Real>(attitude: &UnitQuaternion<T>) -> Vector3<T> {
-    let (roll, pitch, yaw) = attitude.euler_angles();
-    Vector3::new(roll, pitch, yaw)
+    euler_with_rate_matrix_inverse(attitude).0
+}
+
+/// Euler angles `[φ, θ, ψ]` and `C⁻¹(η)` together, from the quaternion's rotation-matrix entries:
+/// `θ = asin(−R₃₁)`, `φ = atan2(R₃₂, R₃₃)`, `ψ = atan2(R₂₁, R₁₁)`, and `sθ = −R₃₁`,
+/// `cθ = √(R₃₂² + R₃₃²)`, `sφ = R₃₂/cθ`, `cφ = R₃₃/cθ` — no trigonometric calls beyond the three
+/// inverse ones. At gimbal lock (`cθ < √ε`) the roll is undefined and `φ = 0` is used (as nalgebra does).
+#[inline]
+pub fn euler_with_rate_matrix_inverse<T: Real>(
+    attitude: &UnitQuaternion<T>,
+) -> (Vector3<T>, Matrix3<T>) {
+    let q = attitude.quaternion();
+    let (w, x, y, z) = (q.w, q.i, q.j, q.k);
+    let (one, two) = (T::one(), crate::scalar::lit::<T>(2.0));
+    let r20 = two * (x * z - w * y);
+    let r21 = two * (y * z + w * x);
+    let r22 = one - two * (x * x + y * y);
+    let r10 = two * (x * y + w * z);
+    let r00 = one - two * (y * y + z * z);
+    let stheta = (-r20).max(-one).min(one);
+    let ctheta = (r21 * r21 + r22 * r22).sqrt();
+    let pitch = stheta.asin();
+    let (roll, yaw, sphi, cphi) = if ctheta > T::default_epsilon().sqrt() {
+        (r21.atan2(r22), r10.atan2(r00), r21 / ctheta, r22 / ctheta)
+    } else {
+        // gimbal lock: roll folded into yaw (as nalgebra does)
+        // with φ = 0, R = Rz(ψ) Ry(±π/2) gives R₁₂ = −sψ, R₂₂ = cψ
+        let r01 = two * (x * y - w * z);
+        let r11 = one - two * (x * x + z * z);
+        let yaw = (-r01).atan2(r11);
+        (T::zero(), yaw, T::zero(), one)
+    };
+    let (o, zr) = (one, T::zero());
+    let c_inv = Matrix3::new(
+        o,
+        zr,
+        -stheta, //
+        zr,
+        cphi,
+        sphi * ctheta, //
+        zr,
+        -sphi,
+        cphi * ctheta,
+    );
+    (Vector3::new(roll, pitch, yaw), c_inv)
 }
 
 /// The attitude with Euler angles `[φ, θ, ψ]` (rad, ZYX).
@@ -196,6 +239,28 @@ mod tests {
             prop_assert!(w > -core::f64::consts::PI && w <= core::f64::consts::PI);
             let k = (a - w) / core::f64::consts::TAU;
             prop_assert!((k - k.round()).abs() < 1e-9);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn fused_euler_and_c_inverse_match_nalgebra_and_closed_form(eta in angles()) {
+            let q = quaternion_from_euler(&eta);
+            let (e, ci) = euler_with_rate_matrix_inverse(&q);
+            let (r, p, y) = q.euler_angles();
+            assert_relative_eq!(e, Vector3::new(r, p, y), epsilon = 1e-9);
+            assert_relative_eq!(ci, euler_rate_matrix_inverse(&eta), epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn gimbal_lock_euler_is_finite_and_consistent() {
+        for pitch in [core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2] {
+            let q = quaternion_from_euler(&Vector3::new(0.0, pitch, 0.7));
+            let (e, ci) = euler_with_rate_matrix_inverse(&q);
+            assert!(e.iter().chain(ci.iter()).all(|x| x.is_finite()));
+            let back = quaternion_from_euler(&e);
+            assert!(back.angle_to(&q) < 1e-6);
         }
     }
 

@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::check;
 use crate::error::Result;
-use crate::frames::{euler_from_quaternion, euler_rate_matrix_inverse, wrap_angle};
+use crate::frames::{euler_with_rate_matrix_inverse, wrap_angle};
 use crate::scalar::{Real, lit};
 
 /// Gains of the rotational loop.
@@ -68,6 +68,8 @@ pub struct RotationalOutput<T: Real> {
     pub rate_error: Vector3<T>,
     /// Integral `∫_{t0} e_q` after this tick (rad).
     pub integral: Vector3<T>,
+    /// Time since the first tick, after this tick (s).
+    pub elapsed: T,
     /// Desired angular acceleration `α_d` (rad/s²).
     pub angular_acceleration: Vector3<T>,
     /// Gyroscopic compensation `ω×Jω` (N m).
@@ -150,12 +152,27 @@ impl<T: Real> RotationalController<T> {
         check::finite_vec("euler_reference", &input.euler_reference)?;
         check::finite_vec("rate_feed_forward", &input.rate_feed_forward)?;
         check::finite_vec("disturbance", &input.disturbance)?;
+        let out = self.evaluate(input)?;
+        self.commit(&out);
+        Ok(out)
+    }
+
+    /// Commits the integrator and clock of an output returned by [`RotationalController::evaluate`].
+    pub(crate) fn commit(&mut self, out: &RotationalOutput<T>) {
+        self.integral = out.integral;
+        self.elapsed = out.elapsed;
+    }
+
+    /// The tick without committing it. The caller has validated `input` (as
+    /// [`RotationalController::update`] does); a non-finite torque is still an error.
+    #[inline]
+    pub(crate) fn evaluate(&self, input: &RotationalInput<T>) -> Result<RotationalOutput<T>> {
         let p = &self.params;
         let w = input.body_rate;
-        let euler = euler_from_quaternion(&input.attitude);
+        let (euler, c_inv) = euler_with_rate_matrix_inverse(&input.attitude);
         let attitude_error = (input.euler_reference - euler).map(wrap_angle);
-        let rate_reference = input.rate_feed_forward
-            + euler_rate_matrix_inverse(&euler) * p.k_eta.component_mul(&attitude_error);
+        let rate_reference =
+            input.rate_feed_forward + c_inv * p.k_eta.component_mul(&attitude_error);
         let rate_error = rate_reference - w;
         let elapsed = self.elapsed + input.dt;
         let mut integral = self.integral;
@@ -171,9 +188,8 @@ impl<T: Real> RotationalController<T> {
         let gyroscopic = w.cross(&(self.inertia * w));
         let torque = self.inertia * angular_acceleration - input.disturbance + gyroscopic;
         check::finite_vec("rotational.torque", &torque)?;
-        self.integral = integral;
-        self.elapsed = elapsed;
         Ok(RotationalOutput {
+            elapsed,
             euler,
             attitude_error,
             rate_reference,

@@ -22,8 +22,10 @@ mod ndo;
 mod smo;
 mod vdo;
 
+pub(crate) use ndo::NdoState;
 pub use ndo::{NdoOutput, NdoParams, NonlinearDisturbanceObserver};
 pub use smo::{SlidingModeObserver, SmoInput, SmoOutput, SmoParams};
+pub(crate) use vdo::VdoState;
 pub use vdo::{VdoOutput, VdoParams, VdoVariant, VoltageDropObserver};
 
 use nalgebra::{UnitQuaternion, Vector3};

@@ -54,7 +54,7 @@ pub struct NdoOutput<T: Real> {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct NdoState<T: Real> {
+pub(crate) struct NdoState<T: Real> {
     auxiliary: Vector3<T>,
     estimate: Vector3<T>,
     axis: Vector3<T>,
@@ -103,6 +103,22 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
 
     /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
     pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<NdoOutput<T>> {
+        let (out, state) = self.evaluate(input)?;
+        self.state = Some(state);
+        Ok(out)
+    }
+
+    /// Commits a state returned by [`NonlinearDisturbanceObserver::evaluate`].
+    pub(crate) fn commit(&mut self, state: NdoState<T>) {
+        self.state = Some(state);
+    }
+
+    /// The update without committing it: the output and the state it would leave.
+    #[inline]
+    pub(crate) fn evaluate(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(NdoOutput<T>, NdoState<T>)> {
         input.validate()?;
         let l = &self.params.gain;
         let m = self.mass;
@@ -126,17 +142,20 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
         };
         let estimate = auxiliary + l.component_mul(&momentum);
         check::finite_vec("ndo.estimate", &estimate)?;
-        self.state = Some(NdoState {
+        let state = NdoState {
             auxiliary,
             estimate,
             axis,
             rate_without_thrust: -l.component_mul(&(estimate + gravity)),
-        });
-        Ok(NdoOutput {
-            force: estimate,
-            lift_loss: axis.dot(&estimate),
-            thrust_axis: axis,
-            auxiliary,
-        })
+        };
+        Ok((
+            NdoOutput {
+                force: estimate,
+                lift_loss: axis.dot(&estimate),
+                thrust_axis: axis,
+                auxiliary,
+            },
+            state,
+        ))
     }
 }

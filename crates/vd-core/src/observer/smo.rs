@@ -76,7 +76,7 @@ pub struct SmoOutput<T: Real> {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct SmoState<T: Real> {
+pub(crate) struct SmoState<T: Real> {
     mu: Vector3<T>,
     xi2: Vector3<T>,
     /// `−J⁻¹(ω×Jω) + ξ1` at the previous sample (rad/s²).
@@ -122,6 +122,11 @@ impl<T: Real> SlidingModeObserver<T> {
             .map_or(Vector3::zeros(), |s| self.inertia * s.xi2)
     }
 
+    /// Commits a state returned by [`SlidingModeObserver::evaluate`].
+    pub(crate) fn commit(&mut self, state: SmoState<T>) {
+        self.state = Some(state);
+    }
+
     /// Forgets all history; the next update re-initialises (`μ = ω`, `ξ2 = 0`).
     pub fn reset(&mut self) {
         self.state = None;
@@ -132,6 +137,15 @@ impl<T: Real> SlidingModeObserver<T> {
         check::time_step(input.dt)?;
         check::finite_vec("body_rate", &input.body_rate)?;
         check::finite_vec("applied_torque", &input.applied_torque)?;
+        let (out, state) = self.evaluate(input)?;
+        self.state = Some(state);
+        Ok(out)
+    }
+
+    /// The update without committing it: the output and the state it would leave. The caller has
+    /// validated `input` (as [`SlidingModeObserver::update`] does); non-finite results are still errors.
+    #[inline]
+    pub(crate) fn evaluate(&self, input: &SmoInput<T>) -> Result<(SmoOutput<T>, SmoState<T>)> {
         let w = input.body_rate;
         let (mu, xi2) = match self.state {
             None => (w, Vector3::zeros()),
@@ -154,18 +168,19 @@ impl<T: Real> SlidingModeObserver<T> {
         let drift = xi1 - self.inverse_inertia * gyro;
         check::finite_vec("smo.state", &drift)?;
         check::finite_vec("smo.state", &mu)?;
-        self.state = Some(SmoState {
+        let state = SmoState {
             mu,
             xi2,
             drift,
             direction,
-        });
-        Ok(SmoOutput {
+        };
+        let out = SmoOutput {
             torque: self.inertia * xi2,
             error: e1,
             rate_estimate: mu,
             xi1,
             xi2,
-        })
+        };
+        Ok((out, state))
     }
 }

@@ -81,7 +81,7 @@ pub struct VdoOutput<T: Real> {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct VdoState<T: Real> {
+pub(crate) struct VdoState<T: Real> {
     auxiliary: T,
     estimate: T,
     /// `℘̇` at the previous sample without its thrust term: `−ζ G − λ Δf̂ − ζ̇ m v` (N/s).
@@ -136,6 +136,22 @@ impl<T: Real> VoltageDropObserver<T> {
 
     /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
     pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<VdoOutput<T>> {
+        let (out, state) = self.evaluate(input)?;
+        self.state = Some(state);
+        Ok(out)
+    }
+
+    /// Commits a state returned by [`VoltageDropObserver::evaluate`].
+    pub(crate) fn commit(&mut self, state: VdoState<T>) {
+        self.state = Some(state);
+    }
+
+    /// The update without committing it: the output and the state it would leave.
+    #[inline]
+    pub(crate) fn evaluate(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(VdoOutput<T>, VdoState<T>)> {
         input.validate()?;
         let lambda = self.params.gain;
         let m = self.mass;
@@ -166,19 +182,22 @@ impl<T: Real> VoltageDropObserver<T> {
                 field: "vdo.estimate",
             });
         }
-        self.state = Some(VdoState {
+        let state = VdoState {
             auxiliary,
             estimate,
             rate_without_thrust: -gravity_term - lambda * estimate - correction,
-        });
-        Ok(VdoOutput {
-            lift_loss: estimate,
-            force: axis * estimate,
-            thrust_axis: axis,
-            gain: axis * lambda,
-            gain_rate: axis_rate * lambda,
-            auxiliary,
-            correction,
-        })
+        };
+        Ok((
+            VdoOutput {
+                lift_loss: estimate,
+                force: axis * estimate,
+                thrust_axis: axis,
+                gain: axis * lambda,
+                gain_rate: axis_rate * lambda,
+                auxiliary,
+                correction,
+            },
+            state,
+        ))
     }
 }
