@@ -45,7 +45,7 @@ fn translational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
 #[library_benchmark]
 #[bench::f64(setup = fixture::<f64>)]
 fn rotational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
-    let (c, s, r) = &mut *fx;
+    let (c, s, _) = &mut *fx;
     black_box(
         c.rotational_tick(
             black_box(&s.attitude),
@@ -60,7 +60,7 @@ fn rotational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
 #[library_benchmark]
 #[bench::f32(setup = fixture::<f32>)]
 fn rotational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
-    let (c, s, r) = &mut *fx;
+    let (c, s, _) = &mut *fx;
     black_box(
         c.rotational_tick(
             black_box(&s.attitude),
