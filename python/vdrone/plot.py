@@ -134,8 +134,11 @@ def lift_loss(flights: Any, path: str | os.PathLike[str] | None = None) -> Figur
     fl = _flights(flights)
     fig = Figure(figsize=(9, 4), layout="constrained")
     ax = fig.add_subplot()
-    first = next(iter(fl.values()))
-    ax.plot(first.t, first.lift_loss, "k", lw=1, alpha=0.7, label="true Δf")
+    # the true Δf of the VDO flight (else the first observer flight): each flight has its own
+    name0 = "vdo" if "vdo" in fl else next((n for n in fl if n != "baseline"), next(iter(fl)))
+    truth = fl[name0]
+    ax.plot(truth.t, truth.lift_loss, "k", lw=1, alpha=0.7,
+            label=f"true Δf ({_LABELS.get(name0, name0)} flight)")
     for name, f in fl.items():
         if name == "baseline":
             continue
