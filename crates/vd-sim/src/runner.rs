@@ -259,6 +259,7 @@ pub fn simulate(
     let mut end_reason = EndReason::Completed;
     let mut flown = 0u64;
     let progress_every = u64::from(run.plant_hz);
+    let mut reference = start;
 
     for k in 0..steps {
         let t = k as f64 / f64::from(run.plant_hz);
@@ -270,9 +271,17 @@ pub fn simulate(
             p(t);
         }
         let truth = *plant.state();
-        let reference = config.scenario.reference(t);
         let trans_due = k % trans_every == 0;
         let rot_due = k % rot_every == 0;
+        let log_due = k % log_every == 0;
+        if trans_due || log_due {
+            reference = config.scenario.reference(t);
+            // divergence is judged against the reference at the translational/log rate
+            if (truth.position - reference.position).norm() > run.abort_distance {
+                end_reason = EndReason::Diverged;
+                break;
+            }
+        }
         if trans_due || rot_due {
             let measured = to_core_state(&sensors.measure(&truth, t)?);
             let mut failed = false;
@@ -302,7 +311,7 @@ pub fn simulate(
                 fault_since = None;
             }
         }
-        if k % log_every == 0 {
+        if log_due {
             push_sample(
                 &mut record,
                 t,
@@ -328,11 +337,7 @@ pub fn simulate(
                 break;
             }
         }
-        let s = plant.state();
-        let next_ref = config
-            .scenario
-            .reference((k + 1) as f64 / f64::from(run.plant_hz));
-        if !s.is_finite() || (s.position - next_ref.position).norm() > run.abort_distance {
+        if !plant.state().is_finite() {
             end_reason = EndReason::Diverged;
             break;
         }
