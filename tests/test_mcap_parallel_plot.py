@@ -90,6 +90,32 @@ def test_simulate_many_parallel_equals_sequential() -> None:
     assert plain[0].controller == "baseline"
 
 
+def test_simulate_many_releases_the_gil() -> None:
+    """Another Python thread keeps running while the flights run in Rust."""
+    import threading
+    import time
+
+    span: list[float] = []
+    stamps: list[float] = []
+
+    def work() -> None:
+        span.append(time.perf_counter())
+        vdrone.simulate_many([{"scenario": {"duration": 200.0}}] * 4, workers=1)
+        span.append(time.perf_counter())
+
+    th = threading.Thread(target=work)
+    th.start()
+    while th.is_alive():
+        stamps.append(time.perf_counter())
+        time.sleep(0.001)
+    th.join()
+    t0, t1 = span
+    inside = [s for s in stamps if t0 + 0.01 < s < t1 - 0.01]
+    assert t1 - t0 > 0.1
+    # the main thread ran all along (about every ms), not only between GIL hand-overs
+    assert len(inside) > 0.3 * (t1 - t0) / 0.001 * 0.5
+
+
 def test_plots_render_with_agg(tmp_path: Path, comparison: vdrone.Comparison) -> None:
     import matplotlib
 

@@ -371,9 +371,11 @@ class Comparison:
         return self.flights[controller]
 
     def __iter__(self) -> Any:
+        """The controller names, in the order flown."""
         return iter(self.flights)
 
     def __len__(self) -> int:
+        """Number of controllers."""
         return len(self.flights)
 
     def __repr__(self) -> str:
