@@ -23,7 +23,12 @@ use nalgebra::{UnitQuaternion, Vector3};
 use crate::allocation::{AllocationOutput, AllocationParams, Allocator};
 use crate::attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 use crate::check;
-use crate::error::Result;
+use crate::compensation::{
+    BatteryCompensation, BatteryCompensationKind, BatteryScalingParams, CompensationTerms,
+    HoverThrustEstimator, HoverThrustKind, HoverThrustParams, HoverThrustTerms,
+    LiftCompensationParams, ResistanceParams, VoltageFeedForward, VoltageFeedForwardParams,
+};
+use crate::error::{Error, Result};
 use crate::observer::{
     ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
     SmoOutput, SmoParams, VdoParams, VdoVariant, VoltageDropObserver,
@@ -88,6 +93,20 @@ pub struct CascadeParams<T: Real> {
     pub smo: SmoParams<T>,
     /// Allocation and nominal propulsion model.
     pub allocation: AllocationParams<T>,
+    /// Battery-voltage compensation of the set-points (PX4 / ArduPilot style; none in the paper).
+    pub battery_compensation: BatteryCompensationKind,
+    /// PX4-style battery scaling.
+    pub px4_scaling: BatteryScalingParams<T>,
+    /// ArduPilot-style lift compensation.
+    pub ardupilot_lift: LiftCompensationParams<T>,
+    /// Internal-resistance estimation used by both compensations.
+    pub resistance: ResistanceParams<T>,
+    /// Hover thrust assumed by the position controller.
+    pub hover_thrust: HoverThrustKind,
+    /// PX4-style hover-thrust estimator.
+    pub hover_thrust_estimator: HoverThrustParams<T>,
+    /// Measured-bus-voltage feed-forward in the ESC map.
+    pub voltage_feed_forward: VoltageFeedForwardParams<T>,
 }
 
 impl<T: Real> Default for CascadeParams<T> {
@@ -103,6 +122,13 @@ impl<T: Real> Default for CascadeParams<T> {
             torque_observer: TorqueObserverKind::default(),
             smo: SmoParams::default(),
             allocation: AllocationParams::default(),
+            battery_compensation: BatteryCompensationKind::None,
+            px4_scaling: BatteryScalingParams::default(),
+            ardupilot_lift: LiftCompensationParams::default(),
+            resistance: ResistanceParams::default(),
+            hover_thrust: HoverThrustKind::Nominal,
+            hover_thrust_estimator: HoverThrustParams::default(),
+            voltage_feed_forward: VoltageFeedForwardParams::default(),
         }
     }
 }
@@ -117,7 +143,12 @@ impl<T: Real> CascadeParams<T> {
         self.attitude_reference.validate()?;
         self.rotational.validate()?;
         self.smo.validate()?;
-        self.allocation.validate()
+        self.allocation.validate()?;
+        self.px4_scaling.validate()?;
+        self.ardupilot_lift.validate()?;
+        self.resistance.validate()?;
+        self.hover_thrust_estimator.validate()?;
+        self.voltage_feed_forward.validate()
     }
 }
 
@@ -134,6 +165,29 @@ enum ForceObserver<T: Real> {
     Vdo(VoltageDropObserver<T>),
 }
 
+/// Measurements beyond the state estimate, needed only by the flight-stack comparators
+/// (battery compensation, hover-thrust estimator, voltage feed-forward). The paper's controllers
+/// need none of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AuxiliaryMeasurements<T: Real> {
+    /// Measured bus voltage (V).
+    pub bus_voltage: Option<T>,
+    /// Measured battery current (A).
+    pub current: Option<T>,
+    /// Measured acceleration in the earth frame (m/s², NED; kinematic, gravity not included).
+    pub acceleration: Option<Vector3<T>>,
+}
+
+impl<T: Real> Default for AuxiliaryMeasurements<T> {
+    fn default() -> Self {
+        Self {
+            bus_voltage: None,
+            current: None,
+            acceleration: None,
+        }
+    }
+}
+
 /// The set-point the translational tick hands to the rotational ticks.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AttitudeSetpoint<T: Real> {
@@ -143,6 +197,8 @@ pub struct AttitudeSetpoint<T: Real> {
     pub body_rate: Vector3<T>,
     /// Collective thrust command `f` (N).
     pub thrust: T,
+    /// Multiplier of thrust and torque set-points from the battery compensation (1 without).
+    pub scale: T,
 }
 
 /// Everything one translational tick computed.
@@ -158,6 +214,14 @@ pub struct TranslationalTickOutput<T: Real> {
     pub force_rate: Vector3<T>,
     /// Desired attitude `q_d`, `η_d`, `ω_d`.
     pub reference: AttitudeReference<T>,
+    /// Position-error integral `∫e_p` after this tick (m s).
+    pub position_integral: Vector3<T>,
+    /// Battery-compensation terms, if configured.
+    pub compensation: Option<CompensationTerms<T>>,
+    /// Hover-thrust-estimator terms, if configured.
+    pub hover_thrust: Option<HoverThrustTerms<T>>,
+    /// Mass used by the translational law (kg): `m`, or `T̂_h f_max / g` with the hover-thrust estimator.
+    pub effective_mass: T,
 }
 
 /// Everything one rotational tick computed.
@@ -167,8 +231,12 @@ pub struct RotationalTickOutput<T: Real> {
     pub control: RotationalOutput<T>,
     /// SMO terms, if the SMO runs.
     pub observer: Option<SmoOutput<T>>,
-    /// Collective thrust requested from allocation (N).
+    /// Collective thrust requested from allocation (N), after the battery-compensation scale.
     pub thrust_command: T,
+    /// Battery-compensation scale applied to thrust and torque (1 without).
+    pub thrust_scale: T,
+    /// Voltage the ESC map used (V): `V_ref`, or the filtered measured voltage with feed-forward.
+    pub esc_voltage: T,
     /// Rotor thrusts, speeds, ESC commands, allocated wrench and saturation flags.
     pub allocation: AllocationOutput<T>,
 }
@@ -185,6 +253,10 @@ pub struct CascadeController<T: Real> {
     allocated_torque: Vector3<T>,
     allocated_thrust_sum: T,
     allocated_thrust_count: u32,
+    position_integral: Vector3<T>,
+    battery_compensation: BatteryCompensation<T>,
+    hover_thrust: Option<HoverThrustEstimator<T>>,
+    voltage_feed_forward: VoltageFeedForward<T>,
 }
 
 impl<T: Real> CascadeController<T> {
@@ -214,19 +286,44 @@ impl<T: Real> CascadeController<T> {
             TorqueObserverKind::None => None,
             TorqueObserverKind::Smo => Some(SlidingModeObserver::new(params.smo, v.inertia)?),
         };
+        let allocator = Allocator::new(params.allocation)?;
+        let hover_thrust = match params.hover_thrust {
+            HoverThrustKind::Nominal => None,
+            HoverThrustKind::Estimator => {
+                let max = allocator.thrust_limits().1 * nalgebra::convert::<f64, T>(8.0);
+                Some(HoverThrustEstimator::new(
+                    params.hover_thrust_estimator,
+                    v.weight() / max,
+                    v.gravity,
+                )?)
+            }
+        };
         Ok(Self {
             force_observer,
             torque_observer,
             rotational: RotationalController::new(params.rotational, v.inertia)?,
-            allocator: Allocator::new(params.allocation)?,
+            allocator,
             setpoint: AttitudeSetpoint {
                 euler: Vector3::zeros(),
                 body_rate: Vector3::zeros(),
                 thrust: v.weight(),
+                scale: T::one(),
             },
             allocated_torque: Vector3::zeros(),
             allocated_thrust_sum: T::zero(),
             allocated_thrust_count: 0,
+            position_integral: Vector3::zeros(),
+            battery_compensation: BatteryCompensation::new(
+                params.battery_compensation,
+                params.px4_scaling,
+                params.ardupilot_lift,
+                params.resistance,
+            )?,
+            hover_thrust,
+            voltage_feed_forward: VoltageFeedForward::new(
+                params.voltage_feed_forward,
+                params.allocation.reference_voltage,
+            )?,
             params,
         })
     }
@@ -253,6 +350,19 @@ impl<T: Real> CascadeController<T> {
         &mut self,
         reference: &TrajectoryPoint<T>,
         state: &VehicleState<T>,
+        dt: T,
+    ) -> Result<TranslationalTickOutput<T>> {
+        self.translational_tick_with(reference, state, &AuxiliaryMeasurements::default(), dt)
+    }
+
+    /// As [`CascadeController::translational_tick`], with the measurements the flight-stack
+    /// comparators need (bus voltage and current for battery compensation, acceleration for the
+    /// hover-thrust estimator).
+    pub fn translational_tick_with(
+        &mut self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        aux: &AuxiliaryMeasurements<T>,
         dt: T,
     ) -> Result<TranslationalTickOutput<T>> {
         check::time_step(dt)?;
@@ -284,17 +394,54 @@ impl<T: Real> CascadeController<T> {
                 (out.force, out.lift_loss, PendingForceState::Vdo(s))
             }
         };
+        // battery compensation (needs V and I)
+        let (compensation, next_compensation) = match self.params.battery_compensation {
+            BatteryCompensationKind::None => (None, self.battery_compensation),
+            _ => {
+                let voltage = aux.bus_voltage.ok_or(Error::MissingMeasurement {
+                    field: "bus_voltage",
+                })?;
+                let current = aux
+                    .current
+                    .ok_or(Error::MissingMeasurement { field: "current" })?;
+                let (terms, next) = self.battery_compensation.evaluate(voltage, current, dt)?;
+                (Some(terms), next)
+            }
+        };
+        // hover-thrust estimator (needs the acceleration)
+        let thrust_max = self.allocator.thrust_limits().1 * nalgebra::convert::<f64, T>(8.0);
+        let (hover_thrust, next_hover, effective_mass) = match &self.hover_thrust {
+            None => (None, None, v.mass),
+            Some(h) => {
+                let a = aux.acceleration.ok_or(Error::MissingMeasurement {
+                    field: "acceleration",
+                })?;
+                check::finite_vec("acceleration", &a)?;
+                let (terms, next) = h.evaluate(applied_thrust / thrust_max, -a.z, dt)?;
+                (
+                    Some(terms),
+                    Some(next),
+                    terms.estimate * thrust_max / v.gravity,
+                )
+            }
+        };
+        let position_error = reference.position - state.position;
+        let position_integral =
+            self.params
+                .translational
+                .integrate(&self.position_integral, &position_error, dt);
         let terms = translational_law(
             &self.params.translational,
-            v.mass,
+            effective_mass,
             v.gravity,
             &state.position,
             &state.velocity,
             reference,
             &axis,
             &disturbance,
+            &position_integral,
         );
-        let force_rate = reference.jerk * v.mass;
+        let force_rate = reference.jerk * effective_mass;
         let attitude = attitude_reference(
             &self.params.attitude_reference,
             &terms.force,
@@ -308,10 +455,16 @@ impl<T: Real> CascadeController<T> {
             (ForceObserver::Vdo(o), PendingForceState::Vdo(s)) => o.commit(s),
             _ => {}
         }
+        self.battery_compensation = next_compensation;
+        if next_hover.is_some() {
+            self.hover_thrust = next_hover;
+        }
+        self.position_integral = position_integral;
         self.setpoint = AttitudeSetpoint {
             euler: attitude.euler,
             body_rate: attitude.body_rate,
             thrust: terms.thrust,
+            scale: compensation.map_or(T::one(), |c| c.scale),
         };
         self.allocated_thrust_sum = T::zero();
         self.allocated_thrust_count = 0;
@@ -321,6 +474,10 @@ impl<T: Real> CascadeController<T> {
             applied_thrust,
             force_rate,
             reference: attitude,
+            position_integral,
+            compensation,
+            hover_thrust,
+            effective_mass,
         })
     }
 
@@ -333,21 +490,29 @@ impl<T: Real> CascadeController<T> {
         body_rate: &Vector3<T>,
         dt: T,
     ) -> Result<RotationalTickOutput<T>> {
-        self.rotational_tick_at_voltage(attitude, body_rate, dt, None)
+        self.rotational_tick_with(attitude, body_rate, &AuxiliaryMeasurements::default(), dt)
     }
 
-    /// As [`CascadeController::rotational_tick`], optionally mapping rotor speeds to ESC commands at a
-    /// measured bus voltage (V) instead of the calibration voltage `V_ref` (voltage feed-forward).
-    pub fn rotational_tick_at_voltage(
+    /// As [`CascadeController::rotational_tick`], with the bus voltage the voltage feed-forward needs.
+    pub fn rotational_tick_with(
         &mut self,
         attitude: &UnitQuaternion<T>,
         body_rate: &Vector3<T>,
+        aux: &AuxiliaryMeasurements<T>,
         dt: T,
-        bus_voltage: Option<T>,
     ) -> Result<RotationalTickOutput<T>> {
         check::time_step(dt)?;
         check::unit_quaternion("attitude", attitude)?;
         check::finite_vec("body_rate", body_rate)?;
+        let (esc_voltage, next_vff) = if self.voltage_feed_forward.enabled() {
+            let voltage = aux.bus_voltage.ok_or(Error::MissingMeasurement {
+                field: "bus_voltage",
+            })?;
+            let (v, next) = self.voltage_feed_forward.evaluate(voltage, dt)?;
+            (v, Some(next))
+        } else {
+            (self.params.allocation.reference_voltage, None)
+        };
         let (observer, smo_state) = match &self.torque_observer {
             Some(o) => {
                 let (out, state) = o.evaluate(&SmoInput {
@@ -368,21 +533,20 @@ impl<T: Real> CascadeController<T> {
             disturbance,
             dt,
         })?;
-        let thrust_command = self.setpoint.thrust;
-        let voltage = match bus_voltage {
-            Some(v) => {
-                check::positive("bus_voltage", v)?;
-                v
-            }
-            None => self.params.allocation.reference_voltage,
-        };
+        let scale = self.setpoint.scale;
+        let thrust_command = self.setpoint.thrust * scale;
         // the torque is finite (checked by the rotational law) and the set-point came from a valid tick
-        let allocation =
-            self.allocator
-                .allocate_unchecked(thrust_command, &control.torque, voltage);
+        let allocation = self.allocator.allocate_unchecked(
+            thrust_command,
+            &(control.torque * scale),
+            esc_voltage,
+        );
         // commit
         if let (Some(o), Some(s)) = (&mut self.torque_observer, smo_state) {
             o.commit(s);
+        }
+        if let Some(next) = next_vff {
+            self.voltage_feed_forward = next;
         }
         self.rotational.commit(&control);
         self.allocated_torque = allocation.torque;
@@ -392,6 +556,8 @@ impl<T: Real> CascadeController<T> {
             control,
             observer,
             thrust_command,
+            thrust_scale: scale,
+            esc_voltage,
             allocation,
         })
     }

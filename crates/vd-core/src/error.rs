@@ -31,6 +31,11 @@ pub enum Error {
         /// The rejected step (s).
         dt: f64,
     },
+    /// A compensation strategy needs a measurement the caller did not provide.
+    MissingMeasurement {
+        /// The measurement, e.g. `"bus_voltage"`.
+        field: &'static str,
+    },
     /// The attitude quaternion given as input is not (close to) unit norm.
     NotUnitQuaternion {
         /// The norm that was found.
@@ -61,6 +66,12 @@ impl fmt::Display for Error {
                 "time step dt = {dt} s is invalid (expected 0 < dt <= {} s)",
                 crate::MAX_TIME_STEP
             ),
+            Error::MissingMeasurement { field } => {
+                write!(
+                    f,
+                    "measurement `{field}` is required by the configured compensation"
+                )
+            }
             Error::NotUnitQuaternion { norm } => {
                 write!(f, "attitude quaternion has norm {norm} (expected 1)")
             }

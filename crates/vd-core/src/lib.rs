@@ -12,6 +12,7 @@ pub mod allocation;
 pub mod attitude_reference;
 pub mod cascade;
 mod check;
+pub mod compensation;
 pub mod error;
 pub mod frames;
 pub mod observer;
@@ -23,10 +24,14 @@ pub mod vehicle;
 pub use allocation::{AllocationOutput, AllocationParams, Allocator, SaturationFlags};
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
-    AttitudeSetpoint, CascadeController, CascadeParams, ForceObserverKind, RotationalTickOutput,
-    TorqueObserverKind, TranslationalTickOutput,
+    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserverKind,
+    RotationalTickOutput, TorqueObserverKind, TranslationalTickOutput,
 };
 pub use check::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
+pub use compensation::{
+    BatteryCompensationKind, BatteryScalingParams, HoverThrustKind, HoverThrustParams,
+    LiftCompensationParams, ResistanceParams, VoltageFeedForwardParams,
+};
 pub use error::{Error, Result, Singularity};
 pub use observer::{
     ForceObserverInput, NdoOutput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,

@@ -42,6 +42,12 @@ pub struct TranslationalParams<T: Real> {
     pub kv: Vector3<T>,
     /// How `f` is computed from `F_d`.
     pub thrust_magnitude: ThrustMagnitude,
+    /// Integral gain `K_i` on the position error (diagonal, s⁻³); zero (the paper's baseline) disables
+    /// the integrator.
+    pub ki: Vector3<T>,
+    /// Anti-windup: per-axis bound of the integral's acceleration `|K_i ∫e_p|` (m/s²); the default,
+    /// `g`, lets the integrator cancel a lift loss up to the whole weight and no more.
+    pub integral_limit: Vector3<T>,
 }
 
 impl<T: Real> Default for TranslationalParams<T> {
@@ -50,6 +56,8 @@ impl<T: Real> Default for TranslationalParams<T> {
             kp: Vector3::new(lit(31.36), lit(31.36), lit(7.84)),
             kv: Vector3::new(lit(11.2), lit(11.2), lit(5.6)),
             thrust_magnitude: ThrustMagnitude::Projected,
+            ki: Vector3::zeros(),
+            integral_limit: Vector3::repeat(lit(9.81)),
         }
     }
 }
@@ -58,7 +66,44 @@ impl<T: Real> TranslationalParams<T> {
     /// Checks every field (gains finite and > 0).
     pub fn validate(&self) -> Result<()> {
         check::positive_vec("translational.kp", &self.kp)?;
-        check::positive_vec("translational.kv", &self.kv)
+        check::positive_vec("translational.kv", &self.kv)?;
+        check::non_negative_vec("translational.ki", &self.ki)?;
+        check::non_negative_vec("translational.integral_limit", &self.integral_limit)
+    }
+
+    /// The PID comparator's gains: `K_i = K_p K_v / 10`, a tenth of the Routh–Hurwitz limit of
+    /// `s³ + K_v s² + K_p s + K_i` (stable iff `K_i < K_p K_v`). For Table I, `K_i = diag(35.1, 35.1, 4.39)`
+    /// s⁻³. The open loop `(K_v s² + K_p s + K_i)/s³` then crosses over at 5.64 rad/s (vertical; PD: 5.76)
+    /// with 75.7° phase margin (PD: 76.3°): the same bandwidth and margins as the paper's baseline, plus
+    /// integral action. Closed-loop poles (vertical): −3.87 and −0.87 ± 0.62i, so a constant lift loss is
+    /// integrated out with a ~1.2 s time constant.
+    pub fn with_integral(mut self) -> Self {
+        self.ki = self.kp.component_mul(&self.kv) / lit::<T>(10.0);
+        self
+    }
+
+    /// Advances the position-error integral `∫e_p` (m s) by `dt` with anti-windup: each axis is
+    /// clamped so that `|K_i ∫e_p| ≤ integral_limit`.
+    pub fn integrate(
+        &self,
+        integral: &Vector3<T>,
+        position_error: &Vector3<T>,
+        dt: T,
+    ) -> Vector3<T> {
+        let mut next = integral + position_error * dt;
+        for ((x, ki), lim) in next
+            .iter_mut()
+            .zip(self.ki.iter())
+            .zip(self.integral_limit.iter())
+        {
+            if *ki > T::zero() {
+                let bound = *lim / *ki;
+                *x = x.max(-bound).min(bound);
+            } else {
+                *x = T::zero();
+            }
+        }
+        next
     }
 }
 
@@ -69,6 +114,8 @@ pub struct TranslationalTerms<T: Real> {
     pub position_error: Vector3<T>,
     /// Velocity error `e_v = v_d − v` (m/s).
     pub velocity_error: Vector3<T>,
+    /// Integral contribution `K_i ∫e_p` to `a_d` (m/s²).
+    pub integral_acceleration: Vector3<T>,
     /// Desired acceleration `a_d` (m/s²), including `−g e3`.
     pub acceleration: Vector3<T>,
     /// Disturbance compensation used, `ΔF̂` (N).
@@ -80,7 +127,8 @@ pub struct TranslationalTerms<T: Real> {
 }
 
 /// Evaluates the translational law for position `p` (m), velocity `v` (m/s), reference `(p_d, v_d, p̈_d)`,
-/// current thrust axis `Θ`, disturbance estimate `ΔF̂` (N), mass `m` (kg) and gravity `g` (m/s²).
+/// current thrust axis `Θ`, disturbance estimate `ΔF̂` (N), position-error integral `∫e_p` (m s),
+/// mass `m` (kg) and gravity `g` (m/s²).
 ///
 /// Pure function: the caller validates inputs.
 #[allow(clippy::too_many_arguments)]
@@ -93,11 +141,14 @@ pub fn translational_law<T: Real>(
     reference: &crate::vehicle::TrajectoryPoint<T>,
     thrust_axis: &Vector3<T>,
     disturbance: &Vector3<T>,
+    integral: &Vector3<T>,
 ) -> TranslationalTerms<T> {
     let position_error = reference.position - position;
     let velocity_error = reference.velocity - velocity;
+    let integral_acceleration = params.ki.component_mul(integral);
     let mut acceleration = params.kp.component_mul(&position_error)
         + params.kv.component_mul(&velocity_error)
+        + integral_acceleration
         + reference.acceleration;
     acceleration.z -= gravity;
     let force = acceleration * mass - disturbance;
@@ -108,6 +159,7 @@ pub fn translational_law<T: Real>(
     TranslationalTerms {
         position_error,
         velocity_error,
+        integral_acceleration,
         acceleration,
         disturbance: *disturbance,
         force,
@@ -134,6 +186,7 @@ mod tests {
             &r,
             &Vector3::z(),
             &Vector3::zeros(),
+            &Vector3::zeros(),
         );
         assert_relative_eq!(
             out.force,
@@ -157,6 +210,7 @@ mod tests {
             &r,
             &axis,
             &Vector3::zeros(),
+            &Vector3::zeros(),
         );
         let comp = translational_law(
             &p,
@@ -167,6 +221,7 @@ mod tests {
             &r,
             &axis,
             &(axis * 3.0),
+            &Vector3::zeros(),
         );
         assert_relative_eq!(comp.thrust - base.thrust, 3.0, epsilon = 1e-12);
     }
@@ -183,6 +238,7 @@ mod tests {
             &Vector3::new(0.0, 0.2, 0.0),
             &r,
             &Vector3::z(),
+            &Vector3::zeros(),
             &Vector3::zeros(),
         );
         assert_relative_eq!(
@@ -202,6 +258,7 @@ mod tests {
             &Vector3::new(0.0, 0.2, 0.0),
             &r,
             &Vector3::z(),
+            &Vector3::zeros(),
             &Vector3::zeros(),
         );
         assert_relative_eq!(out2.thrust, out2.force.norm(), epsilon = 1e-12);

@@ -344,3 +344,68 @@ fn invalid_parameters_name_the_field() {
     ));
     assert!(e.to_string().contains("rotational.kpp"));
 }
+
+#[test]
+fn pid_removes_the_constant_lift_loss_offset_the_baseline_keeps() {
+    let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
+    let mut p = params(ForceObserverKind::None);
+    p.translational = p.translational.with_integral();
+    let log = fly(
+        p,
+        hold,
+        Vector3::new(0.0, 0.0, -2.0),
+        |_| 3.0,
+        Vector3::zeros(),
+        30.0,
+    );
+    let last = log.err.last().unwrap().z;
+    // the baseline settles at −Δf/(m K_p,z) = −0.137 m; the integrator drives it to zero
+    assert!(last.abs() < 2e-3, "PID e_z = {last}");
+}
+
+#[test]
+fn comparators_demand_their_measurements_and_fail_atomically() {
+    use vd_core::{AuxiliaryMeasurements, BatteryCompensationKind, HoverThrustKind};
+    let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
+    let s = VehicleState::at_rest(Vector3::new(0.0, 0.0, -2.0));
+    let mut p = params(ForceObserverKind::None);
+    p.battery_compensation = BatteryCompensationKind::Px4Scaling;
+    p.hover_thrust = HoverThrustKind::Estimator;
+    p.voltage_feed_forward.enabled = true;
+    let mut c = CascadeController::new(p).unwrap();
+    let before = c.clone();
+    assert_eq!(
+        c.translational_tick(&r, &s, 0.01).unwrap_err(),
+        Error::MissingMeasurement {
+            field: "bus_voltage"
+        }
+    );
+    let aux = AuxiliaryMeasurements {
+        bus_voltage: Some(22.0),
+        current: Some(18.0),
+        acceleration: None,
+    };
+    assert_eq!(
+        c.translational_tick_with(&r, &s, &aux, 0.01).unwrap_err(),
+        Error::MissingMeasurement {
+            field: "acceleration"
+        }
+    );
+    assert!(c.rotational_tick(&s.attitude, &s.body_rate, 0.002).is_err());
+    assert_eq!(c, before);
+    let aux = AuxiliaryMeasurements {
+        acceleration: Some(Vector3::zeros()),
+        ..aux
+    };
+    let t = c.translational_tick_with(&r, &s, &aux, 0.01).unwrap();
+    let scale = t.compensation.unwrap().scale;
+    assert!(
+        scale > 1.0 && scale <= 1.3,
+        "PX4 scale at a sagged pack: {scale}"
+    );
+    let out = c
+        .rotational_tick_with(&s.attitude, &s.body_rate, &aux, 0.002)
+        .unwrap();
+    assert_eq!(out.esc_voltage, 22.0);
+    assert!((out.thrust_command - t.terms.thrust * scale).abs() < 1e-12);
+}

@@ -142,7 +142,15 @@ impl Controller {
         }
         let o = self
             .inner
-            .rotational_tick_at_voltage(&q, &w, dt, bus_voltage)
+            .rotational_tick_with(
+                &q,
+                &w,
+                &vd_core::AuxiliaryMeasurements {
+                    bus_voltage,
+                    ..Default::default()
+                },
+                dt,
+            )
             .map_err(core_err)?;
         let a = &o.allocation;
         let d = PyDict::new(py);

@@ -18,7 +18,10 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use serde::Serialize;
-use vd_core::{CascadeController, RotationalTickOutput, TranslationalTickOutput, VehicleState};
+use vd_core::{
+    AuxiliaryMeasurements, CascadeController, RotationalTickOutput, TranslationalTickOutput,
+    VehicleState,
+};
 
 use crate::error::{Result, SimError};
 use crate::metrics::TrackingMetrics;
@@ -260,6 +263,7 @@ pub fn simulate(
     let mut flown = 0u64;
     let progress_every = u64::from(run.plant_hz);
     let mut reference = start;
+    let mut previous_velocity = plant.state().velocity;
 
     for k in 0..steps {
         let t = k as f64 / f64::from(run.plant_hz);
@@ -284,15 +288,26 @@ pub fn simulate(
         }
         if trans_due || rot_due {
             let measured = to_core_state(&sensors.measure(&truth, t)?);
+            // what a flight stack's power module and accelerometer report (ideal, like the state)
+            let aux = AuxiliaryMeasurements {
+                bus_voltage: Some(last_load.0),
+                current: Some(last_load.1),
+                acceleration: Some((truth.velocity - previous_velocity) / plant_dt),
+            };
             let mut failed = false;
             if trans_due {
-                match ctrl.translational_tick(&reference, &measured, trans_dt) {
+                match ctrl.translational_tick_with(&reference, &measured, &aux, trans_dt) {
                     Ok(out) => last_trans = Some(out),
                     Err(_) => failed = true,
                 }
             }
             if rot_due {
-                match ctrl.rotational_tick(&measured.attitude, &measured.body_rate, rot_dt) {
+                match ctrl.rotational_tick_with(
+                    &measured.attitude,
+                    &measured.body_rate,
+                    &aux,
+                    rot_dt,
+                ) {
                     Ok(out) => {
                         commands = out.allocation.commands.into();
                         last_rot = Some(out);
@@ -323,6 +338,7 @@ pub fn simulate(
                 last_load,
             );
         }
+        previous_velocity = truth.velocity;
         let step = plant.step(&commands, plant_dt)?;
         flown = k + 1;
         last_load = (step.bus_voltage, step.current);

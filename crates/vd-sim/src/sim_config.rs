@@ -11,8 +11,10 @@
 
 use serde::{Deserialize, Serialize};
 use vd_core::{
-    AllocationParams, AttitudeReferenceParams, CascadeParams, ForceObserverKind, NdoParams,
-    RotationalParams, SmoParams, TorqueObserverKind, TranslationalParams, VdoParams, VehicleParams,
+    AllocationParams, AttitudeReferenceParams, BatteryCompensationKind, BatteryScalingParams,
+    CascadeParams, ForceObserverKind, HoverThrustKind, HoverThrustParams, LiftCompensationParams,
+    NdoParams, ResistanceParams, RotationalParams, SmoParams, TorqueObserverKind,
+    TranslationalParams, VdoParams, VehicleParams, VoltageFeedForwardParams,
 };
 
 use crate::config::{
@@ -40,6 +42,19 @@ pub struct ControllerConfig {
     pub smo: SmoParams<f64>,
     /// Bus voltage the ESC map was calibrated at, `V_ref` (V).
     pub reference_voltage: f64,
+    /// Integral gain `K_i` of the PID comparators (s⁻³); default `K_p K_v / 10` (see
+    /// `TranslationalParams::with_integral`).
+    pub integral_gain: nalgebra::Vector3<f64>,
+    /// PX4-style battery scaling.
+    pub px4_scaling: BatteryScalingParams<f64>,
+    /// ArduPilot-style lift compensation.
+    pub ardupilot_lift: LiftCompensationParams<f64>,
+    /// Resistance estimation of the battery compensations (`cells` is taken from `battery.cells`).
+    pub resistance: ResistanceParams<f64>,
+    /// PX4-style hover-thrust estimator.
+    pub hover_thrust_estimator: HoverThrustParams<f64>,
+    /// Voltage feed-forward filter (`enabled` is set by the controller kind).
+    pub voltage_feed_forward: VoltageFeedForwardParams<f64>,
 }
 
 impl Default for ControllerConfig {
@@ -52,6 +67,12 @@ impl Default for ControllerConfig {
             rotational: RotationalParams::default(),
             smo: SmoParams::default(),
             reference_voltage: 25.2,
+            integral_gain: TranslationalParams::<f64>::default().with_integral().ki,
+            px4_scaling: BatteryScalingParams::default(),
+            ardupilot_lift: LiftCompensationParams::default(),
+            resistance: ResistanceParams::default(),
+            hover_thrust_estimator: HoverThrustParams::default(),
+            voltage_feed_forward: VoltageFeedForwardParams::default(),
         }
     }
 }
@@ -174,6 +195,11 @@ impl Default for SimConfig {
 }
 
 /// Which controller flies (the names of `vd-sim --controllers`).
+///
+/// The paper's schemes (`baseline`, `ndo`, `vdo`) and the paper-literal VDO, plus the comparators of
+/// the study: what PX4 and ArduPilot ship against battery sag, the PID fix every engineer tries
+/// first, and vdrone's VDO + bus-voltage feed-forward hybrid. The comparators without an observer
+/// keep the paper's PD gains, so each row changes one thing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
@@ -185,11 +211,37 @@ pub enum ControllerKind {
     Vdo,
     /// The paper-literal VDO (no `ζ̇ m v` term) + SMO.
     VdoLiteral,
+    /// Baseline + integral action on the position error (`controller.integral_gain`, anti-windup).
+    Pid,
+    /// Baseline + PX4-style battery scaling of thrust and torque set-points.
+    Px4Battery,
+    /// Baseline + PX4-style hover-thrust estimator.
+    Px4Hover,
+    /// PID + hover-thrust estimator + battery scaling: the PX4 stack as users fly it.
+    Px4,
+    /// Baseline + ArduPilot-style lift compensation.
+    ArdupilotBattery,
+    /// Corrected VDO + SMO + measured-bus-voltage feed-forward in the ESC map.
+    VdoVff,
 }
 
 impl ControllerKind {
     /// Every controller, in table order.
-    pub const ALL: [ControllerKind; 4] = [Self::Baseline, Self::Ndo, Self::Vdo, Self::VdoLiteral];
+    pub const ALL: [ControllerKind; 10] = [
+        Self::Baseline,
+        Self::Ndo,
+        Self::Vdo,
+        Self::VdoLiteral,
+        Self::Pid,
+        Self::Px4Battery,
+        Self::Px4Hover,
+        Self::Px4,
+        Self::ArdupilotBattery,
+        Self::VdoVff,
+    ];
+
+    /// The paper's three schemes (the default of `vd-sim compare`).
+    pub const PAPER: [ControllerKind; 3] = [Self::Baseline, Self::Ndo, Self::Vdo];
 
     /// The command-line name.
     pub fn name(self) -> &'static str {
@@ -198,6 +250,12 @@ impl ControllerKind {
             Self::Ndo => "ndo",
             Self::Vdo => "vdo",
             Self::VdoLiteral => "vdo-literal",
+            Self::Pid => "pid",
+            Self::Px4Battery => "px4-battery",
+            Self::Px4Hover => "px4-hover",
+            Self::Px4 => "px4",
+            Self::ArdupilotBattery => "ardupilot-battery",
+            Self::VdoVff => "vdo-vff",
         }
     }
 
@@ -210,7 +268,8 @@ impl ControllerKind {
                 SimError::invalid_input(
                     "controller",
                     name,
-                    "one of baseline, ndo, vdo, vdo-literal",
+                    "one of baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover, px4, \
+                     ardupilot-battery, vdo-vff",
                 )
             })
     }
@@ -218,11 +277,38 @@ impl ControllerKind {
     /// The observers this controller runs.
     pub fn observers(self) -> (ForceObserverKind, TorqueObserverKind) {
         match self {
-            Self::Baseline => (ForceObserverKind::None, TorqueObserverKind::None),
             Self::Ndo => (ForceObserverKind::Ndo, TorqueObserverKind::Smo),
-            Self::Vdo => (ForceObserverKind::Vdo, TorqueObserverKind::Smo),
+            Self::Vdo | Self::VdoVff => (ForceObserverKind::Vdo, TorqueObserverKind::Smo),
             Self::VdoLiteral => (ForceObserverKind::VdoLiteral, TorqueObserverKind::Smo),
+            _ => (ForceObserverKind::None, TorqueObserverKind::None),
         }
+    }
+
+    /// Whether the position loop integrates its error.
+    pub fn integral(self) -> bool {
+        matches!(self, Self::Pid | Self::Px4)
+    }
+
+    /// The battery compensation of the set-points.
+    pub fn battery_compensation(self) -> BatteryCompensationKind {
+        match self {
+            Self::Px4Battery | Self::Px4 => BatteryCompensationKind::Px4Scaling,
+            Self::ArdupilotBattery => BatteryCompensationKind::ArduPilotLift,
+            _ => BatteryCompensationKind::None,
+        }
+    }
+
+    /// The hover thrust of the position loop.
+    pub fn hover_thrust(self) -> HoverThrustKind {
+        match self {
+            Self::Px4Hover | Self::Px4 => HoverThrustKind::Estimator,
+            _ => HoverThrustKind::Nominal,
+        }
+    }
+
+    /// Whether the ESC map uses the measured bus voltage.
+    pub fn voltage_feed_forward(self) -> bool {
+        matches!(self, Self::VdoVff)
     }
 }
 
@@ -298,7 +384,14 @@ impl SimConfig {
                 gravity: self.vehicle.gravity,
                 inertia: self.vehicle.inertia_matrix(),
             },
-            translational: c.translational,
+            translational: vd_core::TranslationalParams {
+                ki: if controller.integral() {
+                    c.integral_gain
+                } else {
+                    c.translational.ki
+                },
+                ..c.translational
+            },
             force_observer,
             vdo: c.vdo,
             ndo: c.ndo,
@@ -315,6 +408,19 @@ impl SimConfig {
                 command_min: self.rotors.command_min,
                 command_max: self.rotors.command_max,
             },
+            battery_compensation: controller.battery_compensation(),
+            px4_scaling: c.px4_scaling,
+            ardupilot_lift: c.ardupilot_lift,
+            resistance: ResistanceParams {
+                cells: f64::from(self.battery.cells),
+                ..c.resistance
+            },
+            hover_thrust: controller.hover_thrust(),
+            hover_thrust_estimator: c.hover_thrust_estimator,
+            voltage_feed_forward: VoltageFeedForwardParams {
+                enabled: controller.voltage_feed_forward(),
+                ..c.voltage_feed_forward
+            },
         }
     }
 
@@ -325,6 +431,7 @@ impl SimConfig {
         self.run.validate()?;
         self.cascade_params(ControllerKind::Vdo)
             .validate()
+            .and_then(|_| self.cascade_params(ControllerKind::Px4).validate())
             .map_err(|e| match e {
                 vd_core::Error::InvalidParameter {
                     field,
@@ -377,6 +484,6 @@ mod tests {
         for k in ControllerKind::ALL {
             assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
         }
-        assert!(ControllerKind::from_name("pid").is_err());
+        assert!(ControllerKind::from_name("pid-tuned").is_err());
     }
 }
