@@ -172,7 +172,7 @@ fn bad_inputs_exit_2_with_one_line_and_no_files() {
     )
     .unwrap();
     let cases: &[(&[&str], &str)] = &[
-        (&["compare", "--controllers", "baseline,pid"], "pid"),
+        (&["compare", "--controllers", "baseline,lqr"], "pid"),
         (&["compare", "--controllers", "vdo,vdo"], "vdo"),
         (&["compare", "--duration", "-1"], "scenario.duration"),
         (&["compare", "--duration", "nan"], "scenario.duration"),
@@ -223,8 +223,23 @@ fn bad_inputs_exit_2_with_one_line_and_no_files() {
 #[test]
 fn sigterm_writes_finished_logs_of_partial_flights() {
     let dir = tempfile::tempdir().unwrap();
+    // a pack that cannot run flat and a flight far longer than the test: only the signal ends it
+    std::fs::write(
+        dir.path().join("long.toml"),
+        "[battery]\ncapacity_ah = 10000.0\n",
+    )
+    .unwrap();
     let child = Command::new(env!("CARGO_BIN_EXE_vd-sim"))
-        .args(["compare", "--duration", "900", "--out-dir", "out", "--json"])
+        .args([
+            "compare",
+            "--config",
+            "long.toml",
+            "--duration",
+            "100000",
+            "--out-dir",
+            "out",
+            "--json",
+        ])
         .current_dir(dir.path())
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
@@ -251,14 +266,14 @@ fn sigterm_writes_finished_logs_of_partial_flights() {
     assert_eq!(
         names,
         [
-            "paper-baseline-seed1.mcap",
-            "paper-ndo-seed1.mcap",
-            "paper-vdo-seed1.mcap"
+            "long-baseline-seed1.mcap",
+            "long-ndo-seed1.mcap",
+            "long-vdo-seed1.mcap"
         ]
     );
     for n in names {
         let f = read_flight(&logs.join(&n)).unwrap();
         assert_eq!(f.end_reason, EndReason::Interrupted, "{n}");
-        assert!(f.duration < 900.0);
+        assert!(f.duration < 100000.0);
     }
 }
