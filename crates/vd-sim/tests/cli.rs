@@ -172,7 +172,7 @@ fn bad_inputs_exit_2_with_one_line_and_no_files() {
     )
     .unwrap();
     let cases: &[(&[&str], &str)] = &[
-        (&["compare", "--controllers", "baseline,lqr"], "pid"),
+        (&["compare", "--controllers", "baseline,lqr"], "lqr"),
         (&["compare", "--controllers", "vdo,vdo"], "vdo"),
         (&["compare", "--duration", "-1"], "scenario.duration"),
         (&["compare", "--duration", "nan"], "scenario.duration"),
@@ -187,7 +187,7 @@ fn bad_inputs_exit_2_with_one_line_and_no_files() {
         (&["compare", "--preset", "fast"], "preset"),
         (&["compare", "--scenario", "loop"], "scenario"),
         (&["compare", "--bogus"], "--bogus"),
-        (&["run", "--controller", "pid"], "pid"),
+        (&["run", "--controller", "lqr"], "lqr"),
         (&["run", "--duration", "1"], "--controller"),
         (&["preset", "fast"], "fast"),
     ];
