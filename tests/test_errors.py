@@ -33,7 +33,7 @@ def raises(exc: type[Exception], match: str, fn: Callable[[], Any]) -> None:
         ({"period": 0.0}, ValueError, "period"),
         ({"seed": -1}, ValueError, "seed"),
         ({"seed": 1.5}, TypeError, "seed"),
-        ({"controller": "pid"}, ValueError, "controller"),
+        ({"controller": "lqr"}, ValueError, "controller"),
         ({"controller": 3}, TypeError, "controller"),
         ({"mcap": 3}, TypeError, "mcap"),
     ],
@@ -86,7 +86,7 @@ def test_compare_and_many_arguments() -> None:
     raises(TypeError, "configs", lambda: vdrone.simulate_many({"seed": 1}))
     raises(ValueError, r"configs\[1\]", lambda: vdrone.simulate_many(
         [None, {"battery": {"cells": 0}}]))
-    raises(ValueError, r"configs\[0\]", lambda: vdrone.simulate_many([(None, "pid")]))
+    raises(ValueError, r"configs\[0\]", lambda: vdrone.simulate_many([(None, "lqr")]))
 
 
 def test_metrics_window(flight: vdrone.Flight) -> None:
@@ -184,7 +184,7 @@ def test_component_inputs() -> None:
     np.testing.assert_array_equal(plant.position, 0.0)
 
     ctrl = vdrone.CascadeController()
-    raises(ValueError, "controller", lambda: vdrone.CascadeController(controller="pid"))
+    raises(ValueError, "controller", lambda: vdrone.CascadeController(controller="lqr"))
     raises(ValueError, "position_ref", lambda: ctrl.translational_tick(
         Z3, Z3, Q, Z3, [NAN, 0, 0], 0.01))
     raises(ValueError, "attitude", lambda: ctrl.translational_tick(
