@@ -28,7 +28,7 @@ use crate::metrics::TrackingMetrics;
 use crate::plant::{Plant, PowerStatus};
 use crate::propulsion::ROTORS;
 use crate::rigid_body::RigidBodyState;
-use crate::sensors::Sensors;
+use crate::sensors::{PowerSensor, Sensors};
 use crate::sim_config::{ControllerKind, SimConfig};
 
 /// Why a flight ended.
@@ -247,16 +247,18 @@ pub fn simulate(
     let start = config.scenario.reference(0.0);
     let mut commands = plant.set_hover(start.position)?;
     let mut sensors = Sensors::new(&config.sensors, config.seed ^ 0x5EED_5EED_5EED_5EED)?;
+    let mut power_sensor = PowerSensor::new(
+        &config.power_sensor,
+        plant_dt,
+        config.seed ^ 0x0B0A_77E2_0B0A_77E2,
+    )?;
+    let mut power_reading = last_power_reading(&plant);
     let mut ctrl = CascadeController::new(config.cascade_params(controller))?;
 
     let mut record = FlightRecord::default();
     let mut last_trans: Option<TranslationalTickOutput<f64>> = None;
     let mut last_rot: Option<RotationalTickOutput<f64>> = None;
-    let mut last_load = plant
-        .battery()
-        .solve_load(plant.propulsion().electrical_power(plant.rotor_speeds()))
-        .map(|l| (l.bus_voltage, l.current))
-        .unwrap_or((plant.battery().emf(), 0.0));
+    let mut last_load = last_power_reading(&plant);
     let mut faults = 0u64;
     let mut fault_since: Option<u64> = None;
     let mut end_reason = EndReason::Completed;
@@ -290,8 +292,8 @@ pub fn simulate(
             let measured = to_core_state(&sensors.measure(&truth, t)?);
             // what a flight stack's power module and accelerometer report (ideal, like the state)
             let aux = AuxiliaryMeasurements {
-                bus_voltage: Some(last_load.0),
-                current: Some(last_load.1),
+                bus_voltage: Some(power_reading.0),
+                current: Some(power_reading.1),
                 acceleration: Some((truth.velocity - previous_velocity) / plant_dt),
             };
             let mut failed = false;
@@ -342,6 +344,7 @@ pub fn simulate(
         let step = plant.step(&commands, plant_dt)?;
         flown = k + 1;
         last_load = (step.bus_voltage, step.current);
+        power_reading = power_sensor.measure(step.bus_voltage, step.current);
         match step.status {
             PowerStatus::Nominal => {}
             PowerStatus::CutOff { .. } => {
@@ -430,6 +433,15 @@ fn push_sample(
     r.torque_disturbance.push(a(&(wrench.torque - tau_alloc)));
     r.torque_disturbance_estimate.push(a(&tau_hat));
     r.saturated.push(sat);
+}
+
+/// What the power module reads before the first step: the pack under the initial rotor load.
+fn last_power_reading(plant: &Plant) -> (f64, f64) {
+    plant
+        .battery()
+        .solve_load(plant.propulsion().electrical_power(plant.rotor_speeds()))
+        .map(|l| (l.bus_voltage, l.current))
+        .unwrap_or((plant.battery().emf(), 0.0))
 }
 
 /// Flies several controllers on the same config in parallel (rayon); results in input order.

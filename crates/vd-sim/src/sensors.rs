@@ -110,17 +110,116 @@ impl Sensors {
         }
     }
 
-    /// A standard normal sample (Box–Muller, the second value of each pair kept for the next call).
+    /// A standard normal sample.
     fn gaussian(&mut self) -> f64 {
-        if let Some(z) = self.spare.take() {
-            return z;
+        standard_normal(&mut self.rng, &mut self.spare)
+    }
+}
+
+/// A standard normal sample (Box–Muller, the second value of each pair kept in `spare`).
+fn standard_normal(rng: &mut ChaCha8Rng, spare: &mut Option<f64>) -> f64 {
+    if let Some(z) = spare.take() {
+        return z;
+    }
+    let u1: f64 = 1.0 - rng.random::<f64>(); // (0, 1]
+    let u2: f64 = rng.random::<f64>();
+    let r = (-2.0 * u1.ln()).sqrt();
+    let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+    *spare = Some(r * s);
+    r * c
+}
+
+/// The power module a flight stack reads bus voltage and current from (used by the battery
+/// compensations and the voltage feed-forward). Ideal by default.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PowerSensorConfig {
+    /// Standard deviation of the voltage noise (V).
+    pub voltage_noise_std: f64,
+    /// Standard deviation of the current noise (A).
+    pub current_noise_std: f64,
+    /// Latency of the measurement (s), rounded to whole plant steps.
+    pub latency_s: f64,
+}
+
+impl Default for PowerSensorConfig {
+    fn default() -> Self {
+        Self {
+            voltage_noise_std: 0.0,
+            current_noise_std: 0.0,
+            latency_s: 0.0,
         }
-        let u1: f64 = 1.0 - self.rng.random::<f64>(); // (0, 1]
-        let u2: f64 = self.rng.random::<f64>();
-        let r = (-2.0 * u1.ln()).sqrt();
-        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
-        self.spare = Some(r * s);
-        r * c
+    }
+}
+
+impl PowerSensorConfig {
+    /// Checks every field (finite, non-negative, latency ≤ 1 s).
+    pub fn validate(&self) -> Result<()> {
+        for (k, v, max) in [
+            ("voltage_noise_std", self.voltage_noise_std, f64::MAX),
+            ("current_noise_std", self.current_noise_std, f64::MAX),
+            ("latency_s", self.latency_s, 1.0),
+        ] {
+            if !(v.is_finite() && v >= 0.0 && v <= max) {
+                return Err(SimError::invalid_config(
+                    format!("power_sensor.{k}"),
+                    v,
+                    if max < f64::MAX {
+                        "in [0, 1]"
+                    } else {
+                        "finite and >= 0"
+                    },
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Noisy, delayed bus voltage and current (seeded).
+#[derive(Debug, Clone)]
+pub struct PowerSensor {
+    config: PowerSensorConfig,
+    rng: ChaCha8Rng,
+    spare: Option<f64>,
+    delay: VecDeque<(f64, f64)>,
+    delay_steps: usize,
+}
+
+impl PowerSensor {
+    /// A sensor sampled every `dt` (s), noise drawn from `seed`.
+    pub fn new(config: &PowerSensorConfig, dt: f64, seed: u64) -> Result<Self> {
+        config.validate()?;
+        let delay_steps = (config.latency_s / dt).round() as usize;
+        Ok(Self {
+            config: *config,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            spare: None,
+            delay: VecDeque::with_capacity(delay_steps + 1),
+            delay_steps,
+        })
+    }
+
+    /// Feeds the true voltage (V) and current (A) of this sample; returns what the sensor reports.
+    pub fn measure(&mut self, voltage: f64, current: f64) -> (f64, f64) {
+        let c = self.config;
+        let mut v = voltage;
+        let mut i = current;
+        if c.voltage_noise_std > 0.0 {
+            v += c.voltage_noise_std * standard_normal(&mut self.rng, &mut self.spare);
+        }
+        if c.current_noise_std > 0.0 {
+            i += c.current_noise_std * standard_normal(&mut self.rng, &mut self.spare);
+        }
+        if self.delay_steps == 0 {
+            return (v, i);
+        }
+        self.delay.push_back((v, i));
+        if self.delay.len() > self.delay_steps {
+            self.delay.pop_front().unwrap_or((v, i))
+        } else {
+            *self.delay.front().unwrap_or(&(v, i))
+        }
     }
 }
 

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use vd_core::{
     AllocationParams, AttitudeReferenceParams, BatteryCompensationKind, BatteryScalingParams,
     CascadeParams, ForceObserverKind, HoverThrustKind, HoverThrustParams, LiftCompensationParams,
-    NdoParams, ResistanceParams, RotationalParams, SmoParams, TorqueObserverKind,
+    NdoParams, ResistanceParams, RotationalParams, SmoParams, StaleStateParams, TorqueObserverKind,
     TranslationalParams, VdoParams, VehicleParams, VoltageFeedForwardParams,
 };
 
@@ -23,6 +23,7 @@ use crate::config::{
 };
 use crate::error::{Result, SimError};
 use crate::scenario::ScenarioConfig;
+use crate::sensors::PowerSensorConfig;
 
 /// The gains of the vd-core cascade.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -55,6 +56,8 @@ pub struct ControllerConfig {
     pub hover_thrust_estimator: HoverThrustParams<f64>,
     /// Voltage feed-forward filter (`enabled` is set by the controller kind).
     pub voltage_feed_forward: VoltageFeedForwardParams<f64>,
+    /// Frozen-sample detection of the translational tick (rejects a bit-identical state estimate).
+    pub stale_state: StaleStateParams,
 }
 
 impl Default for ControllerConfig {
@@ -73,6 +76,7 @@ impl Default for ControllerConfig {
             resistance: ResistanceParams::default(),
             hover_thrust_estimator: HoverThrustParams::default(),
             voltage_feed_forward: VoltageFeedForwardParams::default(),
+            stale_state: StaleStateParams::default(),
         }
     }
 }
@@ -186,6 +190,71 @@ pub struct SimConfig {
     pub scenario: ScenarioConfig,
     /// Rates and limits.
     pub run: RunConfig,
+    /// The power module (bus voltage and current) the comparators read.
+    pub power_sensor: PowerSensorConfig,
+    /// Faults injected during the flight (off by default).
+    pub faults: FaultConfig,
+}
+
+/// Faults injected at `time` (all off by default).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FaultConfig {
+    /// When the faults start (s).
+    pub time: f64,
+    /// Sudden drop of the bus voltage as a fraction of it, e.g. 0.1 for −10 % (a failing cell
+    /// link): violates the paper's Assumption 1 (bounded Δḟ). 0 = off.
+    pub voltage_step_fraction: f64,
+    /// Per-rotor thrust efficiency after the fault (dimensionless, in (0, 1]; 1 = healthy), in the
+    /// allocation's rotor order.
+    pub motor_efficiency: [f64; 8],
+}
+
+impl Default for FaultConfig {
+    fn default() -> Self {
+        Self {
+            time: 60.0,
+            voltage_step_fraction: 0.0,
+            motor_efficiency: [1.0; 8],
+        }
+    }
+}
+
+impl FaultConfig {
+    /// Whether any fault is configured.
+    pub fn any(&self) -> bool {
+        self.voltage_step_fraction > 0.0 || self.motor_efficiency.iter().any(|e| *e < 1.0)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.time.is_finite() && self.time >= 0.0) {
+            return Err(SimError::invalid_config(
+                "faults.time",
+                self.time,
+                "finite and >= 0",
+            ));
+        }
+        if !(self.voltage_step_fraction.is_finite()
+            && (0.0..0.9).contains(&self.voltage_step_fraction))
+        {
+            return Err(SimError::invalid_config(
+                "faults.voltage_step_fraction",
+                self.voltage_step_fraction,
+                "in [0, 0.9)",
+            ));
+        }
+        for (i, e) in self.motor_efficiency.iter().enumerate() {
+            if !(e.is_finite() && *e > 0.0 && *e <= 1.0) {
+                return Err(SimError::invalid_config(
+                    format!("faults.motor_efficiency[{i}]"),
+                    e,
+                    "in (0, 1]",
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for SimConfig {
@@ -331,6 +400,8 @@ impl SimConfig {
             controller: ControllerConfig::default(),
             scenario: ScenarioConfig::default(),
             run: RunConfig::default(),
+            power_sensor: PowerSensorConfig::default(),
+            faults: FaultConfig::default(),
         }
     }
 
@@ -421,6 +492,7 @@ impl SimConfig {
                 enabled: controller.voltage_feed_forward(),
                 ..c.voltage_feed_forward
             },
+            stale_state: c.stale_state,
         }
     }
 
@@ -429,6 +501,8 @@ impl SimConfig {
         self.plant().validate()?;
         self.scenario.validate()?;
         self.run.validate()?;
+        self.power_sensor.validate()?;
+        self.faults.validate()?;
         self.cascade_params(ControllerKind::Vdo)
             .validate()
             .and_then(|_| self.cascade_params(ControllerKind::Px4).validate())
