@@ -49,25 +49,43 @@ impl OcvTable {
 
     /// OCV per cell (V) at state of charge `soc` (dimensionless), clamped to the table's end values.
     pub fn voltage(&self, soc: f64) -> f64 {
+        self.voltage_near(soc, usize::MAX).0
+    }
+
+    /// [`OcvTable::voltage`], trying the segment `[points[hint], points[hint + 1]]` first (the one
+    /// of the previous call: SoC moves slowly); also returns the segment used (`usize::MAX` if
+    /// clamped). The same value as the plain search: the segment is the first whose upper end is
+    /// `≥ soc`, which is unique because the table increases strictly.
+    pub(crate) fn voltage_near(&self, soc: f64, hint: usize) -> (f64, usize) {
         let (first, last) = match (self.points.first(), self.points.last()) {
             (Some(f), Some(l)) => (*f, *l),
-            _ => return 0.0,
+            _ => return (0.0, usize::MAX),
         };
+        let interpolate = |a: &[f64; 2], b: &[f64; 2]| {
+            let t = (soc - a[0]) / (b[0] - a[0]);
+            a[1] + t * (b[1] - a[1])
+        };
+        if let (Some(a), Some(b)) = (self.points.get(hint), self.points.get(hint.wrapping_add(1)))
+            && a[0] < soc
+            && soc <= b[0]
+            && soc < last[0]
+        {
+            return (interpolate(a, b), hint);
+        }
         if soc.is_nan() || soc <= first[0] {
-            return first[1];
+            return (first[1], usize::MAX);
         }
         if soc >= last[0] {
-            return last[1];
+            return (last[1], usize::MAX);
         }
-        for w in self.points.windows(2) {
+        for (i, w) in self.points.windows(2).enumerate() {
             if let [a, b] = w
                 && soc <= b[0]
             {
-                let t = (soc - a[0]) / (b[0] - a[0]);
-                return a[1] + t * (b[1] - a[1]);
+                return (interpolate(a, b), i);
             }
         }
-        last[1]
+        (last[1], usize::MAX)
     }
 
     /// Highest OCV of the table (V), at the highest SoC.
@@ -102,6 +120,17 @@ pub struct PowerLimit {
     pub voltage_at_max_power: f64,
 }
 
+/// `E² / (4 R)` (W), `∞` for `R ≤ 0`, 0 for `E ≤ 0`.
+fn max_power_of(e: f64, r: f64) -> f64 {
+    if e <= 0.0 {
+        0.0
+    } else if r <= 0.0 {
+        f64::INFINITY
+    } else {
+        e * e / (4.0 * r)
+    }
+}
+
 /// One sample of a discharge simulation ([`Battery::discharge`]), taken after a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DischargeSample {
@@ -130,6 +159,58 @@ pub struct Battery {
     rc_voltages: [f64; MAX_RC_BRANCHES],
     temperature: f64,
     current: f64,
+    cache: StepCache,
+}
+
+/// The state-dependent quantities of the circuit, evaluated once ([`Battery::operating_point`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct OperatingPoint {
+    /// `OCV(SoC)` per cell (V).
+    pub ocv: f64,
+    /// `R0(SoC, T)` per cell (Ω).
+    pub r0: f64,
+    /// `Σ v_k` per cell (V).
+    pub rc_sum: f64,
+    /// `E = N (OCV − Σ v_k)` (V).
+    pub emf: f64,
+    /// The OCV table segment of `ocv` ([`OcvTable::voltage_near`]).
+    segment: usize,
+    /// `R = N R0 + R_wire` (Ω).
+    pub resistance: f64,
+}
+
+impl OperatingPoint {
+    /// Cell terminal voltage `OCV − I R0 − Σ v_k` at `current` (A) (V).
+    pub fn cell_voltage_at(&self, current: f64) -> f64 {
+        self.ocv - current * self.r0 - self.rc_sum
+    }
+}
+
+/// Values kept between steps only to save work, never changing a result: the step-length-only
+/// factors of [`Battery::step`] (`1 − e^{−dt/τ_k}` and the thermal one) for the last `dt` (a
+/// fixed-step run computes them once), and the OCV segment of the last operating point. A cache
+/// only: it never makes two packs compare unequal.
+#[derive(Debug, Clone, Copy)]
+struct StepCache {
+    dt: f64,
+    branch: [f64; MAX_RC_BRANCHES],
+    thermal: f64,
+    ocv_segment: usize,
+}
+
+impl StepCache {
+    const EMPTY: Self = Self {
+        dt: f64::NAN,
+        branch: [0.0; MAX_RC_BRANCHES],
+        thermal: 0.0,
+        ocv_segment: usize::MAX,
+    };
+}
+
+impl PartialEq for StepCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Battery {
@@ -150,6 +231,7 @@ impl Battery {
             rc_voltages: [0.0; MAX_RC_BRANCHES],
             temperature: config.initial_temperature(),
             current: 0.0,
+            cache: StepCache::EMPTY,
             config: config.clone(),
         })
     }
@@ -206,6 +288,22 @@ impl Battery {
         c.r0_per_cell * (1.0 + rise) * thermal
     }
 
+    /// OCV, R0, `Σ v_k`, EMF and series resistance now, each evaluated once (the same operations as
+    /// [`Battery::ocv`], [`Battery::r0`], [`Battery::emf`] and [`Battery::series_resistance`]).
+    pub(crate) fn operating_point(&self) -> OperatingPoint {
+        let (ocv, segment) = self.ocv.voltage_near(self.soc, self.cache.ocv_segment);
+        let r0 = self.r0();
+        let rc_sum = self.rc_voltages().iter().sum::<f64>();
+        OperatingPoint {
+            ocv,
+            r0,
+            rc_sum,
+            emf: self.cells() * (ocv - rc_sum),
+            segment,
+            resistance: self.cells() * r0 + self.config.wire_resistance,
+        }
+    }
+
     /// Internal EMF of the pack `E = N (OCV − Σ v_k)` (V).
     pub fn emf(&self) -> f64 {
         self.cells() * (self.ocv() - self.rc_voltages().iter().sum::<f64>())
@@ -248,15 +346,7 @@ impl Battery {
 
     /// Largest power the pack can deliver now, `E² / (4 R)` (W) (`∞` for `R = 0`, 0 for `E ≤ 0`).
     pub fn max_power(&self) -> f64 {
-        let e = self.emf();
-        let r = self.series_resistance();
-        if e <= 0.0 {
-            0.0
-        } else if r <= 0.0 {
-            f64::INFINITY
-        } else {
-            e * e / (4.0 * r)
-        }
+        max_power_of(self.emf(), self.series_resistance())
     }
 
     /// Solves `I V_bus = P` for the power `power` (W) drawn at the bus (closed form, module docs).
@@ -264,8 +354,13 @@ impl Battery {
     /// `Err(PowerLimit)` if the pack cannot deliver `power` (or `power` is not finite, or `E ≤ 0`).
     /// Does not change the state.
     pub fn solve_load(&self, power: f64) -> Result<Load, PowerLimit> {
-        let e = self.emf();
-        let r = self.series_resistance();
+        Self::solve_load_at(&self.operating_point(), power)
+    }
+
+    /// [`Battery::solve_load`] at an operating point from [`Battery::operating_point`].
+    pub(crate) fn solve_load_at(op: &OperatingPoint, power: f64) -> Result<Load, PowerLimit> {
+        let e = op.emf;
+        let r = op.resistance;
         let limit = || {
             let (i_max, v_max) = if r > 0.0 && e > 0.0 {
                 (e / (2.0 * r), e / 2.0)
@@ -274,7 +369,7 @@ impl Battery {
             };
             PowerLimit {
                 demanded_power: power,
-                max_power: self.max_power(),
+                max_power: max_power_of(e, r),
                 current_at_max_power: i_max,
                 voltage_at_max_power: v_max,
             }
@@ -290,7 +385,7 @@ impl Battery {
         Ok(Load {
             current,
             bus_voltage: e - current * r,
-            cell_voltage: self.cell_voltage_at(current),
+            cell_voltage: op.cell_voltage_at(current),
             power,
         })
     }
@@ -298,8 +393,22 @@ impl Battery {
     /// Advances the state over `dt` (s) at constant discharge current `current` (A):
     /// exact RC and thermal exponentials, exact coulomb counting.
     pub fn step(&mut self, current: f64, dt: f64) -> Result<()> {
+        let op = self.operating_point();
+        self.step_at(&op, current, dt)
+    }
+
+    /// [`Battery::step`] from `op`, this pack's [`Battery::operating_point`] now (for its `R0`).
+    pub(crate) fn step_at(&mut self, op: &OperatingPoint, current: f64, dt: f64) -> Result<()> {
         check_time_step(dt)?;
         check_finite("current", current)?;
+        let r0 = op.r0;
+        if self.cache.dt.to_bits() != dt.to_bits() {
+            self.cache = StepCache {
+                ocv_segment: self.cache.ocv_segment,
+                ..self.decay_factors(dt)
+            };
+        }
+        self.cache.ocv_segment = op.segment;
         let n = self.cells();
         // heat input at the start of the step (W)
         let branch_heat: f64 = self
@@ -308,11 +417,14 @@ impl Battery {
             .zip(self.branches.iter())
             .map(|(v, b)| v * v / b.r)
             .sum();
-        let heat = current * current * n * self.r0() + n * branch_heat;
+        let heat = current * current * n * r0 + n * branch_heat;
         // RC branches: v(t+dt) = v e^{-dt/τ} + I R (1 − e^{-dt/τ})
         for k in 0..self.branch_count {
-            if let (Some(v), Some(b)) = (self.rc_voltages.get_mut(k), self.branches.get(k)) {
-                let decay = -(-dt / (b.r * b.c)).exp_m1(); // 1 − e^{−dt/τ}
+            if let (Some(v), Some(b), Some(decay)) = (
+                self.rc_voltages.get_mut(k),
+                self.branches.get(k),
+                self.cache.branch.get(k),
+            ) {
                 *v += (current * b.r - *v) * decay;
             }
         }
@@ -323,7 +435,7 @@ impl Battery {
         let x = c.heat_transfer * dt / c.thermal_capacity;
         if x > 1e-12 {
             let target = c.ambient_temperature_c + heat / c.heat_transfer;
-            self.temperature += (target - self.temperature) * (-(-x).exp_m1());
+            self.temperature += (target - self.temperature) * self.cache.thermal;
         } else {
             self.temperature += dt
                 * (heat - c.heat_transfer * (self.temperature - c.ambient_temperature_c))
@@ -331,6 +443,22 @@ impl Battery {
         }
         self.current = current;
         Ok(())
+    }
+
+    /// The factors `1 − e^{−dt/τ_k}` and `1 − e^{−hA dt / C_th}` for a step of `dt` (s).
+    fn decay_factors(&self, dt: f64) -> StepCache {
+        let mut branch = [0.0; MAX_RC_BRANCHES];
+        for (d, b) in branch.iter_mut().zip(self.branches.iter()) {
+            *d = -(-dt / (b.r * b.c)).exp_m1(); // 1 − e^{−dt/τ}
+        }
+        let c = &self.config;
+        let x = c.heat_transfer * dt / c.thermal_capacity;
+        StepCache {
+            dt,
+            branch,
+            thermal: -(-x).exp_m1(),
+            ocv_segment: usize::MAX,
+        }
     }
 
     /// Draws the power `power` (W) for `dt` (s): solves the load, then steps at that current.

@@ -17,18 +17,17 @@
 //!
 //! Frames: earth NED, body FRD; thrust along `−z_B`.
 
-use nalgebra::{SVector, Vector3};
+use nalgebra::Vector3;
 
 use crate::battery::{Battery, Load, PowerLimit};
 use crate::config::PlantConfig;
 use crate::error::{Result, SimError, check_finite, check_finite_at, check_time_step};
-use crate::propulsion::{PerRotor, Propulsion, ROTORS, Wrench};
-use crate::rigid_body::{
-    RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, StateVector, rk4_step,
-};
+use crate::propulsion::{PerRotor, Propulsion, ROTORS, RotorLoads, Wrench};
+#[cfg(doc)]
+use crate::rigid_body::rk4_step;
+use crate::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, all_finite};
 
 const FULL_LEN: usize = STATE_LEN + ROTORS;
-type FullVector = SVector<f64, FULL_LEN>;
 
 /// What the battery could do during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,6 +102,8 @@ pub struct Plant {
     state: RigidBodyState,
     rotor_speeds: PerRotor,
     time: f64,
+    /// What the rotors produced at the end of the last step (reused at the start of the next one).
+    loads: Option<RotorLoads>,
 }
 
 impl Plant {
@@ -118,6 +119,7 @@ impl Plant {
             state: RigidBodyState::default(),
             rotor_speeds: [0.0; ROTORS],
             time: 0.0,
+            loads: None,
         })
     }
 
@@ -287,15 +289,30 @@ impl Plant {
         dt: f64,
     ) -> Result<PlantStep> {
         check_time_step(dt)?;
-        for (i, u) in commands.iter().enumerate() {
-            check_finite_at("commands", i, *u)?;
+        // one cheap pass; the message (which allocates) is only built on failure
+        if !all_finite(commands) {
+            for (i, u) in commands.iter().enumerate() {
+                check_finite_at("commands", i, *u)?;
+            }
         }
         check_external(external)?;
         let applied = self.propulsion.clamp_commands(commands);
 
-        // 1. battery loop at the current rotor speeds
-        let demanded = self.propulsion.electrical_power(&self.rotor_speeds);
-        let (current, bus_voltage, status) = match self.battery.solve_load(demanded) {
+        // what the rotors produce at the current speeds: kept from the end of the last step when
+        // the speeds are still those (the usual case), else evaluated now
+        let fresh;
+        let start = match &self.loads {
+            Some(l) if l.speeds == self.rotor_speeds => l,
+            _ => {
+                fresh = self.propulsion.loads(&self.rotor_speeds);
+                &fresh
+            }
+        };
+
+        // 1. battery loop at the current rotor speeds (R0, OCV, Σ v_k evaluated once for the step)
+        let op = self.battery.operating_point();
+        let demanded = self.propulsion.bus_power(start.shaft_power);
+        let (current, bus_voltage, status) = match Battery::solve_load_at(&op, demanded) {
             Ok(load) => {
                 let status = if load.cell_voltage < self.battery.config().cutoff_cell_voltage {
                     PowerStatus::CutOff {
@@ -312,26 +329,29 @@ impl Plant {
                 PowerStatus::CannotDeliver(limit),
             ),
         };
-        let cell_voltage = self.battery.cell_voltage_at(current);
+        let cell_voltage = op.cell_voltage_at(current);
 
         // 2. one RK4 over body + rotors, commands and V_bus held
-        let steady = self.propulsion.steady_speeds(&applied, bus_voltage);
-        let x0 = pack(&self.state.to_vector(), &self.rotor_speeds);
-        let x1 = rk4_step(&x0, dt, |x| self.full_derivative(x, &steady, external));
-        let body_vec: StateVector = x1.fixed_rows::<STATE_LEN>(0).into_owned();
-        let new_state = RigidBodyState::from_vector(&body_vec)?;
-        let mut speeds = [0.0; ROTORS];
-        for (i, s) in speeds.iter_mut().enumerate() {
-            *s = x1[STATE_LEN + i];
-            check_finite_at("rotor_speeds", i, *s)?;
+        let steady = self.propulsion.steady_speeds_clamped(&applied, bus_voltage);
+        let mut x1 = [0.0; FULL_LEN];
+        self.rk4(&start.wrench, &steady, external, dt, &mut x1);
+        let (body, rotors) = split(&x1);
+        let new_state = RigidBodyState::from_array(body)?;
+        if !all_finite(rotors) {
+            for (i, s) in rotors.iter().enumerate() {
+                check_finite_at("rotor_speeds", i, *s)?;
+            }
         }
+        let speeds = *rotors;
 
         // 3. battery
-        self.battery.step(current, dt)?;
+        self.battery.step_at(&op, current, dt)?;
         self.state = new_state;
         self.rotor_speeds = speeds;
         self.time += dt;
-        Ok(self.report(
+        let end = *self.loads.insert(self.propulsion.loads(&self.rotor_speeds));
+        Ok(self.report_with(
+            &end,
             dt,
             applied,
             bus_voltage,
@@ -383,7 +403,32 @@ impl Plant {
         cell_voltage: f64,
         status: PowerStatus,
     ) -> PlantStep {
-        let w = self.propulsion.wrench(&self.rotor_speeds);
+        let loads = self.propulsion.loads(&self.rotor_speeds);
+        self.report_with(
+            &loads,
+            dt,
+            commands,
+            bus_voltage,
+            current,
+            demanded_power,
+            cell_voltage,
+            status,
+        )
+    }
+
+    /// The report, with `loads` evaluated at the (new) rotor speeds.
+    #[allow(clippy::too_many_arguments)]
+    fn report_with(
+        &self,
+        loads: &RotorLoads,
+        dt: f64,
+        commands: PerRotor,
+        bus_voltage: f64,
+        current: f64,
+        demanded_power: f64,
+        cell_voltage: f64,
+        status: PowerStatus,
+    ) -> PlantStep {
         PlantStep {
             time: self.time,
             dt,
@@ -393,42 +438,106 @@ impl Plant {
             power: bus_voltage * current,
             demanded_power,
             cell_voltage,
-            shaft_power: self.propulsion.shaft_power(&self.rotor_speeds),
-            collective_thrust: w.collective,
-            torque: w.torque,
+            shaft_power: loads.shaft_power,
+            collective_thrust: loads.wrench.collective,
+            torque: loads.wrench.torque,
             rotor_speeds: self.rotor_speeds,
-            rotor_thrusts: self.propulsion.thrusts(&self.rotor_speeds),
+            rotor_thrusts: loads.thrusts,
             status,
         }
     }
 
-    fn full_derivative(
+    /// One classical RK4 step over body + rotors (the operations of [`rk4_step`], on packed arrays
+    /// without intermediate copies); `start` is the rotor wrench at the current speeds.
+    fn rk4(
         &self,
-        x: &FullVector,
+        start: &Wrench,
         steady: &PerRotor,
         external: &RigidBodyInput,
-    ) -> FullVector {
-        let body: StateVector = x.fixed_rows::<STATE_LEN>(0).into_owned();
-        let speeds: PerRotor = core::array::from_fn(|i| x[STATE_LEN + i]);
-        let w = self.propulsion.wrench(&speeds);
+        dt: f64,
+        x: &mut FullState,
+    ) {
+        let mut x0 = [0.0; FULL_LEN];
+        {
+            let q = self.state.attitude.quaternion();
+            let (p, v, w) = (
+                &self.state.position,
+                &self.state.velocity,
+                &self.state.body_rate,
+            );
+            x0[..STATE_LEN].copy_from_slice(&[
+                p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
+            ]);
+            x0[STATE_LEN..].copy_from_slice(&self.rotor_speeds);
+        }
+        let half = 0.5 * dt;
+        let sixth = dt / 6.0;
+        let mut k = [0.0; FULL_LEN];
+        // k1
+        self.full_derivative(&x0, start, steady, external, &mut k);
+        let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
+        for i in 0..FULL_LEN {
+            x[i] = x0[i] + k[i] * half;
+        }
+        // k2
+        let w = self.propulsion.wrench(split(x).1);
+        self.full_derivative(x, &w, steady, external, &mut k);
+        for i in 0..FULL_LEN {
+            sum[i] += k[i] * 2.0;
+            x[i] = x0[i] + k[i] * half;
+        }
+        // k3
+        let w = self.propulsion.wrench(split(x).1);
+        self.full_derivative(x, &w, steady, external, &mut k);
+        for i in 0..FULL_LEN {
+            sum[i] += k[i] * 2.0;
+            x[i] = x0[i] + k[i] * dt;
+        }
+        // k4
+        let w = self.propulsion.wrench(split(x).1);
+        self.full_derivative(x, &w, steady, external, &mut k);
+        for i in 0..FULL_LEN {
+            x[i] = x0[i] + (sum[i] + k[i]) * sixth;
+        }
+    }
+
+    /// Derivative of the packed body + rotor state `x`, the rotors producing `wrench`.
+    fn full_derivative(
+        &self,
+        x: &FullState,
+        wrench: &Wrench,
+        steady: &PerRotor,
+        external: &RigidBodyInput,
+        d: &mut FullState,
+    ) {
         let input = RigidBodyInput {
-            force_body: w.force_body() + external.force_body,
+            force_body: wrench.force_body() + external.force_body,
             force_earth: external.force_earth,
-            torque_body: w.torque + external.torque_body,
+            torque_body: wrench.torque + external.torque_body,
         };
-        let db = self.body.derivative(&body, &input);
-        let ds = self.propulsion.speed_derivatives(&speeds, steady);
-        pack(&db, &ds)
+        let (body, speeds) = split(x);
+        let (db, ds) = split_mut(d);
+        self.body.derivative_into(body, &input, db);
+        *ds = self.propulsion.speed_derivatives(speeds, steady);
     }
 }
 
-fn pack(body: &StateVector, speeds: &PerRotor) -> FullVector {
-    let mut x = FullVector::zeros();
-    x.fixed_rows_mut::<STATE_LEN>(0).copy_from(body);
-    for (i, s) in speeds.iter().enumerate() {
-        x[STATE_LEN + i] = *s;
+type FullState = [f64; FULL_LEN];
+
+fn split(x: &FullState) -> (&[f64; STATE_LEN], &PerRotor) {
+    let (b, s) = x.split_at(STATE_LEN);
+    match (b.try_into(), s.try_into()) {
+        (Ok(b), Ok(s)) => (b, s),
+        _ => unreachable!("FULL_LEN = STATE_LEN + ROTORS"),
     }
-    x
+}
+
+fn split_mut(x: &mut FullState) -> (&mut [f64; STATE_LEN], &mut PerRotor) {
+    let (b, s) = x.split_at_mut(STATE_LEN);
+    match (b.try_into(), s.try_into()) {
+        (Ok(b), Ok(s)) => (b, s),
+        _ => unreachable!("FULL_LEN = STATE_LEN + ROTORS"),
+    }
 }
 
 fn check_speeds(speeds: &PerRotor) -> Result<()> {
@@ -445,6 +554,10 @@ fn check_speeds(speeds: &PerRotor) -> Result<()> {
 }
 
 fn check_external(e: &RigidBodyInput) -> Result<()> {
+    let finite = |v: &Vector3<f64>| v.iter().all(|x| x.is_finite());
+    if finite(&e.force_body) && finite(&e.force_earth) && finite(&e.torque_body) {
+        return Ok(());
+    }
     for (name, v) in [
         ("external.force_body", e.force_body),
         ("external.force_earth", e.force_earth),

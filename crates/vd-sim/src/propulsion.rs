@@ -47,6 +47,23 @@ impl Wrench {
     }
 }
 
+/// Everything the rotors produce at one set of speeds ([`Propulsion::loads`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RotorLoads {
+    /// The rotor speeds (rad/s).
+    pub speeds: PerRotor,
+    /// Rotor thrusts `T_i` (N).
+    pub thrusts: PerRotor,
+    /// Collective thrust and body torque.
+    pub wrench: Wrench,
+    /// Shaft power `Σ Q_i ω_i` (W).
+    pub shaft_power: f64,
+}
+
+fn shaft_power_of(drag: &PerRotor, speeds: &PerRotor) -> f64 {
+    drag.iter().zip(speeds.iter()).map(|(q, w)| q * w).sum()
+}
+
 /// The propulsion model: geometry, per-motor speed constants, rotor and electrical parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Propulsion {
@@ -54,6 +71,8 @@ pub struct Propulsion {
     speed_constants: PerRotor,
     thrust_factor: PerRotor,
     torque_factor: PerRotor,
+    /// Per rotor `([1, −y_i], [x_i, s_i])`: the factors of [`Propulsion::wrench`].
+    mix: [([f64; 2], [f64; 2]); ROTORS],
     rotors: RotorConfig,
     electrical: ElectricalConfig,
 }
@@ -105,8 +124,10 @@ impl Propulsion {
             };
             c * rotors.torque_coefficient
         });
+        let mix = geometry.map(|g| ([1.0, -g.y], [g.x, g.spin]));
         Ok(Self {
             geometry,
+            mix,
             speed_constants,
             thrust_factor,
             torque_factor,
@@ -148,15 +169,28 @@ impl Propulsion {
     /// Commands clamped to `[u_min, u_max]` (dimensionless). Non-finite commands map to `u_min`.
     pub fn clamp_commands(&self, commands: &PerRotor) -> PerRotor {
         let (lo, hi) = (self.rotors.command_min, self.rotors.command_max);
-        commands.map(|u| if u.is_finite() { u.clamp(lo, hi) } else { lo })
+        // `f64::clamp` without its per-call `lo <= hi` assertion (the config guarantees it)
+        commands.map(|u| {
+            if !u.is_finite() || u < lo {
+                lo
+            } else if u > hi {
+                hi
+            } else {
+                u
+            }
+        })
     }
 
     /// Steady rotor speeds `ω_ss,i = K_v,i u_i V_bus` (rad/s) for commands `commands` (clamped) at
     /// bus voltage `bus_voltage` (V, negative treated as 0).
     pub fn steady_speeds(&self, commands: &PerRotor, bus_voltage: f64) -> PerRotor {
-        let u = self.clamp_commands(commands);
+        self.steady_speeds_clamped(&self.clamp_commands(commands), bus_voltage)
+    }
+
+    /// [`Propulsion::steady_speeds`] for commands that are already clamped ([`Propulsion::clamp_commands`]).
+    pub(crate) fn steady_speeds_clamped(&self, clamped: &PerRotor, bus_voltage: f64) -> PerRotor {
         let v = bus_voltage.max(0.0);
-        core::array::from_fn(|i| self.speed_constants[i] * u[i] * v)
+        core::array::from_fn(|i| self.speed_constants[i] * clamped[i] * v)
     }
 
     /// Rotor accelerations `ω̇_i = (ω_ss,i − ω_i) / τ_m` (rad/s²).
@@ -177,33 +211,56 @@ impl Propulsion {
 
     /// Collective thrust and body torque at rotor speeds `speeds` (rad/s).
     pub fn wrench(&self, speeds: &PerRotor) -> Wrench {
-        let t = self.thrusts(speeds);
-        let q = self.drag_torques(speeds);
-        let mut w = Wrench {
-            collective: 0.0,
-            torque: Vector3::zeros(),
-        };
-        for ((g, ti), qi) in self.geometry.iter().zip(t.iter()).zip(q.iter()) {
-            w.collective += ti;
-            w.torque.x -= g.y * ti;
-            w.torque.y += g.x * ti;
-            w.torque.z += g.spin * qi;
+        self.wrench_of(&self.thrusts(speeds), &self.drag_torques(speeds))
+    }
+
+    /// Thrusts, drag torques, wrench and shaft power at `speeds` (rad/s) in one evaluation, with the
+    /// same operations as [`Propulsion::thrusts`], [`Propulsion::drag_torques`],
+    /// [`Propulsion::wrench`] and [`Propulsion::shaft_power`].
+    pub(crate) fn loads(&self, speeds: &PerRotor) -> RotorLoads {
+        let thrusts = self.thrusts(speeds);
+        let drag = self.drag_torques(speeds);
+        RotorLoads {
+            speeds: *speeds,
+            wrench: self.wrench_of(&thrusts, &drag),
+            shaft_power: shaft_power_of(&drag, speeds),
+            thrusts,
         }
-        w
+    }
+
+    /// Bus power `P_shaft / η + P_aux` (W) for a shaft power `shaft_power` (W).
+    pub(crate) fn bus_power(&self, shaft_power: f64) -> f64 {
+        shaft_power / self.electrical.efficiency + self.electrical.aux_power
+    }
+
+    /// `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i Q_i`, accumulated in rotor order.
+    ///
+    /// Written as two pairs of sums over the per-rotor factors `[1, −y_i]` and `[x_i, s_i]` so that
+    /// they map onto packed arithmetic; every operation is exactly that of the plain form
+    /// (`1 · T = T`, `a + (−y) T = a − y T`).
+    fn wrench_of(&self, t: &PerRotor, q: &PerRotor) -> Wrench {
+        let (mut f, mut tx, mut ty, mut tz) = (0.0, 0.0, 0.0, 0.0);
+        for i in 0..ROTORS {
+            let ([m0, m1], [m2, m3]) = self.mix[i];
+            f += t[i] * m0;
+            tx += t[i] * m1;
+            ty += t[i] * m2;
+            tz += q[i] * m3;
+        }
+        Wrench {
+            collective: f,
+            torque: Vector3::new(tx, ty, tz),
+        }
     }
 
     /// Mechanical shaft power `Σ Q_i ω_i` (W).
     pub fn shaft_power(&self, speeds: &PerRotor) -> f64 {
-        self.drag_torques(speeds)
-            .iter()
-            .zip(speeds.iter())
-            .map(|(q, w)| q * w)
-            .sum()
+        shaft_power_of(&self.drag_torques(speeds), speeds)
     }
 
     /// Electrical bus power `P = Σ Q_i ω_i / η + P_aux` (W).
     pub fn electrical_power(&self, speeds: &PerRotor) -> f64 {
-        self.shaft_power(speeds) / self.electrical.efficiency + self.electrical.aux_power
+        self.bus_power(self.shaft_power(speeds))
     }
 
     /// Bus current `I = P / V_bus` (A) at `bus_voltage` (V, must be > 0).

@@ -70,7 +70,15 @@ impl RigidBodyState {
 
     /// Unpacks `[p, v, q, ω]`, normalising the quaternion; fails on a non-finite entry or a zero quaternion.
     pub fn from_vector(x: &StateVector) -> Result<Self> {
-        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        let x: &[f64; STATE_LEN] = &x.data.0[0];
+        Self::from_array(x)
+    }
+
+    /// As [`RigidBodyState::from_vector`], from the packed components.
+    pub(crate) fn from_array(x: &[f64; STATE_LEN]) -> Result<Self> {
+        // one cheap pass; the message (which allocates) is only built on failure
+        if !all_finite(x) {
+            let i = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
             return Err(SimError::invalid_input(
                 format!("state[{i}]"),
                 x[i],
@@ -78,22 +86,33 @@ impl RigidBodyState {
             ));
         }
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
-        let n = q.norm();
+        // normalises with the norm it returns (the same operations as `UnitQuaternion::from_quaternion`)
+        let (attitude, n) = UnitQuaternion::new_and_get(q);
         if n.is_nan() || n <= 1e-9 {
             return Err(SimError::invalid_input("state.attitude norm", n, "> 0"));
         }
         Ok(Self {
-            position: x.fixed_rows::<3>(0).into_owned(),
-            velocity: x.fixed_rows::<3>(3).into_owned(),
-            attitude: UnitQuaternion::from_quaternion(q),
-            body_rate: x.fixed_rows::<3>(10).into_owned(),
+            position: Vector3::new(x[0], x[1], x[2]),
+            velocity: Vector3::new(x[3], x[4], x[5]),
+            attitude,
+            body_rate: Vector3::new(x[10], x[11], x[12]),
         })
     }
 
     /// `true` if every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.to_vector().iter().all(|v| v.is_finite())
+        let (p, v, w) = (&self.position, &self.velocity, &self.body_rate);
+        let q = self.attitude.quaternion();
+        all_finite(&[
+            p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
+        ])
     }
+}
+
+/// `true` if every element is finite: one branch-free pass (no early exit), cheap on the hot path.
+#[inline]
+pub(crate) fn all_finite(xs: &[f64]) -> bool {
+    xs.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// Forces and torques acting on the body, held constant over a step.
@@ -153,23 +172,30 @@ impl RigidBody {
 
     /// Time derivative of the packed state `x` under `input`.
     pub fn derivative(&self, x: &StateVector, input: &RigidBodyInput) -> StateVector {
-        let v = x.fixed_rows::<3>(3);
+        let x: &[f64; STATE_LEN] = &x.data.0[0];
+        let mut d = [0.0; STATE_LEN];
+        self.derivative_into(x, input, &mut d);
+        StateVector::from(d)
+    }
+
+    /// [`RigidBody::derivative`] on packed arrays, written into `d` (no intermediate vectors).
+    pub(crate) fn derivative_into(
+        &self,
+        x: &[f64; STATE_LEN],
+        input: &RigidBodyInput,
+        d: &mut [f64; STATE_LEN],
+    ) {
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
-        let w: Vector3<f64> = x.fixed_rows::<3>(10).into_owned();
+        let w = Vector3::new(x[10], x[11], x[12]);
         let rot = UnitQuaternion::new_normalize(q);
         let acc = (rot * input.force_body + input.force_earth) / self.mass
             + Vector3::new(0.0, 0.0, self.gravity);
         let qdot = q * Quaternion::from_parts(0.0, w) * 0.5;
         let wdot = self.inertia_inv * (input.torque_body - w.cross(&(self.inertia * w)));
-        let mut d = StateVector::zeros();
-        d.fixed_rows_mut::<3>(0).copy_from(&v);
-        d.fixed_rows_mut::<3>(3).copy_from(&acc);
-        d[6] = qdot.w;
-        d[7] = qdot.i;
-        d[8] = qdot.j;
-        d[9] = qdot.k;
-        d.fixed_rows_mut::<3>(10).copy_from(&wdot);
-        d
+        *d = [
+            x[3], x[4], x[5], acc.x, acc.y, acc.z, qdot.w, qdot.i, qdot.j, qdot.k, wdot.x, wdot.y,
+            wdot.z,
+        ];
     }
 
     /// One RK4 step of `dt` (s) from `state` with `input` held; the quaternion is renormalised.
