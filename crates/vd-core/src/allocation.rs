@@ -189,6 +189,8 @@ pub struct Allocator<T: Real> {
     pseudo_inverse: SMatrix<T, ROTOR_COUNT, 4>,
     thrust_min: T,
     thrust_max: T,
+    /// Largest torque component the rotors can produce, with margin (N m).
+    torque_bound: T,
     gains: RotorGains<T>,
 }
 
@@ -225,6 +227,32 @@ impl<T: Real> Allocator<T> {
         let row = |r: usize| -> [T; ROTOR_COUNT] {
             core::array::from_fn(|c| effectiveness.get((r, c)).copied().unwrap_or(T::zero()))
         };
+        let thrust_min = params.thrust_at_command(params.command_min);
+        let thrust_max = params.thrust_at_command(params.command_max);
+        // extreme (finite) parameters can overflow the derived model: reject them here, so that an
+        // allocation never computes with a non-finite gain or limit
+        let derived_finite = pseudo_inverse.iter().all(|x| x.is_finite())
+            && effectiveness.iter().all(|x| x.is_finite())
+            && thrust_max.is_finite()
+            && thrust_max > thrust_min
+            && (T::one() / params.thrust_coefficient).is_finite()
+            && (T::one() / (params.speed_constant * params.reference_voltage)).is_finite();
+        if !derived_finite {
+            return Err(Error::InvalidParameter {
+                field: "allocation",
+                value: crate::scalar::to_f64(thrust_max),
+                expected: "parameters whose rotor model (B, B⁺, T_max = k_T (K_v V_ref u_max)²,                            1/k_T, 1/(K_v V_ref)) is finite with T_max > T_min",
+            });
+        }
+        // an upper bound of every torque component the rotors can produce (N m): requests beyond it
+        // are scaled down (direction kept) before allocation, which saturates them anyway
+        let arm = effectiveness
+            .row(1)
+            .iter()
+            .chain(effectiveness.row(2).iter())
+            .chain(effectiveness.row(3).iter())
+            .fold(T::zero(), |m, x| m.max(x.abs()));
+        let torque_bound = thrust_max * lit::<T>(2.0 * ROTOR_COUNT as f64) * arm;
         let gains = RotorGains {
             roll: entry(&pseudo_inverse, 1),
             pitch: entry(&pseudo_inverse, 2),
@@ -235,8 +263,9 @@ impl<T: Real> Allocator<T> {
         };
         Ok(Self {
             gains,
-            thrust_min: params.thrust_at_command(params.command_min),
-            thrust_max: params.thrust_at_command(params.command_max),
+            thrust_min,
+            thrust_max,
+            torque_bound,
             params,
             geometry,
             effectiveness,
@@ -281,10 +310,17 @@ impl<T: Real> Allocator<T> {
         check::finite("collective", collective)?;
         check::finite_vec("torque", torque)?;
         check::positive("voltage", voltage)?;
+        if !(T::one() / (self.params.speed_constant * voltage)).is_finite() {
+            return Err(Error::InvalidParameter {
+                field: "voltage",
+                value: crate::scalar::to_f64(voltage),
+                expected: "a voltage whose command scale 1/(K_v V) is finite",
+            });
+        }
         Ok(self.allocate_unchecked(collective, torque, voltage))
     }
 
-    /// The allocation for inputs the caller has validated (finite, `voltage > 0`).
+    /// The allocation for inputs the caller has validated (finite, `1/(K_v voltage)` finite).
     #[inline]
     pub(crate) fn allocate_unchecked(
         &self,
@@ -292,6 +328,16 @@ impl<T: Real> Allocator<T> {
         torque: &Vector3<T>,
         voltage: T,
     ) -> AllocationOutput<T> {
+        // a request far beyond what the rotors can produce is scaled down first (direction kept),
+        // so that no intermediate overflows; the saturation below scales it further
+        let largest = torque.amax();
+        let scaled;
+        let torque = if largest > self.torque_bound {
+            scaled = torque * (self.torque_bound / largest);
+            &scaled
+        } else {
+            torque
+        };
         let (t_min, t_max) = (self.thrust_min, self.thrust_max);
         let zero = T::zero();
         let mut saturation = SaturationFlags::default();

@@ -102,13 +102,21 @@ pub fn attitude_reference<T: Real>(
     // z-up chart
     let xi = Vector3::new(force.x, -force.y, -force.z);
     let xi_rate = Vector3::new(force_rate.x, -force_rate.y, -force_rate.z);
-    let norm = xi.norm();
-    if norm < params.min_force {
+    let mut norm = xi.norm();
+    let mut n = xi / norm;
+    if !(norm.is_finite() && norm > lit(1e-100)) {
+        // ‖ξ‖ over- or underflowed: the direction from ξ scaled by its largest component
+        let scale = xi.amax();
+        let scaled = xi / scale;
+        let m = scaled.norm();
+        n = scaled / m;
+        norm = scale * m;
+    }
+    if norm.is_nan() || norm < params.min_force {
         return Err(Error::SingularAttitudeReference {
             cause: Singularity::FreeFall,
         });
     }
-    let n = xi / norm;
     let (a, b, c) = (n.x, n.y, n.z);
     let d = one + c;
     if d < params.inverted_margin {

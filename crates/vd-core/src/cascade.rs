@@ -17,6 +17,10 @@
 //!   thrust `m g`.
 //! * A tick that returns an error changes nothing: the previous set-point stays in force, so a flight
 //!   stack can keep flying on it while it handles the fault.
+//! * A frozen estimator is caught: a translational tick whose state estimate is bit-identical to the
+//!   previous accepted tick's is rejected with [`Error::StaleState`] once more than
+//!   [`StaleStateParams::tolerated_repeats`] such repeats came in a row (default: the first repeat).
+//!   A real vehicle's estimate changes in some bit over a 10 ms tick; a stuck one does not.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -56,6 +60,24 @@ pub enum ForceObserverKind {
     VdoLiteral,
 }
 
+/// Along which axis the VDO's lift-loss estimate `Δf̂` is added to the desired force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum LiftLossAxis {
+    /// The paper's `ΔF̂ = Δf̂ Θ`, `Θ` the *current* thrust axis (default). While the attitude is
+    /// still turning towards `R_d`, this tilts `F_d` towards the current attitude by an angle that
+    /// grows with `Δf̂ / (m ‖a_d‖)`.
+    #[default]
+    Current,
+    /// `ΔF̂ = Δf̂ Θ_d` with `Θ_d = −m a_d / ‖m a_d‖` the thrust axis being asked for, i.e.
+    /// `F_d = m a_d (1 + Δf̂ / ‖m a_d‖)`: the lift loss is made up along the axis the rotors will
+    /// push along. Measured (study): better with a very large lift loss in fast circles (low SoC,
+    /// T = 5 s: z RMSE 0.18 m against 0.38 m), worse in the paper's conditions (17.6 mm against
+    /// 6.7 mm at T = 10 s), so it is an option, not the default.
+    Desired,
+}
+
 /// Which observer compensates the torque disturbance in the rotational loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -66,6 +88,33 @@ pub enum TorqueObserverKind {
     /// Fixed-time sliding mode observer.
     #[default]
     Smo,
+}
+
+/// Frozen-sample detection of the translational tick (not in the paper; our choice).
+///
+/// Two state estimates are *identical* when every component of position, velocity, attitude
+/// quaternion and body rate has the same bit pattern. After an accepted tick, up to
+/// `tolerated_repeats` identical estimates in a row are accepted; the next one is rejected with
+/// [`Error::StaleState`] (and so is every further one until the estimate changes), leaving the
+/// controller unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct StaleStateParams {
+    /// Whether the detector runs (default `true`).
+    pub enabled: bool,
+    /// Identical estimates in a row accepted after the first (count; default 0: the first repeat is
+    /// rejected).
+    pub tolerated_repeats: u32,
+}
+
+impl Default for StaleStateParams {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            tolerated_repeats: 0,
+        }
+    }
 }
 
 /// Every parameter of the cascade. `Default` is the paper's Table I plus DESIGN's choices.
@@ -81,6 +130,8 @@ pub struct CascadeParams<T: Real> {
     pub force_observer: ForceObserverKind,
     /// VDO parameters (used by `Vdo` and `VdoLiteral`).
     pub vdo: VdoParams<T>,
+    /// Axis along which the VDO's `Δf̂` enters `F_d`.
+    pub lift_loss_axis: LiftLossAxis,
     /// NDO parameters (used by `Ndo`).
     pub ndo: NdoParams<T>,
     /// Attitude-reference limits.
@@ -107,6 +158,8 @@ pub struct CascadeParams<T: Real> {
     pub hover_thrust_estimator: HoverThrustParams<T>,
     /// Measured-bus-voltage feed-forward in the ESC map.
     pub voltage_feed_forward: VoltageFeedForwardParams<T>,
+    /// Frozen-sample detection of the state estimate.
+    pub stale_state: StaleStateParams,
 }
 
 impl<T: Real> Default for CascadeParams<T> {
@@ -116,6 +169,7 @@ impl<T: Real> Default for CascadeParams<T> {
             translational: TranslationalParams::default(),
             force_observer: ForceObserverKind::default(),
             vdo: VdoParams::default(),
+            lift_loss_axis: LiftLossAxis::Current,
             ndo: NdoParams::default(),
             attitude_reference: AttitudeReferenceParams::default(),
             rotational: RotationalParams::default(),
@@ -129,6 +183,7 @@ impl<T: Real> Default for CascadeParams<T> {
             hover_thrust: HoverThrustKind::Nominal,
             hover_thrust_estimator: HoverThrustParams::default(),
             voltage_feed_forward: VoltageFeedForwardParams::default(),
+            stale_state: StaleStateParams::default(),
         }
     }
 }
@@ -257,6 +312,10 @@ pub struct CascadeController<T: Real> {
     battery_compensation: BatteryCompensation<T>,
     hover_thrust: Option<HoverThrustEstimator<T>>,
     voltage_feed_forward: VoltageFeedForward<T>,
+    /// State estimate of the last accepted translational tick.
+    last_state: Option<VehicleState<T>>,
+    /// Identical estimates accepted in a row since it changed.
+    state_repeats: u32,
 }
 
 impl<T: Real> CascadeController<T> {
@@ -324,6 +383,8 @@ impl<T: Real> CascadeController<T> {
                 params.voltage_feed_forward,
                 params.allocation.reference_voltage,
             )?,
+            last_state: None,
+            state_repeats: 0,
             params,
         })
     }
@@ -368,6 +429,7 @@ impl<T: Real> CascadeController<T> {
         check::time_step(dt)?;
         reference.validate()?;
         state.validate()?;
+        let state_repeats = self.stale_check(state)?;
         let v = &self.params.vehicle;
         let applied_thrust = if self.allocated_thrust_count > 0 {
             self.allocated_thrust_sum
@@ -430,17 +492,32 @@ impl<T: Real> CascadeController<T> {
             self.params
                 .translational
                 .integrate(&self.position_integral, &position_error, dt);
-        let terms = translational_law(
-            &self.params.translational,
-            effective_mass,
-            v.gravity,
-            &state.position,
-            &state.velocity,
-            reference,
-            &axis,
-            &disturbance,
-            &position_integral,
-        );
+        let law = |disturbance: &Vector3<T>| {
+            translational_law(
+                &self.params.translational,
+                effective_mass,
+                v.gravity,
+                &state.position,
+                &state.velocity,
+                reference,
+                &axis,
+                disturbance,
+                &position_integral,
+            )
+        };
+        let terms = match (&self.force_observer, self.params.lift_loss_axis) {
+            (ForceObserver::Vdo(_), LiftLossAxis::Desired) => {
+                // compensate Δf̂ along the thrust axis being asked for, Θ_d = −m a_d/‖m a_d‖
+                let uncompensated = law(&Vector3::zeros());
+                let norm = uncompensated.force.norm();
+                if norm > self.params.attitude_reference.min_force {
+                    law(&(uncompensated.force * (-lift_loss / norm)))
+                } else {
+                    law(&disturbance)
+                }
+            }
+            _ => law(&disturbance),
+        };
         let force_rate = reference.jerk * effective_mass;
         let attitude = attitude_reference(
             &self.params.attitude_reference,
@@ -460,6 +537,8 @@ impl<T: Real> CascadeController<T> {
             self.hover_thrust = next_hover;
         }
         self.position_integral = position_integral;
+        self.last_state = Some(*state);
+        self.state_repeats = state_repeats;
         self.setpoint = AttitudeSetpoint {
             euler: attitude.euler,
             body_rate: attitude.body_rate,
@@ -479,6 +558,23 @@ impl<T: Real> CascadeController<T> {
             hover_thrust,
             effective_mass,
         })
+    }
+
+    /// The repeat count this state estimate would leave, or [`Error::StaleState`].
+    #[inline]
+    fn stale_check(&self, state: &VehicleState<T>) -> Result<u32> {
+        let p = &self.params.stale_state;
+        match &self.last_state {
+            Some(prev) if p.enabled && identical_states(prev, state) => {
+                let repeats = self.state_repeats.saturating_add(1);
+                if repeats > p.tolerated_repeats {
+                    Err(Error::StaleState { repeats })
+                } else {
+                    Ok(repeats)
+                }
+            }
+            _ => Ok(0),
+        }
     }
 
     /// Rotational tick (500 Hz in the paper): SMO update, rotational law, allocation.
@@ -561,4 +657,13 @@ impl<T: Real> CascadeController<T> {
             allocation,
         })
     }
+}
+
+/// `true` if every component of the two (validated, finite) estimates has the same bit pattern.
+#[inline(always)]
+fn identical_states<T: Real>(a: &VehicleState<T>, b: &VehicleState<T>) -> bool {
+    check::bit_identical(&a.position, &b.position)
+        && check::bit_identical(&a.velocity, &b.velocity)
+        && check::bit_identical(&a.attitude.as_ref().coords, &b.attitude.as_ref().coords)
+        && check::bit_identical(&a.body_rate, &b.body_rate)
 }

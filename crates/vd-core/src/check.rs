@@ -102,3 +102,13 @@ pub fn non_negative_vec<T: Real, const N: usize>(
     }
     Ok(())
 }
+
+/// `true` if the two *finite* vectors have the same bit pattern in every component: equal values
+/// with equal signs (for finite floats the only equal values with different bits are `0.0` and
+/// `-0.0`).
+#[inline(always)]
+pub fn bit_identical<T: Real, const N: usize>(a: &SVector<T, N>, b: &SVector<T, N>) -> bool {
+    a.iter()
+        .zip(b.iter())
+        .all(|(x, y)| x == y && x.is_sign_negative() == y.is_sign_negative())
+}

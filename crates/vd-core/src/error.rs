@@ -46,6 +46,12 @@ pub enum Error {
         /// Which singularity was hit.
         cause: Singularity,
     },
+    /// The state estimate is bit-identical to the previous accepted tick's more times in a row than
+    /// `stale_state.tolerated_repeats` allows (a frozen estimator or sensor).
+    StaleState {
+        /// Identical estimates in a row, counting this one.
+        repeats: u32,
+    },
     /// A parameter is outside its valid range.
     InvalidParameter {
         /// Name of the parameter, e.g. `"smo.l1"` or `"translational.kp[2]"`.
@@ -93,6 +99,10 @@ impl fmt::Display for Error {
                     "desired thrust axis is horizontal and perpendicular to the heading (yaw undefined)"
                 ),
             },
+            Error::StaleState { repeats } => write!(
+                f,
+                "state estimate is bit-identical to the previous tick's ({repeats} in a row; frozen sensor?)"
+            ),
             Error::InvalidParameter {
                 field,
                 value,

@@ -25,7 +25,8 @@ pub use allocation::{AllocationOutput, AllocationParams, Allocator, SaturationFl
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
     AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserverKind,
-    RotationalTickOutput, TorqueObserverKind, TranslationalTickOutput,
+    LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueObserverKind,
+    TranslationalTickOutput,
 };
 pub use check::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
 pub use compensation::{

@@ -33,6 +33,9 @@ pub struct ControllerConfig {
     pub translational: TranslationalParams<f64>,
     /// VDO bandwidth and initial estimate.
     pub vdo: VdoParams<f64>,
+    /// Axis along which the VDO's `Δf̂` enters `F_d` (`vdo-literal` always uses the paper's
+    /// current thrust axis).
+    pub lift_loss_axis: vd_core::LiftLossAxis,
     /// NDO gains and initial estimate.
     pub ndo: NdoParams<f64>,
     /// Attitude-reference singularity limits.
@@ -65,6 +68,7 @@ impl Default for ControllerConfig {
         Self {
             translational: TranslationalParams::default(),
             vdo: VdoParams::default(),
+            lift_loss_axis: vd_core::LiftLossAxis::Current,
             ndo: NdoParams::default(),
             attitude_reference: AttitudeReferenceParams::default(),
             rotational: RotationalParams::default(),
@@ -465,6 +469,10 @@ impl SimConfig {
             },
             force_observer,
             vdo: c.vdo,
+            lift_loss_axis: match controller {
+                ControllerKind::VdoLiteral => vd_core::LiftLossAxis::Current,
+                _ => c.lift_loss_axis,
+            },
             ndo: c.ndo,
             attitude_reference: c.attitude_reference,
             rotational: c.rotational,

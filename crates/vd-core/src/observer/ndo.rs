@@ -141,17 +141,23 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
             }
         };
         let estimate = auxiliary + l.component_mul(&momentum);
+        let rate_without_thrust = -l.component_mul(&(estimate + gravity));
+        // every stored and returned term (an overflow here would poison the next update)
         check::finite_vec("ndo.estimate", &estimate)?;
+        check::finite_vec("ndo.estimate", &auxiliary)?;
+        check::finite_vec("ndo.estimate", &rate_without_thrust)?;
+        let lift_loss = axis.dot(&estimate);
+        check::finite("ndo.estimate", lift_loss)?;
         let state = NdoState {
             auxiliary,
             estimate,
             axis,
-            rate_without_thrust: -l.component_mul(&(estimate + gravity)),
+            rate_without_thrust,
         };
         Ok((
             NdoOutput {
                 force: estimate,
-                lift_loss: axis.dot(&estimate),
+                lift_loss,
                 thrust_axis: axis,
                 auxiliary,
             },

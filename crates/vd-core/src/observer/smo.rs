@@ -168,6 +168,9 @@ impl<T: Real> SlidingModeObserver<T> {
         let drift = xi1 - self.inverse_inertia * gyro;
         check::finite_vec("smo.state", &drift)?;
         check::finite_vec("smo.state", &mu)?;
+        check::finite_vec("smo.state", &e1)?;
+        let torque = self.inertia * xi2;
+        check::finite_vec("smo.state", &torque)?;
         let state = SmoState {
             mu,
             xi2,
@@ -175,7 +178,7 @@ impl<T: Real> SlidingModeObserver<T> {
             direction,
         };
         let out = SmoOutput {
-            torque: self.inertia * xi2,
+            torque,
             error: e1,
             rate_estimate: mu,
             xi1,

@@ -177,7 +177,14 @@ impl<T: Real> VoltageDropObserver<T> {
             }
         };
         let estimate = auxiliary + lambda * axis.dot(&momentum);
-        if !estimate.is_finite() {
+        let rate_without_thrust = -gravity_term - lambda * estimate - correction;
+        let gain_rate = axis_rate * lambda;
+        // every stored and returned term (an overflow here would poison the next update)
+        if !(estimate.is_finite()
+            && auxiliary.is_finite()
+            && rate_without_thrust.is_finite()
+            && gain_rate.iter().all(|x| x.is_finite()))
+        {
             return Err(crate::Error::NonFinite {
                 field: "vdo.estimate",
             });
@@ -185,7 +192,7 @@ impl<T: Real> VoltageDropObserver<T> {
         let state = VdoState {
             auxiliary,
             estimate,
-            rate_without_thrust: -gravity_term - lambda * estimate - correction,
+            rate_without_thrust,
         };
         Ok((
             VdoOutput {
@@ -193,7 +200,7 @@ impl<T: Real> VoltageDropObserver<T> {
                 force: axis * estimate,
                 thrust_axis: axis,
                 gain: axis * lambda,
-                gain_rate: axis_rate * lambda,
+                gain_rate,
                 auxiliary,
                 correction,
             },
