@@ -104,6 +104,8 @@ pub struct Plant {
     time: f64,
     /// What the rotors produced at the end of the last step (reused at the start of the next one).
     loads: Option<RotorLoads>,
+    /// Fraction of the pack voltage that reaches the ESCs (1 = healthy; a fault lowers it).
+    bus_voltage_factor: f64,
 }
 
 impl Plant {
@@ -120,6 +122,7 @@ impl Plant {
             rotor_speeds: [0.0; ROTORS],
             time: 0.0,
             loads: None,
+            bus_voltage_factor: 1.0,
         })
     }
 
@@ -204,6 +207,28 @@ impl Plant {
     pub fn set_time(&mut self, time: f64) -> Result<()> {
         check_finite("time", time)?;
         self.time = time;
+        Ok(())
+    }
+
+    /// Fault: only the fraction `factor` (in (0, 1]) of the pack voltage reaches the ESCs from now
+    /// on (a failing connector or cell link: a sudden drop the paper's Assumption 1 excludes).
+    pub fn set_bus_voltage_factor(&mut self, factor: f64) -> Result<()> {
+        if !(factor.is_finite() && factor > 0.0 && factor <= 1.0) {
+            return Err(SimError::invalid_input(
+                "bus_voltage_factor",
+                factor,
+                "in (0, 1]",
+            ));
+        }
+        self.bus_voltage_factor = factor;
+        Ok(())
+    }
+
+    /// Fault: rotor `i` produces the fraction `efficiency[i]` (in (0, 1]) of its thrust from now on,
+    /// at the same speed and drag torque (a damaged propeller or a weak motor).
+    pub fn degrade_rotors(&mut self, efficiency: &PerRotor) -> Result<()> {
+        self.propulsion.degrade_thrust(efficiency)?;
+        self.loads = None;
         Ok(())
     }
 
@@ -310,7 +335,12 @@ impl Plant {
         };
 
         // 1. battery loop at the current rotor speeds (R0, OCV, Σ v_k evaluated once for the step)
-        let op = self.battery.operating_point();
+        let mut op = self.battery.operating_point();
+        if self.bus_voltage_factor != 1.0 {
+            // a series fault: the ESCs see k (E − I R); the cells' own voltage is unchanged
+            op.emf *= self.bus_voltage_factor;
+            op.resistance *= self.bus_voltage_factor;
+        }
         let demanded = self.propulsion.bus_power(start.shaft_power);
         let (current, bus_voltage, status) = match Battery::solve_load_at(&op, demanded) {
             Ok(load) => {

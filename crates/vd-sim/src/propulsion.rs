@@ -151,6 +151,23 @@ impl Propulsion {
         &self.thrust_factor
     }
 
+    /// Multiplies rotor `i`'s thrust coefficient by `efficiency[i]` (each in (0, 1]).
+    pub fn degrade_thrust(&mut self, efficiency: &PerRotor) -> Result<()> {
+        for (i, e) in efficiency.iter().enumerate() {
+            if !(e.is_finite() && *e > 0.0 && *e <= 1.0) {
+                return Err(SimError::invalid_input(
+                    format!("efficiency[{i}]"),
+                    e,
+                    "in (0, 1]",
+                ));
+            }
+        }
+        for (c, e) in self.thrust_factor.iter_mut().zip(efficiency) {
+            *c *= e;
+        }
+        Ok(())
+    }
+
     /// Per-rotor effective torque coefficients (`k_Q` upper, `κ^1.5 k_Q` lower) (N m s²).
     pub fn torque_coefficients(&self) -> &PerRotor {
         &self.torque_factor

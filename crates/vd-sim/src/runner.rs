@@ -266,6 +266,7 @@ pub fn simulate(
     let progress_every = u64::from(run.plant_hz);
     let mut reference = start;
     let mut previous_velocity = plant.state().velocity;
+    let mut faults_applied = false;
 
     for k in 0..steps {
         let t = k as f64 / f64::from(run.plant_hz);
@@ -275,6 +276,11 @@ pub fn simulate(
         }
         if let Some(p) = hooks.progress.filter(|_| k % progress_every == 0) {
             p(t);
+        }
+        if config.faults.any() && !faults_applied && t >= config.faults.time {
+            plant.set_bus_voltage_factor(1.0 - config.faults.voltage_step_fraction)?;
+            plant.degrade_rotors(&config.faults.motor_efficiency)?;
+            faults_applied = true;
         }
         let truth = *plant.state();
         let trans_due = k % trans_every == 0;

@@ -156,3 +156,34 @@ fn invalid_configs_are_rejected_before_flying() {
             .contains("controller.vdo.gain")
     );
 }
+
+#[test]
+fn injected_faults_act_at_their_time() {
+    let mut c = short(8.0);
+    c.faults.time = 4.0;
+    c.faults.voltage_step_fraction = 0.1;
+    let f = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    let r = &f.record;
+    let at = |t: f64| r.t.iter().position(|x| *x >= t).unwrap();
+    let (before, after) = (r.battery_voltage[at(3.9)], r.battery_voltage[at(4.05)]);
+    assert!(
+        (after / before - 0.9).abs() < 0.02,
+        "bus voltage {before} -> {after}"
+    );
+    assert_eq!(f.end_reason, EndReason::Completed);
+
+    let mut c = short(8.0);
+    c.faults.time = 4.0;
+    c.faults.motor_efficiency[0] = 0.7;
+    let f = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    let r = &f.record;
+    let (before, after) = (r.lift_loss[at(3.9)], r.lift_loss[at(4.05)]);
+    // rotor 0 (upper, ~3.7 N nominal at hover) loses 30 % of its thrust
+    assert!(after - before > 0.5, "lift loss {before} -> {after}");
+    let bad = SimConfig::from_toml_str("[faults]\nmotor_efficiency = [1.5, 1, 1, 1, 1, 1, 1, 1]\n");
+    assert!(
+        bad.unwrap_err()
+            .to_string()
+            .contains("faults.motor_efficiency[0]")
+    );
+}
