@@ -112,7 +112,7 @@ pub fn attitude_reference<T: Real>(
         n = scaled / m;
         norm = scale * m;
     }
-    if norm.is_nan() || norm < params.min_force {
+    if !norm.is_finite() || norm < params.min_force {
         return Err(Error::SingularAttitudeReference {
             cause: Singularity::FreeFall,
         });
