@@ -110,9 +110,23 @@ impl RigidBodyState {
 }
 
 /// `true` if every element is finite: one branch-free pass (no early exit), cheap on the hot path.
+///
+/// `x · 0` is `±0` for a finite `x` and NaN for an infinite or NaN one, and a sum of zeros stays
+/// zero while a NaN in it stays NaN; two lanes so that it maps onto packed arithmetic.
 #[inline]
 pub(crate) fn all_finite(xs: &[f64]) -> bool {
-    xs.iter().fold(true, |ok, x| ok & x.is_finite())
+    let mut acc = [0.0f64; 2];
+    let mut pairs = xs.chunks_exact(2);
+    for p in &mut pairs {
+        if let [a, b] = p {
+            acc[0] += a * 0.0;
+            acc[1] += b * 0.0;
+        }
+    }
+    for a in pairs.remainder() {
+        acc[0] += a * 0.0;
+    }
+    acc[0] + acc[1] == 0.0
 }
 
 /// Forces and torques acting on the body, held constant over a step.
@@ -132,6 +146,8 @@ pub struct RigidBody {
     mass: f64,
     inertia: Matrix3<f64>,
     inertia_inv: Matrix3<f64>,
+    /// The diagonals of `J` and `J⁻¹` when both matrices are diagonal (the usual case).
+    diagonal: Option<([f64; 3], [f64; 3])>,
     gravity: f64,
 }
 
@@ -147,10 +163,24 @@ impl RigidBody {
                 "a positive-definite matrix",
             )
         })?;
+        let off_diagonal_zero =
+            |m: &Matrix3<f64>| (0..3).all(|i| (0..3).all(|j| i == j || m[(i, j)] == 0.0));
+        let diagonal =
+            (off_diagonal_zero(&inertia) && off_diagonal_zero(&inertia_inv)).then(|| {
+                (
+                    [inertia[(0, 0)], inertia[(1, 1)], inertia[(2, 2)]],
+                    [
+                        inertia_inv[(0, 0)],
+                        inertia_inv[(1, 1)],
+                        inertia_inv[(2, 2)],
+                    ],
+                )
+            });
         Ok(Self {
             mass: vehicle.mass,
             inertia,
             inertia_inv,
+            diagonal,
             gravity: vehicle.gravity,
         })
     }
@@ -185,13 +215,36 @@ impl RigidBody {
         input: &RigidBodyInput,
         d: &mut [f64; STATE_LEN],
     ) {
+        // The general expressions are `R(q) F_b`, `½ q ⊗ [0, ω]` and `J⁻¹ (τ − ω × J ω)` with
+        // nalgebra's operations. The special forms below drop the terms that are products with an
+        // exact zero (a body force along z_B only, the zero scalar part of `[0, ω]`, the zero
+        // off-diagonal entries of `J` and `J⁻¹`), keeping every other operation and its order: the
+        // results are the same numbers (at most the sign of an exact zero can differ).
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
         let w = Vector3::new(x[10], x[11], x[12]);
         let rot = UnitQuaternion::new_normalize(q);
-        let acc = (rot * input.force_body + input.force_earth) / self.mass
-            + Vector3::new(0.0, 0.0, self.gravity);
-        let qdot = q * Quaternion::from_parts(0.0, w) * 0.5;
-        let wdot = self.inertia_inv * (input.torque_body - w.cross(&(self.inertia * w)));
+        let f = &input.force_body;
+        let rotated = if f.x == 0.0 && f.y == 0.0 {
+            rotate_z(&rot, f.z)
+        } else {
+            rot * f
+        };
+        let acc = (rotated + input.force_earth) / self.mass + Vector3::new(0.0, 0.0, self.gravity);
+        // q ⊗ [0, ω] (nalgebra's product without the terms of the zero scalar part)
+        let qdot = Quaternion::new(
+            -(q.i * w.x) - q.j * w.y - q.k * w.z,
+            q.w * w.x + q.j * w.z - q.k * w.y,
+            q.w * w.y - q.i * w.z + q.k * w.x,
+            q.w * w.z + q.i * w.y - q.j * w.x,
+        ) * 0.5;
+        let wdot = match &self.diagonal {
+            Some((j, j_inv)) => {
+                let jw = Vector3::new(j[0] * w.x, j[1] * w.y, j[2] * w.z);
+                let r = input.torque_body - w.cross(&jw);
+                Vector3::new(j_inv[0] * r.x, j_inv[1] * r.y, j_inv[2] * r.z)
+            }
+            None => self.inertia_inv * (input.torque_body - w.cross(&(self.inertia * w))),
+        };
         *d = [
             x[3], x[4], x[5], acc.x, acc.y, acc.z, qdot.w, qdot.i, qdot.j, qdot.k, wdot.x, wdot.y,
             wdot.z,
@@ -220,6 +273,16 @@ impl RigidBody {
     pub fn rotational_energy(&self, state: &RigidBodyState) -> f64 {
         0.5 * state.body_rate.dot(&(self.inertia * state.body_rate))
     }
+}
+
+/// `R(q) [0, 0, f_z]` with nalgebra's `UnitQuaternion × Vector3` (`t = 2 u × v`,
+/// `t s + u × t + v`) without the products with the zero components of `v`.
+#[inline]
+fn rotate_z(rot: &UnitQuaternion<f64>, fz: f64) -> Vector3<f64> {
+    let (ux, uy, uz, s) = (rot.i, rot.j, rot.k, rot.w);
+    let tx = (uy * fz) * 2.0;
+    let ty = (-(ux * fz)) * 2.0;
+    Vector3::new(tx * s - uz * ty, ty * s + uz * tx, (ux * ty - uy * tx) + fz)
 }
 
 /// One classical fourth-order Runge–Kutta step of `dt` for `ẋ = f(x)`.
@@ -280,6 +343,64 @@ mod tests {
             Vector3::new(-1.0, 0.0, 0.0),
             epsilon = 1e-12
         );
+    }
+
+    #[test]
+    fn special_forms_give_the_general_expressions_bit_for_bit() {
+        let body = RigidBody::new(&VehicleConfig::default()).unwrap();
+        assert!(body.diagonal.is_some());
+        let s = RigidBodyState {
+            position: Vector3::new(1.0, -2.0, -3.0),
+            velocity: Vector3::new(0.4, -0.3, 0.2),
+            attitude: UnitQuaternion::from_euler_angles(0.1, -0.2, 2.3),
+            body_rate: Vector3::new(0.7, -0.5, 0.3),
+        };
+        let input = RigidBodyInput {
+            force_body: Vector3::new(0.0, 0.0, -27.3),
+            force_earth: Vector3::new(0.5, -0.25, 1.5),
+            torque_body: Vector3::new(0.01, -0.02, 0.003),
+        };
+        let x = s.to_vector();
+        let d = body.derivative(&x, &input);
+        // the plain nalgebra expressions
+        let q = Quaternion::new(x[6], x[7], x[8], x[9]);
+        let w: Vector3<f64> = x.fixed_rows::<3>(10).into_owned();
+        let rot = UnitQuaternion::new_normalize(q);
+        let acc = (rot * input.force_body + input.force_earth) / body.mass
+            + Vector3::new(0.0, 0.0, body.gravity);
+        let qdot = q * Quaternion::from_parts(0.0, w) * 0.5;
+        let wdot = body.inertia_inv * (input.torque_body - w.cross(&(body.inertia * w)));
+        let expected = [
+            x[3], x[4], x[5], acc.x, acc.y, acc.z, qdot.w, qdot.i, qdot.j, qdot.k, wdot.x, wdot.y,
+            wdot.z,
+        ];
+        assert_eq!(d.as_slice(), &expected[..]);
+        // a general body force and a non-diagonal inertia take the general path
+        let mut general = body;
+        general.diagonal = None;
+        let input = RigidBodyInput {
+            force_body: Vector3::new(0.3, -0.1, -27.3),
+            ..input
+        };
+        let a = body.derivative(&x, &input);
+        let b = general.derivative(&x, &input);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn all_finite_finds_every_non_finite_entry() {
+        for n in 0..6 {
+            let mut xs = vec![1.5; n];
+            assert!(all_finite(&xs));
+            for i in 0..n {
+                for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                    xs[i] = bad;
+                    assert!(!all_finite(&xs), "n {n} i {i} {bad}");
+                    xs[i] = -0.0;
+                    assert!(all_finite(&xs));
+                }
+            }
+        }
     }
 
     #[test]
