@@ -1,7 +1,11 @@
-"""Command line: ``python -m vdrone paper --out DIR [--duration S]``.
+"""Command line.
 
-Runs the paper comparison (baseline, NDO, VDO on the ``paper`` preset), writes the metrics table
-as Markdown (``table.md``) and JSON (``table.json``) and the figures (PNG) into ``DIR``.
+* ``python -m vdrone paper --out DIR [--duration S]`` runs the paper comparison (baseline, NDO,
+  VDO on the ``paper`` preset), writes the metrics table as Markdown (``table.md``) and JSON
+  (``table.json``) and the figures (PNG) into ``DIR``.
+* ``python -m vdrone study --out docs/ [--quick]`` regenerates the study (``RESULTS.md``,
+  ``results.json``, ``figures/``): every controller, aggressiveness, observer gain, Monte Carlo,
+  faults and the feed-forward loop (see :mod:`vdrone.study`).
 """
 
 from __future__ import annotations
@@ -24,7 +28,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="comma-separated controllers (default: baseline,ndo,vdo)")
     p.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    st = sub.add_parser("study", help="regenerate the study (RESULTS.md, results.json, figures)")
+    st.add_argument("--out", required=True, type=Path, help="output directory (e.g. docs/)")
+    st.add_argument("--quick", action="store_true", help="short flights (smoke test)")
+    st.add_argument("--monte-carlo", type=int, default=None,
+                    help="Monte Carlo flights per controller (default 200)")
+    st.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
+    st.add_argument("--no-progress", action="store_true", help="no progress bars")
     args = parser.parse_args(argv)
+    if args.command == "study":
+        return _study(args)
 
     import vdrone
     from vdrone import plot
@@ -47,6 +60,27 @@ def main(argv: list[str] | None = None) -> int:
     figures = plot.paper_figures(cmp, out)
     print(cmp.to_markdown())
     print(f"wrote {out / 'table.md'}, {out / 'table.json'} and {len(figures)} figures in {out}")
+    return 0
+
+
+def _study(args: argparse.Namespace) -> int:
+    from vdrone import study
+
+    settings = study.Settings.quick() if args.quick else study.Settings()
+    if args.monte_carlo is not None:
+        if args.monte_carlo < 1:
+            print(f"error: --monte-carlo = {args.monte_carlo} (expected >= 1)", file=sys.stderr)
+            return 2
+        settings.monte_carlo = args.monte_carlo
+    settings.workers = args.workers
+    settings.progress = not args.no_progress
+    try:
+        results = study.run(args.out, settings)
+    except (ValueError, TypeError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.out / 'RESULTS.md'}, {args.out / 'results.json'} and figures in "
+          f"{args.out / 'figures'} ({results['meta']['wall_time_s']:.0f} s)")
     return 0
 
 
