@@ -287,8 +287,9 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
     (the relative IR drop) this closes the loop ``δV = 3ρ/(1 + 2ρ) · H(s) δV`` where ``H`` is the
     sensor/filter/latency path (``|H| ≤ 1``). By the small-gain theorem the loop is stable for any
     filter and latency while ``3ρ/(1+2ρ) < 1 ⇔ ρ < 1``, i.e. as long as the pack works below its
-    maximum-power point. We compute ρ from the flights (R from the config, I and V from the record) and fly the
-    hybrid with voltage-sensor noise, filters and latencies to look for oscillation.
+    maximum-power point. We compute ρ from the flights (R from the config, I and V from the
+    record) and fly the hybrid with voltage-sensor noise, filters and latencies to look for
+    oscillation.
     """
     cfg = _config(min(settings.duration, 120.0))
     cases: list[dict[str, Any]] = []
