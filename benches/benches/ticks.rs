@@ -5,7 +5,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
-use vd_benches::{flight_state, observer_input, reference, warm_cascade};
+use vd_benches::{flight_state, nudged, observer_input, reference, warm_cascade};
 use vd_core::{
     AllocationParams, Allocator, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,
     SmoInput, SmoParams, VdoParams, VdoVariant, VehicleParams, VoltageDropObserver,
@@ -49,8 +49,14 @@ fn ticks(c: &mut Criterion) {
     let mut c64 = warm_cascade::<f64>();
     let s = flight_state::<f64>();
     let r = reference::<f64>(1.0);
+    // alternate two estimates: a bit-identical repeat would be rejected as frozen
+    let states = [s, nudged(&s, 1)];
+    let mut k = 0;
     c.bench_function("translational_tick_f64", |b| {
-        b.iter(|| c64.translational_tick(black_box(&r), black_box(&s), 0.01))
+        b.iter(|| {
+            k ^= 1;
+            c64.translational_tick(black_box(&r), black_box(&states[k]), 0.01)
+        })
     });
     c.bench_function("rotational_tick_f64", |b| {
         b.iter(|| c64.rotational_tick(black_box(&s.attitude), black_box(&s.body_rate), 0.002))
@@ -58,8 +64,14 @@ fn ticks(c: &mut Criterion) {
     let mut c32 = warm_cascade::<f32>();
     let s = flight_state::<f32>();
     let r = reference::<f32>(1.0);
+    // alternate two estimates: a bit-identical repeat would be rejected as frozen
+    let states = [s, nudged(&s, 1)];
+    let mut k = 0;
     c.bench_function("translational_tick_f32", |b| {
-        b.iter(|| c32.translational_tick(black_box(&r), black_box(&s), 0.01))
+        b.iter(|| {
+            k ^= 1;
+            c32.translational_tick(black_box(&r), black_box(&states[k]), 0.01)
+        })
     });
     c.bench_function("rotational_tick_f32", |b| {
         b.iter(|| c32.rotational_tick(black_box(&s.attitude), black_box(&s.body_rate), 0.002))

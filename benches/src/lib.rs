@@ -33,7 +33,14 @@ pub fn reference<T: Real>(t: f64) -> TrajectoryPoint<T> {
     }
 }
 
-/// A VDO + SMO cascade after one second of ticks on `flight_state`.
+/// `s` with its position moved by `k` millimetres along north (a live estimate for tick `k`).
+pub fn nudged<T: Real>(s: &VehicleState<T>, k: usize) -> VehicleState<T> {
+    let mut s = *s;
+    s.position.x += nalgebra::convert::<f64, T>(1e-3 * k as f64);
+    s
+}
+
+/// A VDO + SMO cascade after one second of ticks on (nudged copies of) `flight_state`.
 pub fn warm_cascade<T: Real>() -> CascadeController<T> {
     let mut c = CascadeController::new(CascadeParams::<T> {
         force_observer: ForceObserverKind::Vdo,
@@ -43,7 +50,9 @@ pub fn warm_cascade<T: Real>() -> CascadeController<T> {
     let s = flight_state::<T>();
     let (dt_t, dt_r) = (nalgebra::convert(0.01), nalgebra::convert(0.002));
     for k in 0..100 {
-        c.translational_tick(&reference(k as f64 * 0.01), &s, dt_t)
+        // the estimate changes from tick to tick (a bit-identical one is rejected as frozen), and
+        // the last warm-up state differs from `flight_state`, so the benchmarked tick is accepted
+        c.translational_tick(&reference(k as f64 * 0.01), &nudged(&s, k + 1), dt_t)
             .expect("valid tick");
         for _ in 0..5 {
             c.rotational_tick(&s.attitude, &s.body_rate, dt_r)

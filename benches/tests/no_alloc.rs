@@ -5,7 +5,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::Vector3;
-use vd_benches::{flight_state, reference, warm_cascade};
+use vd_benches::{flight_state, nudged, reference, warm_cascade};
 use vd_sim::config::PlantConfig;
 use vd_sim::plant::Plant;
 
@@ -48,9 +48,11 @@ fn ticks_and_plant_steps_do_not_allocate() {
     plant.step(&u, 1e-3).unwrap();
 
     let n = count(|| {
-        for _ in 0..1000 {
-            c64.translational_tick(&r64, &s64, 0.01).unwrap();
-            c32.translational_tick(&r32, &s32, 0.01).unwrap();
+        for k in 0..1000 {
+            // alternate two estimates: a bit-identical repeat would be rejected as frozen
+            let (a64, a32) = (nudged(&s64, k % 2), nudged(&s32, k % 2));
+            c64.translational_tick(&r64, &a64, 0.01).unwrap();
+            c32.translational_tick(&r32, &a32, 0.01).unwrap();
         }
     });
     assert_eq!(n, 0, "translational tick allocated {n} times");

@@ -229,21 +229,6 @@ impl<T: Real> Allocator<T> {
         };
         let thrust_min = params.thrust_at_command(params.command_min);
         let thrust_max = params.thrust_at_command(params.command_max);
-        // extreme (finite) parameters can overflow the derived model: reject them here, so that an
-        // allocation never computes with a non-finite gain or limit
-        let derived_finite = pseudo_inverse.iter().all(|x| x.is_finite())
-            && effectiveness.iter().all(|x| x.is_finite())
-            && thrust_max.is_finite()
-            && thrust_max > thrust_min
-            && (T::one() / params.thrust_coefficient).is_finite()
-            && (T::one() / (params.speed_constant * params.reference_voltage)).is_finite();
-        if !derived_finite {
-            return Err(Error::InvalidParameter {
-                field: "allocation",
-                value: crate::scalar::to_f64(thrust_max),
-                expected: "parameters whose rotor model (B, B⁺, T_max = k_T (K_v V_ref u_max)²,                            1/k_T, 1/(K_v V_ref)) is finite with T_max > T_min",
-            });
-        }
         // an upper bound of every torque component the rotors can produce (N m): requests beyond it
         // are scaled down (direction kept) before allocation, which saturates them anyway
         let arm = effectiveness
@@ -253,6 +238,22 @@ impl<T: Real> Allocator<T> {
             .chain(effectiveness.row(3).iter())
             .fold(T::zero(), |m, x| m.max(x.abs()));
         let torque_bound = thrust_max * lit::<T>(2.0 * ROTOR_COUNT as f64) * arm;
+        // extreme (finite) parameters can overflow the derived model: reject them here, so that an
+        // allocation never computes with a non-finite gain or limit
+        let derived_finite = pseudo_inverse.iter().all(|x| x.is_finite())
+            && effectiveness.iter().all(|x| x.is_finite())
+            && thrust_max.is_finite()
+            && thrust_max > thrust_min
+            && torque_bound.is_finite()
+            && (thrust_max / params.thrust_coefficient).is_finite()
+            && (T::one() / (params.speed_constant * params.reference_voltage)).is_finite();
+        if !derived_finite {
+            return Err(Error::InvalidParameter {
+                field: "allocation",
+                value: crate::scalar::to_f64(thrust_max),
+                expected: "a finite rotor model (B, B⁺, T_max, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
+            });
+        }
         let gains = RotorGains {
             roll: entry(&pseudo_inverse, 1),
             pitch: entry(&pseudo_inverse, 2),
@@ -330,14 +331,14 @@ impl<T: Real> Allocator<T> {
     ) -> AllocationOutput<T> {
         // a request far beyond what the rotors can produce is scaled down first (direction kept),
         // so that no intermediate overflows; the saturation below scales it further
-        let largest = torque.amax();
-        let scaled;
-        let torque = if largest > self.torque_bound {
-            scaled = torque * (self.torque_bound / largest);
-            &scaled
+        let b = self.torque_bound;
+        let largest = torque.x.abs().max(torque.y.abs());
+        let (tx, ty) = if largest > b {
+            (torque.x * (b / largest), torque.y * (b / largest))
         } else {
-            torque
+            (torque.x, torque.y)
         };
+        let torque = &Vector3::new(tx, ty, clamp(torque.z, -b, b));
         let (t_min, t_max) = (self.thrust_min, self.thrust_max);
         let zero = T::zero();
         let mut saturation = SaturationFlags::default();

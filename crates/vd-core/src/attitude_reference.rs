@@ -112,7 +112,11 @@ pub fn attitude_reference<T: Real>(
         n = scaled / m;
         norm = scale * m;
     }
-    if !norm.is_finite() || norm < params.min_force {
+    // NaN (a zero force) or below the minimum; a huge force whose norm overflows is not free fall
+    if !matches!(
+        norm.partial_cmp(&params.min_force),
+        Some(core::cmp::Ordering::Greater | core::cmp::Ordering::Equal)
+    ) {
         return Err(Error::SingularAttitudeReference {
             cause: Singularity::FreeFall,
         });

@@ -518,6 +518,8 @@ impl<T: Real> CascadeController<T> {
             }
             _ => law(&disturbance),
         };
+        // a finite but huge F_d can overflow the projection on the thrust axis
+        check::finite("translational.thrust", terms.thrust)?;
         let force_rate = reference.jerk * effective_mass;
         let attitude = attitude_reference(
             &self.params.attitude_reference,
@@ -605,6 +607,12 @@ impl<T: Real> CascadeController<T> {
                 field: "bus_voltage",
             })?;
             let (v, next) = self.voltage_feed_forward.evaluate(voltage, dt)?;
+            // the ESC map divides by K_v V
+            if !(T::one() / (self.params.allocation.speed_constant * v)).is_finite() {
+                return Err(Error::NonFinite {
+                    field: "bus_voltage",
+                });
+            }
             (v, Some(next))
         } else {
             (self.params.allocation.reference_voltage, None)
@@ -630,7 +638,10 @@ impl<T: Real> CascadeController<T> {
             dt,
         })?;
         let scale = self.setpoint.scale;
-        let thrust_command = self.setpoint.thrust * scale;
+        // bounded by twice what the rotors can produce, so a huge (finite) set-point cannot
+        // overflow; allocation saturates far below the bound anyway
+        let thrust_bound = self.allocator.thrust_limits().1 * nalgebra::convert::<f64, T>(16.0);
+        let thrust_command = (self.setpoint.thrust * scale).min(thrust_bound);
         // the torque is finite (checked by the rotational law) and the set-point came from a valid tick
         let allocation = self.allocator.allocate_unchecked(
             thrust_command,

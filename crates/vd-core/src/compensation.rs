@@ -126,6 +126,14 @@ impl<T: Real> ResistanceEstimator<T> {
         self.theta[1]
     }
 
+    /// `true` if every term of the estimate and its covariance is finite.
+    pub fn is_finite(&self) -> bool {
+        self.theta
+            .iter()
+            .chain(self.p.iter())
+            .all(|x| x.is_finite())
+    }
+
     /// One measurement of bus voltage `voltage` (V) and current `current` (A); returns the next state.
     #[must_use]
     pub fn evaluate(&self, voltage: T, current: T) -> Self {
@@ -347,6 +355,12 @@ impl<T: Real> BatteryCompensation<T> {
             }
         };
         next.filtered = Some(filtered);
+        // extreme measurements overflow the estimator: a typed error, the state kept
+        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
+            return Err(crate::Error::NonFinite {
+                field: "battery_compensation",
+            });
+        }
         Ok((
             CompensationTerms {
                 scale,
@@ -486,6 +500,17 @@ impl<T: Real> HoverThrustEstimator<T> {
         let sample = (innovation * innovation - h * h * prior).max(floor);
         let beta = p.noise_adaptation;
         next.noise = beta * self.noise + (T::one() - beta) * sample;
+        // extreme accelerations overflow the squares: a typed error, the state kept
+        if !(innovation.is_finite()
+            && next.estimate.is_finite()
+            && next.variance.is_finite()
+            && next.noise.is_finite()
+            && next.variance >= T::zero())
+        {
+            return Err(crate::Error::NonFinite {
+                field: "hover_thrust",
+            });
+        }
         Ok((
             HoverThrustTerms {
                 estimate: next.estimate,

@@ -280,8 +280,10 @@ fn a_failed_tick_changes_nothing() {
     let mut c = CascadeController::new(params(ForceObserverKind::Vdo)).unwrap();
     let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let s = VehicleState::at_rest(Vector3::new(0.0, 0.0, -1.9));
-    for _ in 0..10 {
-        c.translational_tick(&r, &s, 0.01).unwrap();
+    for k in 0..10 {
+        // a live estimate changes from tick to tick (a frozen one is rejected, see below)
+        let s_k = VehicleState::at_rest(Vector3::new(0.0, 0.0, -1.8 - 1e-3 * f64::from(k)));
+        c.translational_tick(&r, &s_k, 0.01).unwrap();
         for _ in 0..5 {
             c.rotational_tick(&s.attitude, &s.body_rate, 0.002).unwrap();
         }
@@ -408,4 +410,55 @@ fn comparators_demand_their_measurements_and_fail_atomically() {
         .unwrap();
     assert_eq!(out.esc_voltage, 22.0);
     assert!((out.thrust_command - t.terms.thrust * scale).abs() < 1e-12);
+}
+
+#[test]
+fn a_frozen_state_estimate_is_rejected_atomically() {
+    use vd_core::StaleStateParams;
+    let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
+    let s = VehicleState::at_rest(Vector3::new(0.1, 0.0, -1.9));
+    let mut c = CascadeController::new(params(ForceObserverKind::Vdo)).unwrap();
+    c.translational_tick(&r, &s, 0.01).unwrap();
+    let before = c.clone();
+    // default: the first bit-identical repeat is rejected, and every further one
+    for repeats in [1, 1, 1] {
+        assert_eq!(
+            c.translational_tick(&r, &s, 0.01).unwrap_err(),
+            Error::StaleState { repeats }
+        );
+        assert_eq!(c, before);
+    }
+    let e = Error::StaleState { repeats: 1 }.to_string();
+    assert!(!e.contains('\n') && e.contains("bit-identical"), "{e}");
+    // one bit of change is a new sample; -0.0 differs from 0.0 in its bits
+    let mut moved = s;
+    moved.velocity.x = -0.0;
+    c.translational_tick(&r, &moved, 0.01).unwrap();
+    moved.position.x = f64::from_bits(moved.position.x.to_bits() + 1);
+    c.translational_tick(&r, &moved, 0.01).unwrap();
+    // the rotational ticks keep flying on the last good set-point meanwhile
+    assert!(c.rotational_tick(&s.attitude, &s.body_rate, 0.002).is_ok());
+
+    // tolerated_repeats = 2: two repeats pass, the third is rejected
+    let mut p = params(ForceObserverKind::Ndo);
+    p.stale_state = StaleStateParams {
+        enabled: true,
+        tolerated_repeats: 2,
+    };
+    let mut c = CascadeController::new(p).unwrap();
+    for _ in 0..3 {
+        c.translational_tick(&r, &s, 0.01).unwrap();
+    }
+    let before = c.clone();
+    assert_eq!(
+        c.translational_tick(&r, &s, 0.01).unwrap_err(),
+        Error::StaleState { repeats: 3 }
+    );
+    assert_eq!(c, before);
+    // disabled: identical estimates are accepted
+    p.stale_state.enabled = false;
+    let mut c = CascadeController::new(p).unwrap();
+    for _ in 0..5 {
+        c.translational_tick(&r, &s, 0.01).unwrap();
+    }
 }

@@ -514,6 +514,8 @@ impl SimConfig {
         self.cascade_params(ControllerKind::Vdo)
             .validate()
             .and_then(|_| self.cascade_params(ControllerKind::Px4).validate())
+            // `cells` is replaced by `battery.cells` above, but a NaN written there must not pass
+            .and_then(|_| self.controller.resistance.validate())
             .map_err(|e| match e {
                 vd_core::Error::InvalidParameter {
                     field,
