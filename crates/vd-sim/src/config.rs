@@ -491,8 +491,24 @@ pub(crate) fn validate_ocv_table(path: &str, table: &[[f64; 2]]) -> Result<()> {
 // sensors
 // ---------------------------------------------------------------------------------------------
 
+/// What a faulty state-estimate sample is (`sensors.fault_kind`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SensorFaultKind {
+    /// Every component NaN (a glitching estimator): the ticks reject it as non-finite.
+    #[default]
+    Nan,
+    /// The previous measurement again, bit for bit (a stuck estimator): the translational tick
+    /// rejects it as stale once it repeats at a translational tick.
+    Frozen,
+}
+
 /// Sensor model (section `sensors`): ideal unless `enabled`. Each measured quantity is
 /// `truth(t − latency) + bias + noise`, noise white Gaussian per axis with the given standard deviation.
+///
+/// Fault injection (off by default, independent of `enabled`): a measurement is faulty with
+/// probability `fault_rate` (seeded, its own random stream) or whenever its time lies in one of
+/// `fault_windows`; a faulty sample is of kind `fault_kind`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
@@ -516,6 +532,12 @@ pub struct SensorConfig {
     pub rate_bias: [f64; 3],
     /// Measurement latency: a measurement at time `t` shows the state at `t − latency_s` (s).
     pub latency_s: f64,
+    /// Probability that a measurement is faulty (dimensionless, in [0, 1]; 0 = off).
+    pub fault_rate: f64,
+    /// What a faulty measurement is: `"nan"` or `"frozen"`.
+    pub fault_kind: SensorFaultKind,
+    /// Time windows `[start, end)` (s) in which every measurement is faulty.
+    pub fault_windows: Vec<[f64; 2]>,
 }
 
 impl Default for SensorConfig {
@@ -531,6 +553,9 @@ impl Default for SensorConfig {
             attitude_bias: [0.0; 3],
             rate_bias: [0.0; 3],
             latency_s: 0.0,
+            fault_rate: 0.0,
+            fault_kind: SensorFaultKind::Nan,
+            fault_windows: Vec::new(),
         }
     }
 }
@@ -547,6 +572,18 @@ impl SensorConfig {
         finite_vec3("sensors.attitude_bias", &self.attitude_bias)?;
         finite_vec3("sensors.rate_bias", &self.rate_bias)?;
         in_range("sensors.latency_s", self.latency_s, 0.0, 10.0, false)?;
+        in_range("sensors.fault_rate", self.fault_rate, 0.0, 1.0, false)?;
+        for (i, [start, end]) in self.fault_windows.iter().enumerate() {
+            non_negative(&format!("sensors.fault_windows[{i}][0]"), *start)?;
+            finite(&format!("sensors.fault_windows[{i}][1]"), *end)?;
+            if end <= start {
+                return Err(SimError::invalid_config(
+                    format!("sensors.fault_windows[{i}][1]"),
+                    end,
+                    format!("> the window's start {start}"),
+                ));
+            }
+        }
         Ok(())
     }
 }

@@ -168,7 +168,8 @@ pub struct Flight {
     pub end_reason: EndReason,
     /// Simulated time flown (s).
     pub duration: f64,
-    /// Number of ticks whose input the controller rejected.
+    /// Number of ticks (translational and rotational, counted separately) whose input the
+    /// controller rejected.
     pub controller_faults: u64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
@@ -261,6 +262,9 @@ pub fn simulate(
     let mut last_load = last_power_reading(&plant);
     let mut faults = 0u64;
     let mut fault_since: Option<u64> = None;
+    // whether each loop's latest tick was rejected: a loop stays faulty until one of its ticks is
+    // accepted again (a frozen estimate fails only the translational ticks)
+    let (mut trans_failing, mut rot_failing) = (false, false);
     let mut end_reason = EndReason::Completed;
     let mut flown = 0u64;
     let progress_every = u64::from(run.plant_hz);
@@ -302,12 +306,18 @@ pub fn simulate(
                 current: Some(power_reading.1),
                 acceleration: Some((truth.velocity - previous_velocity) / plant_dt),
             };
-            let mut failed = false;
             if trans_due {
-                match ctrl.translational_tick_with(&reference, &measured, &aux, trans_dt) {
-                    Ok(out) => last_trans = Some(out),
-                    Err(_) => failed = true,
-                }
+                trans_failing =
+                    match ctrl.translational_tick_with(&reference, &measured, &aux, trans_dt) {
+                        Ok(out) => {
+                            last_trans = Some(out);
+                            false
+                        }
+                        Err(_) => {
+                            faults += 1;
+                            true
+                        }
+                    };
             }
             if rot_due {
                 match ctrl.rotational_tick_with(
@@ -319,12 +329,15 @@ pub fn simulate(
                     Ok(out) => {
                         commands = out.allocation.commands.into();
                         last_rot = Some(out);
+                        rot_failing = false;
                     }
-                    Err(_) => failed = true,
+                    Err(_) => {
+                        faults += 1;
+                        rot_failing = true;
+                    }
                 }
             }
-            if failed {
-                faults += 1;
+            if trans_failing || rot_failing {
                 let since = *fault_since.get_or_insert(k);
                 if k - since > hold_steps {
                     end_reason = EndReason::ControllerFault;

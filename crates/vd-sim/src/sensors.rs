@@ -10,6 +10,10 @@
 //! Each noise component is independent `N(0, σ²)` from a ChaCha8 RNG seeded by the caller (Box–Muller).
 //! With `enabled = false` (the default) [`Sensors::measure`] returns the true state unchanged and draws
 //! nothing.
+//!
+//! Fault injection (`fault_rate`, `fault_windows`, `fault_kind`; off by default, applied whether or
+//! not `enabled`): a faulty measurement is all-NaN, or the previous measurement repeated bit for bit
+//! (frozen). The fault draws come from a second RNG, so turning faults on leaves the noise unchanged.
 
 use std::collections::VecDeque;
 
@@ -17,7 +21,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::SensorConfig;
+use crate::config::{SensorConfig, SensorFaultKind};
 use crate::error::{Result, SimError, check_finite};
 use crate::rigid_body::RigidBodyState;
 
@@ -31,6 +35,9 @@ pub struct Sensors {
     rng: ChaCha8Rng,
     history: VecDeque<(f64, RigidBodyState)>,
     spare: Option<f64>,
+    fault_rng: ChaCha8Rng,
+    last: Option<RigidBodyState>,
+    injected: u64,
 }
 
 impl Sensors {
@@ -42,7 +49,15 @@ impl Sensors {
             rng: ChaCha8Rng::seed_from_u64(seed),
             history: VecDeque::new(),
             spare: None,
+            fault_rng: ChaCha8Rng::seed_from_u64(seed ^ 0xFA17_FA17_FA17_FA17),
+            last: None,
+            injected: 0,
         })
+    }
+
+    /// Number of faulty measurements injected so far.
+    pub fn injected_faults(&self) -> u64 {
+        self.injected
     }
 
     /// The configuration.
@@ -54,6 +69,37 @@ impl Sensors {
     ///
     /// Times must not decrease from call to call; `truth` must be finite.
     pub fn measure(&mut self, truth: &RigidBodyState, time: f64) -> Result<RigidBodyState> {
+        let clean = self.measure_clean(truth, time)?;
+        let c = &self.config;
+        let faulty = c.fault_windows.iter().any(|[a, b]| time >= *a && time < *b)
+            || (c.fault_rate > 0.0 && self.fault_rng.random::<f64>() < c.fault_rate);
+        if !faulty {
+            self.last = Some(clean);
+            return Ok(clean);
+        }
+        self.injected += 1;
+        Ok(match c.fault_kind {
+            SensorFaultKind::Nan => {
+                let nan = Vector3::repeat(f64::NAN);
+                RigidBodyState {
+                    position: nan,
+                    velocity: nan,
+                    attitude: UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(
+                        f64::NAN,
+                        f64::NAN,
+                        f64::NAN,
+                        f64::NAN,
+                    )),
+                    body_rate: nan,
+                }
+            }
+            // the held value stays `last`
+            SensorFaultKind::Frozen => *self.last.get_or_insert(clean),
+        })
+    }
+
+    /// The measurement without injected faults.
+    fn measure_clean(&mut self, truth: &RigidBodyState, time: f64) -> Result<RigidBodyState> {
         check_finite("time", time)?;
         if !truth.is_finite() {
             return Err(SimError::invalid_input(
@@ -83,17 +129,28 @@ impl Sensors {
         }
         let delayed = self.history.front().map(|(_, s)| *s).unwrap_or(*truth);
 
-        let c = self.config.clone();
-        let np = self.noise3(c.position_noise_std);
-        let nv = self.noise3(c.velocity_noise_std);
-        let nq = self.noise3(c.attitude_noise_std);
-        let nw = self.noise3(c.rate_noise_std);
+        let c = &self.config;
+        let (sp, sv, sq, sw) = (
+            c.position_noise_std,
+            c.velocity_noise_std,
+            c.attitude_noise_std,
+            c.rate_noise_std,
+        );
+        let (bp, bv, bq, bw) = (
+            c.position_bias,
+            c.velocity_bias,
+            c.attitude_bias,
+            c.rate_bias,
+        );
+        let np = self.noise3(sp);
+        let nv = self.noise3(sv);
+        let nq = self.noise3(sq);
+        let nw = self.noise3(sw);
         Ok(RigidBodyState {
-            position: delayed.position + Vector3::from(c.position_bias) + np,
-            velocity: delayed.velocity + Vector3::from(c.velocity_bias) + nv,
-            attitude: delayed.attitude
-                * UnitQuaternion::from_scaled_axis(Vector3::from(c.attitude_bias) + nq),
-            body_rate: delayed.body_rate + Vector3::from(c.rate_bias) + nw,
+            position: delayed.position + Vector3::from(bp) + np,
+            velocity: delayed.velocity + Vector3::from(bv) + nv,
+            attitude: delayed.attitude * UnitQuaternion::from_scaled_axis(Vector3::from(bq) + nq),
+            body_rate: delayed.body_rate + Vector3::from(bw) + nw,
         })
     }
 
