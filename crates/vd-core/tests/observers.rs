@@ -544,3 +544,82 @@ proptest! {
         }
     }
 }
+
+/// A random attitude trajectory: roll, pitch and yaw oscillations of their own amplitude, frequency
+/// and phase, plus a yaw drift.
+fn random_motion(amp: [f64; 3], freq: [f64; 3], phase: [f64; 3], yaw_rate: f64) -> Motion {
+    Motion {
+        amp,
+        freq,
+        phase,
+        yaw_rate,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+    /// VDO law for a two-harmonic Δf (random amplitudes, frequencies, phases) under a random
+    /// three-axis attitude trajectory and a random initial velocity: after the transient,
+    /// |Δf̃| ≤ sup|Δḟ|/λ (+ the discretisation margin).
+    #[test]
+    fn vdo_error_bound_holds_for_two_harmonics_and_any_attitude(
+        a0 in -3.0f64..5.0, a in proptest::array::uniform2(0.0f64..1.0),
+        w in proptest::array::uniform2(0.1f64..2.0), ph in proptest::array::uniform2(0.0f64..6.3),
+        amp in proptest::array::uniform3(0.0f64..0.35), fr in proptest::array::uniform3(0.2f64..1.5),
+        phase in proptest::array::uniform3(0.0f64..6.3), yaw_rate in -0.5f64..0.5,
+        lambda in 0.5f64..4.0, v0 in proptest::array::uniform3(-2.0f64..2.0),
+    ) {
+        let dt = 0.01;
+        let motion = random_motion(amp, fr, phase, yaw_rate);
+        let lift = move |t: f64| a0 + a[0] * (w[0] * t + ph[0]).sin() + a[1] * (w[1] * t + ph[1]).sin();
+        let sup_rate = a[0] * w[0] + a[1] * w[1];
+        let samples = fly(motion, lift, hover_thrust, Vector3::from(v0), dt, 14.0);
+        let est = run_vdo(&samples, VdoVariant::Corrected, lambda, dt);
+        let initial = a0.abs() + a[0] + a[1];
+        for (t, e) in est {
+            if t > 8.0 / lambda {
+                let err = (e - lift(t)).abs();
+                let bound = 1.01 * sup_rate / lambda + 3e-3 + 2.0 * initial * (-lambda * t).exp();
+                prop_assert!(err <= bound, "t={} err={} bound={}", t, err, bound);
+            }
+        }
+    }
+
+    /// NDO law per axis: ΔF = Δf Θ(t), so |ΔF̃_i| ≤ sup|ΔḞ_i|/l after the transient, with ΔḞ_i
+    /// taken from the trajectory on a fine grid.
+    #[test]
+    fn ndo_error_bound_holds_per_axis(
+        a0 in 0.0f64..5.0, a1 in 0.0f64..1.0, w1 in 0.1f64..2.0,
+        amp in proptest::array::uniform3(0.0f64..0.35), fr in proptest::array::uniform3(0.2f64..1.5),
+        phase in proptest::array::uniform3(0.0f64..6.3), yaw_rate in -0.5f64..0.5,
+        l in 0.5f64..4.0, v0 in proptest::array::uniform3(-2.0f64..2.0),
+    ) {
+        let dt = 0.01;
+        let motion = random_motion(amp, fr, phase, yaw_rate);
+        let lift = move |t: f64| a0 + a1 * (w1 * t).sin();
+        let truth = |t: f64| thrust_axis_from_euler(&motion.eta(t)) * lift(t);
+        let duration = 14.0;
+        // sup |ΔḞ_i| by central differences on a grid 10× finer than the observer's
+        let h = dt / 10.0;
+        let mut sup = Vector3::<f64>::zeros();
+        for k in 1..(duration / h) as usize {
+            let t = k as f64 * h;
+            let d = (truth(t + h) - truth(t - h)) / (2.0 * h);
+            sup = sup.zip_map(&d, |s, x| s.max(x.abs()));
+        }
+        let samples = fly(motion, lift, hover_thrust, Vector3::from(v0), dt, duration);
+        let mut obs = NonlinearDisturbanceObserver::new(
+            NdoParams { gain: Vector3::repeat(l), initial_estimate: Vector3::zeros() }, M, G,
+        ).unwrap();
+        for s in &samples {
+            let est = obs.update(&input(s, dt)).unwrap().force;
+            if s.t > 8.0 / l {
+                let err = est - truth(s.t);
+                for i in 0..3 {
+                    let bound = 1.01 * sup[i] / l + 3e-3 + 2.0 * (a0 + a1) * (-l * s.t).exp();
+                    prop_assert!(err[i].abs() <= bound, "axis {} t={} err={} bound={}", i, s.t, err[i], bound);
+                }
+            }
+        }
+    }
+}
