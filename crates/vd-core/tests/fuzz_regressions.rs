@@ -237,3 +237,35 @@ fn a_huge_thrust_set_point_is_bounded_before_the_battery_scale() {
     assert!(all_finite(&out), "{out:?}");
     assert!(out.thrust_command <= 16.0 * c.allocator().thrust_limits().1);
 }
+
+#[test]
+fn vdo_gain_overflow_through_a_tolerated_non_unit_quaternion() {
+    // found by cargo-fuzz: ‖q‖ = 1 + 1e-13 is accepted, so ‖Θ‖ > 1 and λ Θ = ∞ for λ = f64::MAX
+    let params = VdoParams {
+        gain: f64::MAX,
+        initial_estimate: 0.0,
+    };
+    let mut o = VoltageDropObserver::new(params, VdoVariant::Corrected, 2.8, 9.81).unwrap();
+    let q = UnitQuaternion::from_euler_angles(0.0, -core::f64::consts::FRAC_PI_2, 0.0);
+    let q = UnitQuaternion::new_unchecked(q.into_inner() * (1.0 + 1e-13));
+    let input = ForceObserverInput {
+        velocity: Vector3::zeros(),
+        attitude: q,
+        body_rate: Vector3::zeros(),
+        applied_thrust: 0.0,
+        dt: 0.01,
+    };
+    let before = o;
+    match o.update(&input) {
+        Ok(out) => assert!(all_finite(&out), "{out:?}"),
+        Err(e) => {
+            assert_eq!(
+                e,
+                Error::NonFinite {
+                    field: "vdo.estimate"
+                }
+            );
+            assert_eq!(o, before);
+        }
+    }
+}

@@ -179,11 +179,16 @@ impl<T: Real> VoltageDropObserver<T> {
         let estimate = auxiliary + lambda * axis.dot(&momentum);
         let rate_without_thrust = -gravity_term - lambda * estimate - correction;
         let gain_rate = axis_rate * lambda;
+        // ‖Θ‖ may exceed 1 by the quaternion's unit-norm tolerance, so even λ Θ can overflow
+        let gain = axis * lambda;
+        let force = axis * estimate;
         // every stored and returned term (an overflow here would poison the next update)
         if !(estimate.is_finite()
             && auxiliary.is_finite()
             && rate_without_thrust.is_finite()
-            && gain_rate.iter().all(|x| x.is_finite()))
+            && gain_rate.iter().all(|x| x.is_finite())
+            && gain.iter().all(|x| x.is_finite())
+            && force.iter().all(|x| x.is_finite()))
         {
             return Err(crate::Error::NonFinite {
                 field: "vdo.estimate",
@@ -197,9 +202,9 @@ impl<T: Real> VoltageDropObserver<T> {
         Ok((
             VdoOutput {
                 lift_loss: estimate,
-                force: axis * estimate,
+                force,
                 thrust_axis: axis,
-                gain: axis * lambda,
+                gain,
                 gain_rate,
                 auxiliary,
                 correction,
