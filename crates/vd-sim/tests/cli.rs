@@ -222,6 +222,16 @@ fn bad_inputs_exit_2_with_one_line_and_no_files() {
 #[cfg(unix)]
 #[test]
 fn sigterm_writes_finished_logs_of_partial_flights() {
+    signal_writes_finished_logs_of_partial_flights("TERM");
+}
+
+#[test]
+fn sigint_writes_finished_logs_of_partial_flights() {
+    // Ctrl-C in a terminal
+    signal_writes_finished_logs_of_partial_flights("INT");
+}
+
+fn signal_writes_finished_logs_of_partial_flights(signal: &str) {
     let dir = tempfile::tempdir().unwrap();
     // a pack that cannot run flat and a flight far longer than the test: only the signal ends it
     std::fs::write(
@@ -248,7 +258,7 @@ fn sigterm_writes_finished_logs_of_partial_flights() {
         .unwrap();
     std::thread::sleep(Duration::from_millis(700));
     let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
