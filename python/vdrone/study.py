@@ -116,6 +116,17 @@ def _fly(jobs: list[tuple[Config, str]], settings: Settings) -> list[Flight]:
     return simulate_many(jobs, workers=settings.workers, progress=settings.progress)
 
 
+def _fly_reduced(
+    jobs: list[tuple[Config, str]], settings: Settings, reduce: Any, batch: int = 32,
+) -> list[Any]:
+    """Fly ``jobs`` in batches and keep only ``reduce(flight)`` of each: a 300 s flight's record
+    is ~24 MB, so thousands of them must not be held at once."""
+    out: list[Any] = []
+    for i in range(0, len(jobs), batch):
+        out.extend(reduce(f) for f in _fly(jobs[i:i + batch], settings))
+    return out
+
+
 def _stats(flight: Flight, window: Any) -> dict[str, float]:
     m = flight.metrics(window)
     return {
@@ -160,15 +171,14 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
     ctrls: list[str] = [c for c in wanted if c in settings.controllers or c == "vdo-literal"]
     jobs = [(_config(settings.duration, scenario__period=T), c)
             for T in settings.periods for c in ctrls]
-    flights = _fly(jobs, settings)
+    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason))
     out: dict[str, dict[str, list[float]]] = {c: {"z": [], "norm": [], "lift": []} for c in ctrls}
     ends: dict[str, list[str]] = {c: [] for c in ctrls}
-    for (_, c), f in zip(jobs, flights, strict=True):
-        s = _stats(f, _window(f))
+    for (_, c), (s, end) in zip(jobs, reduced, strict=True):
         out[c]["z"].append(s["z_rmse"])
         out[c]["norm"].append(s["norm_rmse"])
         out[c]["lift"].append(s["lift_loss_rmse"])
-        ends[c].append(f.end_reason)
+        ends[c].append(end)
     return {"periods": list(settings.periods), "rmse": out, "end_reasons": ends}
 
 
@@ -182,15 +192,15 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
             cfg["controller.vdo.gain"] = lam
             cfg["controller.ndo.gain"] = [lam, lam, lam]
             jobs.append((cfg, c))
-    flights = _fly(jobs, settings)
+    # noise passed to the actuators: std of the thrust command's first difference
+    reduced = _fly_reduced(jobs, settings, lambda f: (
+        _stats(f, _window(f)), float(np.std(np.diff(f.thrust_command)))))
     out: dict[str, dict[str, list[float]]] = {c: {"z": [], "lift": [], "thrust_std": []}
                                               for c in ("ndo", "vdo")}
-    for (_, c), f in zip(jobs, flights, strict=True):
-        s = _stats(f, _window(f))
+    for (_, c), (s, noise) in zip(jobs, reduced, strict=True):
         out[c]["z"].append(s["z_rmse"])
         out[c]["lift"].append(s["lift_loss_rmse"])
-        # noise passed to the actuators: std of the thrust command's first difference
-        out[c]["thrust_std"].append(float(np.std(np.diff(f.thrust_command))))
+        out[c]["thrust_std"].append(noise)
     return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out}
 
 
@@ -216,14 +226,13 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
                 cfg[k] = v
         for c in settings.controllers:
             jobs.append((cfg, c))
-    flights = _fly(jobs, settings)
+    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason))
     per: dict[str, dict[str, list[Any]]] = {c: {"z": [], "norm": [], "end": []}
                                             for c in settings.controllers}
-    for (_, c), f in zip(jobs, flights, strict=True):
-        s = _stats(f, _window(f))
+    for (_, c), (s, end) in zip(jobs, reduced, strict=True):
         per[c]["z"].append(s["z_rmse"])
         per[c]["norm"].append(s["norm_rmse"])
-        per[c]["end"].append(f.end_reason)
+        per[c]["end"].append(end)
     summary = {}
     for c, runs in per.items():
         z = np.asarray(runs["z"])
@@ -269,12 +278,19 @@ def faults(settings: Settings) -> dict[str, Any]:
         for c in settings.controllers:
             jobs.append((_with(cfg, v), c))
             keys.append((name, c))
-    flights = _fly(jobs, settings)
-    for (name, c), f in zip(keys, flights, strict=True):
-        t_fault = settings.fault_time if "latency" not in name else float(
-            f.config["scenario.transient"])
-        out.setdefault(name, {})[c] = {**_recovery(f, t_fault), "end_reason": f.end_reason,
-                                       **_stats(f, (t_fault, f.duration))}
+    def reduce(name: str) -> Any:
+        def summary(f: Flight) -> dict[str, Any]:
+            t_fault = settings.fault_time if "latency" not in name else float(
+                f.config["scenario.transient"])
+            return {**_recovery(f, t_fault), "end_reason": f.end_reason,
+                    **_stats(f, (t_fault, f.duration))}
+        return summary
+
+    for name in FAULTS:
+        idx = [i for i, k in enumerate(keys) if k[0] == name]
+        results = _fly_reduced([jobs[i] for i in idx], settings, reduce(name))
+        for i, r in zip(idx, results, strict=True):
+            out.setdefault(name, {})[keys[i][1]] = r
     return {"fault_time": settings.fault_time, "result": out}
 
 
