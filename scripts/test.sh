@@ -23,6 +23,10 @@ cargo clippy -p vd-core --lib -- -D warnings -D clippy::unwrap_used -D clippy::e
 step "cargo test --workspace"
 cargo test --workspace
 
+step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
+cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz -- \
+  --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
+
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check
 if rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 \
@@ -55,7 +59,7 @@ if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
 fi
 VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap tqdm pandas
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap tqdm pandas hypothesis
 RUFF=1
 "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
 
@@ -74,6 +78,7 @@ if [ "$RUFF" = 1 ]; then
 fi
 
 step "python: pytest (warnings are errors)"
-"$VPY" -m pytest -q tests
+# the CLI signal test drives the binary `cargo test` built above
+VD_SIM="$PWD/target/debug/vd-sim" "$VPY" -m pytest -q tests
 
 printf '\nall checks passed\n'

@@ -16,6 +16,7 @@ __all__ = [
     "NDO",
     "SMO",
     "VDO",
+    "Allocator",
     "Battery",
     "CascadeController",
     "Plant",
@@ -189,6 +190,19 @@ class CascadeController:
         dt: float,
         *,
         bus_voltage: float | None = None,
+    ) -> dict[str, Any]: ...
+
+@final
+class Allocator:
+    """The coaxial X8 allocator with the nominal rotor model of a simulation config."""
+
+    def __new__(cls, config: Any = None) -> Allocator: ...
+    @property
+    def thrust_limits(self) -> tuple[float, float]: ...
+    @property
+    def effectiveness(self) -> _F64: ...
+    def allocate(
+        self, collective: float, torque: _ArrayLike, *, voltage: float | None = None
     ) -> dict[str, Any]: ...
 
 @final

@@ -582,3 +582,76 @@ impl Plant {
         )
     }
 }
+
+/// The coaxial X8 allocator (`[f, τ]` → 8 rotor thrusts → speeds → ESC commands, with the
+/// roll/pitch > collective > yaw saturation priority) with the nominal rotor model of a config.
+#[pyclass(module = "vdrone._vdrone", name = "Allocator")]
+pub struct Allocator {
+    inner: vd_core::Allocator<f64>,
+}
+
+#[pymethods]
+impl Allocator {
+    #[new]
+    #[pyo3(signature = (config=None))]
+    fn new(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let cfg = config::resolve(py, config)?;
+        let params = cfg.cascade_params(ControllerKind::Vdo).allocation;
+        Ok(Self {
+            inner: vd_core::Allocator::new(params).map_err(core_err)?,
+        })
+    }
+
+    /// Per-rotor thrust range `(T_min, T_max)` of the nominal model (N).
+    #[getter]
+    fn thrust_limits(&self) -> (f64, f64) {
+        self.inner.thrust_limits()
+    }
+
+    /// The effectiveness matrix `B` (4×8): `[f, τx, τy, τz] = B T` (N, N m).
+    #[getter]
+    fn effectiveness<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
+        let b = self.inner.effectiveness();
+        let rows: Vec<[f64; 8]> = (0..4)
+            .map(|r| core::array::from_fn(|c| b[(r, c)]))
+            .collect();
+        py_rows(py, &rows)
+    }
+
+    /// Allocates collective thrust `collective` (N) and body torque `torque` (N m, FRD); the ESC map
+    /// at `voltage` (V, default `V_ref`). Returns a dict: `thrusts`, `rotor_speeds`, `commands`,
+    /// `collective`, `torque` (what was actually allocated) and `saturation`
+    /// (`roll_pitch`, `collective`, `yaw`).
+    #[pyo3(signature = (collective, torque, *, voltage=None))]
+    fn allocate<'py>(
+        &self,
+        py: Python<'py>,
+        collective: f64,
+        torque: &Bound<'py, PyAny>,
+        voltage: Option<f64>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let tau = vec3(py, torque, "torque")?;
+        let v = voltage.unwrap_or(self.inner.params().reference_voltage);
+        let a = self
+            .inner
+            .allocate_at_voltage(collective, &tau, v)
+            .map_err(core_err)?;
+        let d = PyDict::new(py);
+        d.set_item("thrusts", py_vec(py, a.thrusts.as_slice()))?;
+        d.set_item("rotor_speeds", py_vec(py, a.rotor_speeds.as_slice()))?;
+        d.set_item("commands", py_vec(py, a.commands.as_slice()))?;
+        d.set_item("collective", a.collective)?;
+        d.set_item("torque", py_vec(py, a.torque.as_slice()))?;
+        let s = PyDict::new(py);
+        s.set_item("roll_pitch", a.saturation.roll_pitch)?;
+        s.set_item("collective", a.saturation.collective)?;
+        s.set_item("yaw", a.saturation.yaw)?;
+        d.set_item("saturation", s)?;
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let (lo, hi) = self.inner.thrust_limits();
+        format!("Allocator(thrust_limits=({lo:.4}, {hi:.4}) N)")
+    }
+}

@@ -33,5 +33,6 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<components::Controller>()?;
     m.add_class::<components::Battery>()?;
     m.add_class::<components::Plant>()?;
+    m.add_class::<components::Allocator>()?;
     Ok(())
 }
