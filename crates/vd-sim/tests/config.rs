@@ -182,3 +182,14 @@ fn errors_are_typed() {
         Err(SimError::InvalidConfig { .. })
     ));
 }
+
+#[test]
+fn a_nan_in_an_overridden_key_is_still_rejected() {
+    // found by the fuzz harness: `cells` is taken from `battery.cells`, so a NaN here passed
+    // validation (and broke the TOML round trip of the parsed config)
+    let e = vd_sim::SimConfig::from_toml_str("[controller.resistance]\ncells = nan\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("controller.resistance.cells"), "{e}");
+    assert!(vd_sim::SimConfig::from_toml_str("[controller.resistance]\ncells = 4.0\n").is_ok());
+}
