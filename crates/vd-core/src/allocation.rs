@@ -245,13 +245,15 @@ impl<T: Real> Allocator<T> {
             && thrust_max.is_finite()
             && thrust_max > thrust_min
             && torque_bound.is_finite()
-            && (thrust_max / params.thrust_coefficient).is_finite()
+            // ω = √(T · (1/k_T)) as allocation computes it
+            && (T::one() / params.thrust_coefficient).is_finite()
+            && (thrust_max * (T::one() / params.thrust_coefficient)).is_finite()
             && (T::one() / (params.speed_constant * params.reference_voltage)).is_finite();
         if !derived_finite {
             return Err(Error::InvalidParameter {
                 field: "allocation",
                 value: crate::scalar::to_f64(thrust_max),
-                expected: "a finite rotor model (B, B⁺, T_max, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
+                expected: "a finite rotor model (B, B⁺, T_max, 1/k_T, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
             });
         }
         let gains = RotorGains {

@@ -42,6 +42,12 @@ fn allocator_rejects_parameters_whose_model_overflows() {
             reference_voltage: 3.7e286,
             ..d
         },
+        // found by cargo-fuzz: k_T subnormal, k_Q/k_T = 1 and T_max/k_T finite, but 1/k_T = ∞
+        AllocationParams {
+            thrust_coefficient: 5e-324,
+            torque_coefficient: 5e-324,
+            ..d
+        },
         // T_max finite, but ω_max = √(T_max/k_T) = ∞
         AllocationParams {
             thrust_coefficient: 1e-200,
