@@ -235,13 +235,20 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
         per[c]["end"].append(end)
     summary = {}
     for c, runs in per.items():
-        z = np.asarray(runs["z"])
+        done = [i for i, e in enumerate(runs["end"]) if e == "completed"]
+        z = np.asarray([runs["z"][i] for i in done]) if done else np.asarray([math.nan])
+        norm = np.asarray([runs["norm"][i] for i in done]) if done else np.asarray([math.nan])
+        ends: dict[str, int] = {}
+        for e in runs["end"]:
+            ends[e] = ends.get(e, 0) + 1
         summary[c] = {
+            # statistics over this controller's completed flights only: a flight cut short by
+            # the battery or by divergence is counted in `end_reasons`, not averaged in
             "mean_z_rmse": float(np.mean(z)), "p95_z_rmse": float(np.percentile(z, 95)),
-            "mean_norm_rmse": float(np.mean(runs["norm"])),
-            "p95_norm_rmse": float(np.percentile(runs["norm"], 95)),
-            "completed": int(sum(e == "completed" for e in runs["end"])),
-            "flights": len(z),
+            "mean_norm_rmse": float(np.mean(norm)),
+            "p95_norm_rmse": float(np.percentile(norm, 95)),
+            "completed": len(done), "end_reasons": ends,
+            "flights": len(runs["end"]),
         }
     return {"draws": draws, "summary": summary, "per_flight": per}
 

@@ -188,6 +188,7 @@ def markdown(results: dict[str, Any]) -> str:
     L += _faults(results)
     L += _feed_forward(results)
     L += _caveats()
+    L += _open_questions(results)
     return "\n".join(L) + "\n"
 
 
@@ -266,6 +267,15 @@ def _gain(results: dict[str, Any]) -> list[str]:
     for i, lam in enumerate(g["gains"]):
         L.append(f"| {lam:g} | " + " | ".join(
             f"{_mm(v['z'][i])} / {v['thrust_std'][i]:.3f}" for v in g["result"].values()) + " |")
+    n, v = g["result"].get("ndo"), g["result"].get("vdo")
+    if n and v:
+        gap = [b / a for a, b in zip(n["z"], v["z"], strict=True)]
+        L.append(f"\nVDO / NDO z RMSE ratio per λ: {', '.join(f'{x:.2f}' for x in gap)}. "
+                 "Both pass the same noise to the rotors (last number of each cell). "
+                 + ("The VDO's error does not fall with λ as the NDO's does: in these 300 s "
+                    "flights the battery ends near SoC 0.5 and the lift loss reaches ~50 % of the "
+                    "thrust, the regime where §6 shows VDO flights failing — see §10."
+                    if max(gap) > 1.5 else ""))
     for c, v in g["result"].items():
         best = min(range(len(g["gains"])), key=lambda i: v["z"][i])
         L.append(f"\n{c}: lowest z RMSE at λ = {g['gains'][best]:g} s⁻¹; the thrust noise grows "
@@ -281,15 +291,20 @@ def _monte_carlo(results: dict[str, Any]) -> list[str]:
          "R0 × U(1, 3), capacity × U(0.7, 1), start SoC U(0.6, 1.0), ambient U(0, 40) °C, and a "
          "random motor-mismatch seed per draw; the same draws for every controller. z and 3-D "
          "RMSE after the transient (mm); figure `figures/monte_carlo.png`.", "",
-         "| controller | flights | completed | mean z | p95 z | mean 3-D | p95 3-D |",
-         "|---|---|---|---|---|---|---|"]
-    order = sorted(mc, key=lambda c: mc[c]["mean_z_rmse"])
+         "Statistics are over each controller's *completed* flights; how the others ended is "
+         "listed (a battery cut-off ends the flight of every controller on that draw alike; "
+         "`diverged` is the controller's own failure).", "",
+         "| controller | flights | completed | other ends | mean z | p95 z | mean 3-D | p95 3-D |",
+         "|---|---|---|---|---|---|---|---|"]
+    order = sorted(mc, key=lambda c: (-mc[c]["completed"], mc[c]["mean_z_rmse"]))
     for c in order:
         s = mc[c]
-        L.append(f"| {c} | {s['flights']} | {s['completed']} | {_mm(s['mean_z_rmse'])} | "
-                 f"{_mm(s['p95_z_rmse'])} | {_mm(s['mean_norm_rmse'])} | "
-                 f"{_mm(s['p95_norm_rmse'])} |")
-    L += ["", f"Ranked by mean z RMSE: {' < '.join(order)}.", ""]
+        other = ", ".join(f"{k} {v}" for k, v in sorted(s.get("end_reasons", {}).items())
+                          if k != "completed") or "—"
+        L.append(f"| {c} | {s['flights']} | {s['completed']} | {other} | "
+                 f"{_mm(s['mean_z_rmse'])} | {_mm(s['p95_z_rmse'])} | "
+                 f"{_mm(s['mean_norm_rmse'])} | {_mm(s['p95_norm_rmse'])} |")
+    L += [""]
     return L
 
 
@@ -333,13 +348,61 @@ def _feed_forward(results: dict[str, Any]) -> list[str]:
         L.append(f"| {tau} | {r['latency']:g} | {r['rho']:.3f} | {r['loop_gain']:.3f} | "
                  f"{r['voltage_std']:.4f} | {_mm(r['z_rmse'])} | {r['end_reason']} |")
     margin = 1 / ff["worst_loop_gain"] if ff["worst_loop_gain"] > 0 else math.inf
-    L += ["", f"Worst case the simulated packs reach (R0 × 3 at the peak current and lowest "
-          f"voltage of the flight): ρ = {ff['worst_rho']:.3f}, loop gain "
-          f"{ff['worst_loop_gain']:.3f}, a gain margin of {margin:.1f}× "
-          f"({20 * math.log10(margin):.1f} dB). PX4's caution (scale by the resting voltage) "
-          "guards against a loop that, for this airframe, has a large margin; what the "
-          "feed-forward does pass on is the voltage sensor's noise, reduced by its filter.", ""]
+    nominal = ff["rows"][0]["loop_gain"] if ff["rows"] else math.nan
+    L += ["", f"On the nominal pack the loop gain is {nominal:.2f} (gain margin "
+          f"{1 / nominal:.1f}×), and no filter or latency in the table changes the flight. "
+          f"On the worst pack of the Monte Carlo range (R0 × 3, at the peak current and lowest "
+          f"voltage of the flight) ρ = {ff['worst_rho']:.3f}, loop gain "
+          f"{ff['worst_loop_gain']:.3f}: a gain margin of {margin:.1f}× "
+          f"({20 * math.log10(margin):.1f} dB). "
+          + ("So PX4's caution (scale by the resting voltage) is not needed on a healthy pack, "
+             "but the margin shrinks fast with an aged pack at high current and vanishes at the "
+             "maximum-power point (ρ = 1): the feed-forward should be limited (as here, to "
+             "V ≥ 0.7 V_ref) and is best paired with a health check of the pack's resistance."
+             if margin < 3 else
+             "PX4's caution guards against a loop that has a large margin on this airframe.")
+          + " What the feed-forward does pass on is the voltage sensor's noise, reduced by its "
+          "filter.", ""]
     return L
+
+
+def _open_questions(results: dict[str, Any]) -> list[str]:
+    mc = results["monte_carlo"]["summary"]
+    lines = ["## 10. Surprises, and what is not yet explained", ""]
+    v, n = mc.get("vdo"), mc.get("ndo")
+    if v and n:
+        lines.append(
+            f"* **The VDO fails where the NDO does not.** Monte Carlo: the VDO completed "
+            f"{v['completed']}/{v['flights']} flights against {n['completed']}/{n['flights']} for "
+            f"the NDO (other ends: VDO {v.get('end_reasons')}, NDO {n.get('end_reasons')}). The "
+            "failures come with a large lift loss (low start SoC, aged pack, late in the flight: "
+            "Δf̂ ≳ 40 % of the thrust) and a fast circle: the attitude enters a limit cycle "
+            "(tilt swinging by 15–40°, allocation saturated most of the time) while the NDO, on "
+            "the same draw, flies smoothly. In exploratory runs outside this command (start SoC "
+            "0.5, T = 5 s, 40 s) it was not the SMO (l3 × 10 did not help), nor the rate "
+            "integrator (K_ii = 0 barely changed it), nor the λ of the VDO; adding Δf̂ along "
+            "the desired instead of the current thrust axis (`controller.lift_loss_axis = "
+            "\"desired\"`) halves the error there but costs accuracy in the paper's conditions. "
+            "The mechanism is not yet isolated; until it is, the VDO should not be flown with a "
+            "lift loss approaching half the thrust.")
+    h = mc.get("px4-hover")
+    if h:
+        lines.append(
+            f"* **The hover-thrust estimator is brittle here.** It is the most accurate scheme on "
+            f"the nominal flight (§1) but completed only {h['completed']}/{h['flights']} Monte "
+            f"Carlo flights ({h.get('end_reasons')}) and diverges after the 10 % voltage step (§7): its "
+            "normalised estimate is bounded (`hover_thrust.max` = 0.9 of the nominal maximum) and "
+            "its gate rejects the large innovation of a sudden step, so it cannot follow a lift "
+            "loss beyond what its bounds and gate admit.")
+    vf = mc.get("vdo-vff")
+    if vf:
+        lines.append(
+            f"* **The measured-voltage feed-forward is the cheapest big win**: mean z RMSE "
+            f"{_mm(vf['mean_z_rmse'])} mm over its completed Monte Carlo flights, and the only "
+            "scheme that shrugs off the 10 % voltage step (§7), because it cancels the sag the "
+            "moment the sensor sees it, leaving the VDO only the slow remainder.")
+    lines.append("")
+    return lines
 
 
 def _caveats() -> list[str]:
