@@ -390,10 +390,10 @@ def _open_questions(results: dict[str, Any]) -> list[str]:
         lines.append(
             f"* **The hover-thrust estimator is brittle here.** It is the most accurate scheme on "
             f"the nominal flight (§1) but completed only {h['completed']}/{h['flights']} Monte "
-            f"Carlo flights ({h.get('end_reasons')}) and diverges after the 10 % voltage step (§7): its "
-            "normalised estimate is bounded (`hover_thrust.max` = 0.9 of the nominal maximum) and "
-            "its gate rejects the large innovation of a sudden step, so it cannot follow a lift "
-            "loss beyond what its bounds and gate admit.")
+            f"Carlo flights ({h.get('end_reasons')}) and diverges after the 10 % voltage step "
+            "(§7). Not yet analysed; the suspects are its 3σ innovation gate (a sudden step "
+            "gives an innovation the gate rejects, so the estimate stops following) and the "
+            "bound `hover_thrust.max` = 0.9 on the normalised estimate.")
     vf = mc.get("vdo-vff")
     if vf:
         lines.append(
