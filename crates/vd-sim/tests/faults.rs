@@ -127,7 +127,10 @@ fn fault_injection_is_seeded_and_leaves_the_noise_alone() {
         let t = k as f64 * 1e-3;
         let m = with_faults.measure(&truth, t).unwrap();
         let n = clean.measure(&truth, t).unwrap();
-        assert!(m.position.x.is_nan() || m.position == n.position, "sample {k}");
+        assert!(
+            m.position.x.is_nan() || m.position == n.position,
+            "sample {k}"
+        );
     }
     assert!((30..90).contains(&with_faults.injected_faults()));
     // invalid settings name their key
