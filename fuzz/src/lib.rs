@@ -700,7 +700,13 @@ fn allocation(u: &mut Unstructured<'_>, features: &mut Features) {
         features.outcome("allocate", &r);
         match r {
             Ok(out) => {
-                assert_finite("allocate_at_voltage", &out);
+                assert_finite(
+                    &format!(
+                        "allocate_at_voltage({collective:?}, {torque:?}, {voltage:?}) with {:?}",
+                        a.params()
+                    ),
+                    &out,
+                );
                 allocation_laws(&a, &out);
                 features.add("allocate.saturation", &format!("{:?}", out.saturation));
             }

@@ -189,8 +189,8 @@ pub struct Allocator<T: Real> {
     pseudo_inverse: SMatrix<T, ROTOR_COUNT, 4>,
     thrust_min: T,
     thrust_max: T,
-    /// Largest torque component the rotors can produce, with margin (N m).
-    torque_bound: T,
+    /// Largest roll/pitch and yaw torque the rotors can produce, with a 2× margin (N m).
+    torque_bound: (T, T),
     gains: RotorGains<T>,
 }
 
@@ -229,22 +229,25 @@ impl<T: Real> Allocator<T> {
         };
         let thrust_min = params.thrust_at_command(params.command_min);
         let thrust_max = params.thrust_at_command(params.command_max);
-        // an upper bound of every torque component the rotors can produce (N m): requests beyond it
-        // are scaled down (direction kept) before allocation, which saturates them anyway
-        let arm = effectiveness
-            .row(1)
-            .iter()
-            .chain(effectiveness.row(2).iter())
-            .chain(effectiveness.row(3).iter())
-            .fold(T::zero(), |m, x| m.max(x.abs()));
-        let torque_bound = thrust_max * lit::<T>(2.0 * ROTOR_COUNT as f64) * arm;
+        // upper bounds (2×) of the roll/pitch and of the yaw torque the rotors can produce (N m):
+        // requests beyond them are scaled down (direction kept) before allocation, which saturates
+        // them anyway; per group, so that B⁺ times a bounded request cannot overflow
+        let row_max = |r: usize| {
+            effectiveness
+                .row(r)
+                .iter()
+                .fold(T::zero(), |m, x| m.max(x.abs()))
+        };
+        let bound = thrust_max * lit::<T>(2.0 * ROTOR_COUNT as f64);
+        let torque_bound = (bound * row_max(1).max(row_max(2)), bound * row_max(3));
         // extreme (finite) parameters can overflow the derived model: reject them here, so that an
         // allocation never computes with a non-finite gain or limit
         let derived_finite = pseudo_inverse.iter().all(|x| x.is_finite())
             && effectiveness.iter().all(|x| x.is_finite())
             && thrust_max.is_finite()
             && thrust_max > thrust_min
-            && torque_bound.is_finite()
+            && torque_bound.0.is_finite()
+            && torque_bound.1.is_finite()
             // ω = √(T · (1/k_T)) as allocation computes it
             && (T::one() / params.thrust_coefficient).is_finite()
             && (thrust_max * (T::one() / params.thrust_coefficient)).is_finite()
@@ -333,14 +336,14 @@ impl<T: Real> Allocator<T> {
     ) -> AllocationOutput<T> {
         // a request far beyond what the rotors can produce is scaled down first (direction kept),
         // so that no intermediate overflows; the saturation below scales it further
-        let b = self.torque_bound;
+        let (b, b_yaw) = self.torque_bound;
         let largest = torque.x.abs().max(torque.y.abs());
         let (tx, ty) = if largest > b {
             (torque.x * (b / largest), torque.y * (b / largest))
         } else {
             (torque.x, torque.y)
         };
-        let torque = &Vector3::new(tx, ty, clamp(torque.z, -b, b));
+        let torque = &Vector3::new(tx, ty, clamp(torque.z, -b_yaw, b_yaw));
         let (t_min, t_max) = (self.thrust_min, self.thrust_max);
         let zero = T::zero();
         let mut saturation = SaturationFlags::default();

@@ -275,3 +275,20 @@ fn vdo_gain_overflow_through_a_tolerated_non_unit_quaternion() {
         }
     }
 }
+
+#[test]
+fn a_huge_yaw_request_on_a_tiny_torque_ratio_saturates() {
+    // found by the long stable fuzz run: k_Q/k_T = 3.7e-155 makes the yaw column of B⁺ ~3e153, so
+    // a yaw request clamped to the *roll/pitch* torque bound still overflowed B⁺ τ (NaN thrusts)
+    let p = AllocationParams {
+        thrust_coefficient: 1.5e154,
+        torque_coefficient: 0.5549304053548095,
+        speed_constant: 72.78183652236635,
+        ..AllocationParams::<f64>::default()
+    };
+    let a = Allocator::new(p).unwrap();
+    let out = a
+        .allocate_at_voltage(5.25e-266, &Vector3::new(1.89, 1.72, 1.27e269), 19.57)
+        .unwrap();
+    assert!(all_finite(&out), "{out:?}");
+}
