@@ -24,7 +24,7 @@ step "cargo test --workspace"
 cargo test --workspace
 
 step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
-cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz -- \
+cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
   --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
