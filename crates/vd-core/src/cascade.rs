@@ -642,12 +642,13 @@ impl<T: Real> CascadeController<T> {
         // overflow; allocation saturates far below the bound anyway
         let thrust_bound = self.allocator.thrust_limits().1 * nalgebra::convert::<f64, T>(16.0);
         let thrust_command = (self.setpoint.thrust * scale).min(thrust_bound);
-        // the torque is finite (checked by the rotational law) and the set-point came from a valid tick
-        let allocation = self.allocator.allocate_unchecked(
-            thrust_command,
-            &(control.torque * scale),
-            esc_voltage,
-        );
+        // the torque is finite (checked by the rotational law), but a huge one times the battery
+        // scale can overflow (found by cargo-fuzz); the set-point came from a valid tick
+        let torque_command = control.torque * scale;
+        check::finite_vec("rotational.torque", &torque_command)?;
+        let allocation =
+            self.allocator
+                .allocate_unchecked(thrust_command, &torque_command, esc_voltage);
         // commit
         if let (Some(o), Some(s)) = (&mut self.torque_observer, smo_state) {
             o.commit(s);

@@ -292,3 +292,36 @@ fn a_huge_yaw_request_on_a_tiny_torque_ratio_saturates() {
         .unwrap();
     assert!(all_finite(&out), "{out:?}");
 }
+
+#[test]
+fn a_huge_torque_times_the_battery_scale_is_a_typed_error() {
+    // found by cargo-fuzz: τ_d ≈ −6e307 N m (the gyroscopic term of an absurd body rate) is
+    // finite, but the ArduPilot lift-compensation scale 2.96 made it −∞ inside the allocation
+    let p = CascadeParams::<f64> {
+        force_observer: ForceObserverKind::None,
+        torque_observer: vd_core::TorqueObserverKind::None,
+        battery_compensation: BatteryCompensationKind::ArduPilotLift,
+        ..Default::default()
+    };
+    let mut c = CascadeController::new(p).unwrap();
+    let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
+    let aux = AuxiliaryMeasurements {
+        bus_voltage: Some(12.0),
+        current: Some(10.0),
+        acceleration: None,
+    };
+    let t = c
+        .translational_tick_with(&r, &level(-2.0), &aux, 0.01)
+        .unwrap();
+    assert!(t.compensation.unwrap().scale > 2.9);
+    let before = c.clone();
+    let w = Vector3::new(4.7e154, 0.0, 4.7e154); // ω×Jω ≈ (0, −7.8e307, 0): finite
+    assert_eq!(
+        c.rotational_tick(&UnitQuaternion::identity(), &w, 0.002)
+            .unwrap_err(),
+        Error::NonFinite {
+            field: "rotational.torque"
+        }
+    );
+    assert_eq!(c, before);
+}
