@@ -327,7 +327,10 @@ impl<T: Real> Allocator<T> {
     }
 
     /// The allocation for inputs the caller has validated (finite, `1/(K_v voltage)` finite).
-    #[inline]
+    ///
+    /// Always inlined, so that the output is built in the caller's memory (no copy of the ~230
+    /// bytes). Branch-free over the fixed rotor arrays, so that it vectorises.
+    #[inline(always)]
     pub(crate) fn allocate_unchecked(
         &self,
         collective: T,
@@ -337,26 +340,26 @@ impl<T: Real> Allocator<T> {
         // a request far beyond what the rotors can produce is scaled down first (direction kept),
         // so that no intermediate overflows; the saturation below scales it further
         let (b, b_yaw) = self.torque_bound;
-        let largest = torque.x.abs().max(torque.y.abs());
+        let largest = max(torque.x.abs(), torque.y.abs());
         let (tx, ty) = if largest > b {
             (torque.x * (b / largest), torque.y * (b / largest))
         } else {
             (torque.x, torque.y)
         };
-        let torque = &Vector3::new(tx, ty, clamp(torque.z, -b_yaw, b_yaw));
+        let tz = clamp(torque.z, -b_yaw, b_yaw);
         let (t_min, t_max) = (self.thrust_min, self.thrust_max);
-        let zero = T::zero();
+        let (zero, one) = (T::zero(), T::one());
         let mut saturation = SaturationFlags::default();
 
         // 1. roll/pitch: T_rp = B⁺[0, τx, τy, 0]
         let g = &self.gains;
         let mut rp = [zero; ROTOR_COUNT];
-        let (mut rp_min, mut rp_max) = (zero, zero);
         for ((t, cx), cy) in rp.iter_mut().zip(&g.roll).zip(&g.pitch) {
-            *t = *cx * torque.x + *cy * torque.y;
-            rp_min = if *t < rp_min { *t } else { rp_min };
-            rp_max = if *t > rp_max { *t } else { rp_max };
+            *t = *cx * tx + *cy * ty;
         }
+        // the range of the differential, 0 included
+        let mut rp_min = min(reduce(&rp, min), zero);
+        let mut rp_max = max(reduce(&rp, max), zero);
         let room = t_max - t_min;
         if rp_max - rp_min > room {
             let scale = room / (rp_max - rp_min);
@@ -372,59 +375,84 @@ impl<T: Real> Allocator<T> {
         let (lo, hi) = (t_min - rp_min, t_max - rp_max);
         let common = clamp(per_rotor, lo, hi);
         saturation.collective = common != per_rotor;
-        // 3. yaw: the largest k in [0, 1] keeping every rotor in range
+        // 3. yaw: the largest k in [0, 1] keeping every rotor in range, i.e. k = min(1, l_i)
+        //    (floored at 0) over the rotors with y_i ≠ 0, l_i = (T_max − T_i)/y_i for y_i > 0 and
+        //    (T_min − T_i)/y_i = (T_i − T_min)/|y_i| for y_i < 0 (the same rounding either way)
+        let mut base = [zero; ROTOR_COUNT];
         let mut yaw = [zero; ROTOR_COUNT];
-        let mut k = T::one();
-        for ((t, y), cz) in rp.iter_mut().zip(yaw.iter_mut()).zip(&g.yaw) {
-            *t += common;
-            *y = *cz * torque.z;
-            let limit = if *y > zero {
-                (t_max - *t) / *y
-            } else if *y < zero {
-                (t_min - *t) / *y
-            } else {
-                continue;
-            };
-            if limit < k {
-                k = if limit > zero { limit } else { zero };
-            }
+        let mut limits = [one; ROTOR_COUNT];
+        for (((t, y), l), (r, cz)) in base
+            .iter_mut()
+            .zip(yaw.iter_mut())
+            .zip(limits.iter_mut())
+            .zip(rp.iter().zip(&g.yaw))
+        {
+            *t = *r + common;
+            *y = *cz * tz;
+            let headroom = if *y > zero { t_max - *t } else { *t - t_min };
+            *l = if *y != zero { headroom / y.abs() } else { one };
         }
-        saturation.yaw = k < T::one();
+        let k = min(reduce(&limits, min), one);
+        let k = if k > zero { k } else { zero };
+        saturation.yaw = k < one;
         // thrusts (clamped against rounding), allocated wrench B T, speeds and commands
-        let speed_scale = T::one() / self.params.thrust_coefficient;
-        let command_scale = T::one() / (self.params.speed_constant * voltage);
+        let speed_scale = one / self.params.thrust_coefficient;
+        let command_scale = one / (self.params.speed_constant * voltage);
         let (u_min, u_max) = (self.params.command_min, self.params.command_max);
         let mut thrusts = [zero; ROTOR_COUNT];
         let mut rotor_speeds = [zero; ROTOR_COUNT];
         let mut commands = [zero; ROTOR_COUNT];
-        let (mut f, mut tx, mut ty, mut tz) = (zero, zero, zero, zero);
-        for i in 0..ROTOR_COUNT {
-            let (Some(t), Some(w), Some(u), Some(base), Some(y)) = (
-                thrusts.get_mut(i),
-                rotor_speeds.get_mut(i),
-                commands.get_mut(i),
-                rp.get(i),
-                yaw.get(i),
-            ) else {
-                continue;
-            };
+        for ((t, (w, u)), (base, y)) in thrusts
+            .iter_mut()
+            .zip(rotor_speeds.iter_mut().zip(commands.iter_mut()))
+            .zip(base.iter().zip(&yaw))
+        {
             *t = clamp(*base + *y * k, t_min, t_max);
-            f += *t;
-            tx += g.torque_x.get(i).copied().unwrap_or(zero) * *t;
-            ty += g.torque_y.get(i).copied().unwrap_or(zero) * *t;
-            tz += g.torque_z.get(i).copied().unwrap_or(zero) * *t;
             *w = (*t * speed_scale).sqrt();
             *u = clamp(*w * command_scale, u_min, u_max);
+        }
+        // Σ T_i and B T, summed in rotor order
+        let (mut f, mut ax, mut ay, mut az) = (zero, zero, zero, zero);
+        for ((t, bx), (by, bz)) in thrusts
+            .iter()
+            .zip(&g.torque_x)
+            .zip(g.torque_y.iter().zip(&g.torque_z))
+        {
+            f += *t;
+            ax += *bx * *t;
+            ay += *by * *t;
+            az += *bz * *t;
         }
         AllocationOutput {
             thrusts: thrusts.into(),
             rotor_speeds: rotor_speeds.into(),
             commands: commands.into(),
             collective: f,
-            torque: Vector3::new(tx, ty, tz),
+            torque: Vector3::new(ax, ay, az),
             saturation,
         }
     }
+}
+
+/// The smaller of `a` and `b` with a plain comparison (no NaN handling: inputs are validated).
+#[inline(always)]
+fn min<T: Real>(a: T, b: T) -> T {
+    if a < b { a } else { b }
+}
+
+/// The larger of `a` and `b` with a plain comparison (no NaN handling: inputs are validated).
+#[inline(always)]
+fn max<T: Real>(a: T, b: T) -> T {
+    if a > b { a } else { b }
+}
+
+/// `op` (min or max) over the rotors as a pairwise tree, so that it vectorises.
+#[inline(always)]
+fn reduce<T: Real>(x: &[T; ROTOR_COUNT], op: fn(T, T) -> T) -> T {
+    let [a0, a1, a2, a3, a4, a5, a6, a7] = *x;
+    let (b0, b1, b2, b3) = (op(a0, a4), op(a1, a5), op(a2, a6), op(a3, a7));
+    let (c0, c1) = (op(b0, b2), op(b1, b3));
+    op(c0, c1)
 }
 
 /// `x` clamped to `[lo, hi]` with plain comparisons (no NaN handling: inputs are validated).
