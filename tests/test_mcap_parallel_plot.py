@@ -41,25 +41,91 @@ def test_mcap_round_trip_from_flight(tmp_path: Path, flight: vdrone.Flight) -> N
     assert vdrone.read_mcap(path2).equals(flight)
 
 
-def test_mcap_has_foxglove_topics(tmp_path: Path) -> None:
+def _summary_topics(path: Path) -> tuple[dict[str, str], dict[str, str]]:
+    """topic → schema name, topic → message encoding."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None
+    names = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+    encodings = {c.topic: c.message_encoding for c in summary.channels.values()}
+    return names, encodings
+
+
+def test_cdr_log_decodes_with_the_independent_ros2_decoder(tmp_path: Path) -> None:
+    """The default log is ROS 2 CDR; Foxglove's own Python decoder (mcap-ros2-support, which
+    parses our ros2msg schema text) reads every topic to the same numbers as the Flight."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    path = tmp_path / "f.mcap"
+    f = vdrone.simulate(duration=1.0, mcap=path)
+    names, encodings = _summary_topics(path)
+    assert names["/tf"] == "foxglove_msgs/msg/FrameTransform"
+    assert names["/pose"] == names["/reference/pose"] == "foxglove_msgs/msg/PoseInFrame"
+    assert names["/state"] == "vdrone_msgs/msg/State"
+    assert set(encodings.values()) == {"cdr"}
+    seen: dict[str, int] = {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, ch, msg, m in reader.iter_decoded_messages():
+            i = msg.sequence
+            seen[ch.topic] = seen.get(ch.topic, 0) + 1
+            assert msg.log_time == round(f.t[i] * 1e9)
+            if ch.topic == "/tf":
+                assert (m.parent_frame_id, m.child_frame_id) == ("ned", "base_link")
+                assert m.timestamp.sec * 10**9 + m.timestamp.nanosec == msg.log_time
+                assert [m.translation.x, m.translation.y, m.translation.z] == list(f.position[i])
+                q = f.attitude[i]
+                assert [m.rotation.w, m.rotation.x, m.rotation.y, m.rotation.z] == list(q)
+            elif ch.topic == "/reference/pose":
+                o = m.pose.orientation
+                assert o.w**2 + o.x**2 + o.y**2 + o.z**2 == pytest.approx(1.0, abs=1e-12)
+                assert m.pose.position.z == f.position_ref[i, 2]
+            elif ch.topic == "/state":
+                assert m.t == f.t[i]
+                assert list(m.body_rate) == list(f.body_rate[i])
+            elif ch.topic == "/control":
+                assert m.thrust == f.thrust_command[i]
+                assert list(m.rotor_speed) == list(f.rotor_speed[i])
+                assert m.saturated == bool(f.saturated[i])
+            elif ch.topic == "/battery":
+                assert (m.voltage, m.soc, m.ocv) == (
+                    f.battery_voltage[i], f.soc[i], f.battery_ocv[i])
+            elif ch.topic == "/observers":
+                assert m.lift_loss_estimate == f.lift_loss_estimate[i]
+                assert list(m.torque_disturbance_estimate) == list(
+                    f.torque_disturbance_estimate[i])
+    assert seen == {t: len(f.t) for t in names}
+
+
+def test_json_log_has_foxglove_topics_and_reads_back(tmp_path: Path) -> None:
     from mcap.reader import make_reader
 
     path = tmp_path / "f.mcap"
-    vdrone.simulate(duration=1.0, mcap=path)
+    f = vdrone.simulate({"run": {"log_encoding": "json"}}, duration=1.0, mcap=path)
+    names, encodings = _summary_topics(path)
+    assert names["/tf"] == "foxglove.FrameTransform"
+    assert names["/pose"] == names["/reference/pose"] == "foxglove.PoseInFrame"
+    assert set(encodings.values()) == {"json"}
     with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        assert summary is not None
-        topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        assert topics["/tf"] == "foxglove.FrameTransform"
-        assert topics["/pose"] == "foxglove.PoseInFrame"
-        assert topics["/reference/pose"] == "foxglove.PoseInFrame"
-        for _, ch, msg in reader.iter_messages(topics=["/battery"]):
+        for _, _ch, msg in make_reader(fh).iter_messages(topics=["/battery"]):
             doc = json.loads(msg.data)
             assert set(doc) == {"t", "voltage", "current", "soc", "temperature", "ocv"}
             assert msg.log_time == round(doc["t"] * 1e9)
-            assert ch.message_encoding == "json"
-            break
+    assert vdrone.read_mcap(path).equals(f)
+
+
+def test_read_mcap_rejects_a_corrupt_cdr_message(tmp_path: Path) -> None:
+    from vdrone import mcap_io
+
+    with pytest.raises(ValueError, match="/battery: a 3-byte CDR message, expected 52"):
+        mcap_io._decode_topic("x.mcap", "/battery", "cdr", [b"\x00\x01\x00"])
+    with pytest.raises(ValueError, match="not little-endian CDR"):
+        mcap_io._decode_topic("x.mcap", "/battery", "cdr", [b"\x00\x00\x00\x00" + bytes(48)])
+    with pytest.raises(ValueError, match="message encoding 'protobuf'"):
+        mcap_io._decode_topic("x.mcap", "/battery", "protobuf", [])
 
 
 def test_read_mcap_rejects_other_files(tmp_path: Path) -> None:

@@ -1,5 +1,6 @@
 //! Simulator throughput (criterion): one plant RK4 step, and a whole 300 s paper flight
-//! (plant 1 kHz, controller 500/100 Hz, one thread).
+//! (plant 1 kHz, controller 500/100 Hz, one thread), without a log and with its MCAP log at
+//! 100 Hz in each encoding (written to a temporary directory, fsync included).
 //! `cargo bench -p vd-benches --bench sim`
 
 use std::hint::black_box;
@@ -8,7 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use vd_sim::config::PlantConfig;
 use vd_sim::plant::Plant;
-use vd_sim::{ControllerKind, SimConfig, simulate};
+use vd_sim::{ControllerKind, LogEncoding, SimConfig, simulate, write_flight};
 
 fn plant_step(c: &mut Criterion) {
     let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
@@ -25,6 +26,19 @@ fn paper_flight(c: &mut Criterion) {
     g.bench_function("vdo_no_log", |b| {
         b.iter(|| simulate(black_box(&config), ControllerKind::Vdo, Default::default()))
     });
+    let dir = tempfile::tempdir().expect("temporary directory");
+    for (name, encoding) in [("cdr", LogEncoding::Cdr), ("json", LogEncoding::Json)] {
+        let mut config = config.clone();
+        config.run.log_encoding = encoding;
+        let path = dir.path().join(format!("{name}.mcap"));
+        g.bench_function(format!("vdo_mcap_100hz_{name}"), |b| {
+            b.iter(|| {
+                let flight = simulate(black_box(&config), ControllerKind::Vdo, Default::default())
+                    .expect("flight");
+                write_flight(&path, &flight).expect("log");
+            })
+        });
+    }
     g.finish();
 }
 

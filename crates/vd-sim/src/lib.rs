@@ -28,4 +28,4 @@ pub mod sim_config;
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, write_flight};
 pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
-pub use sim_config::{ControllerKind, SimConfig};
+pub use sim_config::{ControllerKind, LogEncoding, RunConfig, SimConfig};

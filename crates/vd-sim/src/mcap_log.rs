@@ -1,26 +1,39 @@
 //! MCAP logs of a flight, readable by Foxglove (DESIGN §6).
 //!
-//! Layout — every message is JSON (`message_encoding = "json"`) with a `jsonschema` schema; one
-//! message per [`FlightRecord`] sample on every topic; log time = publish time = simulation time in
-//! nanoseconds (`round(t · 1e9)`); the message sequence number is the sample index.
+//! Layout — one message per [`FlightRecord`] sample on every topic; log time = publish time =
+//! simulation time in nanoseconds (`round(t · 1e9)`); the message sequence number is the sample
+//! index. Two message encodings, chosen by [`RunConfig::log_encoding`](crate::RunConfig):
 //!
-//! | topic | schema | content |
+//! - [`LogEncoding::Cdr`] (default): ROS 2 CDR (XCDR1, little-endian, 4-byte encapsulation header
+//!   `00 01 00 00`) with `ros2msg` schemas ([`ROS2_SCHEMA_NAMES`]). Binary, a third of JSON's size
+//!   before compression and several times faster to write and to read; Foxglove decodes it natively.
+//! - [`LogEncoding::Json`]: JSON with `jsonschema` schemas ([`JSON_SCHEMA_NAMES`]), as DESIGN §6
+//!   first specified. Human-readable (`mcap cat --json`), but the text formatting of ~30 numbers per
+//!   sample costs more than the flight itself (docs/PERFORMANCE.md).
+//!
+//! | topic | schema (CDR / JSON) | content |
 //! |---|---|---|
-//! | `/tf` | `foxglove.FrameTransform` | true pose, `ned` → `base_link` |
-//! | `/pose` | `foxglove.PoseInFrame` | true pose in frame `ned` |
-//! | `/reference/pose` | `foxglove.PoseInFrame` | reference position, orientation from `euler_ref` |
-//! | `/state` | `vdrone.State` | `t`, `position`, `velocity`, `attitude` `[w,x,y,z]`, `euler`, `body_rate` |
-//! | `/reference` | `vdrone.Reference` | `t`, `position`, `velocity`, `euler` |
-//! | `/control` | `vdrone.Control` | `t`, `thrust`, `torque`, `throttle[8]`, `rotor_speed[8]`, `saturated` |
-//! | `/battery` | `vdrone.Battery` | `t`, `voltage`, `current`, `soc`, `temperature`, `ocv` |
-//! | `/observers` | `vdrone.Observers` | `t`, `lift_loss`, `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
+//! | `/tf` | `foxglove_msgs/msg/FrameTransform` / `foxglove.FrameTransform` | true pose, `ned` → `base_link` |
+//! | `/pose` | `foxglove_msgs/msg/PoseInFrame` / `foxglove.PoseInFrame` | true pose in frame `ned` |
+//! | `/reference/pose` | (as `/pose`) | reference position, orientation from `euler_ref` |
+//! | `/state` | `vdrone_msgs/msg/State` / `vdrone.State` | `t`, `position`, `velocity`, `attitude` `[w,x,y,z]`, `euler`, `body_rate` |
+//! | `/reference` | `vdrone_msgs/msg/Reference` / `vdrone.Reference` | `t`, `position`, `velocity`, `euler` |
+//! | `/control` | `vdrone_msgs/msg/Control` / `vdrone.Control` | `t`, `thrust`, `torque`, `throttle[8]`, `rotor_speed[8]`, `saturated` |
+//! | `/battery` | `vdrone_msgs/msg/Battery` / `vdrone.Battery` | `t`, `voltage`, `current`, `soc`, `temperature`, `ocv` |
+//! | `/observers` | `vdrone_msgs/msg/Observers` / `vdrone.Observers` | `t`, `lift_loss`, `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
+//!
+//! The `vdrone_msgs` messages have fixed size (fields in the order above, `float64` and
+//! `float64[N]`, `saturated` a trailing `bool`), so a reader can decode a whole topic at once
+//! (the Python reader does, with one numpy structured dtype). Timestamps are ROS 2
+//! `builtin_interfaces/Time` (`int32 sec`, `uint32 nanosec`) in CDR and `{sec, nsec}` in JSON.
 //!
 //! Units as in [`FlightRecord`]: SI (m, m/s, rad, rad/s, N, N m, V, A, rad/s), °C, SoC in 0–1.
+//! Chunks are zstd-compressed (level 1: on this data both faster and smaller than the default).
 //!
 //! Metadata records: `vdrone` = `{version, controller, seed, end_reason, duration_s,
 //! controller_faults, wall_time_s}` (numbers as Rust's shortest round-trip text) and `config` =
 //! `{toml}` (the [`SimConfig`] as TOML). Every field of a [`Flight`] can be recovered from the file
-//! ([`read_flight`]).
+//! ([`read_flight`]), bit for bit in either encoding.
 //!
 //! Files are written atomically: to `<name>.partial` beside the target, renamed on success, removed
 //! on any error.
@@ -38,6 +51,7 @@ use serde_json::{Value, json};
 use crate::error::{Result, SimError};
 use crate::propulsion::ROTORS;
 use crate::runner::{EndReason, Flight, FlightRecord};
+pub use crate::sim_config::LogEncoding;
 use crate::sim_config::{ControllerKind, SimConfig};
 
 /// Name of the fixed earth frame (NED) in the log.
@@ -57,8 +71,8 @@ pub const TOPICS: [&str; 8] = [
     "/observers",
 ];
 
-/// Schema name of each topic of [`TOPICS`] (same order).
-pub const SCHEMA_NAMES: [&str; 8] = [
+/// Schema name of each topic of [`TOPICS`] (same order) in a [`LogEncoding::Json`] log.
+pub const JSON_SCHEMA_NAMES: [&str; 8] = [
     "foxglove.FrameTransform",
     "foxglove.PoseInFrame",
     "foxglove.PoseInFrame",
@@ -69,23 +83,46 @@ pub const SCHEMA_NAMES: [&str; 8] = [
     "vdrone.Observers",
 ];
 
-// ---------------------------------------------------------------------------------------------
-// Message types
+/// Schema name of each topic of [`TOPICS`] (same order) in a [`LogEncoding::Cdr`] log.
+pub const ROS2_SCHEMA_NAMES: [&str; 8] = [
+    "foxglove_msgs/msg/FrameTransform",
+    "foxglove_msgs/msg/PoseInFrame",
+    "foxglove_msgs/msg/PoseInFrame",
+    "vdrone_msgs/msg/State",
+    "vdrone_msgs/msg/Reference",
+    "vdrone_msgs/msg/Control",
+    "vdrone_msgs/msg/Battery",
+    "vdrone_msgs/msg/Observers",
+];
 
+/// Latest simulation time a log can carry (s): CDR's `int32 sec`.
+const MAX_LOG_TIME: f64 = i32::MAX as f64;
+
+// ---------------------------------------------------------------------------------------------
+// Message types (field order = CDR order = ros2msg order)
+
+/// Foxglove's JSON timestamp.
 #[derive(Serialize, Deserialize)]
 struct Time {
     sec: u32,
     nsec: u32,
 }
 
+/// ROS 2 `builtin_interfaces/Time`.
 #[derive(Serialize)]
+struct RosTime {
+    sec: i32,
+    nanosec: u32,
+}
+
+#[derive(Serialize, Clone, Copy)]
 struct Vec3 {
     x: f64,
     y: f64,
     z: f64,
 }
 
-#[derive(Serialize)]
+#[derive(Serialize, Clone, Copy)]
 struct Quat {
     x: f64,
     y: f64,
@@ -94,8 +131,8 @@ struct Quat {
 }
 
 #[derive(Serialize)]
-struct FrameTransform<'a> {
-    timestamp: &'a Time,
+struct FrameTransform<'a, Ts> {
+    timestamp: &'a Ts,
     parent_frame_id: &'static str,
     child_frame_id: &'static str,
     translation: Vec3,
@@ -109,8 +146,8 @@ struct Pose {
 }
 
 #[derive(Serialize)]
-struct PoseInFrame<'a> {
-    timestamp: &'a Time,
+struct PoseInFrame<'a, Ts> {
+    timestamp: &'a Ts,
     frame_id: &'static str,
     pose: Pose,
 }
@@ -161,6 +198,99 @@ struct ObserversMsg {
     force_estimate: [f64; 3],
     torque_disturbance: [f64; 3],
     torque_disturbance_estimate: [f64; 3],
+}
+
+// ---------------------------------------------------------------------------------------------
+// ros2msg schemas (the `.msg` text with its dependencies, as ROS 2 tools write it into MCAP)
+
+const MSG_SEPARATOR: &str =
+    "================================================================================\n";
+
+const ROS2_TIME: &str = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n";
+const ROS2_VECTOR3: &str = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const ROS2_POINT: &str = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n";
+const ROS2_QUATERNION: &str =
+    "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+const ROS2_POSE: &str =
+    "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n";
+
+/// The ros2msg text of `name` (one of [`ROS2_SCHEMA_NAMES`]).
+fn ros2_schema(name: &str) -> String {
+    let with = |main: &str, deps: &[&str]| {
+        let mut text = main.to_string();
+        for d in deps {
+            text.push_str(MSG_SEPARATOR);
+            text.push_str(d);
+        }
+        text
+    };
+    match name {
+        "foxglove_msgs/msg/FrameTransform" => with(
+            "# A transform between two reference frames in 3D space\n\
+             builtin_interfaces/Time timestamp\n\
+             string parent_frame_id\n\
+             string child_frame_id\n\
+             geometry_msgs/Vector3 translation\n\
+             geometry_msgs/Quaternion rotation\n",
+            &[ROS2_TIME, ROS2_VECTOR3, ROS2_QUATERNION],
+        ),
+        "foxglove_msgs/msg/PoseInFrame" => with(
+            "# A timestamped pose for an object or reference frame in 3D space\n\
+             builtin_interfaces/Time timestamp\n\
+             string frame_id\n\
+             geometry_msgs/Pose pose\n",
+            &[ROS2_TIME, ROS2_POSE, ROS2_POINT, ROS2_QUATERNION],
+        ),
+        "vdrone_msgs/msg/State" => with(
+            "# True vehicle state (NED earth frame, FRD body frame)\n\
+             float64 t # simulation time (s)\n\
+             float64[3] position # NED (m)\n\
+             float64[3] velocity # NED (m/s)\n\
+             float64[4] attitude # quaternion [w, x, y, z], body -> NED\n\
+             float64[3] euler # [roll, pitch, yaw] (rad)\n\
+             float64[3] body_rate # body angular rate (rad/s)\n",
+            &[],
+        ),
+        "vdrone_msgs/msg/Reference" => with(
+            "# Reference trajectory and desired attitude\n\
+             float64 t # simulation time (s)\n\
+             float64[3] position # reference position, NED (m)\n\
+             float64[3] velocity # reference velocity, NED (m/s)\n\
+             float64[3] euler # desired [roll, pitch, yaw] (rad)\n",
+            &[],
+        ),
+        "vdrone_msgs/msg/Control" => with(
+            "# Controller outputs and rotor state\n\
+             float64 t # simulation time (s)\n\
+             float64 thrust # collective thrust command f (N)\n\
+             float64[3] torque # desired torque tau_d, body (N m)\n\
+             float64[8] throttle # ESC commands u (dimensionless)\n\
+             float64[8] rotor_speed # rotor speeds (rad/s)\n\
+             bool saturated # whether the allocation saturated\n",
+            &[],
+        ),
+        "vdrone_msgs/msg/Battery" => with(
+            "# Battery pack state\n\
+             float64 t # simulation time (s)\n\
+             float64 voltage # bus voltage (V)\n\
+             float64 current # battery current (A)\n\
+             float64 soc # state of charge (0-1)\n\
+             float64 temperature # pack temperature (degC)\n\
+             float64 ocv # pack open-circuit voltage N*OCV(SoC) (V)\n",
+            &[],
+        ),
+        "vdrone_msgs/msg/Observers" => with(
+            "# True disturbances and their observer estimates\n\
+             float64 t # simulation time (s)\n\
+             float64 lift_loss # true lift loss, allocated minus produced collective thrust (N)\n\
+             float64 lift_loss_estimate # estimated lift loss along the thrust axis (N)\n\
+             float64[3] force_estimate # force-disturbance estimate, NED (N)\n\
+             float64[3] torque_disturbance # true, produced minus allocated (N m)\n\
+             float64[3] torque_disturbance_estimate # estimated (N m)\n",
+            &[],
+        ),
+        _ => String::new(),
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -395,11 +525,11 @@ fn check_finite(r: &FlightRecord) -> Result<()> {
         "torque_disturbance_estimate",
         &r.torque_disturbance_estimate,
     )?;
-    if r.t.iter().any(|t| *t < 0.0 || *t * 1e9 >= u64::MAX as f64) {
+    if let Some(i) = r.t.iter().position(|t| !(0.0..MAX_LOG_TIME).contains(t)) {
         return Err(SimError::invalid_input(
-            "record.t",
-            "out of range",
-            "0 <= t < 1.8e10 s",
+            format!("record.t[{i}]"),
+            r.t[i],
+            "0 <= t < 2^31 s",
         ));
     }
     Ok(())
@@ -484,113 +614,92 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
     let err = |e: mcap::McapError| mcap_err(path, e);
     let options = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
         .compression_threads(0)
-        .profile("");
+        .profile(match flight.config.run.log_encoding {
+            LogEncoding::Cdr => "ros2",
+            LogEncoding::Json => "",
+        });
     let mut w = options.create(out).map_err(err)?;
 
+    let encoding = flight.config.run.log_encoding;
     let mut channels = [0u16; TOPICS.len()];
     let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
-    for (i, (topic, schema_name)) in TOPICS.iter().zip(SCHEMA_NAMES).enumerate() {
-        let id = match schema_ids.get(schema_name) {
+    for (i, topic) in TOPICS.iter().enumerate() {
+        let name = match encoding {
+            LogEncoding::Cdr => ROS2_SCHEMA_NAMES[i],
+            LogEncoding::Json => JSON_SCHEMA_NAMES[i],
+        };
+        let id = match schema_ids.get(name) {
             Some(id) => *id,
             None => {
-                let text =
-                    serde_json::to_vec(&schema(schema_name)).map_err(|e| mcap_err(path, e))?;
-                let id = w
-                    .add_schema(schema_name, "jsonschema", &text)
-                    .map_err(err)?;
-                schema_ids.insert(schema_name, id);
+                let id = match encoding {
+                    LogEncoding::Cdr => w.add_schema(name, "ros2msg", ros2_schema(name).as_bytes()),
+                    LogEncoding::Json => {
+                        let text =
+                            serde_json::to_vec(&schema(name)).map_err(|e| mcap_err(path, e))?;
+                        w.add_schema(name, "jsonschema", &text)
+                    }
+                }
+                .map_err(err)?;
+                schema_ids.insert(name, id);
                 id
             }
         };
+        let message_encoding = match encoding {
+            LogEncoding::Cdr => "cdr",
+            LogEncoding::Json => "json",
+        };
         channels[i] = w
-            .add_channel(id, topic, "json", &BTreeMap::new())
+            .add_channel(id, topic, message_encoding, &BTreeMap::new())
             .map_err(err)?;
     }
 
     let r = &flight.record;
     let mut buf = Vec::with_capacity(512);
+    let mut emit = |k: usize, i: usize, ns: u64, value: &dyn erased::Ser| -> Result<()> {
+        buf.clear();
+        match encoding {
+            LogEncoding::Cdr => value.to_cdr(&mut buf),
+            LogEncoding::Json => value.to_json(&mut buf),
+        }
+        .map_err(|e| mcap_err(path, e))?;
+        w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: channels[k],
+                sequence: i as u32,
+                log_time: ns,
+                publish_time: ns,
+            },
+            &buf,
+        )
+        .map_err(err)
+    };
     for i in 0..r.len() {
         let t = r.t[i];
         let ns = nanos(t);
-        let stamp = Time {
-            sec: (ns / 1_000_000_000) as u32,
-            nsec: (ns % 1_000_000_000) as u32,
-        };
-        let p = r.position[i];
-        let q = r.attitude[i];
-        let pos = || Vec3 {
-            x: p[0],
-            y: p[1],
-            z: p[2],
-        };
-        let att = || Quat {
-            x: q[1],
-            y: q[2],
-            z: q[3],
-            w: q[0],
-        };
-        let pr = r.position_ref[i];
-        let er = r.euler_ref[i];
-        let qr = UnitQuaternion::from_euler_angles(er[0], er[1], er[2]);
-
-        let mut emit = |k: usize, value: &dyn erased::Ser| -> Result<()> {
-            buf.clear();
-            value.to_json(&mut buf).map_err(|e| mcap_err(path, e))?;
-            w.write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channels[k],
-                    sequence: i as u32,
-                    log_time: ns,
-                    publish_time: ns,
-                },
-                &buf,
-            )
-            .map_err(err)
-        };
-        emit(
-            0,
-            &FrameTransform {
-                timestamp: &stamp,
-                parent_frame_id: WORLD_FRAME,
-                child_frame_id: BODY_FRAME,
-                translation: pos(),
-                rotation: att(),
-            },
-        )?;
-        emit(
-            1,
-            &PoseInFrame {
-                timestamp: &stamp,
-                frame_id: WORLD_FRAME,
-                pose: Pose {
-                    position: pos(),
-                    orientation: att(),
-                },
-            },
-        )?;
-        emit(
-            2,
-            &PoseInFrame {
-                timestamp: &stamp,
-                frame_id: WORLD_FRAME,
-                pose: Pose {
-                    position: Vec3 {
-                        x: pr[0],
-                        y: pr[1],
-                        z: pr[2],
-                    },
-                    orientation: Quat {
-                        x: qr.i,
-                        y: qr.j,
-                        z: qr.k,
-                        w: qr.w,
-                    },
-                },
-            },
-        )?;
+        // t < 2^31 s (checked), so both fit
+        let (sec, nsec) = ((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
+        match encoding {
+            LogEncoding::Cdr => {
+                let stamp = RosTime {
+                    sec: sec as i32,
+                    nanosec: nsec,
+                };
+                emit_poses(&mut emit, r, i, ns, &stamp)?;
+            }
+            LogEncoding::Json => emit_poses(&mut emit, r, i, ns, &Time { sec, nsec })?,
+        }
+        let (p, q, pr, er) = (
+            r.position[i],
+            r.attitude[i],
+            r.position_ref[i],
+            r.euler_ref[i],
+        );
         emit(
             3,
+            i,
+            ns,
             &StateMsg {
                 t,
                 position: p,
@@ -602,6 +711,8 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
         )?;
         emit(
             4,
+            i,
+            ns,
             &ReferenceMsg {
                 t,
                 position: pr,
@@ -611,6 +722,8 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
         )?;
         emit(
             5,
+            i,
+            ns,
             &ControlMsg {
                 t,
                 thrust: r.thrust_command[i],
@@ -622,6 +735,8 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
         )?;
         emit(
             6,
+            i,
+            ns,
             &BatteryMsg {
                 t,
                 voltage: r.battery_voltage[i],
@@ -633,6 +748,8 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
         )?;
         emit(
             7,
+            i,
+            ns,
             &ObserversMsg {
                 t,
                 lift_loss: r.lift_loss[i],
@@ -675,14 +792,97 @@ fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> R
     Ok(())
 }
 
-/// Object-safe JSON serialisation of the message structs (so `emit` takes any of them).
+/// The Foxglove topics of sample `i` (`/tf`, `/pose`, `/reference/pose`), with timestamp `stamp`
+/// in the encoding's time type.
+fn emit_poses<Ts: Serialize>(
+    emit: &mut impl FnMut(usize, usize, u64, &dyn erased::Ser) -> Result<()>,
+    r: &FlightRecord,
+    i: usize,
+    ns: u64,
+    stamp: &Ts,
+) -> Result<()> {
+    let (p, q, pr, er) = (
+        r.position[i],
+        r.attitude[i],
+        r.position_ref[i],
+        r.euler_ref[i],
+    );
+    let position = Vec3 {
+        x: p[0],
+        y: p[1],
+        z: p[2],
+    };
+    let orientation = Quat {
+        x: q[1],
+        y: q[2],
+        z: q[3],
+        w: q[0],
+    };
+    emit(
+        0,
+        i,
+        ns,
+        &FrameTransform {
+            timestamp: stamp,
+            parent_frame_id: WORLD_FRAME,
+            child_frame_id: BODY_FRAME,
+            translation: position,
+            rotation: orientation,
+        },
+    )?;
+    emit(
+        1,
+        i,
+        ns,
+        &PoseInFrame {
+            timestamp: stamp,
+            frame_id: WORLD_FRAME,
+            pose: Pose {
+                position,
+                orientation,
+            },
+        },
+    )?;
+    let qr = UnitQuaternion::from_euler_angles(er[0], er[1], er[2]);
+    emit(
+        2,
+        i,
+        ns,
+        &PoseInFrame {
+            timestamp: stamp,
+            frame_id: WORLD_FRAME,
+            pose: Pose {
+                position: Vec3 {
+                    x: pr[0],
+                    y: pr[1],
+                    z: pr[2],
+                },
+                orientation: Quat {
+                    x: qr.i,
+                    y: qr.j,
+                    z: qr.k,
+                    w: qr.w,
+                },
+            },
+        },
+    )
+}
+
+/// Object-safe serialisation of the message structs (so `emit` takes any of them).
 mod erased {
+    use std::fmt::Display;
+
     pub trait Ser {
-        fn to_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()>;
+        fn to_json(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>>;
+        fn to_cdr(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>>;
     }
     impl<T: serde::Serialize> Ser for T {
-        fn to_json(&self, out: &mut Vec<u8>) -> serde_json::Result<()> {
-            serde_json::to_writer(out, self)
+        fn to_json(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>> {
+            serde_json::to_writer(out, self).map_err(|e| Box::new(e) as Box<dyn Display>)
+        }
+        fn to_cdr(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>> {
+            cdr::serialize_into::<_, _, _, cdr::CdrLe>(out, self, cdr::Infinite)
+                .map_err(|e| Box::new(e) as Box<dyn Display>)
         }
     }
 }
@@ -710,10 +910,27 @@ fn end_reason_from_name(name: &str) -> Option<EndReason> {
     .find(|r| r.name() == name)
 }
 
+/// The message decoder of a channel's `message_encoding`.
+#[derive(Clone, Copy)]
+enum Decoder {
+    Cdr,
+    Json,
+}
+
+impl Decoder {
+    fn decode<T: serde::de::DeserializeOwned>(self, data: &[u8]) -> std::result::Result<T, String> {
+        match self {
+            Decoder::Cdr => cdr::deserialize(data).map_err(|e| e.to_string()),
+            Decoder::Json => serde_json::from_slice(data).map_err(|e| e.to_string()),
+        }
+    }
+}
+
 /// Reads a flight log written by [`write_flight`] back into a [`Flight`] (config from the `config`
 /// metadata, summary from the `vdrone` metadata, the record from the `vdrone.*` topics).
 ///
-/// The result equals the flight that was written (numbers round-trip exactly through JSON).
+/// The result equals the flight that was written, bit for bit (CDR stores the IEEE 754 bits; JSON's
+/// shortest round-trip text parses back exactly). Either encoding is read, per channel.
 pub fn read_flight(path: &Path) -> Result<Flight> {
     let bytes = std::fs::read(path).map_err(|e| {
         SimError::Io(io::Error::new(
@@ -764,11 +981,23 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
             continue;
         };
         counts[k] += 1;
+        let topic = &m.channel.topic;
+        let decoder = match m.channel.message_encoding.as_str() {
+            "cdr" => Decoder::Cdr,
+            "json" => Decoder::Json,
+            other => {
+                return Err(bad(
+                    path,
+                    format!("{topic}: unknown message encoding `{other}`"),
+                ));
+            }
+        };
         let data: &[u8] = &m.data;
-        let de = |e: serde_json::Error| bad(path, format!("{}: {e}", m.channel.topic));
         match k {
             3 => {
-                let s: StateMsg = serde_json::from_slice(data).map_err(de)?;
+                let s: StateMsg = decoder
+                    .decode(data)
+                    .map_err(|e| bad(path, format!("{topic}: {e}")))?;
                 r.t.push(s.t);
                 r.position.push(s.position);
                 r.velocity.push(s.velocity);
@@ -777,13 +1006,17 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
                 r.body_rate.push(s.body_rate);
             }
             4 => {
-                let s: ReferenceMsg = serde_json::from_slice(data).map_err(de)?;
+                let s: ReferenceMsg = decoder
+                    .decode(data)
+                    .map_err(|e| bad(path, format!("{topic}: {e}")))?;
                 r.position_ref.push(s.position);
                 r.velocity_ref.push(s.velocity);
                 r.euler_ref.push(s.euler);
             }
             5 => {
-                let s: ControlMsg = serde_json::from_slice(data).map_err(de)?;
+                let s: ControlMsg = decoder
+                    .decode(data)
+                    .map_err(|e| bad(path, format!("{topic}: {e}")))?;
                 r.thrust_command.push(s.thrust);
                 r.torque_command.push(s.torque);
                 r.throttle.push(s.throttle);
@@ -791,7 +1024,9 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
                 r.saturated.push(s.saturated);
             }
             6 => {
-                let s: BatteryMsg = serde_json::from_slice(data).map_err(de)?;
+                let s: BatteryMsg = decoder
+                    .decode(data)
+                    .map_err(|e| bad(path, format!("{topic}: {e}")))?;
                 r.battery_voltage.push(s.voltage);
                 r.battery_current.push(s.current);
                 r.soc.push(s.soc);
@@ -799,7 +1034,9 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
                 r.battery_ocv.push(s.ocv);
             }
             7 => {
-                let s: ObserversMsg = serde_json::from_slice(data).map_err(de)?;
+                let s: ObserversMsg = decoder
+                    .decode(data)
+                    .map_err(|e| bad(path, format!("{topic}: {e}")))?;
                 r.lift_loss.push(s.lift_loss);
                 r.lift_loss_estimate.push(s.lift_loss_estimate);
                 r.force_estimate.push(s.force_estimate);

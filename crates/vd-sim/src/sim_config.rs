@@ -85,7 +85,18 @@ impl Default for ControllerConfig {
     }
 }
 
-/// Loop rates and abort limits.
+/// Message encoding of a flight's MCAP log ([`crate::mcap_log`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LogEncoding {
+    /// ROS 2 CDR messages with `ros2msg` schemas: binary, compact, fast (the default).
+    #[default]
+    Cdr,
+    /// JSON messages with `jsonschema` schemas: human-readable, several times slower to write.
+    Json,
+}
+
+/// Loop rates, logging and abort limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
@@ -97,6 +108,8 @@ pub struct RunConfig {
     pub translational_hz: u32,
     /// Log / record rate (Hz); must divide `plant_hz`.
     pub log_hz: u32,
+    /// Message encoding of the MCAP log (`"cdr"` or `"json"`).
+    pub log_encoding: LogEncoding,
     /// Position error beyond which the flight is declared diverged (m).
     pub abort_distance: f64,
     /// How long the runner keeps flying on the last good command while the controller rejects its
@@ -111,6 +124,7 @@ impl Default for RunConfig {
             rotational_hz: 500,
             translational_hz: 100,
             log_hz: 100,
+            log_encoding: LogEncoding::Cdr,
             abort_distance: 20.0,
             fault_hold_time: 0.5,
         }

@@ -4,13 +4,149 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use mcap::records::Record;
-use vd_sim::mcap_log::{SCHEMA_NAMES, TOPICS, partial_path, read_flight, write_flight};
-use vd_sim::{ControllerKind, EndReason, Flight, RunHooks, SimConfig, simulate};
+use vd_sim::mcap_log::{
+    JSON_SCHEMA_NAMES, ROS2_SCHEMA_NAMES, TOPICS, partial_path, read_flight, write_flight,
+};
+use vd_sim::{ControllerKind, EndReason, Flight, LogEncoding, RunHooks, SimConfig, simulate};
 
 fn short_flight(controller: ControllerKind, duration: f64) -> Flight {
     let mut config = SimConfig::paper();
     config.scenario.duration = duration;
     simulate(&config, controller, RunHooks::default()).unwrap()
+}
+
+fn with_encoding(mut flight: Flight, encoding: LogEncoding) -> Flight {
+    flight.config.run.log_encoding = encoding;
+    flight
+}
+
+/// Summary checks common to both encodings; returns topic → schema name.
+fn check_summary(
+    bytes: &[u8],
+    flight: &Flight,
+    encoding: (&str, &str),
+) -> BTreeMap<String, String> {
+    let n = flight.record.len();
+    let summary = mcap::Summary::read(bytes).unwrap().expect("summary");
+    let stats = summary.stats.as_ref().expect("statistics");
+    assert_eq!(stats.message_count, (n * TOPICS.len()) as u64);
+    assert_eq!(stats.metadata_count, 2);
+    let mut topics = BTreeMap::new();
+    for (id, ch) in &summary.channels {
+        let schema = ch.schema.as_ref().expect("schema");
+        assert_eq!(ch.message_encoding, encoding.0);
+        assert_eq!(schema.encoding, encoding.1);
+        assert_eq!(stats.channel_message_counts[id], n as u64, "{}", ch.topic);
+        topics.insert(ch.topic.clone(), schema.name.clone());
+    }
+    assert_eq!(stats.message_start_time, 0);
+    let t_last = *flight.record.t.last().unwrap();
+    assert_eq!(stats.message_end_time, (t_last * 1e9).round() as u64);
+    topics
+}
+
+fn expected_topics(names: [&str; 8]) -> BTreeMap<String, String> {
+    TOPICS
+        .iter()
+        .zip(names)
+        .map(|(t, s)| (t.to_string(), s.to_string()))
+        .collect()
+}
+
+fn f64_at(b: &[u8], offset: usize) -> f64 {
+    f64::from_le_bytes(b[offset..offset + 8].try_into().unwrap())
+}
+
+fn u32_at(b: &[u8], offset: usize) -> u32 {
+    u32::from_le_bytes(b[offset..offset + 4].try_into().unwrap())
+}
+
+#[test]
+fn cdr_layout_matches_the_hand_derived_xcdr1_bytes() {
+    let flight = short_flight(ControllerKind::Vdo, 2.0);
+    assert_eq!(
+        flight.config.run.log_encoding,
+        LogEncoding::Cdr,
+        "the default"
+    );
+    let n = flight.record.len();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("f.mcap");
+    write_flight(&path, &flight).unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    let topics = check_summary(&bytes, &flight, ("cdr", "ros2msg"));
+    assert_eq!(topics, expected_topics(ROS2_SCHEMA_NAMES));
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    for ch in summary.channels.values() {
+        let text = std::str::from_utf8(&ch.schema.as_ref().unwrap().data).unwrap();
+        // every field line of the main message is `<type> <name>`
+        let main = text.split("\n=").next().unwrap();
+        for line in main.lines().filter(|l| !l.starts_with('#')) {
+            assert_eq!(
+                line.split('#').next().unwrap().split_whitespace().count(),
+                2,
+                "{line}"
+            );
+        }
+    }
+
+    let mut per_topic: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let i = m.sequence as usize;
+        assert_eq!(m.log_time, (flight.record.t[i] * 1e9).round() as u64);
+        assert_eq!(&m.data[..4], &[0, 1, 0, 0], "CDR_LE encapsulation header");
+        per_topic
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.data.into_owned());
+    }
+    let (i, r) = (150, &flight.record);
+    // /tf: sec@4 nanosec@8 | len 4 @12, "ned\0" @16 | len 10 @20, "base_link\0" @24..34 |
+    // pad to 8 (relative to the payload at 4) -> translation @36, rotation @60; 92 bytes
+    let tf = &per_topic["/tf"][i];
+    assert_eq!(tf.len(), 92);
+    assert_eq!((u32_at(tf, 4), u32_at(tf, 8)), (1, 500_000_000));
+    assert_eq!(u32_at(tf, 12), 4);
+    assert_eq!(&tf[16..20], b"ned\0");
+    assert_eq!(u32_at(tf, 20), 10);
+    assert_eq!(&tf[24..34], b"base_link\0");
+    for k in 0..3 {
+        assert_eq!(f64_at(tf, 36 + 8 * k), r.position[i][k]);
+    }
+    let q = r.attitude[i];
+    for (k, v) in [q[1], q[2], q[3], q[0]].into_iter().enumerate() {
+        assert_eq!(f64_at(tf, 60 + 8 * k), v);
+    }
+    // /pose: stamp | len 4 "ned\0" @12..20 | pad -> position @20, orientation @44; 76 bytes
+    let pose = &per_topic["/pose"][i];
+    assert_eq!(pose.len(), 76);
+    assert_eq!(f64_at(pose, 20), r.position[i][0]);
+    assert_eq!(f64_at(pose, 44 + 24), q[0]);
+    // fixed-size vdrone messages: header + f64 fields (+ a trailing bool on /control)
+    let expect_len = [
+        ("/state", 4 + 8 * 17),
+        ("/reference", 4 + 8 * 10),
+        ("/control", 4 + 8 * 21 + 1),
+        ("/battery", 4 + 8 * 6),
+        ("/observers", 4 + 8 * 12),
+    ];
+    for (topic, len) in expect_len {
+        assert_eq!(per_topic[topic].len(), n, "{topic}");
+        assert!(per_topic[topic].iter().all(|m| m.len() == len), "{topic}");
+    }
+    let state = &per_topic["/state"][i];
+    assert_eq!(f64_at(state, 4), r.t[i]);
+    assert_eq!(f64_at(state, 4 + 8 * 3), r.position[i][2]);
+    assert_eq!(f64_at(state, 4 + 8 * 16), r.body_rate[i][2]);
+    let control = &per_topic["/control"][i];
+    assert_eq!(f64_at(control, 12), r.thrust_command[i]);
+    assert_eq!(f64_at(control, 4 + 8 * 5), r.throttle[i][0]);
+    assert_eq!(f64_at(control, 4 + 8 * 13), r.rotor_speed[i][0]);
+    assert_eq!(control[4 + 8 * 21], u8::from(r.saturated[i]));
+    let obs = &per_topic["/observers"][i];
+    assert_eq!(f64_at(obs, 12), r.lift_loss[i]);
+    assert_eq!(f64_at(obs, 20), r.lift_loss_estimate[i]);
 }
 
 fn files_in(dir: &std::path::Path) -> Vec<String> {
@@ -23,8 +159,8 @@ fn files_in(dir: &std::path::Path) -> Vec<String> {
 }
 
 #[test]
-fn layout_topics_schemas_counts_and_metadata() {
-    let flight = short_flight(ControllerKind::Vdo, 2.0);
+fn json_layout_topics_schemas_counts_and_metadata() {
+    let flight = with_encoding(short_flight(ControllerKind::Vdo, 2.0), LogEncoding::Json);
     let n = flight.record.len();
     assert_eq!(n, 200);
     let dir = tempfile::tempdir().unwrap();
@@ -34,31 +170,16 @@ fn layout_topics_schemas_counts_and_metadata() {
     let bytes = std::fs::read(&path).unwrap();
 
     // summary: channels, schemas, statistics
-    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
-    let stats = summary.stats.as_ref().expect("statistics");
-    assert_eq!(stats.message_count, (n * TOPICS.len()) as u64);
-    assert_eq!(stats.metadata_count, 2);
-    let mut topics = BTreeMap::new();
-    for (id, ch) in &summary.channels {
-        let schema = ch.schema.as_ref().expect("schema");
-        assert_eq!(ch.message_encoding, "json");
-        assert_eq!(schema.encoding, "jsonschema");
+    let topics = check_summary(&bytes, &flight, ("json", "jsonschema"));
+    assert_eq!(topics, expected_topics(JSON_SCHEMA_NAMES));
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    for ch in summary.channels.values() {
+        let schema = ch.schema.as_ref().unwrap();
         let js: serde_json::Value = serde_json::from_slice(&schema.data).unwrap();
         assert_eq!(js["type"], "object", "{}", schema.name);
         assert_eq!(js["title"], schema.name.as_str());
         assert!(js["properties"].as_object().unwrap().len() >= 3);
-        assert_eq!(stats.channel_message_counts[id], n as u64, "{}", ch.topic);
-        topics.insert(ch.topic.clone(), schema.name.clone());
     }
-    let expected: BTreeMap<String, String> = TOPICS
-        .iter()
-        .zip(SCHEMA_NAMES)
-        .map(|(t, s)| (t.to_string(), s.to_string()))
-        .collect();
-    assert_eq!(topics, expected);
-    assert_eq!(stats.message_start_time, 0);
-    let t_last = *flight.record.t.last().unwrap();
-    assert_eq!(stats.message_end_time, (t_last * 1e9).round() as u64);
 
     // messages: every sample on every topic, log time = publish time = t in ns
     let mut per_topic: BTreeMap<String, Vec<serde_json::Value>> = BTreeMap::new();
@@ -150,14 +271,16 @@ fn layout_topics_schemas_counts_and_metadata() {
 }
 
 #[test]
-fn round_trip_is_exact() {
+fn round_trip_is_exact_in_both_encodings() {
     let dir = tempfile::tempdir().unwrap();
-    for controller in [ControllerKind::Baseline, ControllerKind::VdoLiteral] {
-        let flight = short_flight(controller, 1.5);
-        let path = dir.path().join(format!("{controller}.mcap"));
-        write_flight(&path, &flight).unwrap();
-        let back = read_flight(&path).unwrap();
-        assert_eq!(back, flight);
+    for encoding in [LogEncoding::Cdr, LogEncoding::Json] {
+        for controller in [ControllerKind::Baseline, ControllerKind::VdoLiteral] {
+            let flight = with_encoding(short_flight(controller, 1.5), encoding);
+            let path = dir.path().join(format!("{controller}-{encoding:?}.mcap"));
+            write_flight(&path, &flight).unwrap();
+            let back = read_flight(&path).unwrap();
+            assert_eq!(back, flight);
+        }
     }
 }
 
@@ -221,7 +344,8 @@ fn failed_writes_leave_no_file() {
     assert!(write_flight(&missing, &flight).is_err());
     assert!(!missing.exists() && !partial_path(&missing).exists());
 
-    // a value JSON cannot carry: rejected, an existing file is left untouched
+    // a non-finite value (a broken record; JSON could not carry it): rejected, an existing file
+    // is left untouched
     let path = dir.path().join("f.mcap");
     std::fs::write(&path, b"old").unwrap();
     let mut bad = flight.clone();
