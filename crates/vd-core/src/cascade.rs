@@ -617,33 +617,46 @@ impl<T: Real> CascadeController<T> {
         } else {
             (self.params.allocation.reference_voltage, None)
         };
+        // ω×Jω once, for the SMO and the law (both hold the vehicle's J)
+        let gyroscopic = self.rotational.gyroscopic(body_rate);
         let (observer, smo_state) = match &self.torque_observer {
             Some(o) => {
-                let (out, state) = o.evaluate(&SmoInput {
-                    body_rate: *body_rate,
-                    applied_torque: self.allocated_torque,
-                    dt,
-                })?;
+                let (out, state) = o.evaluate_with_gyroscopic(
+                    &SmoInput {
+                        body_rate: *body_rate,
+                        applied_torque: self.allocated_torque,
+                        dt,
+                    },
+                    &gyroscopic,
+                )?;
                 (Some(out), Some(state))
             }
             None => (None, None),
         };
         let disturbance = observer.map_or(Vector3::zeros(), |o| o.torque);
-        let control = self.rotational.evaluate(&RotationalInput {
-            attitude: *attitude,
-            body_rate: *body_rate,
-            euler_reference: self.setpoint.euler,
-            rate_feed_forward: self.setpoint.body_rate,
-            disturbance,
-            dt,
-        })?;
+        let control = self.rotational.evaluate_unchecked(
+            &RotationalInput {
+                attitude: *attitude,
+                body_rate: *body_rate,
+                euler_reference: self.setpoint.euler,
+                rate_feed_forward: self.setpoint.body_rate,
+                disturbance,
+                dt,
+            },
+            &gyroscopic,
+        );
         let scale = self.setpoint.scale;
         // bounded by twice what the rotors can produce, so a huge (finite) set-point cannot
-        // overflow; allocation saturates far below the bound anyway
+        // overflow; allocation saturates far below the bound anyway (both finite: plain min)
         let thrust_bound = self.allocator.thrust_limits().1 * nalgebra::convert::<f64, T>(16.0);
-        let thrust_command = (self.setpoint.thrust * scale).min(thrust_bound);
-        // the torque is finite (checked by the rotational law), but a huge one times the battery
-        // scale can overflow (found by cargo-fuzz); the set-point came from a valid tick
+        let thrust = self.setpoint.thrust * scale;
+        let thrust_command = if thrust < thrust_bound {
+            thrust
+        } else {
+            thrust_bound
+        };
+        // a non-finite torque of the law, or a huge finite one times the battery scale (found by
+        // cargo-fuzz), makes this non-finite: the one check of the torque
         let torque_command = control.torque * scale;
         check::finite_vec("rotational.torque", &torque_command)?;
         let allocation =

@@ -14,7 +14,8 @@ pub const UNIT_NORM_TOLERANCE: f64 = 1e-3;
 /// `dt` must be finite and in `(0, MAX_TIME_STEP]`.
 #[inline]
 pub fn time_step<T: Real>(dt: T) -> Result<()> {
-    if dt.is_finite() && dt > T::zero() && dt <= lit(MAX_TIME_STEP) {
+    // NaN fails both comparisons and ±∞ one of them: no separate finiteness test needed
+    if dt > T::zero() && dt <= lit(MAX_TIME_STEP) {
         Ok(())
     } else {
         Err(Error::InvalidTimeStep { dt: to_f64(dt) })
@@ -34,7 +35,26 @@ pub fn finite<T: Real>(field: &'static str, x: T) -> Result<()> {
 /// Every component of a vector input must be finite.
 #[inline]
 pub fn finite_vec<T: Real, const N: usize>(field: &'static str, v: &SVector<T, N>) -> Result<()> {
-    if v.iter().all(|x| x.is_finite()) {
+    finite_vecs(field, [v])
+}
+
+/// Every component of every vector must be finite, tested at once: `x − x` is 0 for a finite `x`
+/// and NaN for ±∞ and NaN, and a sum of zeros is 0 (it cannot overflow), so the sum of all
+/// `x − x` is 0 exactly when every `x` is finite.
+#[inline(always)]
+pub fn finite_vecs<T: Real, const N: usize, const K: usize>(
+    field: &'static str,
+    vs: [&SVector<T, N>; K],
+) -> Result<()> {
+    let mut probe = SVector::<T, N>::zeros();
+    for v in vs {
+        // deliberate: `x − x` is the finiteness probe, not zero
+        #[allow(clippy::eq_op)]
+        {
+            probe += v - v;
+        }
+    }
+    if probe.sum() == T::zero() {
         Ok(())
     } else {
         Err(Error::NonFinite { field })
@@ -45,11 +65,13 @@ pub fn finite_vec<T: Real, const N: usize>(field: &'static str, v: &SVector<T, N
 #[inline]
 pub fn unit_quaternion<T: Real>(field: &'static str, q: &UnitQuaternion<T>) -> Result<()> {
     let c = q.as_ref().coords;
-    finite_vec(field, &c)?;
     let norm = c.norm();
+    // a non-finite component makes the norm NaN or ∞, which fails the test: the finiteness test
+    // (a different error) is only needed on the way out
     if (norm - T::one()).abs() <= lit(UNIT_NORM_TOLERANCE) {
         Ok(())
     } else {
+        finite_vec(field, &c)?;
         Err(Error::NotUnitQuaternion { norm: to_f64(norm) })
     }
 }

@@ -54,6 +54,58 @@ pub fn euler_from_quaternion<T: Real>(attitude: &UnitQuaternion<T>) -> Vector3<T
 pub fn euler_with_rate_matrix_inverse<T: Real>(
     attitude: &UnitQuaternion<T>,
 ) -> (Vector3<T>, Matrix3<T>) {
+    let (euler, c) = euler_with_rate_terms(attitude);
+    (euler, c.matrix())
+}
+
+/// `C⁻¹(η)` by its non-trivial entries, `[[1, 0, −sθ], [0, cφ, sφ cθ], [0, −sφ, cφ cθ]]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct EulerRateInverse<T> {
+    /// `sθ`
+    stheta: T,
+    /// `cθ`
+    ctheta: T,
+    /// `sφ`
+    sphi: T,
+    /// `cφ`
+    cphi: T,
+}
+
+impl<T: Real> EulerRateInverse<T> {
+    /// The full matrix.
+    #[inline(always)]
+    pub(crate) fn matrix(&self) -> Matrix3<T> {
+        let (o, zr) = (T::one(), T::zero());
+        Matrix3::new(
+            o,
+            zr,
+            -self.stheta, //
+            zr,
+            self.cphi,
+            self.sphi * self.ctheta, //
+            zr,
+            -self.sphi,
+            self.cphi * self.ctheta,
+        )
+    }
+
+    /// `C⁻¹ v`, skipping the structural zeros and ones (the products `0·v`, `1·v` are exact, so
+    /// this differs from the full product at most in the sign of an exactly zero component).
+    #[inline(always)]
+    pub(crate) fn apply(&self, v: &Vector3<T>) -> Vector3<T> {
+        Vector3::new(
+            v.x + -self.stheta * v.z,
+            self.cphi * v.y + self.sphi * self.ctheta * v.z,
+            -self.sphi * v.y + self.cphi * self.ctheta * v.z,
+        )
+    }
+}
+
+/// [`euler_with_rate_matrix_inverse`] with `C⁻¹` by its non-trivial entries.
+#[inline(always)]
+pub(crate) fn euler_with_rate_terms<T: Real>(
+    attitude: &UnitQuaternion<T>,
+) -> (Vector3<T>, EulerRateInverse<T>) {
     let q = attitude.quaternion();
     let (w, x, y, z) = (q.w, q.i, q.j, q.k);
     let (one, two) = (T::one(), crate::scalar::lit::<T>(2.0));
@@ -75,19 +127,15 @@ pub fn euler_with_rate_matrix_inverse<T: Real>(
         let yaw = (-r01).atan2(r11);
         (T::zero(), yaw, T::zero(), one)
     };
-    let (o, zr) = (one, T::zero());
-    let c_inv = Matrix3::new(
-        o,
-        zr,
-        -stheta, //
-        zr,
-        cphi,
-        sphi * ctheta, //
-        zr,
-        -sphi,
-        cphi * ctheta,
-    );
-    (Vector3::new(roll, pitch, yaw), c_inv)
+    (
+        Vector3::new(roll, pitch, yaw),
+        EulerRateInverse {
+            stheta,
+            ctheta,
+            sphi,
+            cphi,
+        },
+    )
 }
 
 /// The attitude with Euler angles `[φ, θ, ψ]` (rad, ZYX).

@@ -12,7 +12,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::check;
 use crate::error::Result;
-use crate::frames::{euler_with_rate_matrix_inverse, wrap_angle};
+use crate::frames::{euler_with_rate_terms, wrap_angle};
 use crate::scalar::{Real, lit};
 
 /// Gains of the rotational loop.
@@ -167,28 +167,55 @@ impl<T: Real> RotationalController<T> {
     /// [`RotationalController::update`] does); a non-finite torque is still an error.
     #[inline]
     pub(crate) fn evaluate(&self, input: &RotationalInput<T>) -> Result<RotationalOutput<T>> {
+        let out = self.evaluate_unchecked(input, &self.gyroscopic(&input.body_rate));
+        check::finite_vec("rotational.torque", &out.torque)?;
+        Ok(out)
+    }
+
+    /// `ω×Jω` (N m) for body rate `ω` (rad/s), with the controller's inertia.
+    #[inline(always)]
+    pub(crate) fn gyroscopic(&self, body_rate: &Vector3<T>) -> Vector3<T> {
+        body_rate.cross(&(self.inertia * body_rate))
+    }
+
+    /// The tick without committing it and without the finiteness check of the torque: `input` is
+    /// validated and `gyroscopic` is [`RotationalController::gyroscopic`] of its body rate. The
+    /// caller must check `torque` (the cascade checks the torque times the battery scale, which is
+    /// non-finite whenever the torque is). Always inlined, so that the output is built in place.
+    #[inline(always)]
+    pub(crate) fn evaluate_unchecked(
+        &self,
+        input: &RotationalInput<T>,
+        gyroscopic: &Vector3<T>,
+    ) -> RotationalOutput<T> {
         let p = &self.params;
         let w = input.body_rate;
-        let (euler, c_inv) = euler_with_rate_matrix_inverse(&input.attitude);
+        let (euler, c_inv) = euler_with_rate_terms(&input.attitude);
         let attitude_error = (input.euler_reference - euler).map(wrap_angle);
         let rate_reference =
-            input.rate_feed_forward + c_inv * p.k_eta.component_mul(&attitude_error);
+            input.rate_feed_forward + c_inv.apply(&p.k_eta.component_mul(&attitude_error));
         let rate_error = rate_reference - w;
         let elapsed = self.elapsed + input.dt;
         let mut integral = self.integral;
         if elapsed > p.integrator_delay {
-            let active = (elapsed - p.integrator_delay).min(input.dt);
+            // plain comparisons: every operand is finite
+            let since = elapsed - p.integrator_delay;
+            let active = if since < input.dt { since } else { input.dt };
             integral += rate_error * active;
             for (x, lim) in integral.iter_mut().zip(p.integral_limit.iter()) {
-                *x = x.max(-*lim).min(*lim);
+                *x = if *x < -*lim {
+                    -*lim
+                } else if *x > *lim {
+                    *lim
+                } else {
+                    *x
+                };
             }
         }
         let angular_acceleration =
             p.kpp.component_mul(&rate_error) + p.kii.component_mul(&integral);
-        let gyroscopic = w.cross(&(self.inertia * w));
         let torque = self.inertia * angular_acceleration - input.disturbance + gyroscopic;
-        check::finite_vec("rotational.torque", &torque)?;
-        Ok(RotationalOutput {
+        RotationalOutput {
             elapsed,
             euler,
             attitude_error,
@@ -196,10 +223,10 @@ impl<T: Real> RotationalController<T> {
             rate_error,
             integral,
             angular_acceleration,
-            gyroscopic,
+            gyroscopic: *gyroscopic,
             disturbance: input.disturbance,
             torque,
-        })
+        }
     }
 }
 

@@ -147,6 +147,19 @@ impl<T: Real> SlidingModeObserver<T> {
     #[inline]
     pub(crate) fn evaluate(&self, input: &SmoInput<T>) -> Result<(SmoOutput<T>, SmoState<T>)> {
         let w = input.body_rate;
+        self.evaluate_with_gyroscopic(input, &w.cross(&(self.inertia * w)))
+    }
+
+    /// As [`SlidingModeObserver::evaluate`], with `ω×Jω` of the input's body rate computed by the
+    /// caller (the rotational law needs it too; the same `J` and `ω`, so the same value). Always
+    /// inlined, so that the output is built in place.
+    #[inline(always)]
+    pub(crate) fn evaluate_with_gyroscopic(
+        &self,
+        input: &SmoInput<T>,
+        gyroscopic: &Vector3<T>,
+    ) -> Result<(SmoOutput<T>, SmoState<T>)> {
+        let w = input.body_rate;
         let (mu, xi2) = match self.state {
             None => (w, Vector3::zeros()),
             Some(prev) => (
@@ -164,13 +177,10 @@ impl<T: Real> SlidingModeObserver<T> {
         } else {
             (Vector3::zeros(), xi2)
         };
-        let gyro = w.cross(&(self.inertia * w));
-        let drift = xi1 - self.inverse_inertia * gyro;
-        check::finite_vec("smo.state", &drift)?;
-        check::finite_vec("smo.state", &mu)?;
-        check::finite_vec("smo.state", &e1)?;
+        let drift = xi1 - self.inverse_inertia * gyroscopic;
         let torque = self.inertia * xi2;
-        check::finite_vec("smo.state", &torque)?;
+        // `ω` is finite, so a non-finite `μ` makes `e1 = μ − ω` non-finite: checking `e1` covers it
+        check::finite_vecs("smo.state", [&drift, &e1, &torque])?;
         let state = SmoState {
             mu,
             xi2,
