@@ -1,6 +1,7 @@
 //! Flights: running the closed loop (one, or many in parallel on a rayon pool with the GIL
 //! released), converting a [`Flight`] to a dict of numpy arrays and back, the paper metrics.
 
+use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
@@ -34,11 +35,10 @@ fn parse_job(item: &Bound<'_, PyAny>, index: usize) -> PyResult<Job> {
 }
 
 fn run_one(job: &Job, hooks: RunHooks<'_>) -> vd_sim::Result<Flight> {
-    let flight = vd_sim::simulate(&job.config, job.controller, hooks)?;
-    if let Some(path) = &job.mcap {
-        vd_sim::mcap_log::write_flight(std::path::Path::new(path), &flight)?;
+    match &job.mcap {
+        Some(path) => vd_sim::simulate_logged(&job.config, job.controller, hooks, Path::new(path)),
+        None => vd_sim::simulate(&job.config, job.controller, hooks),
     }
-    Ok(flight)
 }
 
 /// Runs `jobs` on a rayon pool of `workers` threads (default: one per core) while the calling
@@ -84,6 +84,7 @@ fn run_jobs(
                         let hooks = RunHooks {
                             progress: Some(&set),
                             cancel: Some(&cancel),
+                            samples: None,
                         };
                         let r = run_one(job, hooks);
                         if let (Ok(f), Some(a)) = (&r, times.get(i)) {
@@ -331,7 +332,7 @@ pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Fligh
 #[pyfunction]
 pub fn write_mcap(py: Python<'_>, path: &str, flight: &Bound<'_, PyDict>) -> PyResult<()> {
     let f = flight_from_dict(py, flight)?;
-    py.detach(|| vd_sim::mcap_log::write_flight(std::path::Path::new(path), &f))
+    py.detach(|| vd_sim::mcap_log::write_flight(Path::new(path), &f))
         .map_err(sim_err)
 }
 

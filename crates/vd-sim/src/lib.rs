@@ -26,6 +26,6 @@ pub mod sensors;
 pub mod sim_config;
 
 pub use error::{Result, SimError};
-pub use mcap_log::{read_flight, write_flight};
+pub use mcap_log::{read_flight, simulate_logged, write_flight};
 pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
 pub use sim_config::{ControllerKind, LogEncoding, RunConfig, SimConfig};

@@ -20,7 +20,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::{Value, json};
 use vd_sim::config::parse_toml;
-use vd_sim::mcap_log::write_flight;
+use vd_sim::mcap_log::simulate_logged;
 use vd_sim::metrics::TrackingMetrics;
 use vd_sim::scenario::ScenarioKind;
 use vd_sim::{ControllerKind, EndReason, Flight, RunHooks, SimConfig, simulate};
@@ -327,14 +327,16 @@ fn fly_all(
             let hooks = RunHooks {
                 progress: Some(&progress),
                 cancel: Some(&CANCEL),
+                samples: None,
             };
-            let flight = simulate(config, *c, hooks).map_err(|e| runtime(format!("{c}: {e}")))?;
-            bar.set_position(flight.duration.floor() as u64);
             let path = log_path(*c);
-            if let Some(p) = &path {
-                bar.set_message("writing log");
-                write_flight(p, &flight).map_err(runtime)?;
+            // with a log, it is written by a second thread while the flight is flown
+            let flight = match &path {
+                Some(p) => simulate_logged(config, *c, hooks, p),
+                None => simulate(config, *c, hooks),
             }
+            .map_err(|e| runtime(format!("{c}: {e}")))?;
+            bar.set_position(flight.duration.floor() as u64);
             if flight.end_reason == EndReason::Completed {
                 bar.finish_with_message(flight.end_reason.name());
             } else {

@@ -50,7 +50,7 @@ use serde_json::{Value, json};
 
 use crate::error::{Result, SimError};
 use crate::propulsion::ROTORS;
-use crate::runner::{EndReason, Flight, FlightRecord};
+use crate::runner::{EndReason, Flight, FlightRecord, RunHooks, simulate};
 pub use crate::sim_config::LogEncoding;
 use crate::sim_config::{ControllerKind, SimConfig};
 
@@ -577,219 +577,350 @@ fn check_lengths(r: &FlightRecord) -> Result<()> {
     Ok(())
 }
 
-/// Writes `flight` (its whole [`FlightRecord`], config and summary) as an MCAP file at `path`.
+/// Writes `flight` (its whole [`FlightRecord`], config and summary) as an MCAP file at `path`, in
+/// the encoding of `flight.config.run.log_encoding`.
 ///
 /// Atomic: the file is written to [`partial_path`]`(path)` and renamed to `path` when finished; on
 /// any error the temporary file is removed and `path` is left untouched. An existing file at `path`
 /// is replaced. Fails (before creating anything) if the record's fields differ in length or hold a
-/// non-finite value, which JSON cannot carry.
+/// non-finite value (a broken record; JSON could not carry it).
 pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
     check_lengths(&flight.record)?;
     check_finite(&flight.record)?;
-    let toml = flight.config.to_toml_string()?;
-    let tmp = partial_path(path);
-    let result = File::create(&tmp)
-        .map_err(|e| {
+    let mut log = FlightLogWriter::create(path, &flight.config)?;
+    log.write_samples(&flight.record, 0)?;
+    log.finish(flight)
+}
+
+/// Flies `controller` through `config`'s scenario (as [`simulate`](crate::simulate)) while a
+/// second thread writes the flight's MCAP log to `path`: samples go to the writer once per
+/// simulated second, so logging overlaps the flight instead of following it. The file is, byte for
+/// byte, the one [`write_flight`] writes for the returned flight. Any error, of the flight or of
+/// the log, leaves no file (and an existing one at `path` untouched).
+///
+/// `hooks.samples` is used for the log; one given by the caller is not called.
+pub fn simulate_logged(
+    config: &SimConfig,
+    controller: ControllerKind,
+    hooks: RunHooks<'_>,
+    path: &Path,
+) -> Result<Flight> {
+    config.validate()?;
+    let mut log = FlightLogWriter::create(path, config)?;
+    let (tx, rx) = std::sync::mpsc::sync_channel::<(FlightRecord, usize)>(64);
+    std::thread::scope(|scope| {
+        let writer = scope.spawn(move || -> Result<FlightLogWriter> {
+            for (batch, first) in rx {
+                log.write_samples(&batch, first)?;
+            }
+            Ok(log)
+        });
+        let flight = {
+            let send = |record: &FlightRecord, from: usize| {
+                // a failed writer has dropped the receiver: its error is reported below
+                let _ = tx.send((record.rows(from..record.len()), from));
+            };
+            let hooks = RunHooks {
+                samples: Some(&send),
+                ..hooks
+            };
+            simulate(config, controller, hooks)
+        };
+        drop(tx);
+        let log = writer
+            .join()
+            .map_err(|_| mcap_err(path, "the log writer thread panicked"))??;
+        let flight = flight?;
+        log.finish(&flight)?;
+        Ok(flight)
+    })
+}
+
+/// A flight log being written while (or after) the flight is flown: [`create`](Self::create) it
+/// with the flight's config, pass it the samples in order with
+/// [`write_samples`](Self::write_samples), [`finish`](Self::finish) it with the flight. The bytes
+/// are those [`write_flight`] writes for the same flight.
+///
+/// Everything goes to [`partial_path`]`(path)`, renamed to `path` by `finish` after an fsync; a
+/// writer dropped unfinished (an error, a failed flight) removes its partial file, so a log is
+/// either finished or absent.
+pub struct FlightLogWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    encoding: LogEncoding,
+    channels: [u16; TOPICS.len()],
+    written: usize,
+    buf: Vec<u8>,
+}
+
+impl FlightLogWriter {
+    /// Creates the partial file and writes the header, schemas and channels of a flight flown
+    /// with `config`.
+    pub fn create(path: &Path, config: &SimConfig) -> Result<Self> {
+        let tmp = partial_path(path);
+        let file = File::create(&tmp).map_err(|e| {
             SimError::Io(io::Error::new(
                 e.kind(),
                 format!("cannot create `{}`: {e}", tmp.display()),
             ))
-        })
-        .and_then(|file| write_to(path, BufWriter::new(file), flight, &toml))
-        .and_then(|()| {
-            std::fs::rename(&tmp, path).map_err(|e| {
-                SimError::Io(io::Error::new(
-                    e.kind(),
-                    format!("cannot rename `{}`: {e}", tmp.display()),
-                ))
-            })
-        });
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+        })?;
+        let encoding = config.run.log_encoding;
+        let mut log = Self {
+            path: path.to_path_buf(),
+            tmp,
+            writer: None,
+            encoding,
+            channels: [0; TOPICS.len()],
+            written: 0,
+            buf: Vec::with_capacity(512),
+        };
+        // from here on, an error drops `log`, which removes the partial file
+        let err = |e: mcap::McapError| mcap_err(path, e);
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(1)
+            .compression_threads(0)
+            .profile(match encoding {
+                LogEncoding::Cdr => "ros2",
+                LogEncoding::Json => "",
+            });
+        let w = log
+            .writer
+            .insert(options.create(BufWriter::new(file)).map_err(err)?);
+        let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
+        for (i, topic) in TOPICS.iter().enumerate() {
+            let name = match encoding {
+                LogEncoding::Cdr => ROS2_SCHEMA_NAMES[i],
+                LogEncoding::Json => JSON_SCHEMA_NAMES[i],
+            };
+            let id = match schema_ids.get(name) {
+                Some(id) => *id,
+                None => {
+                    let id = match encoding {
+                        LogEncoding::Cdr => {
+                            w.add_schema(name, "ros2msg", ros2_schema(name).as_bytes())
+                        }
+                        LogEncoding::Json => {
+                            let text =
+                                serde_json::to_vec(&schema(name)).map_err(|e| mcap_err(path, e))?;
+                            w.add_schema(name, "jsonschema", &text)
+                        }
+                    }
+                    .map_err(err)?;
+                    schema_ids.insert(name, id);
+                    id
+                }
+            };
+            let message_encoding = match encoding {
+                LogEncoding::Cdr => "cdr",
+                LogEncoding::Json => "json",
+            };
+            log.channels[i] = w
+                .add_channel(id, topic, message_encoding, &BTreeMap::new())
+                .map_err(err)?;
+        }
+        Ok(log)
     }
-    result
+
+    /// Number of samples written so far.
+    pub fn samples_written(&self) -> usize {
+        self.written
+    }
+
+    /// Writes every sample of `record` (all topics); its first sample is sample `first_index` of
+    /// the flight, which must be the next one ([`samples_written`](Self::samples_written)).
+    /// Fails, writing nothing, if the fields differ in length or hold a non-finite value.
+    pub fn write_samples(&mut self, record: &FlightRecord, first_index: usize) -> Result<()> {
+        if first_index != self.written {
+            return Err(SimError::invalid_input(
+                "first_index",
+                first_index,
+                format!("{} (the next sample of the log)", self.written),
+            ));
+        }
+        check_lengths(record)?;
+        check_finite(record)?;
+        let path = self.path.as_path();
+        let err = |e: mcap::McapError| mcap_err(path, e);
+        let (encoding, channels) = (self.encoding, self.channels);
+        let (Some(w), buf) = (self.writer.as_mut(), &mut self.buf) else {
+            return Err(mcap_err(path, "the log is already finished"));
+        };
+        let r = record;
+        let mut emit = |k: usize, i: usize, ns: u64, value: &dyn erased::Ser| -> Result<()> {
+            buf.clear();
+            match encoding {
+                LogEncoding::Cdr => value.to_cdr(buf),
+                LogEncoding::Json => value.to_json(buf),
+            }
+            .map_err(|e| mcap_err(path, e))?;
+            w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channels[k],
+                    sequence: (first_index + i) as u32,
+                    log_time: ns,
+                    publish_time: ns,
+                },
+                buf,
+            )
+            .map_err(err)
+        };
+        for i in 0..r.len() {
+            let t = r.t[i];
+            let ns = nanos(t);
+            // t < 2^31 s (checked), so both fit
+            let (sec, nsec) = ((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
+            match encoding {
+                LogEncoding::Cdr => {
+                    let stamp = RosTime {
+                        sec: sec as i32,
+                        nanosec: nsec,
+                    };
+                    emit_poses(&mut emit, r, i, ns, &stamp)?;
+                }
+                LogEncoding::Json => emit_poses(&mut emit, r, i, ns, &Time { sec, nsec })?,
+            }
+            let (p, q, pr, er) = (
+                r.position[i],
+                r.attitude[i],
+                r.position_ref[i],
+                r.euler_ref[i],
+            );
+            emit(
+                3,
+                i,
+                ns,
+                &StateMsg {
+                    t,
+                    position: p,
+                    velocity: r.velocity[i],
+                    attitude: q,
+                    euler: r.euler[i],
+                    body_rate: r.body_rate[i],
+                },
+            )?;
+            emit(
+                4,
+                i,
+                ns,
+                &ReferenceMsg {
+                    t,
+                    position: pr,
+                    velocity: r.velocity_ref[i],
+                    euler: er,
+                },
+            )?;
+            emit(
+                5,
+                i,
+                ns,
+                &ControlMsg {
+                    t,
+                    thrust: r.thrust_command[i],
+                    torque: r.torque_command[i],
+                    throttle: r.throttle[i],
+                    rotor_speed: r.rotor_speed[i],
+                    saturated: r.saturated[i],
+                },
+            )?;
+            emit(
+                6,
+                i,
+                ns,
+                &BatteryMsg {
+                    t,
+                    voltage: r.battery_voltage[i],
+                    current: r.battery_current[i],
+                    soc: r.soc[i],
+                    temperature: r.battery_temperature[i],
+                    ocv: r.battery_ocv[i],
+                },
+            )?;
+            emit(
+                7,
+                i,
+                ns,
+                &ObserversMsg {
+                    t,
+                    lift_loss: r.lift_loss[i],
+                    lift_loss_estimate: r.lift_loss_estimate[i],
+                    force_estimate: r.force_estimate[i],
+                    torque_disturbance: r.torque_disturbance[i],
+                    torque_disturbance_estimate: r.torque_disturbance_estimate[i],
+                },
+            )?;
+        }
+
+        self.written += record.len();
+        Ok(())
+    }
+
+    /// Writes the summary metadata of `flight` (whose samples must all have been written), ends
+    /// the file, syncs it to disk and renames it to its final path.
+    pub fn finish(mut self, flight: &Flight) -> Result<()> {
+        if flight.record.len() != self.written {
+            return Err(SimError::invalid_input(
+                "flight.record.len()",
+                flight.record.len(),
+                format!("{} (the samples written to the log)", self.written),
+            ));
+        }
+        let toml = flight.config.to_toml_string()?;
+        let path = self.path.clone();
+        let err = |e: mcap::McapError| mcap_err(&path, e);
+        let Some(mut w) = self.writer.take() else {
+            return Err(mcap_err(&path, "the log is already finished"));
+        };
+        let metadata: BTreeMap<String, String> = [
+            ("version", env!("CARGO_PKG_VERSION").to_string()),
+            ("controller", flight.controller.name().to_string()),
+            ("seed", flight.config.seed.to_string()),
+            ("end_reason", flight.end_reason.name().to_string()),
+            ("duration_s", flight.duration.to_string()),
+            ("controller_faults", flight.controller_faults.to_string()),
+            ("wall_time_s", flight.wall_time.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        w.write_metadata(&Metadata {
+            name: "vdrone".into(),
+            metadata,
+        })
+        .map_err(err)?;
+        w.write_metadata(&Metadata {
+            name: "config".into(),
+            metadata: BTreeMap::from([("toml".to_string(), toml)]),
+        })
+        .map_err(err)?;
+        w.finish().map_err(err)?;
+        let file = w
+            .into_inner()
+            .into_inner()
+            .map_err(|e| mcap_err(&path, e.into_error()))?;
+        file.sync_all().map_err(|e| mcap_err(&path, e))?;
+        drop(file);
+        std::fs::rename(&self.tmp, &path).map_err(|e| {
+            SimError::Io(io::Error::new(
+                e.kind(),
+                format!("cannot rename `{}`: {e}", self.tmp.display()),
+            ))
+        })?;
+        // renamed: nothing left for `drop` to remove
+        self.tmp = PathBuf::new();
+        Ok(())
+    }
 }
 
-fn write_to(path: &Path, out: BufWriter<File>, flight: &Flight, toml: &str) -> Result<()> {
-    let err = |e: mcap::McapError| mcap_err(path, e);
-    let options = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(1)
-        .compression_threads(0)
-        .profile(match flight.config.run.log_encoding {
-            LogEncoding::Cdr => "ros2",
-            LogEncoding::Json => "",
-        });
-    let mut w = options.create(out).map_err(err)?;
-
-    let encoding = flight.config.run.log_encoding;
-    let mut channels = [0u16; TOPICS.len()];
-    let mut schema_ids: BTreeMap<&str, u16> = BTreeMap::new();
-    for (i, topic) in TOPICS.iter().enumerate() {
-        let name = match encoding {
-            LogEncoding::Cdr => ROS2_SCHEMA_NAMES[i],
-            LogEncoding::Json => JSON_SCHEMA_NAMES[i],
-        };
-        let id = match schema_ids.get(name) {
-            Some(id) => *id,
-            None => {
-                let id = match encoding {
-                    LogEncoding::Cdr => w.add_schema(name, "ros2msg", ros2_schema(name).as_bytes()),
-                    LogEncoding::Json => {
-                        let text =
-                            serde_json::to_vec(&schema(name)).map_err(|e| mcap_err(path, e))?;
-                        w.add_schema(name, "jsonschema", &text)
-                    }
-                }
-                .map_err(err)?;
-                schema_ids.insert(name, id);
-                id
-            }
-        };
-        let message_encoding = match encoding {
-            LogEncoding::Cdr => "cdr",
-            LogEncoding::Json => "json",
-        };
-        channels[i] = w
-            .add_channel(id, topic, message_encoding, &BTreeMap::new())
-            .map_err(err)?;
-    }
-
-    let r = &flight.record;
-    let mut buf = Vec::with_capacity(512);
-    let mut emit = |k: usize, i: usize, ns: u64, value: &dyn erased::Ser| -> Result<()> {
-        buf.clear();
-        match encoding {
-            LogEncoding::Cdr => value.to_cdr(&mut buf),
-            LogEncoding::Json => value.to_json(&mut buf),
+impl Drop for FlightLogWriter {
+    fn drop(&mut self) {
+        // unfinished (or finishing failed): close and remove the partial file
+        self.writer = None;
+        if !self.tmp.as_os_str().is_empty() {
+            let _ = std::fs::remove_file(&self.tmp);
         }
-        .map_err(|e| mcap_err(path, e))?;
-        w.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channels[k],
-                sequence: i as u32,
-                log_time: ns,
-                publish_time: ns,
-            },
-            &buf,
-        )
-        .map_err(err)
-    };
-    for i in 0..r.len() {
-        let t = r.t[i];
-        let ns = nanos(t);
-        // t < 2^31 s (checked), so both fit
-        let (sec, nsec) = ((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
-        match encoding {
-            LogEncoding::Cdr => {
-                let stamp = RosTime {
-                    sec: sec as i32,
-                    nanosec: nsec,
-                };
-                emit_poses(&mut emit, r, i, ns, &stamp)?;
-            }
-            LogEncoding::Json => emit_poses(&mut emit, r, i, ns, &Time { sec, nsec })?,
-        }
-        let (p, q, pr, er) = (
-            r.position[i],
-            r.attitude[i],
-            r.position_ref[i],
-            r.euler_ref[i],
-        );
-        emit(
-            3,
-            i,
-            ns,
-            &StateMsg {
-                t,
-                position: p,
-                velocity: r.velocity[i],
-                attitude: q,
-                euler: r.euler[i],
-                body_rate: r.body_rate[i],
-            },
-        )?;
-        emit(
-            4,
-            i,
-            ns,
-            &ReferenceMsg {
-                t,
-                position: pr,
-                velocity: r.velocity_ref[i],
-                euler: er,
-            },
-        )?;
-        emit(
-            5,
-            i,
-            ns,
-            &ControlMsg {
-                t,
-                thrust: r.thrust_command[i],
-                torque: r.torque_command[i],
-                throttle: r.throttle[i],
-                rotor_speed: r.rotor_speed[i],
-                saturated: r.saturated[i],
-            },
-        )?;
-        emit(
-            6,
-            i,
-            ns,
-            &BatteryMsg {
-                t,
-                voltage: r.battery_voltage[i],
-                current: r.battery_current[i],
-                soc: r.soc[i],
-                temperature: r.battery_temperature[i],
-                ocv: r.battery_ocv[i],
-            },
-        )?;
-        emit(
-            7,
-            i,
-            ns,
-            &ObserversMsg {
-                t,
-                lift_loss: r.lift_loss[i],
-                lift_loss_estimate: r.lift_loss_estimate[i],
-                force_estimate: r.force_estimate[i],
-                torque_disturbance: r.torque_disturbance[i],
-                torque_disturbance_estimate: r.torque_disturbance_estimate[i],
-            },
-        )?;
     }
-
-    let metadata: BTreeMap<String, String> = [
-        ("version", env!("CARGO_PKG_VERSION").to_string()),
-        ("controller", flight.controller.name().to_string()),
-        ("seed", flight.config.seed.to_string()),
-        ("end_reason", flight.end_reason.name().to_string()),
-        ("duration_s", flight.duration.to_string()),
-        ("controller_faults", flight.controller_faults.to_string()),
-        ("wall_time_s", flight.wall_time.to_string()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect();
-    w.write_metadata(&Metadata {
-        name: "vdrone".into(),
-        metadata,
-    })
-    .map_err(err)?;
-    w.write_metadata(&Metadata {
-        name: "config".into(),
-        metadata: BTreeMap::from([("toml".to_string(), toml.to_string())]),
-    })
-    .map_err(err)?;
-    w.finish().map_err(err)?;
-    let out = w.into_inner();
-    let file = out
-        .into_inner()
-        .map_err(|e| mcap_err(path, e.into_error()))?;
-    file.sync_all().map_err(|e| mcap_err(path, e))?;
-    Ok(())
 }
 
 /// The Foxglove topics of sample `i` (`/tf`, `/pose`, `/reference/pose`), with timestamp `stamp`

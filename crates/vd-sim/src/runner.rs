@@ -127,6 +127,42 @@ impl FlightRecord {
         self.t.is_empty()
     }
 
+    /// A copy of the samples in `range` (clamped to the samples each field has).
+    pub fn rows(&self, range: std::ops::Range<usize>) -> FlightRecord {
+        fn take<T: Clone>(v: &[T], range: &std::ops::Range<usize>) -> Vec<T> {
+            let end = range.end.min(v.len());
+            v.get(range.start.min(end)..end)
+                .unwrap_or_default()
+                .to_vec()
+        }
+        FlightRecord {
+            t: take(&self.t, &range),
+            position: take(&self.position, &range),
+            position_ref: take(&self.position_ref, &range),
+            velocity: take(&self.velocity, &range),
+            velocity_ref: take(&self.velocity_ref, &range),
+            attitude: take(&self.attitude, &range),
+            euler: take(&self.euler, &range),
+            euler_ref: take(&self.euler_ref, &range),
+            body_rate: take(&self.body_rate, &range),
+            thrust_command: take(&self.thrust_command, &range),
+            torque_command: take(&self.torque_command, &range),
+            throttle: take(&self.throttle, &range),
+            rotor_speed: take(&self.rotor_speed, &range),
+            battery_voltage: take(&self.battery_voltage, &range),
+            battery_current: take(&self.battery_current, &range),
+            soc: take(&self.soc, &range),
+            battery_temperature: take(&self.battery_temperature, &range),
+            battery_ocv: take(&self.battery_ocv, &range),
+            lift_loss: take(&self.lift_loss, &range),
+            lift_loss_estimate: take(&self.lift_loss_estimate, &range),
+            force_estimate: take(&self.force_estimate, &range),
+            torque_disturbance: take(&self.torque_disturbance, &range),
+            torque_disturbance_estimate: take(&self.torque_disturbance_estimate, &range),
+            saturated: take(&self.saturated, &range),
+        }
+    }
+
     /// Tracking metrics over `[from, to]` (s).
     pub fn metrics(&self, from: f64, to: f64) -> TrackingMetrics {
         TrackingMetrics::compute(
@@ -208,13 +244,20 @@ impl Flight {
     }
 }
 
-/// Hooks of a run: progress reports and cancellation.
+/// A callback receiving the record of a flight so far and the index of its first new sample.
+pub type SamplesHook<'a> = &'a (dyn Fn(&FlightRecord, usize) + Sync);
+
+/// Hooks of a run: progress reports, cancellation, and the record as it grows.
 #[derive(Default, Clone, Copy)]
 pub struct RunHooks<'a> {
     /// Called about once per simulated second with the simulated time (s).
     pub progress: Option<&'a (dyn Fn(f64) + Sync)>,
     /// When set to `true` by another thread, the flight ends [`EndReason::Interrupted`].
     pub cancel: Option<&'a AtomicBool>,
+    /// Called about once per simulated second, and once when the flight ends, with the record
+    /// so far and the index of its first sample not passed before: every sample is passed
+    /// exactly once, in order (how [`crate::mcap_log::simulate_logged`] logs while flying).
+    pub samples: Option<SamplesHook<'a>>,
 }
 
 fn to_core_state(s: &RigidBodyState) -> VehicleState<f64> {
@@ -271,6 +314,7 @@ pub fn simulate(
     let mut reference = start;
     let mut previous_velocity = plant.state().velocity;
     let mut faults_applied = false;
+    let mut passed = 0usize;
 
     for k in 0..steps {
         let t = k as f64 / f64::from(run.plant_hz);
@@ -278,8 +322,14 @@ pub fn simulate(
             end_reason = EndReason::Interrupted;
             break;
         }
-        if let Some(p) = hooks.progress.filter(|_| k % progress_every == 0) {
-            p(t);
+        if k % progress_every == 0 {
+            if let Some(p) = hooks.progress {
+                p(t);
+            }
+            if let Some(f) = hooks.samples.filter(|_| record.len() > passed) {
+                f(&record, passed);
+                passed = record.len();
+            }
         }
         if config.faults.any() && !faults_applied && t >= config.faults.time {
             plant.set_bus_voltage_factor(1.0 - config.faults.voltage_step_fraction)?;
@@ -379,6 +429,9 @@ pub fn simulate(
             end_reason = EndReason::Diverged;
             break;
         }
+    }
+    if let Some(f) = hooks.samples.filter(|_| record.len() > passed) {
+        f(&record, passed);
     }
     Ok(Flight {
         controller,

@@ -300,6 +300,7 @@ fn early_ended_flights_give_finished_files() {
     let hooks = RunHooks {
         progress: Some(&progress),
         cancel: Some(&cancel),
+        samples: None,
     };
     let flight = simulate(&config, ControllerKind::Ndo, hooks).unwrap();
     assert_eq!(flight.end_reason, EndReason::Interrupted);
@@ -313,6 +314,7 @@ fn early_ended_flights_give_finished_files() {
     let hooks = RunHooks {
         progress: None,
         cancel: Some(&stop),
+        samples: None,
     };
     let empty = simulate(&config, ControllerKind::Vdo, hooks).unwrap();
     assert!(empty.record.is_empty());
@@ -369,4 +371,83 @@ fn failed_writes_leave_no_file() {
 
     // a file that is not MCAP is not read
     assert!(read_flight(&path).is_err());
+}
+
+#[test]
+fn samples_hook_passes_every_sample_once_in_order() {
+    let mut config = SimConfig::paper();
+    config.scenario.duration = 3.25;
+    let seen = std::sync::Mutex::new(Vec::new());
+    let hook = |r: &vd_sim::FlightRecord, from: usize| {
+        seen.lock().unwrap().extend_from_slice(&r.t[from..]);
+    };
+    let hooks = RunHooks {
+        samples: Some(&hook),
+        ..Default::default()
+    };
+    let flight = simulate(&config, ControllerKind::Vdo, hooks).unwrap();
+    assert_eq!(*seen.lock().unwrap(), flight.record.t);
+    assert_eq!(flight.record.len(), 325);
+    // rows() is a faithful slice
+    let part = flight.record.rows(100..250);
+    assert_eq!(part.len(), 150);
+    assert_eq!(part.t[0], flight.record.t[100]);
+    assert_eq!(part.saturated[149], flight.record.saturated[249]);
+    assert_eq!(flight.record.rows(300..400).len(), 25);
+}
+
+#[test]
+fn logging_while_flying_writes_the_same_bytes_as_logging_after() {
+    let dir = tempfile::tempdir().unwrap();
+    for encoding in [LogEncoding::Cdr, LogEncoding::Json] {
+        let mut config = SimConfig::paper();
+        config.scenario.duration = 4.0;
+        config.run.log_encoding = encoding;
+        let live = dir.path().join(format!("live-{encoding:?}.mcap"));
+        let flight =
+            vd_sim::simulate_logged(&config, ControllerKind::Vdo, RunHooks::default(), &live)
+                .unwrap();
+        let after = dir.path().join(format!("after-{encoding:?}.mcap"));
+        write_flight(&after, &flight).unwrap();
+        assert_eq!(
+            std::fs::read(&live).unwrap(),
+            std::fs::read(&after).unwrap()
+        );
+        assert_eq!(read_flight(&live).unwrap(), flight);
+    }
+
+    // interrupted part-way: a finished log of what was flown
+    let mut config = SimConfig::paper();
+    config.scenario.duration = 30.0;
+    let cancel = AtomicBool::new(false);
+    let progress = |t: f64| {
+        if t >= 2.0 {
+            cancel.store(true, Ordering::Relaxed);
+        }
+    };
+    let hooks = RunHooks {
+        progress: Some(&progress),
+        cancel: Some(&cancel),
+        samples: None,
+    };
+    let path = dir.path().join("interrupted.mcap");
+    let flight = vd_sim::simulate_logged(&config, ControllerKind::Ndo, hooks, &path).unwrap();
+    assert_eq!(flight.end_reason, EndReason::Interrupted);
+    assert_eq!(read_flight(&path).unwrap(), flight);
+
+    // errors leave nothing: a bad config (before anything is created), a missing directory
+    let mut bad = SimConfig::paper();
+    bad.run.log_hz = 7;
+    let path = dir.path().join("bad.mcap");
+    assert!(
+        vd_sim::simulate_logged(&bad, ControllerKind::Vdo, RunHooks::default(), &path).is_err()
+    );
+    let missing = dir.path().join("nope").join("f.mcap");
+    let e = vd_sim::simulate_logged(&config, ControllerKind::Vdo, RunHooks::default(), &missing)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cannot create"), "{e}");
+    let mut names = files_in(dir.path());
+    names.retain(|n| n.ends_with(".partial") || n == "bad.mcap");
+    assert!(names.is_empty(), "{names:?}");
 }
