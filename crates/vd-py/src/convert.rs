@@ -227,8 +227,16 @@ pub fn py_vec<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 
 /// A float64 numpy `(N, C)` array from rows.
 pub fn py_rows<'py, const C: usize>(py: Python<'py>, v: &[[f64; C]]) -> Bound<'py, PyArray2<f64>> {
-    let flat: Vec<f64> = v.iter().flatten().copied().collect();
-    Array2::from_shape_vec((v.len(), C), flat)
+    py_rows_owned(py, v.to_vec())
+}
+
+/// A float64 numpy `(N, C)` array that takes over the buffer of `v` (no copy).
+pub fn py_rows_owned<'py, const C: usize>(
+    py: Python<'py>,
+    v: Vec<[f64; C]>,
+) -> Bound<'py, PyArray2<f64>> {
+    let n = v.len();
+    Array2::from_shape_vec((n, C), v.into_flattened())
         .map(|a| a.into_pyarray(py))
         .unwrap_or_else(|_| Array2::<f64>::zeros((0, C)).into_pyarray(py))
 }

@@ -13,7 +13,8 @@ use vd_sim::metrics::TrackingMetrics;
 use vd_sim::{ControllerKind, EndReason, Flight, FlightRecord, RunHooks, SimConfig};
 
 use crate::config;
-use crate::convert::{py_rows, py_vec, rows, same_len, series, sim_err, to_py};
+use crate::convert::{py_rows_owned, rows, same_len, series, sim_err, to_py};
+use numpy::IntoPyArray;
 
 /// One flight to run: config, controller, optional MCAP path.
 struct Job {
@@ -145,7 +146,10 @@ pub fn simulate_many<'py>(
         .collect::<PyResult<_>>()?;
     let progress = progress.filter(|p| !p.is_none());
     let flights = run_jobs(py, jobs, workers, progress)?;
-    flights.iter().map(|f| flight_to_dict(py, f)).collect()
+    flights
+        .into_iter()
+        .map(|f| flight_into_dict(py, f))
+        .collect()
 }
 
 /// The names of the per-sample arrays of a flight dict, in record order.
@@ -177,47 +181,51 @@ pub const ARRAYS: [&str; 24] = [
 ];
 
 /// A flight as a dict: every record field as a numpy array (float64; `saturated` bool) plus
-/// `controller`, `end_reason`, `duration`, `controller_faults`, `wall_time`, `config_json`.
-pub fn flight_to_dict<'py>(py: Python<'py>, f: &Flight) -> PyResult<Bound<'py, PyDict>> {
+/// `controller`, `end_reason`, `duration`, `controller_faults`, `wall_time`, `config_json`. The
+/// arrays take over the record's buffers (no copy).
+pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
-    let r = &f.record;
-    d.set_item("t", py_vec(py, &r.t))?;
-    d.set_item("position", py_rows(py, &r.position))?;
-    d.set_item("position_ref", py_rows(py, &r.position_ref))?;
-    d.set_item("velocity", py_rows(py, &r.velocity))?;
-    d.set_item("velocity_ref", py_rows(py, &r.velocity_ref))?;
-    d.set_item("attitude", py_rows(py, &r.attitude))?;
-    d.set_item("euler", py_rows(py, &r.euler))?;
-    d.set_item("euler_ref", py_rows(py, &r.euler_ref))?;
-    d.set_item("body_rate", py_rows(py, &r.body_rate))?;
-    d.set_item("thrust_command", py_vec(py, &r.thrust_command))?;
-    d.set_item("torque_command", py_rows(py, &r.torque_command))?;
-    d.set_item("throttle", py_rows(py, &r.throttle))?;
-    d.set_item("rotor_speed", py_rows(py, &r.rotor_speed))?;
-    d.set_item("battery_voltage", py_vec(py, &r.battery_voltage))?;
-    d.set_item("battery_current", py_vec(py, &r.battery_current))?;
-    d.set_item("soc", py_vec(py, &r.soc))?;
-    d.set_item("battery_temperature", py_vec(py, &r.battery_temperature))?;
-    d.set_item("battery_ocv", py_vec(py, &r.battery_ocv))?;
-    d.set_item("lift_loss", py_vec(py, &r.lift_loss))?;
-    d.set_item("lift_loss_estimate", py_vec(py, &r.lift_loss_estimate))?;
-    d.set_item("force_estimate", py_rows(py, &r.force_estimate))?;
-    d.set_item("torque_disturbance", py_rows(py, &r.torque_disturbance))?;
+    let config_json = config::to_json(&f.config)?;
+    let r = f.record;
+    d.set_item("t", r.t.into_pyarray(py))?;
+    d.set_item("position", py_rows_owned(py, r.position))?;
+    d.set_item("position_ref", py_rows_owned(py, r.position_ref))?;
+    d.set_item("velocity", py_rows_owned(py, r.velocity))?;
+    d.set_item("velocity_ref", py_rows_owned(py, r.velocity_ref))?;
+    d.set_item("attitude", py_rows_owned(py, r.attitude))?;
+    d.set_item("euler", py_rows_owned(py, r.euler))?;
+    d.set_item("euler_ref", py_rows_owned(py, r.euler_ref))?;
+    d.set_item("body_rate", py_rows_owned(py, r.body_rate))?;
+    d.set_item("thrust_command", r.thrust_command.into_pyarray(py))?;
+    d.set_item("torque_command", py_rows_owned(py, r.torque_command))?;
+    d.set_item("throttle", py_rows_owned(py, r.throttle))?;
+    d.set_item("rotor_speed", py_rows_owned(py, r.rotor_speed))?;
+    d.set_item("battery_voltage", r.battery_voltage.into_pyarray(py))?;
+    d.set_item("battery_current", r.battery_current.into_pyarray(py))?;
+    d.set_item("soc", r.soc.into_pyarray(py))?;
+    d.set_item(
+        "battery_temperature",
+        r.battery_temperature.into_pyarray(py),
+    )?;
+    d.set_item("battery_ocv", r.battery_ocv.into_pyarray(py))?;
+    d.set_item("lift_loss", r.lift_loss.into_pyarray(py))?;
+    d.set_item("lift_loss_estimate", r.lift_loss_estimate.into_pyarray(py))?;
+    d.set_item("force_estimate", py_rows_owned(py, r.force_estimate))?;
+    d.set_item(
+        "torque_disturbance",
+        py_rows_owned(py, r.torque_disturbance),
+    )?;
     d.set_item(
         "torque_disturbance_estimate",
-        py_rows(py, &r.torque_disturbance_estimate),
+        py_rows_owned(py, r.torque_disturbance_estimate),
     )?;
-    let np = py.import("numpy")?;
-    d.set_item(
-        "saturated",
-        np.call_method1("array", (r.saturated.clone(), "bool"))?,
-    )?;
+    d.set_item("saturated", r.saturated.into_pyarray(py))?;
     d.set_item("controller", f.controller.name())?;
     d.set_item("end_reason", f.end_reason.name())?;
     d.set_item("duration", f.duration)?;
     d.set_item("controller_faults", f.controller_faults)?;
     d.set_item("wall_time", f.wall_time)?;
-    d.set_item("config_json", config::to_json(&f.config)?)?;
+    d.set_item("config_json", config_json)?;
     Ok(d)
 }
 
@@ -245,7 +253,7 @@ fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
         .ok_or_else(|| PyKeyError::new_err(format!("flight dict has no `{key}`")))
 }
 
-/// The inverse of [`flight_to_dict`] (arrays checked: shapes, dtypes, finiteness, equal lengths).
+/// The inverse of [`flight_into_dict`] (arrays checked: shapes, dtypes, finiteness, equal lengths).
 pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Flight> {
     let s = |k: &str| -> PyResult<Vec<f64>> { Ok(series(py, &item(d, k)?, k)?.to_vec()) };
     let r3 = |k: &str| rows::<3>(py, &item(d, k)?, k);
