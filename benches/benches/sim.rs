@@ -1,6 +1,8 @@
 //! Simulator throughput (criterion): one plant RK4 step, and a whole 300 s paper flight
 //! (plant 1 kHz, controller 500/100 Hz, one thread), without a log and with its MCAP log at
-//! 100 Hz in each encoding (written to a temporary directory, fsync included).
+//! 100 Hz (written to a temporary directory, fsync included): CDR written while flying by a second
+//! thread (`simulate_logged`, what the CLI and the wheel do), and CDR and JSON written after the
+//! flight on the same thread (`write_flight`).
 //! `cargo bench -p vd-benches --bench sim`
 
 use std::hint::black_box;
@@ -9,7 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use vd_sim::config::PlantConfig;
 use vd_sim::plant::Plant;
-use vd_sim::{ControllerKind, LogEncoding, SimConfig, simulate, write_flight};
+use vd_sim::{ControllerKind, LogEncoding, SimConfig, simulate, simulate_logged, write_flight};
 
 fn plant_step(c: &mut Criterion) {
     let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
@@ -27,11 +29,23 @@ fn paper_flight(c: &mut Criterion) {
         b.iter(|| simulate(black_box(&config), ControllerKind::Vdo, Default::default()))
     });
     let dir = tempfile::tempdir().expect("temporary directory");
+    let live = dir.path().join("live.mcap");
+    g.bench_function("vdo_mcap_100hz_cdr_while_flying", |b| {
+        b.iter(|| {
+            simulate_logged(
+                black_box(&config),
+                ControllerKind::Vdo,
+                Default::default(),
+                &live,
+            )
+            .expect("flight")
+        })
+    });
     for (name, encoding) in [("cdr", LogEncoding::Cdr), ("json", LogEncoding::Json)] {
         let mut config = config.clone();
         config.run.log_encoding = encoding;
         let path = dir.path().join(format!("{name}.mcap"));
-        g.bench_function(format!("vdo_mcap_100hz_{name}"), |b| {
+        g.bench_function(format!("vdo_mcap_100hz_{name}_after"), |b| {
             b.iter(|| {
                 let flight = simulate(black_box(&config), ControllerKind::Vdo, Default::default())
                     .expect("flight");
