@@ -317,10 +317,10 @@ def simulate(
     """Fly ``controller`` through the config's scenario and return the :class:`Flight`.
 
     ``config``: ``None`` (the ``paper`` preset), a preset name, a path to a TOML file, a dict or a
-    :class:`~vdrone.Config`. ``controller``: ``"baseline"``, ``"ndo"``, ``"vdo"`` or
-    ``"vdo-literal"``. ``duration`` (s) and ``period`` (s, of the circle) override
+    :class:`~vdrone.Config`. ``controller``: one of :data:`CONTROLLERS` (the paper's
+    ``"baseline"``, ``"ndo"``, ``"vdo"``, ``"vdo-literal"``, and the comparators). ``duration`` (s) and ``period`` (s, of the circle) override
     ``scenario.duration`` / ``scenario.period``; ``seed`` overrides ``seed``. ``mcap``: also write
-    the flight to this MCAP file. ``progress``: show a tqdm bar (simulated seconds). The GIL is
+    the flight to this MCAP file (by a second thread while it flies; encoding ``run.log_encoding``). ``progress``: show a tqdm bar (simulated seconds). The GIL is
     released while the Rust simulation runs; Ctrl-C interrupts it.
     """
     cfg = _prepare(config, duration, period, seed)

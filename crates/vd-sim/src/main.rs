@@ -88,7 +88,8 @@ struct ConfigArgs {
 struct CompareArgs {
     #[command(flatten)]
     config: ConfigArgs,
-    /// Controllers, comma separated: baseline, ndo, vdo, vdo-literal.
+    /// Controllers, comma separated: baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover,
+    /// px4, ardupilot-battery, vdo-vff.
     #[arg(long, value_name = "LIST", default_value = "baseline,ndo,vdo")]
     controllers: String,
     /// Directory of the MCAP logs (one per run, `<preset>-<controller>-seed<N>.mcap`).
@@ -106,7 +107,8 @@ struct CompareArgs {
 struct RunArgs {
     #[command(flatten)]
     config: ConfigArgs,
-    /// Controller: baseline, ndo, vdo, vdo-literal.
+    /// Controller: baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover, px4,
+    /// ardupilot-battery, vdo-vff.
     #[arg(long, value_name = "NAME")]
     controller: String,
     /// Write the flight's MCAP log to FILE.
