@@ -318,9 +318,11 @@ def simulate(
 
     ``config``: ``None`` (the ``paper`` preset), a preset name, a path to a TOML file, a dict or a
     :class:`~vdrone.Config`. ``controller``: one of :data:`CONTROLLERS` (the paper's
-    ``"baseline"``, ``"ndo"``, ``"vdo"``, ``"vdo-literal"``, and the comparators). ``duration`` (s) and ``period`` (s, of the circle) override
-    ``scenario.duration`` / ``scenario.period``; ``seed`` overrides ``seed``. ``mcap``: also write
-    the flight to this MCAP file (by a second thread while it flies; encoding ``run.log_encoding``). ``progress``: show a tqdm bar (simulated seconds). The GIL is
+    ``"baseline"``, ``"ndo"``, ``"vdo"``, ``"vdo-literal"``, and the comparators). ``duration``
+    (s) and ``period`` (s, of the circle) override ``scenario.duration`` / ``scenario.period``;
+    ``seed`` overrides ``seed``. ``mcap``: also write the flight to this MCAP file (by a second
+    thread while it flies; encoding ``run.log_encoding``). ``progress``: show a tqdm bar
+    (simulated seconds). The GIL is
     released while the Rust simulation runs; Ctrl-C interrupts it.
     """
     cfg = _prepare(config, duration, period, seed)
