@@ -33,7 +33,7 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 use crate::check;
 use crate::error::{Error, Result};
-use crate::scalar::{Real, lit};
+use crate::scalar::{Real, lit, max, min};
 
 /// Number of rotors of the coaxial X8.
 pub const ROTOR_COUNT: usize = 8;
@@ -224,8 +224,9 @@ impl<T: Real> Allocator<T> {
         let entry = |m: &SMatrix<T, ROTOR_COUNT, 4>, c: usize| -> [T; ROTOR_COUNT] {
             core::array::from_fn(|r| m.get((r, c)).copied().unwrap_or(T::zero()))
         };
-        let row = |r: usize| -> [T; ROTOR_COUNT] {
-            core::array::from_fn(|c| effectiveness.get((r, c)).copied().unwrap_or(T::zero()))
+        // per rotor, its column of B: [1, −y, x, s k_Q/k_T]
+        let column = |c: usize| -> [T; 4] {
+            core::array::from_fn(|r| effectiveness.get((r, c)).copied().unwrap_or(T::zero()))
         };
         let thrust_min = params.thrust_at_command(params.command_min);
         let thrust_max = params.thrust_at_command(params.command_max);
@@ -259,13 +260,13 @@ impl<T: Real> Allocator<T> {
                 expected: "a finite rotor model (B, B⁺, T_max, 1/k_T, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
             });
         }
+        let yaw = entry(&pseudo_inverse, 3);
         let gains = RotorGains {
             roll: entry(&pseudo_inverse, 1),
             pitch: entry(&pseudo_inverse, 2),
-            yaw: entry(&pseudo_inverse, 3),
-            torque_x: row(1),
-            torque_y: row(2),
-            torque_z: row(3),
+            yaw,
+            uniform_yaw: UniformYaw::new(&yaw, thrust_min, thrust_max),
+            wrench: core::array::from_fn(column),
         };
         Ok(Self {
             gains,
@@ -380,19 +381,44 @@ impl<T: Real> Allocator<T> {
         //    (T_min − T_i)/y_i = (T_i − T_min)/|y_i| for y_i < 0 (the same rounding either way)
         let mut base = [zero; ROTOR_COUNT];
         let mut yaw = [zero; ROTOR_COUNT];
-        let mut limits = [one; ROTOR_COUNT];
-        for (((t, y), l), (r, cz)) in base
+        for ((t, y), (r, cz)) in base
             .iter_mut()
             .zip(yaw.iter_mut())
-            .zip(limits.iter_mut())
             .zip(rp.iter().zip(&g.yaw))
         {
             *t = *r + common;
             *y = *cz * tz;
-            let headroom = if *y > zero { t_max - *t } else { *t - t_min };
-            *l = if *y != zero { headroom / y.abs() } else { one };
         }
-        let k = min(reduce(&limits, min), one);
+        let mut headroom = [zero; ROTOR_COUNT];
+        let k = match &g.uniform_yaw {
+            // |y_i| = a = c |τz| for every rotor, so min_i (h_i / a) = (min_i h_i) / a (division by
+            // a > 0 is monotonic): one division gives the same k. a = 0 means every y_i = 0.
+            Some(u) => {
+                let a = u.magnitude * tz.abs();
+                if a > zero {
+                    let side = if tz > zero { &u.positive } else { &u.negative };
+                    for (h, (t, (b, s))) in headroom
+                        .iter_mut()
+                        .zip(base.iter().zip(side.bound.iter().zip(&side.sign)))
+                    {
+                        *h = *s * (*b - *t);
+                    }
+                    min(reduce(&headroom, min) / a, one)
+                } else {
+                    one
+                }
+            }
+            None => {
+                let mut limits = [one; ROTOR_COUNT];
+                for (l, (t, y)) in limits.iter_mut().zip(base.iter().zip(&yaw)) {
+                    if *y != zero {
+                        let h = if *y > zero { t_max - *t } else { *t - t_min };
+                        *l = h / y.abs();
+                    }
+                }
+                min(reduce(&limits, min), one)
+            }
+        };
         let k = if k > zero { k } else { zero };
         saturation.yaw = k < one;
         // thrusts (clamped against rounding), allocated wrench B T, speeds and commands
@@ -407,17 +433,13 @@ impl<T: Real> Allocator<T> {
             .zip(rotor_speeds.iter_mut().zip(commands.iter_mut()))
             .zip(base.iter().zip(&yaw))
         {
-            *t = clamp(*base + *y * k, t_min, t_max);
+            *t = clamp_ordered(*base + *y * k, t_min, t_max);
             *w = (*t * speed_scale).sqrt();
-            *u = clamp(*w * command_scale, u_min, u_max);
+            *u = clamp_ordered(*w * command_scale, u_min, u_max);
         }
         // Σ T_i and B T, summed in rotor order
         let (mut f, mut ax, mut ay, mut az) = (zero, zero, zero, zero);
-        for ((t, bx), (by, bz)) in thrusts
-            .iter()
-            .zip(&g.torque_x)
-            .zip(g.torque_y.iter().zip(&g.torque_z))
-        {
+        for (t, [_, bx, by, bz]) in thrusts.iter().zip(&g.wrench) {
             f += *t;
             ax += *bx * *t;
             ay += *by * *t;
@@ -432,18 +454,6 @@ impl<T: Real> Allocator<T> {
             saturation,
         }
     }
-}
-
-/// The smaller of `a` and `b` with a plain comparison (no NaN handling: inputs are validated).
-#[inline(always)]
-fn min<T: Real>(a: T, b: T) -> T {
-    if a < b { a } else { b }
-}
-
-/// The larger of `a` and `b` with a plain comparison (no NaN handling: inputs are validated).
-#[inline(always)]
-fn max<T: Real>(a: T, b: T) -> T {
-    if a > b { a } else { b }
 }
 
 /// `op` (min or max) over the rotors as a pairwise tree, so that it vectorises.
@@ -467,15 +477,78 @@ fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
     }
 }
 
-/// Per-rotor rows of `B⁺` and `B`, unpacked for the hot loop.
+/// `x` clamped to `[lo, hi]` for `lo ≤ hi` as `min(max(x, lo), hi)`, which vectorises (the same
+/// value as [`clamp`] but for the sign of a zero equal to `lo`).
+#[inline(always)]
+fn clamp_ordered<T: Real>(x: T, lo: T, hi: T) -> T {
+    min(max(x, lo), hi)
+}
+
+/// The yaw column of `B⁺` when it has uniform magnitude (checked at construction, bit for bit).
+#[derive(Debug, Clone, PartialEq)]
+struct UniformYaw<T> {
+    /// `c = |B⁺_{i,yaw}|` for every rotor (`k_T / (8 k_Q)` for the symmetric X8).
+    magnitude: T,
+    /// Per rotor for `τz > 0`: see [`YawSide`].
+    positive: YawSide<T>,
+    /// Per rotor for `τz < 0`.
+    negative: YawSide<T>,
+}
+
+/// Per rotor for one sign of `τz`: the sign `s_i = ±1` of its yaw thrust `y_i` and the limit it
+/// moves towards (`T_max` for `s_i = 1`, `T_min` for `s_i = −1`), so that its headroom is
+/// `s_i (limit_i − T_i)`: `T_max − T_i` or `T_i − T_min`, exactly.
+#[derive(Debug, Clone, PartialEq)]
+struct YawSide<T> {
+    sign: [T; ROTOR_COUNT],
+    bound: [T; ROTOR_COUNT],
+}
+
+impl<T: Real> UniformYaw<T> {
+    /// `Some` if every entry of `yaw` has the same magnitude `c > 0`, bit for bit.
+    fn new(yaw: &[T; ROTOR_COUNT], thrust_min: T, thrust_max: T) -> Option<Self> {
+        let c = yaw.first()?.abs();
+        if !(c > T::zero() && yaw.iter().all(|v| v.abs() == c)) {
+            return None;
+        }
+        let side = |torque_sign: T| {
+            let sign = yaw.map(|v| {
+                if v * torque_sign > T::zero() {
+                    T::one()
+                } else {
+                    -T::one()
+                }
+            });
+            YawSide {
+                bound: sign.map(|s| {
+                    if s > T::zero() {
+                        thrust_max
+                    } else {
+                        thrust_min
+                    }
+                }),
+                sign,
+            }
+        };
+        Some(Self {
+            magnitude: c,
+            positive: side(T::one()),
+            negative: side(-T::one()),
+        })
+    }
+}
+
+/// Per-rotor columns of `B⁺` and `B`, unpacked for the hot loop.
 #[derive(Debug, Clone, PartialEq)]
 struct RotorGains<T> {
     roll: [T; ROTOR_COUNT],
     pitch: [T; ROTOR_COUNT],
     yaw: [T; ROTOR_COUNT],
-    torque_x: [T; ROTOR_COUNT],
-    torque_y: [T; ROTOR_COUNT],
-    torque_z: [T; ROTOR_COUNT],
+    /// Set if the yaw column of `B⁺` has uniform magnitude (the symmetric X8's does; checked, not
+    /// assumed): the yaw factor then needs one division and no per-rotor branch.
+    uniform_yaw: Option<UniformYaw<T>>,
+    /// Column `i` of `B`: `[1, −y_i, x_i, s_i k_Q/k_T]`.
+    wrench: [[T; 4]; ROTOR_COUNT],
 }
 
 #[cfg(test)]
@@ -567,6 +640,28 @@ mod tests {
             prop_assert!((out.torque.x - tx).abs() < 1e-9);
             prop_assert!((out.collective - 30.0).abs() < 1e-9);
             prop_assert!(out.torque.z < tz);
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn uniform_yaw_path_matches_the_general_one(f in -50.0f64..200.0, tx in -20.0f64..20.0, ty in -20.0f64..20.0, tz in -5.0f64..5.0, small in proptest::bool::ANY) {
+            let a = alloc();
+            prop_assert!(a.gains.uniform_yaw.is_some());
+            let mut general = a.clone();
+            general.gains.uniform_yaw = None;
+            let tau = if small { Vector3::new(tx, ty, tz) * 1e-3 } else { Vector3::new(tx, ty, tz) };
+            let (x, y) = (a.allocate(f, &tau).unwrap(), general.allocate(f, &tau).unwrap());
+            // bit for bit (`==` would also accept 0.0 for -0.0)
+            let bits = |o: &AllocationOutput<f64>| -> ([u64; 28], SaturationFlags) {
+                let mut b = [0; 28];
+                let all = o.thrusts.iter().chain(&o.rotor_speeds).chain(&o.commands).chain(core::iter::once(&o.collective)).chain(&o.torque);
+                for (d, v) in b.iter_mut().zip(all) {
+                    *d = v.to_bits();
+                }
+                (b, o.saturation)
+            };
+            prop_assert_eq!(bits(&x), bits(&y));
         }
     }
 

@@ -18,3 +18,17 @@ pub fn lit<T: Real>(x: f64) -> T {
 pub fn to_f64<T: Real>(x: T) -> f64 {
     x.to_subset().unwrap_or(f64::NAN)
 }
+
+/// The smaller of `a` and `b` by a plain comparison (`b` if either is NaN: for validated, finite
+/// operands; compiles to `minsd`/`minpd`).
+#[inline(always)]
+pub(crate) fn min<T: Real>(a: T, b: T) -> T {
+    if a < b { a } else { b }
+}
+
+/// The larger of `a` and `b` by a plain comparison (`b` if either is NaN: for validated, finite
+/// operands; compiles to `maxsd`/`maxpd`).
+#[inline(always)]
+pub(crate) fn max<T: Real>(a: T, b: T) -> T {
+    if a > b { a } else { b }
+}
