@@ -601,7 +601,7 @@ impl<T: Real> CascadeController<T> {
     ) -> Result<RotationalTickOutput<T>> {
         check::time_step(dt)?;
         check::unit_quaternion("attitude", attitude)?;
-        check::finite_vec("body_rate", body_rate)?;
+        check::finite_vecs("body_rate", [body_rate])?;
         let (esc_voltage, next_vff) = if self.voltage_feed_forward.enabled() {
             let voltage = aux.bus_voltage.ok_or(Error::MissingMeasurement {
                 field: "bus_voltage",
@@ -617,6 +617,9 @@ impl<T: Real> CascadeController<T> {
         } else {
             (self.params.allocation.reference_voltage, None)
         };
+        // the Euler angles first: the libm calls clobber every vector register, so nothing else
+        // should be live across them
+        let euler = crate::frames::euler_with_rate_terms(attitude);
         // ω×Jω once, for the SMO and the law (both hold the vehicle's J)
         let gyroscopic = self.rotational.gyroscopic(body_rate);
         let (observer, smo_state) = match &self.torque_observer {
@@ -643,6 +646,7 @@ impl<T: Real> CascadeController<T> {
                 disturbance,
                 dt,
             },
+            &euler,
             &gyroscopic,
         );
         let scale = self.setpoint.scale;
@@ -658,7 +662,7 @@ impl<T: Real> CascadeController<T> {
         // a non-finite torque of the law, or a huge finite one times the battery scale (found by
         // cargo-fuzz), makes this non-finite: the one check of the torque
         let torque_command = control.torque * scale;
-        check::finite_vec("rotational.torque", &torque_command)?;
+        check::finite_vecs("rotational.torque", [&torque_command])?;
         let allocation =
             self.allocator
                 .allocate_unchecked(thrust_command, &torque_command, esc_voltage);

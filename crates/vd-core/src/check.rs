@@ -35,7 +35,11 @@ pub fn finite<T: Real>(field: &'static str, x: T) -> Result<()> {
 /// Every component of a vector input must be finite.
 #[inline]
 pub fn finite_vec<T: Real, const N: usize>(field: &'static str, v: &SVector<T, N>) -> Result<()> {
-    finite_vecs(field, [v])
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite { field })
+    }
 }
 
 /// Every component of every vector must be finite, tested at once: `x − x` is 0 for a finite `x`
@@ -46,18 +50,17 @@ pub fn finite_vecs<T: Real, const N: usize, const K: usize>(
     field: &'static str,
     vs: [&SVector<T, N>; K],
 ) -> Result<()> {
-    let mut probe = SVector::<T, N>::zeros();
-    for v in vs {
-        // deliberate: `x − x` is the finiteness probe, not zero
-        #[allow(clippy::eq_op)]
-        {
-            probe += v - v;
-        }
-    }
-    if probe.sum() == T::zero() {
-        Ok(())
-    } else {
-        Err(Error::NonFinite { field })
+    // deliberate: `x − x` is the finiteness probe, not zero
+    #[allow(clippy::eq_op)]
+    let probe = vs
+        .iter()
+        .map(|v| *v - *v)
+        .reduce(|a, b| a + b)
+        .and_then(|p| p.iter().copied().reduce(|a, b| a + b));
+    match probe {
+        // NaN compares unequal to 0
+        Some(p) if p != T::zero() => Err(Error::NonFinite { field }),
+        _ => Ok(()),
     }
 }
 

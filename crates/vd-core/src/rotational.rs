@@ -12,8 +12,9 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::check;
 use crate::error::Result;
-use crate::frames::{euler_with_rate_terms, wrap_angle};
-use crate::scalar::{Real, lit};
+use crate::frames::{EulerRateInverse, euler_with_rate_terms, wrap_angle};
+use crate::scalar::{Real, lit, max, min};
+use crate::vehicle::Matrix3Product;
 
 /// Gains of the rotational loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,7 +85,7 @@ pub struct RotationalOutput<T: Real> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RotationalController<T: Real> {
     params: RotationalParams<T>,
-    inertia: Matrix3<T>,
+    inertia: Matrix3Product<T>,
     integral: Vector3<T>,
     elapsed: T,
 }
@@ -117,7 +118,7 @@ impl<T: Real> RotationalController<T> {
         .inverse_inertia()?;
         Ok(Self {
             params,
-            inertia,
+            inertia: Matrix3Product::new(inertia),
             integral: Vector3::zeros(),
             elapsed: T::zero(),
         })
@@ -167,7 +168,11 @@ impl<T: Real> RotationalController<T> {
     /// [`RotationalController::update`] does); a non-finite torque is still an error.
     #[inline]
     pub(crate) fn evaluate(&self, input: &RotationalInput<T>) -> Result<RotationalOutput<T>> {
-        let out = self.evaluate_unchecked(input, &self.gyroscopic(&input.body_rate));
+        let out = self.evaluate_unchecked(
+            input,
+            &euler_with_rate_terms(&input.attitude),
+            &self.gyroscopic(&input.body_rate),
+        );
         check::finite_vec("rotational.torque", &out.torque)?;
         Ok(out)
     }
@@ -175,22 +180,25 @@ impl<T: Real> RotationalController<T> {
     /// `ω×Jω` (N m) for body rate `ω` (rad/s), with the controller's inertia.
     #[inline(always)]
     pub(crate) fn gyroscopic(&self, body_rate: &Vector3<T>) -> Vector3<T> {
-        body_rate.cross(&(self.inertia * body_rate))
+        body_rate.cross(&self.inertia.mul(body_rate))
     }
 
     /// The tick without committing it and without the finiteness check of the torque: `input` is
-    /// validated and `gyroscopic` is [`RotationalController::gyroscopic`] of its body rate. The
+    /// validated, `attitude` is [`euler_with_rate_terms`] of its attitude and `gyroscopic` is
+    /// [`RotationalController::gyroscopic`] of its body rate (the cascade computes the Euler angles
+    /// first, before anything is live in the vector registers that the libm calls clobber). The
     /// caller must check `torque` (the cascade checks the torque times the battery scale, which is
     /// non-finite whenever the torque is). Always inlined, so that the output is built in place.
     #[inline(always)]
     pub(crate) fn evaluate_unchecked(
         &self,
         input: &RotationalInput<T>,
+        attitude: &(Vector3<T>, EulerRateInverse<T>),
         gyroscopic: &Vector3<T>,
     ) -> RotationalOutput<T> {
         let p = &self.params;
         let w = input.body_rate;
-        let (euler, c_inv) = euler_with_rate_terms(&input.attitude);
+        let (euler, c_inv) = *attitude;
         let attitude_error = (input.euler_reference - euler).map(wrap_angle);
         let rate_reference =
             input.rate_feed_forward + c_inv.apply(&p.k_eta.component_mul(&attitude_error));
@@ -200,21 +208,16 @@ impl<T: Real> RotationalController<T> {
         if elapsed > p.integrator_delay {
             // plain comparisons: every operand is finite
             let since = elapsed - p.integrator_delay;
-            let active = if since < input.dt { since } else { input.dt };
+            let active = min(since, input.dt);
             integral += rate_error * active;
             for (x, lim) in integral.iter_mut().zip(p.integral_limit.iter()) {
-                *x = if *x < -*lim {
-                    -*lim
-                } else if *x > *lim {
-                    *lim
-                } else {
-                    *x
-                };
+                // lim ≥ 0: the same value as clamping, but for the sign of a zero at the bound
+                *x = min(max(*x, -*lim), *lim);
             }
         }
         let angular_acceleration =
             p.kpp.component_mul(&rate_error) + p.kii.component_mul(&integral);
-        let torque = self.inertia * angular_acceleration - input.disturbance + gyroscopic;
+        let torque = self.inertia.mul(&angular_acceleration) - input.disturbance + gyroscopic;
         RotationalOutput {
             elapsed,
             euler,

@@ -62,6 +62,47 @@ impl<T: Real> VehicleParams<T> {
     }
 }
 
+/// A 3×3 matrix (the inertia `J` or `J⁻¹`) for products with vectors. When every off-diagonal
+/// entry is zero (principal axes, as the default `J`; checked at construction, not assumed), `M v`
+/// is evaluated as the component-wise product with the diagonal: the same value as the full
+/// product, whose products with the zero entries are exact zeros that change at most the sign of a
+/// zero component (and a non-finite `v` gives a non-finite result either way).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Matrix3Product<T: Real> {
+    matrix: Matrix3<T>,
+    diagonal: Option<Vector3<T>>,
+}
+
+impl<T: Real> Matrix3Product<T> {
+    /// Wraps `matrix`, detecting a diagonal one.
+    pub(crate) fn new(matrix: Matrix3<T>) -> Self {
+        let off_diagonal_zero = matrix
+            .iter()
+            .enumerate()
+            // column-major: entry k is (k % 3, k / 3), on the diagonal for k = 0, 4, 8
+            .all(|(k, x)| k % 4 == 0 || *x == T::zero());
+        Self {
+            matrix,
+            diagonal: off_diagonal_zero.then(|| matrix.diagonal()),
+        }
+    }
+
+    /// `true` if the products use the diagonal only.
+    #[cfg(test)]
+    pub(crate) fn is_diagonal(&self) -> bool {
+        self.diagonal.is_some()
+    }
+
+    /// `M v`.
+    #[inline(always)]
+    pub(crate) fn mul(&self, v: &Vector3<T>) -> Vector3<T> {
+        match &self.diagonal {
+            Some(d) => d.component_mul(v),
+            None => self.matrix * v,
+        }
+    }
+}
+
 /// The state estimate a flight stack hands to the controller.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleState<T: Real> {
@@ -139,6 +180,26 @@ impl<T: Real> TrajectoryPoint<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn diagonal_products_match_the_full_product() {
+        let p = VehicleParams::<f64>::default();
+        let (j, ji) = (p.inertia, p.inverse_inertia().unwrap());
+        let (pj, pji) = (Matrix3Product::new(j), Matrix3Product::new(ji));
+        assert!(pj.is_diagonal() && pji.is_diagonal());
+        let general = Matrix3::new(0.05, 0.001, -0.002, 0.001, 0.04, 0.0, -0.002, 0.0, 0.08);
+        let pg = Matrix3Product::new(general);
+        assert!(!pg.is_diagonal());
+        for v in [
+            Vector3::new(0.3, -0.2, 0.1),
+            Vector3::new(-7.5e3, 1e-300, 0.0),
+            Vector3::new(0.0, -0.0, 2.5),
+        ] {
+            assert_eq!(pj.mul(&v), j * v);
+            assert_eq!(pji.mul(&v), ji * v);
+            assert_eq!(pg.mul(&v), general * v);
+        }
+    }
 
     #[test]
     fn inertia_validation() {

@@ -16,6 +16,7 @@ use nalgebra::{Matrix3, Vector3};
 use crate::check;
 use crate::error::Result;
 use crate::scalar::{Real, lit};
+use crate::vehicle::Matrix3Product;
 
 /// SMO gains (Table I).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,8 +90,8 @@ pub(crate) struct SmoState<T: Real> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SlidingModeObserver<T: Real> {
     params: SmoParams<T>,
-    inertia: Matrix3<T>,
-    inverse_inertia: Matrix3<T>,
+    inertia: Matrix3Product<T>,
+    inverse_inertia: Matrix3Product<T>,
     state: Option<SmoState<T>>,
 }
 
@@ -105,8 +106,8 @@ impl<T: Real> SlidingModeObserver<T> {
         let inverse_inertia = vehicle.inverse_inertia()?;
         Ok(Self {
             params,
-            inertia,
-            inverse_inertia,
+            inertia: Matrix3Product::new(inertia),
+            inverse_inertia: Matrix3Product::new(inverse_inertia),
             state: None,
         })
     }
@@ -119,7 +120,7 @@ impl<T: Real> SlidingModeObserver<T> {
     /// The latest `τ̂_dis` (N m); zero before the first update.
     pub fn torque(&self) -> Vector3<T> {
         self.state
-            .map_or(Vector3::zeros(), |s| self.inertia * s.xi2)
+            .map_or(Vector3::zeros(), |s| self.inertia.mul(&s.xi2))
     }
 
     /// Commits a state returned by [`SlidingModeObserver::evaluate`].
@@ -147,7 +148,7 @@ impl<T: Real> SlidingModeObserver<T> {
     #[inline]
     pub(crate) fn evaluate(&self, input: &SmoInput<T>) -> Result<(SmoOutput<T>, SmoState<T>)> {
         let w = input.body_rate;
-        self.evaluate_with_gyroscopic(input, &w.cross(&(self.inertia * w)))
+        self.evaluate_with_gyroscopic(input, &w.cross(&self.inertia.mul(&w)))
     }
 
     /// As [`SlidingModeObserver::evaluate`], with `ω×Jω` of the input's body rate computed by the
@@ -163,7 +164,7 @@ impl<T: Real> SlidingModeObserver<T> {
         let (mu, xi2) = match self.state {
             None => (w, Vector3::zeros()),
             Some(prev) => (
-                prev.mu + (self.inverse_inertia * input.applied_torque + prev.drift) * input.dt,
+                prev.mu + (self.inverse_inertia.mul(&input.applied_torque) + prev.drift) * input.dt,
                 prev.xi2 - prev.direction * (self.params.l3 * input.dt),
             ),
         };
@@ -177,8 +178,8 @@ impl<T: Real> SlidingModeObserver<T> {
         } else {
             (Vector3::zeros(), xi2)
         };
-        let drift = xi1 - self.inverse_inertia * gyroscopic;
-        let torque = self.inertia * xi2;
+        let drift = xi1 - self.inverse_inertia.mul(gyroscopic);
+        let torque = self.inertia.mul(&xi2);
         // `ω` is finite, so a non-finite `μ` makes `e1 = μ − ω` non-finite: checking `e1` covers it
         check::finite_vecs("smo.state", [&drift, &e1, &torque])?;
         let state = SmoState {
