@@ -78,6 +78,82 @@ pub enum LiftLossAxis {
     Desired,
 }
 
+/// Whether the rotational loop makes up for the torque authority a lift loss takes away (not in the
+/// paper; docs/VDO_AXIS_COUPLING.md).
+///
+/// Voltage sag and the coaxial loss scale every rotor's thrust by one factor, so a lift loss `Δf`
+/// of the collective `f` also removes the fraction `Δf/f` of every differential thrust: the rate
+/// loop's gain drops to `K_pp (f − Δf)/f` (the allocation uses the nominal rotor model). The SMO
+/// does not give it back at the attitude loop's frequencies (its `ξ₂` moves at most `l₃` per
+/// second). With the VDO, which restores the full position-loop gain, the cascade then loses its
+/// damping from `ρ = Δf/(f − Δf) ≈ 0.6` on (linear model and simulation agree).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum TorqueAuthority {
+    /// The paper: `ĝ = 1`, the nominal rotor model's torque authority is assumed.
+    #[default]
+    Nominal,
+    /// `ĝ = f/(f − Δf̂)`, clamped to `[1, max_gain]`, from the force observer's lift-loss estimate
+    /// along the thrust axis (`Δf̂`, or `Θᵀ ΔF̂` for the NDO) and the collective thrust allocated
+    /// over the last translational interval; updated at every translational tick, it multiplies
+    /// `α_d` in the rotational law. Without a force observer `ĝ = 1`.
+    LiftLossRatio,
+}
+
+/// Torque-authority compensation ([`TorqueAuthority`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct TorqueAuthorityParams<T: Real> {
+    /// Which compensation (default: the paper's none).
+    pub compensation: TorqueAuthority,
+    /// Upper bound of `ĝ` (≥ 1; default 2.5, i.e. a lift loss of at most 60 % is made up).
+    pub max_gain: T,
+}
+
+impl<T: Real> Default for TorqueAuthorityParams<T> {
+    fn default() -> Self {
+        Self {
+            compensation: TorqueAuthority::Nominal,
+            max_gain: crate::scalar::lit(2.5),
+        }
+    }
+}
+
+impl<T: Real> TorqueAuthorityParams<T> {
+    /// Checks `max_gain` (finite, ≥ 1).
+    pub fn validate(&self) -> Result<()> {
+        check::positive("torque_authority.max_gain", self.max_gain)?;
+        if self.max_gain < T::one() {
+            return Err(Error::InvalidParameter {
+                field: "torque_authority.max_gain",
+                value: crate::scalar::to_f64(self.max_gain),
+                expected: ">= 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// `ĝ` for the collective thrust `applied` (N) and the lift-loss estimate `lift_loss` (N):
+    /// `applied/(applied − lift_loss)` clamped to `[1, max_gain]`; `max_gain` when the estimate
+    /// leaves too little thrust (`applied − lift_loss ≤ applied/max_gain`), 1 for no thrust or
+    /// [`TorqueAuthority::Nominal`]. Never divides by zero; finite for finite inputs.
+    pub fn gain(&self, applied: T, lift_loss: T) -> T {
+        let one = T::one();
+        if self.compensation == TorqueAuthority::Nominal || applied <= T::zero() {
+            return one;
+        }
+        let produced = applied - lift_loss;
+        if produced * self.max_gain <= applied {
+            self.max_gain
+        } else {
+            // produced > applied / max_gain > 0, so the ratio is finite and below max_gain
+            (applied / produced).max(one)
+        }
+    }
+}
+
 /// Which observer compensates the torque disturbance in the rotational loop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -142,6 +218,8 @@ pub struct CascadeParams<T: Real> {
     pub torque_observer: TorqueObserverKind,
     /// SMO gains.
     pub smo: SmoParams<T>,
+    /// Torque-authority compensation of the rotational law (none in the paper).
+    pub torque_authority: TorqueAuthorityParams<T>,
     /// Allocation and nominal propulsion model.
     pub allocation: AllocationParams<T>,
     /// Battery-voltage compensation of the set-points (PX4 / ArduPilot style; none in the paper).
@@ -175,6 +253,7 @@ impl<T: Real> Default for CascadeParams<T> {
             rotational: RotationalParams::default(),
             torque_observer: TorqueObserverKind::default(),
             smo: SmoParams::default(),
+            torque_authority: TorqueAuthorityParams::default(),
             allocation: AllocationParams::default(),
             battery_compensation: BatteryCompensationKind::None,
             px4_scaling: BatteryScalingParams::default(),
@@ -198,6 +277,7 @@ impl<T: Real> CascadeParams<T> {
         self.attitude_reference.validate()?;
         self.rotational.validate()?;
         self.smo.validate()?;
+        self.torque_authority.validate()?;
         self.allocation.validate()?;
         self.px4_scaling.validate()?;
         self.ardupilot_lift.validate()?;
@@ -254,6 +334,8 @@ pub struct AttitudeSetpoint<T: Real> {
     pub thrust: T,
     /// Multiplier of thrust and torque set-points from the battery compensation (1 without).
     pub scale: T,
+    /// Torque-authority gain `ĝ` on `α_d` ([`TorqueAuthority`]; 1 without).
+    pub authority_gain: T,
 }
 
 /// Everything one translational tick computed.
@@ -277,6 +359,8 @@ pub struct TranslationalTickOutput<T: Real> {
     pub hover_thrust: Option<HoverThrustTerms<T>>,
     /// Mass used by the translational law (kg): `m`, or `T̂_h f_max / g` with the hover-thrust estimator.
     pub effective_mass: T,
+    /// Torque-authority gain `ĝ` handed to the rotational ticks (1 without compensation).
+    pub authority_gain: T,
 }
 
 /// Everything one rotational tick computed.
@@ -367,6 +451,7 @@ impl<T: Real> CascadeController<T> {
                 body_rate: Vector3::zeros(),
                 thrust: v.weight(),
                 scale: T::one(),
+                authority_gain: T::one(),
             },
             allocated_torque: Vector3::zeros(),
             allocated_thrust_sum: T::zero(),
@@ -541,11 +626,13 @@ impl<T: Real> CascadeController<T> {
         self.position_integral = position_integral;
         self.last_state = Some(*state);
         self.state_repeats = state_repeats;
+        let authority_gain = self.params.torque_authority.gain(applied_thrust, lift_loss);
         self.setpoint = AttitudeSetpoint {
             euler: attitude.euler,
             body_rate: attitude.body_rate,
             thrust: terms.thrust,
             scale: compensation.map_or(T::one(), |c| c.scale),
+            authority_gain,
         };
         self.allocated_thrust_sum = T::zero();
         self.allocated_thrust_count = 0;
@@ -559,6 +646,7 @@ impl<T: Real> CascadeController<T> {
             compensation,
             hover_thrust,
             effective_mass,
+            authority_gain,
         })
     }
 
@@ -644,6 +732,7 @@ impl<T: Real> CascadeController<T> {
                 euler_reference: self.setpoint.euler,
                 rate_feed_forward: self.setpoint.body_rate,
                 disturbance,
+                authority_gain: self.setpoint.authority_gain,
                 dt,
             },
             &euler,
@@ -695,4 +784,56 @@ fn identical_states<T: Real>(a: &VehicleState<T>, b: &VehicleState<T>) -> bool {
         && check::bit_identical(&a.velocity, &b.velocity)
         && check::bit_identical(&a.attitude.as_ref().coords, &b.attitude.as_ref().coords)
         && check::bit_identical(&a.body_rate, &b.body_rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn authority_gain_is_the_clamped_lift_loss_ratio() {
+        let p = TorqueAuthorityParams {
+            compensation: TorqueAuthority::LiftLossRatio,
+            max_gain: 2.5f64,
+        };
+        // hand-computed: 30 / (30 − 10) = 1.5; 40 / (40 − 8) = 1.25
+        assert_eq!(p.gain(30.0, 10.0), 1.5);
+        assert_eq!(p.gain(40.0, 8.0), 1.25);
+        // more lift than modelled never lowers the gain; no thrust, no scaling
+        assert_eq!(p.gain(30.0, -5.0), 1.0);
+        assert_eq!(p.gain(0.0, 3.0), 1.0);
+        assert_eq!(p.gain(-1.0, 3.0), 1.0);
+        // the bound: 30 / (30 − 18) = 2.5 exactly, and everything beyond it, incl. Δf̂ ≥ f
+        assert_eq!(p.gain(30.0, 18.0), 2.5);
+        assert_eq!(p.gain(30.0, 25.0), 2.5);
+        assert_eq!(p.gain(30.0, 30.0), 2.5);
+        assert_eq!(p.gain(30.0, 1e300), 2.5);
+        assert_eq!(p.gain(1e-300, 1e-301), 1e-300 / (1e-300 - 1e-301));
+        // the paper's law
+        let nominal = TorqueAuthorityParams::<f64>::default();
+        assert_eq!(nominal.compensation, TorqueAuthority::Nominal);
+        assert_eq!(nominal.gain(30.0, 10.0), 1.0);
+    }
+
+    #[test]
+    fn authority_gain_bound_is_validated() {
+        for bad in [0.5, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let p = TorqueAuthorityParams {
+                max_gain: bad,
+                ..Default::default()
+            };
+            let e = p.validate().unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::InvalidParameter {
+                        field: "torque_authority.max_gain",
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
+        assert!(TorqueAuthorityParams::<f64>::default().validate().is_ok());
+    }
 }

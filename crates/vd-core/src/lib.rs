@@ -25,8 +25,8 @@ pub use allocation::{AllocationOutput, AllocationParams, Allocator, SaturationFl
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
     AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserverKind,
-    LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueObserverKind,
-    TranslationalTickOutput,
+    LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueAuthority, TorqueAuthorityParams,
+    TorqueObserverKind, TranslationalTickOutput,
 };
 pub use check::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
 pub use compensation::{

@@ -1,7 +1,12 @@
 //! Rotational loop (paper §III-C-1, DESIGN §4.6), run at 500 Hz.
 //!
 //! `e_η = η_d − η` (each angle wrapped to (−π, π]), `q_d = ω_d + C⁻¹ K_η e_η`, `e_q = q_d − ω`,
-//! `α_d = K_pp e_q + K_ii ∫_{t0}^{t} e_q`, `τ_d = J α_d − τ̂_dis + ω×Jω`.
+//! `α_d = ĝ (K_pp e_q + K_ii ∫_{t0}^{t} e_q)`, `τ_d = J α_d − τ̂_dis + ω×Jω`.
+//!
+//! `ĝ` is the torque-authority gain (1 in the paper's law). A lift loss `Δf` of the collective `f`
+//! (voltage sag, coaxial loss) removes the same fraction of every *differential* thrust, so the rate
+//! loop's gain is really `K_pp (f − Δf)/f`; the cascade can set `ĝ = f/(f − Δf̂)` from the force
+//! observer ([`crate::TorqueAuthority`], docs/VDO_AXIS_COUPLING.md).
 //!
 //! `C⁻¹` is evaluated in closed form ([`crate::frames::euler_rate_matrix_inverse`]); it is regular at
 //! `θ = ±90°` where `C` is not. `K_η` is not given in the paper: the default `diag(12, 12, 6)` s⁻¹ is
@@ -71,8 +76,10 @@ pub struct RotationalOutput<T: Real> {
     pub integral: Vector3<T>,
     /// Time since the first tick, after this tick (s).
     pub elapsed: T,
-    /// Desired angular acceleration `α_d` (rad/s²).
+    /// Desired angular acceleration `α_d = ĝ (K_pp e_q + K_ii ∫e_q)` (rad/s²).
     pub angular_acceleration: Vector3<T>,
+    /// Torque-authority gain `ĝ` used (1 = the paper's law).
+    pub authority_gain: T,
     /// Gyroscopic compensation `ω×Jω` (N m).
     pub gyroscopic: Vector3<T>,
     /// Disturbance compensation used, `τ̂_dis` (N m).
@@ -103,6 +110,8 @@ pub struct RotationalInput<T: Real> {
     pub rate_feed_forward: Vector3<T>,
     /// Torque-disturbance estimate `τ̂_dis` (N m).
     pub disturbance: Vector3<T>,
+    /// Torque-authority gain `ĝ > 0` on `α_d` (1 = the paper's law).
+    pub authority_gain: T,
     /// Time since the previous tick (s).
     pub dt: T,
 }
@@ -153,6 +162,7 @@ impl<T: Real> RotationalController<T> {
         check::finite_vec("euler_reference", &input.euler_reference)?;
         check::finite_vec("rate_feed_forward", &input.rate_feed_forward)?;
         check::finite_vec("disturbance", &input.disturbance)?;
+        check::positive("authority_gain", input.authority_gain)?;
         let out = self.evaluate(input)?;
         self.commit(&out);
         Ok(out)
@@ -215,8 +225,10 @@ impl<T: Real> RotationalController<T> {
                 *x = min(max(*x, -*lim), *lim);
             }
         }
-        let angular_acceleration =
-            p.kpp.component_mul(&rate_error) + p.kii.component_mul(&integral);
+        // ĝ = 1 (the paper's law) leaves every bit as it was: x · 1 = x
+        let angular_acceleration = (p.kpp.component_mul(&rate_error)
+            + p.kii.component_mul(&integral))
+            * input.authority_gain;
         let torque = self.inertia.mul(&angular_acceleration) - input.disturbance + gyroscopic;
         RotationalOutput {
             elapsed,
@@ -226,6 +238,7 @@ impl<T: Real> RotationalController<T> {
             rate_error,
             integral,
             angular_acceleration,
+            authority_gain: input.authority_gain,
             gyroscopic: *gyroscopic,
             disturbance: input.disturbance,
             torque,
@@ -254,7 +267,50 @@ mod tests {
             euler_reference: Vector3::new(0.1, 0.0, 0.0),
             rate_feed_forward: Vector3::zeros(),
             disturbance: Vector3::zeros(),
+            authority_gain: 1.0,
             dt,
+        }
+    }
+
+    #[test]
+    fn authority_gain_multiplies_the_angular_acceleration_and_nothing_else() {
+        let (mut a, mut b) = (ctrl(), ctrl());
+        let mut i = input(0.002);
+        i.body_rate = Vector3::new(0.3, -0.2, 0.1);
+        i.disturbance = Vector3::new(0.01, 0.02, -0.03);
+        let one = a.update(&i).unwrap();
+        let two = b
+            .update(&RotationalInput {
+                authority_gain: 2.0,
+                ..i
+            })
+            .unwrap();
+        assert_eq!(two.angular_acceleration, one.angular_acceleration * 2.0);
+        assert_eq!((one.authority_gain, two.authority_gain), (1.0, 2.0));
+        assert_eq!(two.rate_error, one.rate_error);
+        assert_eq!(two.integral, one.integral);
+        // τ_d = J α_d − τ̂_dis + ω×Jω, with the gyroscopic and disturbance terms not scaled
+        let j = Matrix3::from_diagonal(&Vector3::new(0.045, 0.045, 0.08));
+        let expected = j * two.angular_acceleration - i.disturbance + two.gyroscopic;
+        assert_relative_eq!(two.torque, expected, epsilon = 1e-15);
+        // a non-positive gain is an input error
+        for bad in [0.0, -1.0, f64::NAN] {
+            let e = ctrl()
+                .update(&RotationalInput {
+                    authority_gain: bad,
+                    ..i
+                })
+                .unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    crate::Error::InvalidParameter {
+                        field: "authority_gain",
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
         }
     }
 

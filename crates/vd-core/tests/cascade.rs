@@ -462,3 +462,88 @@ fn a_frozen_state_estimate_is_rejected_atomically() {
         c.translational_tick(&r, &s, 0.01).unwrap();
     }
 }
+
+/// Flies the circle of period `period` with rotors that produce only the fraction `efficiency` of
+/// every allocated thrust — collective *and* differential, as a sagging battery does — and returns
+/// (the largest horizontal error after 10 s (m), the last translational tick's `ĝ`).
+fn fly_with_rotor_efficiency(
+    params: CascadeParams<f64>,
+    efficiency: f64,
+    period: f64,
+    duration: f64,
+) -> (f64, f64) {
+    let mut ctrl = CascadeController::new(params).unwrap();
+    let start = circle(0.0, period).position;
+    let mut body = Body {
+        p: start,
+        v: Vector3::zeros(),
+        q: UnitQuaternion::identity(),
+        w: Vector3::zeros(),
+    };
+    let (mut thrust, mut torque) = (M * G, Vector3::zeros());
+    let (mut worst, mut gain) = (0.0f64, 1.0);
+    for k in 0..(duration * 1000.0).round() as usize {
+        let t = k as f64 * 1e-3;
+        if k % 10 == 0 {
+            let r = circle(t, period);
+            let out = ctrl.translational_tick(&r, &body.state(), 0.01).unwrap();
+            gain = out.authority_gain;
+            if t > 10.0 {
+                let e = r.position - body.p;
+                worst = worst.max(e.x.hypot(e.y));
+            }
+        }
+        if k % 2 == 0 {
+            let s = body.state::<f64>();
+            let out = ctrl
+                .rotational_tick(&s.attitude, &s.body_rate, 0.002)
+                .unwrap();
+            thrust = out.allocation.collective;
+            torque = out.allocation.torque;
+        }
+        body.step(thrust * efficiency, &(torque * efficiency), 1e-3);
+        if !body.p.iter().all(|x| x.is_finite()) || (body.p - start).norm() > 50.0 {
+            return (f64::INFINITY, gain);
+        }
+    }
+    (worst, gain)
+}
+
+#[test]
+fn torque_authority_compensation_restores_the_rate_loop_under_a_multiplicative_loss() {
+    use vd_core::{TorqueAuthority, TorqueAuthorityParams};
+    let vdo = params(ForceObserverKind::Vdo);
+    let compensated = CascadeParams {
+        torque_authority: TorqueAuthorityParams {
+            compensation: TorqueAuthority::LiftLossRatio,
+            ..Default::default()
+        },
+        ..vdo
+    };
+    // No loss: ĝ stays at 1 up to the VDO's transient error, and the flights agree.
+    let (plain, g_plain) = fly_with_rotor_efficiency(vdo, 1.0, 5.0, 15.0);
+    let (same, g_same) = fly_with_rotor_efficiency(compensated, 1.0, 5.0, 15.0);
+    eprintln!("no loss: worst {plain} / {same} m, ĝ {g_plain} / {g_same}");
+    assert_eq!(g_plain, 1.0);
+    assert!((g_same - 1.0).abs() < 0.01, "ĝ = {g_same}");
+    assert!((plain - same).abs() < 1e-3, "{plain} vs {same}");
+    // Efficiency 0.55: ρ = Δf/(f − Δf) = 0.82. The linear model of docs/VDO_AXIS_COUPLING.md §2
+    // (closed form, no rotor lag) puts the VDO's onset at ρ = 0.71 and, with the rate loop's gain
+    // restored (η = 1), at ρ = 1.79: the plain VDO must lose the circle, the compensated one hold it.
+    let (lost, _) = fly_with_rotor_efficiency(vdo, 0.55, 5.0, 30.0);
+    let (held, gain) = fly_with_rotor_efficiency(compensated, 0.55, 5.0, 30.0);
+    eprintln!("efficiency 0.55: worst {lost} / {held} m, ĝ {gain}");
+    assert!(lost > 0.05, "plain VDO: worst horizontal error {lost} m");
+    assert!(
+        held < 0.02 && lost > 5.0 * held,
+        "compensated VDO: {held} m (plain {lost} m)"
+    );
+    // ĝ follows 1/efficiency (the VDO's Δf̂/f = 0.45), up to the observer's lag on the circle
+    // (Δf̃ ≈ Δḟ/λ: a few per cent of f here)
+    assert!((gain * 0.55 - 1.0).abs() < 0.05, "ĝ = {gain}");
+    // Below the onset (efficiency 0.7, ρ = 0.43) both hold the circle.
+    let (plain, _) = fly_with_rotor_efficiency(vdo, 0.7, 5.0, 30.0);
+    let (comp, _) = fly_with_rotor_efficiency(compensated, 0.7, 5.0, 30.0);
+    eprintln!("efficiency 0.7: worst {plain} / {comp} m");
+    assert!(plain < 0.02 && comp < 0.02, "{plain} / {comp} m");
+}

@@ -44,6 +44,9 @@ pub struct ControllerConfig {
     pub rotational: RotationalParams<f64>,
     /// SMO gains.
     pub smo: SmoParams<f64>,
+    /// Torque-authority compensation of the rotational law (`compensation` is forced to
+    /// `lift-loss-ratio` by the `vdo-torque` controller; the paper's is `nominal`).
+    pub torque_authority: vd_core::TorqueAuthorityParams<f64>,
     /// Bus voltage the ESC map was calibrated at, `V_ref` (V).
     pub reference_voltage: f64,
     /// Integral gain `K_i` of the PID comparators (s⁻³); default `K_p K_v / 10` (see
@@ -73,6 +76,7 @@ impl Default for ControllerConfig {
             attitude_reference: AttitudeReferenceParams::default(),
             rotational: RotationalParams::default(),
             smo: SmoParams::default(),
+            torque_authority: vd_core::TorqueAuthorityParams::default(),
             reference_voltage: 25.2,
             integral_gain: TranslationalParams::<f64>::default().with_integral().ki,
             px4_scaling: BatteryScalingParams::default(),
@@ -310,11 +314,14 @@ pub enum ControllerKind {
     ArdupilotBattery,
     /// Corrected VDO + SMO + measured-bus-voltage feed-forward in the ESC map.
     VdoVff,
+    /// Corrected VDO + SMO + torque-authority compensation `ĝ = f/(f − Δf̂)` of the rate loop
+    /// (docs/VDO_AXIS_COUPLING.md).
+    VdoTorque,
 }
 
 impl ControllerKind {
     /// Every controller, in table order.
-    pub const ALL: [ControllerKind; 10] = [
+    pub const ALL: [ControllerKind; 11] = [
         Self::Baseline,
         Self::Ndo,
         Self::Vdo,
@@ -325,6 +332,7 @@ impl ControllerKind {
         Self::Px4,
         Self::ArdupilotBattery,
         Self::VdoVff,
+        Self::VdoTorque,
     ];
 
     /// The paper's three schemes (the default of `vd-sim compare`).
@@ -343,6 +351,7 @@ impl ControllerKind {
             Self::Px4 => "px4",
             Self::ArdupilotBattery => "ardupilot-battery",
             Self::VdoVff => "vdo-vff",
+            Self::VdoTorque => "vdo-torque",
         }
     }
 
@@ -356,7 +365,7 @@ impl ControllerKind {
                     "controller",
                     name,
                     "one of baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover, px4, \
-                     ardupilot-battery, vdo-vff",
+                     ardupilot-battery, vdo-vff, vdo-torque",
                 )
             })
     }
@@ -365,7 +374,9 @@ impl ControllerKind {
     pub fn observers(self) -> (ForceObserverKind, TorqueObserverKind) {
         match self {
             Self::Ndo => (ForceObserverKind::Ndo, TorqueObserverKind::Smo),
-            Self::Vdo | Self::VdoVff => (ForceObserverKind::Vdo, TorqueObserverKind::Smo),
+            Self::Vdo | Self::VdoVff | Self::VdoTorque => {
+                (ForceObserverKind::Vdo, TorqueObserverKind::Smo)
+            }
             Self::VdoLiteral => (ForceObserverKind::VdoLiteral, TorqueObserverKind::Smo),
             _ => (ForceObserverKind::None, TorqueObserverKind::None),
         }
@@ -492,6 +503,13 @@ impl SimConfig {
             rotational: c.rotational,
             torque_observer,
             smo: c.smo,
+            torque_authority: vd_core::TorqueAuthorityParams {
+                compensation: match controller {
+                    ControllerKind::VdoTorque => vd_core::TorqueAuthority::LiftLossRatio,
+                    _ => c.torque_authority.compensation,
+                },
+                ..c.torque_authority
+            },
             allocation: AllocationParams {
                 arm_length: self.rotors.arm_length,
                 thrust_coefficient: self.rotors.thrust_coefficient,

@@ -187,3 +187,33 @@ fn injected_faults_act_at_their_time() {
             .contains("faults.motor_efficiency[0]")
     );
 }
+
+#[test]
+fn torque_authority_compensation_removes_the_vdo_limit_cycle_at_a_large_lift_loss() {
+    // A half-empty pack on the fast circle: ρ = Δf/(f − Δf) ≈ 0.7, past the VDO's onset at ≈ 0.6
+    // (docs/VDO_AXIS_COUPLING.md); with the rate loop's gain restored the onset moves to ≈ 1.6.
+    let mut c = short(40.0);
+    c.battery.soc0 = 0.5;
+    c.scenario.period = 5.0;
+    let z = |k: ControllerKind| {
+        let f = simulate(&c, k, RunHooks::default()).unwrap();
+        assert_eq!(f.end_reason, EndReason::Completed, "{k}");
+        f.metrics_after_transient().z.rmse
+    };
+    let (vdo, ndo, torque) = (
+        z(ControllerKind::Vdo),
+        z(ControllerKind::Ndo),
+        z(ControllerKind::VdoTorque),
+    );
+    assert!(vdo > 0.12, "vdo z RMSE* {vdo} m: no limit cycle?");
+    assert!(torque < 0.07 && torque < 1.1 * ndo, "vdo-torque {torque} m, ndo {ndo} m");
+    // the paper's circle on a full pack: the compensation changes nothing that matters
+    let mut nominal = short(60.0);
+    nominal.scenario.period = 10.0;
+    let e = |k: ControllerKind| {
+        let f = simulate(&nominal, k, RunHooks::default()).unwrap();
+        f.metrics_after_transient().norm.rmse
+    };
+    let (plain, comp) = (e(ControllerKind::Vdo), e(ControllerKind::VdoTorque));
+    assert!((comp - plain).abs() < 0.05 * plain, "3-D RMSE* {plain} vs {comp} m");
+}
