@@ -44,7 +44,7 @@ PAPER_TABLE_II: dict[str, dict[str, float]] = {
 #: Every controller of the study, in table order.
 CONTROLLERS: tuple[str, ...] = (
     "baseline", "pid", "ndo", "vdo", "vdo-literal",
-    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff",
+    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff", "vdo-torque",
 )
 
 #: What each controller is, for the tables.
@@ -59,6 +59,7 @@ DESCRIPTIONS: dict[str, str] = {
     "px4": "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
     "ardupilot-battery": "baseline + ArduPilot-style lift compensation",
     "vdo-vff": "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
+    "vdo-torque": "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
 }
 
 #: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.
@@ -167,7 +168,7 @@ def table_ii(settings: Settings) -> dict[str, Any]:
 
 def aggressiveness(settings: Settings) -> dict[str, Any]:
     """z and 3-D RMSE after the transient against the circle period."""
-    wanted = ("baseline", "pid", "ndo", "vdo", "vdo-literal", "px4", "vdo-vff")
+    wanted = ("baseline", "pid", "ndo", "vdo", "vdo-literal", "px4", "vdo-vff", "vdo-torque")
     ctrls: list[str] = [c for c in wanted if c in settings.controllers or c == "vdo-literal"]
     jobs = [(_config(settings.duration, scenario__period=T), c)
             for T in settings.periods for c in ctrls]

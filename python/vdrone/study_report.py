@@ -372,19 +372,27 @@ def _open_questions(results: dict[str, Any]) -> list[str]:
     v, n = mc.get("vdo"), mc.get("ndo")
     if v and n:
         lines.append(
-            f"* **The VDO fails where the NDO does not.** Monte Carlo: the VDO completed "
-            f"{v['completed']}/{v['flights']} flights against {n['completed']}/{n['flights']} for "
-            f"the NDO (other ends: VDO {v.get('end_reasons')}, NDO {n.get('end_reasons')}). The "
-            "failures come with a large lift loss (low start SoC, aged pack, late in the flight: "
-            "Δf̂ ≳ 40 % of the thrust) and a fast circle: the attitude enters a limit cycle "
-            "(tilt swinging by 15–40°, allocation saturated most of the time) while the NDO, on "
-            "the same draw, flies smoothly. In exploratory runs outside this command (start SoC "
-            "0.5, T = 5 s, 40 s) it was not the SMO (l3 × 10 did not help), nor the rate "
-            "integrator (K_ii = 0 barely changed it), nor the λ of the VDO; adding Δf̂ along "
-            "the desired instead of the current thrust axis (`controller.lift_loss_axis = "
-            "\"desired\"`) halves the error there but costs accuracy in the paper's conditions. "
-            "The mechanism is not yet isolated; until it is, the VDO should not be flown with a "
-            "lift loss approaching half the thrust.")
+            f"* **The VDO fails where the NDO does not — isolated, and fixed by `vdo-torque`.** "
+            f"Monte Carlo: the VDO completed {v['completed']}/{v['flights']} flights against "
+            f"{n['completed']}/{n['flights']} for the NDO (other ends: VDO {v.get('end_reasons')}, "
+            f"NDO {n.get('end_reasons')}). The failures come with a large lift loss and a fast "
+            "circle: the attitude enters a limit cycle with the allocation saturated. The "
+            "mechanism (docs/VDO_AXIS_COUPLING.md, a linear model of the cascade checked against "
+            "the simulator): sag and coaxial loss scale every rotor's thrust by one factor, so "
+            "the rate loop's gain falls to K_pp (f − Δf)/f, which the SMO cannot give back at "
+            "the loop's ~9 rad/s; the VDO restores the full position-loop gain on top of it, "
+            "and the cascade loses its damping from ρ = Δf/(f − Δf) ≈ 0.6 on (that document, "
+            "from its own script: onset predicted at 0.59, measured at 0.62–0.65). The NDO "
+            "survives because its slow 3-vector estimate divides its outer-loop gain by the "
+            "same 1 + ρ.")
+        t = mc.get("vdo-torque")
+        if t:
+            lines[-1] += (
+                f" Scaling α_d by ĝ = f/(f − Δf̂) from the VDO's own estimate (`vdo-torque`) "
+                f"completed {t['completed']}/{t['flights']} Monte Carlo flights (other ends: "
+                f"{t.get('end_reasons')}), mean z RMSE {_mm(t['mean_z_rmse'])} mm over them, "
+                f"against {_mm(v['mean_z_rmse'])} mm for the VDO and "
+                f"{_mm(n['mean_z_rmse'])} mm for the NDO.")
     h = mc.get("px4-hover")
     if h:
         lines.append(
