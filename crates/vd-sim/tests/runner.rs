@@ -206,7 +206,10 @@ fn torque_authority_compensation_removes_the_vdo_limit_cycle_at_a_large_lift_los
         z(ControllerKind::VdoTorque),
     );
     assert!(vdo > 0.12, "vdo z RMSE* {vdo} m: no limit cycle?");
-    assert!(torque < 0.07 && torque < 1.1 * ndo, "vdo-torque {torque} m, ndo {ndo} m");
+    assert!(
+        torque < 0.07 && torque < 1.1 * ndo,
+        "vdo-torque {torque} m, ndo {ndo} m"
+    );
     // the paper's circle on a full pack: the compensation changes nothing that matters
     let mut nominal = short(60.0);
     nominal.scenario.period = 10.0;
@@ -215,5 +218,8 @@ fn torque_authority_compensation_removes_the_vdo_limit_cycle_at_a_large_lift_los
         f.metrics_after_transient().norm.rmse
     };
     let (plain, comp) = (e(ControllerKind::Vdo), e(ControllerKind::VdoTorque));
-    assert!((comp - plain).abs() < 0.05 * plain, "3-D RMSE* {plain} vs {comp} m");
+    assert!(
+        (comp - plain).abs() < 0.05 * plain,
+        "3-D RMSE* {plain} vs {comp} m"
+    );
 }
