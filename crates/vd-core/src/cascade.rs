@@ -94,10 +94,11 @@ pub enum TorqueAuthority {
     /// The paper: `ĝ = 1`, the nominal rotor model's torque authority is assumed.
     #[default]
     Nominal,
-    /// `ĝ = f/(f − Δf̂)`, clamped to `[1, max_gain]`, from the force observer's lift-loss estimate
-    /// along the thrust axis (`Δf̂`, or `Θᵀ ΔF̂` for the NDO) and the collective thrust allocated
-    /// over the last translational interval; updated at every translational tick, it multiplies
-    /// `α_d` in the rotational law. Without a force observer `ĝ = 1`.
+    /// `ĝ = (m̂/m) · f/(f − Δf̂)`, clamped to `[1, max_gain]`: the estimated ratio of commanded to
+    /// produced thrust, from the force observer's lift-loss estimate along the thrust axis (`Δf̂`,
+    /// or `Θᵀ ΔF̂` for the NDO; 0 without one), the collective thrust `f` allocated over the last
+    /// translational interval, and the hover-thrust estimator's mass `m̂ = T̂_h f_max/g` (`m̂ = m`
+    /// without it). Updated at every translational tick, it multiplies `α_d` in the rotational law.
     LiftLossRatio,
 }
 
@@ -135,21 +136,24 @@ impl<T: Real> TorqueAuthorityParams<T> {
         Ok(())
     }
 
-    /// `ĝ` for the collective thrust `applied` (N) and the lift-loss estimate `lift_loss` (N):
-    /// `applied/(applied − lift_loss)` clamped to `[1, max_gain]`; `max_gain` when the estimate
-    /// leaves too little thrust (`applied − lift_loss ≤ applied/max_gain`), 1 for no thrust or
-    /// [`TorqueAuthority::Nominal`]. Never divides by zero; finite for finite inputs.
-    pub fn gain(&self, applied: T, lift_loss: T) -> T {
+    /// `ĝ` for the collective thrust `applied` (N), the lift-loss estimate `lift_loss` (N) and the
+    /// hover-thrust estimator's mass ratio `mass_ratio = m̂/m` (1 without it):
+    /// `mass_ratio · applied/(applied − lift_loss)` clamped to `[1, max_gain]`; `max_gain` when the
+    /// estimate leaves too little thrust (`applied − lift_loss ≤ mass_ratio · applied/max_gain`), 1
+    /// for no thrust or [`TorqueAuthority::Nominal`]. Never divides by zero; finite for finite
+    /// inputs with `mass_ratio > 0`.
+    pub fn gain(&self, applied: T, lift_loss: T, mass_ratio: T) -> T {
         let one = T::one();
         if self.compensation == TorqueAuthority::Nominal || applied <= T::zero() {
             return one;
         }
         let produced = applied - lift_loss;
-        if produced * self.max_gain <= applied {
+        let demanded = applied * mass_ratio;
+        if produced * self.max_gain <= demanded {
             self.max_gain
         } else {
-            // produced > applied / max_gain > 0, so the ratio is finite and below max_gain
-            (applied / produced).max(one)
+            // produced > demanded / max_gain > 0, so the ratio is finite and below max_gain
+            (demanded / produced).max(one)
         }
     }
 }
@@ -398,6 +402,10 @@ pub struct CascadeController<T: Real> {
     voltage_feed_forward: VoltageFeedForward<T>,
     /// State estimate of the last accepted translational tick.
     last_state: Option<VehicleState<T>>,
+    /// `−F_d,z` of the last accepted translational tick (N, up): the hover-thrust estimator's
+    /// thrust input, the vertical component of the set-point before battery scaling and
+    /// saturation, as PX4 feeds its estimator.
+    vertical_thrust_setpoint: T,
     /// Identical estimates accepted in a row since it changed.
     state_repeats: u32,
 }
@@ -470,6 +478,7 @@ impl<T: Real> CascadeController<T> {
             )?,
             last_state: None,
             state_repeats: 0,
+            vertical_thrust_setpoint: v.weight(),
             params,
         })
     }
@@ -564,7 +573,10 @@ impl<T: Real> CascadeController<T> {
                     field: "acceleration",
                 })?;
                 check::finite_vec("acceleration", &a)?;
-                let (terms, next) = h.evaluate(applied_thrust / thrust_max, -a.z, dt)?;
+                // PX4 fuses the vertical component of its (unscaled) thrust set-point; the
+                // allocated magnitude would overstate the lift by 1/cos(tilt) on a circle
+                let (terms, next) =
+                    h.evaluate(self.vertical_thrust_setpoint / thrust_max, -a.z, dt)?;
                 (
                     Some(terms),
                     Some(next),
@@ -624,9 +636,13 @@ impl<T: Real> CascadeController<T> {
             self.hover_thrust = next_hover;
         }
         self.position_integral = position_integral;
+        self.vertical_thrust_setpoint = -terms.force.z;
         self.last_state = Some(*state);
         self.state_repeats = state_repeats;
-        let authority_gain = self.params.torque_authority.gain(applied_thrust, lift_loss);
+        let authority_gain =
+            self.params
+                .torque_authority
+                .gain(applied_thrust, lift_loss, effective_mass / v.mass);
         self.setpoint = AttitudeSetpoint {
             euler: attitude.euler,
             body_rate: attitude.body_rate,
@@ -797,22 +813,27 @@ mod tests {
             max_gain: 2.5f64,
         };
         // hand-computed: 30 / (30 − 10) = 1.5; 40 / (40 − 8) = 1.25
-        assert_eq!(p.gain(30.0, 10.0), 1.5);
-        assert_eq!(p.gain(40.0, 8.0), 1.25);
+        assert_eq!(p.gain(30.0, 10.0, 1.0), 1.5);
+        assert_eq!(p.gain(40.0, 8.0, 1.0), 1.25);
+        // the hover-thrust estimator's m̂/m alone, and both: 1.2 · 1.5 = 1.8
+        assert_eq!(p.gain(30.0, 0.0, 1.4), 1.4);
+        assert_eq!(p.gain(30.0, 10.0, 1.2), 1.8);
         // more lift than modelled never lowers the gain; no thrust, no scaling
-        assert_eq!(p.gain(30.0, -5.0), 1.0);
-        assert_eq!(p.gain(0.0, 3.0), 1.0);
-        assert_eq!(p.gain(-1.0, 3.0), 1.0);
+        assert_eq!(p.gain(30.0, -5.0, 1.0), 1.0);
+        assert_eq!(p.gain(30.0, 0.0, 0.8), 1.0);
+        assert_eq!(p.gain(0.0, 3.0, 1.0), 1.0);
+        assert_eq!(p.gain(-1.0, 3.0, 1.0), 1.0);
         // the bound: 30 / (30 − 18) = 2.5 exactly, and everything beyond it, incl. Δf̂ ≥ f
-        assert_eq!(p.gain(30.0, 18.0), 2.5);
-        assert_eq!(p.gain(30.0, 25.0), 2.5);
-        assert_eq!(p.gain(30.0, 30.0), 2.5);
-        assert_eq!(p.gain(30.0, 1e300), 2.5);
-        assert_eq!(p.gain(1e-300, 1e-301), 1e-300 / (1e-300 - 1e-301));
+        assert_eq!(p.gain(30.0, 18.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 25.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 30.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 1e300, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 0.0, 1e300), 2.5);
+        assert_eq!(p.gain(1e-300, 1e-301, 1.0), 1e-300 / (1e-300 - 1e-301));
         // the paper's law
         let nominal = TorqueAuthorityParams::<f64>::default();
         assert_eq!(nominal.compensation, TorqueAuthority::Nominal);
-        assert_eq!(nominal.gain(30.0, 10.0), 1.0);
+        assert_eq!(nominal.gain(30.0, 10.0, 1.4), 1.0);
     }
 
     #[test]

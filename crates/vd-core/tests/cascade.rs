@@ -547,3 +547,58 @@ fn torque_authority_compensation_restores_the_rate_loop_under_a_multiplicative_l
     eprintln!("efficiency 0.7: worst {plain} / {comp} m");
     assert!(plain < 0.02 && comp < 0.02, "{plain} / {comp} m");
 }
+
+#[test]
+fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
+    // PX4 fuses the vertical component of its thrust set-point; fusing the allocated magnitude
+    // instead reads m g / cos(tilt) as the hover thrust. On a 4 s circle of radius 2 m the tilt is
+    // atan(2 ω² / g) = 26.7°, a 12 % bias; the estimate must come out at m g / f_max.
+    use vd_core::{AuxiliaryMeasurements, HoverThrustKind};
+    let mut p = params(ForceObserverKind::None);
+    p.hover_thrust = HoverThrustKind::Estimator;
+    let mut ctrl = CascadeController::new(p).unwrap();
+    let f_max = ctrl.allocator().thrust_limits().1 * 8.0;
+    let period = 4.0;
+    let start = circle(0.0, period).position;
+    let mut body = Body {
+        p: start,
+        v: Vector3::zeros(),
+        q: UnitQuaternion::identity(),
+        w: Vector3::zeros(),
+    };
+    let (mut thrust, mut torque) = (M * G, Vector3::zeros());
+    let mut v_prev = body.v;
+    let mut estimates = vec![];
+    for k in 0..40_000 {
+        let t = k as f64 * 1e-3;
+        if k % 10 == 0 {
+            let aux = AuxiliaryMeasurements {
+                acceleration: Some((body.v - v_prev) / 1e-3),
+                ..Default::default()
+            };
+            let out = ctrl
+                .translational_tick_with(&circle(t, period), &body.state(), &aux, 0.01)
+                .unwrap();
+            if t > 20.0 {
+                estimates.push(out.hover_thrust.unwrap().estimate);
+            }
+        }
+        if k % 2 == 0 {
+            let s = body.state::<f64>();
+            let out = ctrl
+                .rotational_tick(&s.attitude, &s.body_rate, 0.002)
+                .unwrap();
+            thrust = out.allocation.collective;
+            torque = out.allocation.torque;
+        }
+        v_prev = body.v;
+        body.step(thrust, &torque, 1e-3);
+    }
+    let mean = estimates.iter().sum::<f64>() / estimates.len() as f64;
+    let truth = M * G / f_max;
+    assert!(
+        (mean / truth - 1.0).abs() < 0.01,
+        "T̂_h = {mean}, true {truth} (ratio {})",
+        mean / truth
+    );
+}

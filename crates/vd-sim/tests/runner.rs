@@ -223,3 +223,23 @@ fn torque_authority_compensation_removes_the_vdo_limit_cycle_at_a_large_lift_los
         "3-D RMSE* {plain} vs {comp} m"
     );
 }
+
+#[test]
+fn torque_authority_compensation_also_rescues_the_px4_hover_thrust_estimator() {
+    // The hover-thrust estimator restores the position loop's gain (m̂ = m/η) the same way the VDO
+    // does, so it meets the same weakened rate loop (docs/PX4_HOVER_THRUST.md); ĝ = m̂/m mends it.
+    let mut c = SimConfig::paper();
+    c.scenario.period = 4.0;
+    let plain = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
+    c.controller.torque_authority.compensation = vd_core::TorqueAuthority::LiftLossRatio;
+    let fixed = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
+    assert_eq!(fixed.end_reason, EndReason::Completed);
+    let z = fixed.metrics_after_transient().z.rmse;
+    assert!(z < 0.005, "px4-hover + ĝ: z RMSE* {z} m");
+    let z_plain = plain.metrics_after_transient().z.rmse;
+    assert!(
+        plain.end_reason != EndReason::Completed || z_plain > 10.0 * z,
+        "px4-hover alone: {} with z RMSE* {z_plain} m",
+        plain.end_reason.name()
+    );
+}
