@@ -141,6 +141,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "noise_adaptation 0.999": {f"{HTE}.noise_adaptation": 0.999},
     "K_pp, K_ii × 1.4": "rate×1.4",
     "K_pp, K_ii × 1.8": "rate×1.8",
+    "torque authority ĝ = m̂/m": {"controller.torque_authority.compensation": "lift-loss-ratio"},
 }
 
 
@@ -306,7 +307,8 @@ def _med(v: list[float]) -> str:
 
 
 MC_VARIANTS = ("default (gate 3, max 0.9)", "gate 1000 (gate off)", "max 1.0",
-               "process_noise ×10", "process_noise ÷10", "K_pp, K_ii × 1.4", "K_pp, K_ii × 1.8")
+               "process_noise ×10", "process_noise ÷10", "K_pp, K_ii × 1.4", "K_pp, K_ii × 1.8",
+               "torque authority ĝ = m̂/m")
 
 
 def monte_carlo(n: int, workers: int, figures: bool) -> None:
@@ -366,11 +368,16 @@ def main() -> None:
     ap.add_argument("--mc", type=int, default=200, help="Monte Carlo draws (of the study's 200)")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--mc-only", action="store_true", help="only the Monte Carlo (section E)")
     a = ap.parse_args()
     figures = not a.no_figures
     if figures:
         FIG.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
+    if a.mc_only:
+        monte_carlo(a.mc, a.workers, figures=False)
+        print(f"\n(wall time {time.time() - t0:.0f} s)")
+        return
     step_replay(a.workers, figures)
     step_variants(a.workers)
     if not a.quick:

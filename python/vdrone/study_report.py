@@ -396,12 +396,17 @@ def _open_questions(results: dict[str, Any]) -> list[str]:
     h = mc.get("px4-hover")
     if h:
         lines.append(
-            f"* **The hover-thrust estimator is brittle here.** It is the most accurate scheme on "
-            f"the nominal flight (§1) but completed only {h['completed']}/{h['flights']} Monte "
-            f"Carlo flights ({h.get('end_reasons')}) and diverges after the 10 % voltage step "
-            "(§7). Not yet analysed; the suspects are its 3σ innovation gate (a sudden step "
-            "gives an innovation the gate rejects, so the estimate stops following) and the "
-            "bound `hover_thrust.max` = 0.9 on the normalised estimate.")
+            f"* **The hover-thrust estimator is brittle here, for the VDO's reason.** It is the "
+            f"most accurate scheme on the nominal flight (§1) but completed only "
+            f"{h['completed']}/{h['flights']} Monte Carlo flights ({h.get('end_reasons')}). "
+            "docs/PX4_HOVER_THRUST.md shows that neither its 3σ gate nor its bound is the cause: "
+            "the estimate tracks, raises the position loop's mass to m/η and so its full gain, "
+            "while the rate loop runs on the same rotors at η K_pp — the torque-authority "
+            "mechanism of the VDO (above). Multiplying K_pp, K_ii by 1.4, or "
+            "`controller.torque_authority.compensation = \"lift-loss-ratio\"` (ĝ = m̂/m), "
+            "removes the divergences. (Its thrust input is the vertical component of the "
+            "unscaled set-point, as in PX4; an earlier version fused the allocated magnitude, "
+            "which overstated the hover thrust by 1/cos(tilt) on fast circles.)")
     vf = mc.get("vdo-vff")
     if vf:
         lines.append(
