@@ -25,6 +25,16 @@ fn j() -> Matrix3<f64> {
 }
 
 impl Body {
+    /// Level and at rest at `p` (m, NED).
+    fn at_rest(p: Vector3<f64>) -> Self {
+        Body {
+            p,
+            v: Vector3::zeros(),
+            q: UnitQuaternion::identity(),
+            w: Vector3::zeros(),
+        }
+    }
+
     fn step(&mut self, thrust: f64, torque: &Vector3<f64>, dt: f64) {
         type S = (Vector3<f64>, Vector3<f64>, Quaternion<f64>, Vector3<f64>);
         let jm = j();
@@ -98,12 +108,7 @@ fn fly<T: Real>(
     duration: f64,
 ) -> Log {
     let mut ctrl = CascadeController::new(params).unwrap();
-    let mut body = Body {
-        p: start,
-        v: Vector3::zeros(),
-        q: UnitQuaternion::identity(),
-        w: Vector3::zeros(),
-    };
+    let mut body = Body::at_rest(start);
     let mut log = Log {
         t: vec![],
         err: vec![],
@@ -474,12 +479,7 @@ fn fly_with_rotor_efficiency(
 ) -> (f64, f64) {
     let mut ctrl = CascadeController::new(params).unwrap();
     let start = circle(0.0, period).position;
-    let mut body = Body {
-        p: start,
-        v: Vector3::zeros(),
-        q: UnitQuaternion::identity(),
-        w: Vector3::zeros(),
-    };
+    let mut body = Body::at_rest(start);
     let (mut thrust, mut torque) = (M * G, Vector3::zeros());
     let (mut worst, mut gain) = (0.0f64, 1.0);
     for k in 0..(duration * 1000.0).round() as usize {
@@ -560,12 +560,7 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
     let f_max = ctrl.allocator().thrust_limits().1 * 8.0;
     let period = 4.0;
     let start = circle(0.0, period).position;
-    let mut body = Body {
-        p: start,
-        v: Vector3::zeros(),
-        q: UnitQuaternion::identity(),
-        w: Vector3::zeros(),
-    };
+    let mut body = Body::at_rest(start);
     let (mut thrust, mut torque) = (M * G, Vector3::zeros());
     let mut v_prev = body.v;
     let mut estimates = vec![];
