@@ -20,6 +20,9 @@ step "cargo clippy (vd-core library: no unwrap/expect/panic/indexing)"
 cargo clippy -p vd-core --lib -- -D warnings -D clippy::unwrap_used -D clippy::expect_used \
   -D clippy::panic -D clippy::indexing_slicing
 
+step "cargo doc (workspace, warnings are errors: broken or ambiguous intra-doc links)"
+RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
+
 step "cargo test --workspace"
 cargo test --workspace
 

@@ -6,15 +6,17 @@
 //!
 //! * [`ResistanceEstimator`]: recursive least squares on the cell model `V/n = V_oc − R I`, forgetting
 //!   factor `λ_f` (0.95), giving `R̂` (Ω per cell) and `V̂_oc` (V).
-//! * [`BatteryScaling`] (PX4 `MC_BAT_SCALE_EN`): `V_cell = V/n + R̂ I` (the sag added back), low-passed
-//!   with time constant `τ` (1 s), `scale = clamp(V_charged / V_cell, 1, 1.3)`; thrust and torque
-//!   set-points are multiplied by `scale`.
-//! * [`LiftCompensation`] (ArduPilot `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`): resting voltage
-//!   `V_rest = V + I R̂ n`, `v = lowpass(V_rest / V_max)`, `lift_max = v (1 − e) + e v²` (`e = 0.65`);
-//!   set-points are multiplied by `1 / lift_max`.
+//! * PX4 battery scaling ([`BatteryScalingParams`], PX4 `MC_BAT_SCALE_EN`): `V_cell = V/n + R̂ I`
+//!   (the sag added back), low-passed with time constant `τ` (1 s),
+//!   `scale = clamp(V_charged / V_cell, 1, 1.3)`; thrust and torque set-points are multiplied by
+//!   `scale`.
+//! * ArduPilot lift compensation ([`LiftCompensationParams`], ArduPilot `MOT_THST_EXPO` /
+//!   `MOT_BAT_VOLT_MAX`): resting voltage `V_rest = V + I R̂ n`, `v = lowpass(V_rest / V_max)`,
+//!   `lift_max = v (1 − e) + e v²` (`e = 0.65`); set-points are multiplied by `1 / lift_max`.
 //! * [`HoverThrustEstimator`] (PX4 `mc_hover_thrust_estimator`): a one-state Kalman filter on the
-//!   normalised hover thrust `T_h`, measurement `a_up = g T / T_h − g` with `T` the normalised
-//!   collective thrust applied, process noise on `T_h`, a 3σ innovation gate and a measurement noise
+//!   normalised hover thrust `T_h`, measurement `a_up = g T / T_h − g` with `T` the vertical
+//!   component of the normalised thrust set-point before battery scaling (as PX4 fuses it; the
+//!   cascade passes `−F_d,z / f_max` of the previous tick), process noise on `T_h`, a 3σ innovation gate and a measurement noise
 //!   adapted from the innovations. The position controller uses `T̂_h` as its hover thrust.
 //! * [`VoltageFeedForward`] (vdrone's hybrid): the ESC map uses a low-passed, limited measured bus
 //!   voltage instead of `V_ref`, `u_i = ω_i / (K_v V̄)`.
@@ -470,8 +472,8 @@ impl<T: Real> HoverThrustEstimator<T> {
         self.estimate
     }
 
-    /// One update with the normalised thrust `thrust` applied over the last `dt` (s) and the measured
-    /// upward acceleration `up_acceleration` (m/s², `−a_z` in NED).
+    /// One update with the normalised vertical thrust `thrust` commanded over the last `dt` (s) and
+    /// the measured upward acceleration `up_acceleration` (m/s², `−a_z` in NED).
     pub fn evaluate(
         &self,
         thrust: T,

@@ -592,7 +592,7 @@ pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
     log.finish(flight)
 }
 
-/// Flies `controller` through `config`'s scenario (as [`simulate`](crate::simulate)) while a
+/// Flies `controller` through `config`'s scenario (as [`simulate`]) while a
 /// second thread writes the flight's MCAP log to `path`: samples go to the writer once per
 /// simulated second, so logging overlaps the flight instead of following it. The file is, byte for
 /// byte, the one [`write_flight`] writes for the returned flight. Any error, of the flight or of
