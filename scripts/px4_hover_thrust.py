@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 import vdrone
+from vdrone.study import monte_carlo_draws
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG = ROOT / "docs" / "figures"
@@ -288,18 +289,7 @@ def tilt_bias(workers: int) -> None:
 
 def mc_draws(n: int, seed: int = 2026) -> list[dict[str, Any]]:
     """Exactly the draws of vdrone.study.monte_carlo (first n of 200)."""
-    rng = np.random.default_rng(seed)
-    b = base(300.0)
-    draws = []
-    for _ in range(200):
-        draws.append({
-            "seed": int(rng.integers(1, 2**31)),
-            "battery.r0_per_cell": float(b["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
-            "battery.capacity_ah": float(b["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
-            "battery.soc0": float(rng.uniform(0.6, 1.0)),
-            "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
-        })
-    return draws[:n]
+    return monte_carlo_draws(n, seed)
 
 
 def _med(v: list[float]) -> str:

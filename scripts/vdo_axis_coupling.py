@@ -28,6 +28,7 @@ from scipy import signal
 from scipy.linalg import expm
 
 import vdrone
+from vdrone.study import monte_carlo_draws
 
 ROOT = Path(__file__).resolve().parent.parent
 FIG = ROOT / "docs" / "figures"
@@ -569,17 +570,8 @@ def noise_section(workers: int, duration: float, figures: bool) -> None:
 def monte_carlo_section(workers: int, n: int, duration: float) -> None:
     """The study's draws (vdrone.study.monte_carlo, seed 2026), fewer if asked."""
     print(f"\n## E. Monte Carlo (the study's draws, first {n}, {duration:g} s)")
-    rng = np.random.default_rng(2026)
     base = cfg_for(0.95, 10.0, duration)
-    draws = []
-    for _ in range(200):
-        draws.append({
-            "seed": int(rng.integers(1, 2**31)),
-            "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
-            "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
-            "battery.soc0": float(rng.uniform(0.6, 1.0)),
-            "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
-        })
+    draws = monte_carlo_draws(n)
     variants = [("vdo", "vdo", "", 1.0), ("ndo", "ndo", "", 1.0),
                 ("vdo desired axis", "vdo", "desired", 1.0),
                 ("vdo K_pp,K_ii·1.5", "vdo", "kpp", 1.5), ("vdo K_pp,K_ii·2", "vdo", "kpp", 2.0)]

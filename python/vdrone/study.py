@@ -205,20 +205,25 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
     return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out}
 
 
+def monte_carlo_draws(count: int, seed: int = 2026) -> list[dict[str, Any]]:
+    """The Monte Carlo's config overrides: mismatch/noise seed, R0 × U(1, 3), capacity × U(0.7, 1),
+    start SoC U(0.6, 1), ambient U(0, 40) °C. The first ``count`` of one seeded sequence, so any
+    analysis can fly the study's first draws (``scripts/*.py`` do)."""
+    rng = np.random.default_rng(seed)
+    base = preset("paper")
+    return [{
+        "seed": int(rng.integers(1, 2**31)),
+        "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
+        "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
+        "battery.soc0": float(rng.uniform(0.6, 1.0)),
+        "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
+    } for _ in range(count)]
+
+
 def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
     """Random battery health, start SoC, ambient temperature and mismatch seeds, per controller."""
-    rng = np.random.default_rng(seed)
     base = _config(settings.monte_carlo_duration)
-    draws = []
-    for i in range(settings.monte_carlo):
-        draws.append({
-            "seed": int(rng.integers(1, 2**31)),
-            "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
-            "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
-            "battery.soc0": float(rng.uniform(0.6, 1.0)),
-            "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
-            "index": i,
-        })
+    draws = [{**d, "index": i} for i, d in enumerate(monte_carlo_draws(settings.monte_carlo, seed))]
     jobs = []
     for d in draws:
         cfg = base.copy()
