@@ -7,6 +7,14 @@ a sagging Thevenin battery, and analysis tools.
 
 Units are SI everywhere (temperatures °C, capacity A h); earth frame NED, body frame FRD.
 
+Errors: every error vdrone raises for a bad config, argument or log is a :class:`VdroneError`, a
+``ValueError``: :class:`ConfigError` (a config key or value, or a component parameter;
+:class:`ConfigTypeError` when the value has the wrong type, also a ``TypeError``),
+:class:`InputError` (a run-time argument or measurement: non-finite, wrong shape, bad ``dt``,
+missing measurement) and :class:`LogError` (a flight record or log). Each message names the key or
+argument and its value. A Python argument of the wrong type is a ``TypeError``, a failed file
+operation an ``OSError``.
+
 Quick start::
 
     import vdrone
@@ -24,12 +32,14 @@ from ._vdrone import (
     NDO,
     SMO,
     VDO,
-    Allocator,
-    Battery,
-    CascadeController,
-    Plant,
+    ConfigError,
+    ConfigTypeError,
+    InputError,
+    LogError,
+    VdroneError,
     __version__,
 )
+from .components import Allocator, Battery, CascadeController, HoverThrustEstimator, Plant
 from .config import Config, preset
 from .flight import (
     ARRAYS,
@@ -53,8 +63,14 @@ __all__ = [
     "CascadeController",
     "Comparison",
     "Config",
+    "ConfigError",
+    "ConfigTypeError",
     "Flight",
+    "HoverThrustEstimator",
+    "InputError",
+    "LogError",
     "Plant",
+    "VdroneError",
     "__version__",
     "compare",
     "plot",

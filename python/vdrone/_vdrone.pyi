@@ -2,13 +2,19 @@
 
 Units: SI (m, m/s, rad, rad/s, N, N m, V, A, s), temperatures in °C; earth NED, body FRD;
 quaternions ``[w, x, y, z]`` (body → earth).
+
+The component classes take their config as JSON text (``config_json``; ``None`` = the ``paper``
+preset); the public classes of :mod:`vdrone.components` subclass them and accept any ``config``.
+Errors are chosen by the Rust error variant: :class:`ConfigError`, :class:`ConfigTypeError`,
+:class:`InputError`, :class:`LogError` (all :class:`VdroneError`, a ``ValueError``).
 """
 
 from collections.abc import Callable, Iterable
-from typing import Any, final
+from typing import Any, Self, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import disjoint_base
 
 __all__ = [
     "FLIGHT_ARRAYS",
@@ -19,7 +25,13 @@ __all__ = [
     "Allocator",
     "Battery",
     "CascadeController",
+    "ConfigError",
+    "ConfigTypeError",
+    "HoverThrustEstimator",
+    "InputError",
+    "LogError",
     "Plant",
+    "VdroneError",
     "__version__",
     "controllers",
     "json_to_toml",
@@ -37,6 +49,21 @@ FLIGHT_ARRAYS: list[str]
 
 _F64 = npt.NDArray[np.float64]
 _ArrayLike = npt.ArrayLike
+
+class VdroneError(ValueError):
+    """Base of every error vdrone raises for a bad config, input or log (a ValueError)."""
+
+class ConfigError(VdroneError):
+    """A config key or value, or a component parameter, is invalid; names the key path and value."""
+
+class ConfigTypeError(ConfigError, TypeError):
+    """A config value has the wrong type (also a TypeError); names the key path."""
+
+class InputError(VdroneError):
+    """A run-time argument or measurement is invalid; names it and its value."""
+
+class LogError(VdroneError):
+    """A flight record or log cannot be read or written."""
 
 def preset_json(name: str) -> str:
     """JSON text of the preset ``name`` (only ``paper``)."""
@@ -159,11 +186,26 @@ class SMO:
     def update(self, body_rate: _ArrayLike, applied_torque: _ArrayLike, dt: float) -> _F64: ...
     def run(self, body_rate: _ArrayLike, applied_torque: _ArrayLike, dt: _ArrayLike) -> _F64: ...
 
-@final
+@disjoint_base
+class HoverThrustEstimator:
+    """PX4-style hover-thrust estimator: normalised hover thrust T̂_h (dimensionless)."""
+
+    def __new__(cls, config_json: str | None = None) -> Self: ...
+    @property
+    def estimate(self) -> float: ...
+    @property
+    def thrust_max(self) -> float: ...
+    def reset(self) -> None: ...
+    def update(self, thrust: float, up_acceleration: float, dt: float) -> dict[str, Any]: ...
+    def run(
+        self, thrust: _ArrayLike, up_acceleration: _ArrayLike, dt: _ArrayLike
+    ) -> dict[str, npt.NDArray[Any]]: ...
+
+@disjoint_base
 class CascadeController:
     """The vd-core cascade controller with the gains of a simulation config."""
 
-    def __new__(cls, config: Any = None, *, controller: str = "vdo") -> CascadeController: ...
+    def __new__(cls, config_json: str | None = None, *, controller: str = "vdo") -> Self: ...
     @property
     def controller(self) -> str: ...
     @property
@@ -182,7 +224,12 @@ class CascadeController:
         jerk_ref: _ArrayLike | None = None,
         yaw_ref: float = 0.0,
         yaw_rate_ref: float = 0.0,
-    ) -> dict[str, Any]: ...
+        acceleration: _ArrayLike | None = None,
+        bus_voltage: float | None = None,
+        current: float | None = None,
+    ) -> dict[str, Any]:
+        """One translational tick; ``acceleration`` (m/s², NED), ``bus_voltage`` (V) and
+        ``current`` (A) are the measurements the flight-stack comparators need."""
     def rotational_tick(
         self,
         attitude: _ArrayLike,
@@ -192,11 +239,11 @@ class CascadeController:
         bus_voltage: float | None = None,
     ) -> dict[str, Any]: ...
 
-@final
+@disjoint_base
 class Allocator:
     """The coaxial X8 allocator with the nominal rotor model of a simulation config."""
 
-    def __new__(cls, config: Any = None) -> Allocator: ...
+    def __new__(cls, config_json: str | None = None) -> Self: ...
     @property
     def thrust_limits(self) -> tuple[float, float]: ...
     @property
@@ -205,11 +252,11 @@ class Allocator:
         self, collective: float, torque: _ArrayLike, *, voltage: float | None = None
     ) -> dict[str, Any]: ...
 
-@final
+@disjoint_base
 class Battery:
     """Thevenin battery pack of a simulation config."""
 
-    def __new__(cls, config: Any = None) -> Battery: ...
+    def __new__(cls, config_json: str | None = None) -> Self: ...
     @property
     def soc(self) -> float: ...
     @soc.setter
@@ -236,11 +283,11 @@ class Battery:
     def discharge(self, currents: _ArrayLike, dt: float) -> dict[str, _F64]: ...
     def discharge_power(self, powers: _ArrayLike, dt: float) -> dict[str, _F64]: ...
 
-@final
+@disjoint_base
 class Plant:
     """The simulated vehicle: rigid body, 8 rotors, battery."""
 
-    def __new__(cls, config: Any = None, *, seed: int | None = None) -> Plant: ...
+    def __new__(cls, config_json: str | None = None, *, seed: int | None = None) -> Self: ...
     @property
     def position(self) -> _F64: ...
     @property

@@ -4,7 +4,11 @@ A :class:`Config` wraps a nested dict with exactly the sections of the TOML docu
 (``seed``, ``vehicle``, ``rotors``, ``electrical``, ``battery``, ``sensors``, ``controller``,
 ``scenario``, ``run``). Units are SI (temperatures in °C, battery capacity in A h), as documented
 in the Rust crate ``vd-sim``. Values are checked by the Rust side when the config is used or
-:meth:`Config.validate` is called; errors name the key path.
+:meth:`Config.validate` is called; errors name the key path and value and are
+:class:`vdrone.ConfigError` (a ``ValueError``), or :class:`vdrone.ConfigTypeError` (also a
+``TypeError``) for a value of the wrong type.
+
+A :class:`Config` pickles as its nested dict (``pickle``, ``multiprocessing``, ``copy``).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _vdrone
+from ._vdrone import ConfigError, ConfigTypeError
 
 __all__ = ["PRESETS", "Config", "preset", "resolve", "to_json"]
 
@@ -30,14 +35,14 @@ def _check_values(value: Any, path: str) -> None:
     if isinstance(value, Mapping):
         for k, v in value.items():
             if not isinstance(k, str):
-                raise TypeError(f"config key {k!r} at `{path or '.'}` must be a string")
+                raise ConfigTypeError(f"config key {k!r} at `{path or '.'}` must be a string")
             _check_values(v, f"{path}.{k}" if path else k)
     elif isinstance(value, list | tuple):
         for i, v in enumerate(value):
             _check_values(v, f"{path}[{i}]")
     elif isinstance(value, float):
         if not math.isfinite(value):
-            raise ValueError(f"invalid config: `{path}` = {value} (expected a finite number)")
+            raise ConfigError(f"invalid config: `{path}` = {value} (expected a finite number)")
     elif value is None or isinstance(value, bool | int | str):
         pass
     elif hasattr(value, "item") and hasattr(value, "dtype"):  # numpy scalar
@@ -45,7 +50,7 @@ def _check_values(value: Any, path: str) -> None:
     elif hasattr(value, "tolist"):  # numpy array
         _check_values(value.tolist(), path)
     else:
-        raise TypeError(
+        raise ConfigTypeError(
             f"invalid config: `{path}` has unsupported type {type(value).__name__}"
         )
 
@@ -66,7 +71,8 @@ class Config(MutableMapping[str, Any]):
 
     Item access works per section (``cfg["scenario"]["duration"] = 20.0``) or with dotted
     paths (``cfg["scenario.duration"] = 20.0``). Missing keys take the ``paper`` preset's values
-    when the config is used; unknown keys and bad values raise ``ValueError`` naming the key.
+    when the config is used; unknown keys and bad values raise :class:`vdrone.ConfigError` (a
+    ``ValueError``) naming the key. Configs compare equal by content and pickle.
     """
 
     def __init__(self, data: Mapping[str, Any] | None = None) -> None:
@@ -111,13 +117,18 @@ class Config(MutableMapping[str, Any]):
         """Validate and write the config as TOML to ``path``."""
         Path(path).write_text(self.to_toml(), encoding="utf-8")
 
+    def __reduce__(self) -> tuple[type[Config], tuple[dict[str, Any]]]:
+        """Pickle as the nested dict (plain Python values only)."""
+        return (Config, (self._data,))
+
     def to_dict(self) -> dict[str, Any]:
         """A deep copy of the nested dict."""
         return copy.deepcopy(self._data)
 
     def validate(self) -> Config:
-        """Check every key and value (raises ``ValueError``/``TypeError`` naming the key path);
-        returns the normalised config (every key present)."""
+        """Check every key and value (raises :class:`vdrone.ConfigError` /
+        :class:`vdrone.ConfigTypeError` naming the key path); returns the normalised config (every
+        key present)."""
         return Config(json.loads(_vdrone.normalize_json(self.to_json())))
 
     def copy(self) -> Config:
@@ -195,13 +206,13 @@ def resolve(config: Any) -> Config:
             return Config.preset(config)
         if os.path.isfile(config):
             return Config.from_file(config)
-        raise ValueError(
+        raise ConfigError(
             f"`config` = {config!r}: neither a preset ({', '.join(PRESETS)}) nor a TOML file"
         )
     if isinstance(config, os.PathLike):
         p = Path(config)
         if not p.is_file():
-            raise ValueError(f"`config` = {str(p)!r}: no such TOML file")
+            raise ConfigError(f"`config` = {str(p)!r}: no such TOML file")
         return Config.from_file(p)
     if isinstance(config, Mapping):
         return Config(config).validate()
@@ -212,5 +223,6 @@ def resolve(config: Any) -> Config:
 
 
 def to_json(config: Any) -> str:
-    """JSON text of any ``config`` argument (see :func:`resolve`); used by the Rust components."""
+    """JSON text of any ``config`` argument (see :func:`resolve`), validated: what the Rust
+    constructors of :mod:`vdrone.components` are given."""
     return resolve(config).to_json()

@@ -1,12 +1,14 @@
-//! Config conversion: the Python `Config` is a nested dict that crosses into Rust as JSON and is
-//! parsed by serde into a [`SimConfig`] (unknown keys and wrong types are errors naming the key path),
-//! then validated by `SimConfig::validate` (errors name the key path and value).
+//! Config conversion: the Python `Config` is a nested dict that the Python package turns into JSON
+//! text before the call (`vdrone.config.to_json`); here it is only parsed by serde into a
+//! [`SimConfig`] (unknown keys and wrong types are errors naming the key path), then validated by
+//! `SimConfig::validate` (errors name the key path and value). Nothing here imports the Python
+//! package.
 
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use vd_sim::SimConfig;
 
-use crate::convert::sim_err;
+use crate::errors::{ErrorClass, is_type_mismatch, sim_err};
 
 /// Parses and validates a config given as JSON text.
 pub fn from_json(json: &str) -> PyResult<SimConfig> {
@@ -19,12 +21,12 @@ pub fn from_json(json: &str) -> PyResult<SimConfig> {
             .rsplit_once(" at line ")
             .map_or(inner.as_str(), |(m, _)| m)
             .to_string();
-        let text = format!("invalid config at `{path}`: {message}");
-        if message.starts_with("invalid type") || message.starts_with("invalid length") {
-            PyTypeError::new_err(text)
+        let class = if is_type_mismatch(&message) {
+            ErrorClass::ConfigType
         } else {
-            PyValueError::new_err(text)
-        }
+            ErrorClass::Config
+        };
+        class.err(format!("invalid config at `{path}`: {message}"))
     })?;
     config.validate().map_err(sim_err)?;
     Ok(config)
@@ -36,20 +38,10 @@ pub fn to_json(config: &SimConfig) -> PyResult<String> {
         .map_err(|e| PyValueError::new_err(format!("cannot serialise config: {e}")))
 }
 
-/// Resolves a `config` argument of a component constructor: `None` is the `paper` preset; anything
-/// else goes through `vdrone.config.to_json` (preset name, TOML path, dict or `Config`).
-pub fn resolve(py: Python<'_>, config: Option<&Bound<'_, PyAny>>) -> PyResult<SimConfig> {
-    match config {
-        None => Ok(SimConfig::paper()),
-        Some(obj) if obj.is_none() => Ok(SimConfig::paper()),
-        Some(obj) => {
-            let json: String = py
-                .import("vdrone.config")?
-                .call_method1("to_json", (obj,))?
-                .extract()?;
-            from_json(&json)
-        }
-    }
+/// The `config_json` argument of a component constructor: `None` is the `paper` preset, else the
+/// JSON text the Python wrapper made of its `config` argument.
+pub fn resolve(config_json: Option<&str>) -> PyResult<SimConfig> {
+    config_json.map_or_else(|| Ok(SimConfig::paper()), from_json)
 }
 
 /// JSON text of the preset `name` (only `paper` today).

@@ -2,42 +2,17 @@
 //!
 //! Every array argument goes through [`array`]: it must be convertible by `numpy.asarray`, of a
 //! real numeric dtype (float, signed or unsigned int; else `TypeError`), of the expected shape and
-//! finite everywhere (else `ValueError`). Every message names the argument.
+//! finite everywhere (else `vdrone.InputError`, a `ValueError`). Every message names the argument.
+//! The error mapping lives in [`crate::errors`] (re-exported here for the binding files).
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use numpy::ndarray::{Array1, Array2, ArrayD, Dimension, Ix1, Ix2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods};
-use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use vd_sim::SimError;
 
-/// Maps a core error to `ValueError` (every core error is a bad input or parameter).
-pub fn core_err(e: vd_core::Error) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-/// Maps a simulator error: bad config/input → `ValueError`, a type mismatch while parsing →
-/// `TypeError`, I/O → `OSError`.
-pub fn sim_err(e: SimError) -> PyErr {
-    match &e {
-        SimError::ParseConfig { message, .. } if message.starts_with("invalid type") => {
-            PyTypeError::new_err(e.to_string())
-        }
-        SimError::Io(_) => PyOSError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
-    }
-}
-
-/// Prefixes an error message with a context such as `sample 12`.
-pub fn with_context(py: Python<'_>, err: PyErr, context: &str) -> PyErr {
-    let msg = format!("{context}: {}", err.value(py));
-    if err.is_instance_of::<PyTypeError>(py) {
-        PyTypeError::new_err(msg)
-    } else {
-        PyValueError::new_err(msg)
-    }
-}
+pub use crate::errors::{core_err, input_err, sim_err, with_context};
 
 /// Any array-like as an owned float64 array (checked: real dtype, finite).
 pub fn array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<ArrayD<f64>> {
@@ -46,7 +21,7 @@ pub fn array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Arr
         if e.is_instance_of::<PyTypeError>(py) {
             PyTypeError::new_err(format!("`{name}` must be array-like: {}", e.value(py)))
         } else {
-            PyValueError::new_err(format!(
+            input_err(format!(
                 "`{name}` is not a rectangular numeric array: {}",
                 e.value(py)
             ))
@@ -65,7 +40,7 @@ pub fn array(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Arr
     let owned = arr.readonly().as_array().to_owned();
     if let Some((i, x)) = owned.indexed_iter().find(|(_, x)| !x.is_finite()) {
         let idx: Vec<String> = i.slice().iter().map(ToString::to_string).collect();
-        return Err(PyValueError::new_err(format!(
+        return Err(input_err(format!(
             "`{name}[{}]` = {x} (expected a finite number)",
             idx.join(", ")
         )));
@@ -90,7 +65,7 @@ pub fn vector<const N: usize>(
 ) -> PyResult<[f64; N]> {
     let a = array(py, obj, name)?;
     if a.shape() != [N] {
-        return Err(PyValueError::new_err(format!(
+        return Err(input_err(format!(
             "`{name}` must have shape ({N},), got {}",
             shape_str(a.shape())
         )));
@@ -112,7 +87,7 @@ pub fn series(py: Python<'_>, obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Ar
     let a = array(py, obj, name)?;
     let shape = a.shape().to_vec();
     a.into_dimensionality::<Ix1>().map_err(|_| {
-        PyValueError::new_err(format!(
+        input_err(format!(
             "`{name}` must be one-dimensional (N,), got shape {}",
             shape_str(&shape)
         ))
@@ -128,7 +103,7 @@ pub fn rows<const C: usize>(
     let a = array(py, obj, name)?;
     let shape = a.shape().to_vec();
     let bad = || {
-        PyValueError::new_err(format!(
+        input_err(format!(
             "`{name}` must have shape (N, {C}), got {}",
             shape_str(&shape)
         ))
@@ -153,7 +128,7 @@ pub fn same_len(n: usize, name: &str, len: usize, first: &str) -> PyResult<()> {
     if len == n {
         Ok(())
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(input_err(format!(
             "`{name}` has {len} samples but `{first}` has {n}"
         )))
     }
@@ -166,7 +141,7 @@ pub fn time_steps(py: Python<'_>, obj: &Bound<'_, PyAny>, n: usize) -> PyResult<
         0 => vec![a.iter().copied().next().unwrap_or(f64::NAN); n],
         1 => a.iter().copied().collect(),
         _ => {
-            return Err(PyValueError::new_err(format!(
+            return Err(input_err(format!(
                 "`dt` must be a float or have shape (N,), got {}",
                 shape_str(a.shape())
             )));
@@ -184,7 +159,7 @@ pub fn check_dt(dt: f64) -> PyResult<()> {
     if dt.is_finite() && dt > 0.0 && dt <= vd_core::MAX_TIME_STEP {
         Ok(())
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(input_err(format!(
             "`dt` = {dt} s is invalid (expected 0 < dt <= {} s)",
             vd_core::MAX_TIME_STEP
         )))
@@ -196,7 +171,7 @@ pub fn finite(x: f64, name: &str) -> PyResult<f64> {
     if x.is_finite() {
         Ok(x)
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(input_err(format!(
             "`{name}` = {x} (expected a finite number)"
         )))
     }
@@ -209,7 +184,7 @@ pub fn quaternion(q: [f64; 4], name: &str) -> PyResult<UnitQuaternion<f64>> {
     if (n - 1.0).abs() <= vd_core::UNIT_NORM_TOLERANCE {
         Ok(UnitQuaternion::new_unchecked(q))
     } else {
-        Err(PyValueError::new_err(format!(
+        Err(input_err(format!(
             "`{name}` has norm {n} (expected a unit quaternion [w, x, y, z])"
         )))
     }
@@ -280,3 +255,13 @@ pub fn to_py<'py, T: serde::Serialize>(py: Python<'py>, v: &T) -> PyResult<Bound
         .map_err(|e| PyValueError::new_err(format!("cannot convert to Python: {e}")))?;
     json_to_py(py, &value)
 }
+
+/// A Python dict from `key => value` pairs (each value anything `set_item` takes); `?` on error.
+macro_rules! py_dict {
+    ($py:expr, { $($key:literal => $value:expr),* $(,)? }) => {{
+        let d = pyo3::types::PyDict::new($py);
+        $( pyo3::types::PyDictMethods::set_item(&d, $key, $value)?; )*
+        d
+    }};
+}
+pub(crate) use py_dict;

@@ -2,14 +2,23 @@
 //!
 //! Thin PyO3 + numpy bindings of `vd-core` and `vd-sim`: type conversion and error mapping only.
 //! Every argument is validated before the Rust code is called (shapes, dtypes, finiteness, `dt`),
-//! so bad input raises `ValueError` / `TypeError` naming the argument, never a panic.
-//! The pure-Python package `vdrone` (in `python/vdrone`) builds the public API on top.
+//! so bad input raises an exception naming the argument, never a panic: the Rust error *variant*
+//! picks the class ([`errors`]: `ConfigError`, `InputError`, … all `ValueError`s), a wrong Python
+//! type is a `TypeError`. One file per area: [`config`] (JSON ↔ `SimConfig`), [`components`]
+//! (cascade controller, allocator), [`observers`] (VDO, NDO, SMO, hover-thrust estimator),
+//! [`plant`] (battery, plant), [`flight`] (flights, MCAP, metrics), [`convert`] (arrays).
+//!
+//! The bindings point one way: nothing here imports the Python package `vdrone` (in
+//! `python/vdrone`), which builds the public API on top and converts its arguments (e.g. a
+//! `Config` to JSON text) before calling in.
 
 mod components;
 mod config;
 mod convert;
+mod errors;
 mod flight;
 mod observers;
+mod plant;
 
 use pyo3::prelude::*;
 
@@ -18,6 +27,7 @@ use pyo3::prelude::*;
 fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_TIME_STEP", vd_core::MAX_TIME_STEP)?;
+    errors::register(m)?;
     m.add("FLIGHT_ARRAYS", flight::ARRAYS.to_vec())?;
     m.add_function(wrap_pyfunction!(config::preset_json, m)?)?;
     m.add_function(wrap_pyfunction!(config::toml_to_json, m)?)?;
@@ -30,9 +40,10 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<observers::Vdo>()?;
     m.add_class::<observers::Ndo>()?;
     m.add_class::<observers::Smo>()?;
+    m.add_class::<observers::HoverThrust>()?;
     m.add_class::<components::Controller>()?;
-    m.add_class::<components::Battery>()?;
-    m.add_class::<components::Plant>()?;
+    m.add_class::<plant::Battery>()?;
+    m.add_class::<plant::Plant>()?;
     m.add_class::<components::Allocator>()?;
     Ok(())
 }

@@ -1,21 +1,25 @@
-//! The VDO, NDO and SMO of vd-core, usable alone: per-tick `update` and a vectorised `run`
-//! (a loop of the core's `update`, committed only if every sample succeeds).
+//! The VDO, NDO and SMO of vd-core and the PX4-style hover-thrust estimator, usable alone:
+//! per-tick `update` and a vectorised `run` (a loop of the core's update, committed only if every
+//! sample succeeds).
 
 use nalgebra::{Matrix3, Vector3};
 use numpy::PyArray1;
 use numpy::PyArray2;
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use vd_core::compensation::HoverThrustEstimator;
 use vd_core::{
     ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
     SmoParams, VdoParams, VdoVariant, VoltageDropObserver,
 };
-use vd_sim::SimConfig;
+use vd_sim::{ControllerKind, SimConfig};
 
+use crate::config;
 use crate::convert::{
-    array, check_dt, core_err, finite, py_rows, py_vec, quaternion, rows, same_len, series,
-    time_steps, vec3, vector, with_context,
+    array, check_dt, core_err, finite, py_dict, py_rows, py_vec, quaternion, rows, same_len,
+    series, time_steps, vec3, vector, with_context,
 };
+use crate::errors::ErrorClass;
 
 fn vehicle_mass_gravity(mass: Option<f64>, gravity: Option<f64>) -> PyResult<(f64, f64)> {
     let v = SimConfig::paper().vehicle;
@@ -96,7 +100,7 @@ fn force_inputs(
         .collect()
 }
 
-/// The voltage drop observer (VDO, DESIGN §4.3): estimates the lift loss `Δf` (N) along the
+/// The voltage drop observer (VDO, `docs/DESIGN.md`): estimates the lift loss `Δf` (N) along the
 /// thrust axis.
 #[pyclass(module = "vdrone._vdrone", name = "VDO")]
 pub struct Vdo {
@@ -119,7 +123,7 @@ impl Vdo {
             "corrected" => VdoVariant::Corrected,
             "literal" | "paper-literal" => VdoVariant::PaperLiteral,
             other => {
-                return Err(PyValueError::new_err(format!(
+                return Err(ErrorClass::Config.err(format!(
                     "`variant` = {other:?} (expected \"corrected\" or \"literal\")"
                 )));
             }
@@ -201,7 +205,7 @@ impl Vdo {
     }
 }
 
-/// The nonlinear disturbance observer (NDO, DESIGN §4.4): estimates the force disturbance
+/// The nonlinear disturbance observer (NDO, `docs/DESIGN.md`): estimates the force disturbance
 /// `ΔF` (N, NED 3-vector).
 #[pyclass(module = "vdrone._vdrone", name = "NDO")]
 pub struct Ndo {
@@ -296,7 +300,7 @@ impl Ndo {
     }
 }
 
-/// The fixed-time sliding mode observer (SMO, DESIGN §4.7): estimates the torque disturbance
+/// The fixed-time sliding mode observer (SMO, `docs/DESIGN.md`): estimates the torque disturbance
 /// `τ_dis` (N m, body FRD).
 #[pyclass(module = "vdrone._vdrone", name = "SMO")]
 pub struct Smo {
@@ -320,7 +324,7 @@ impl Smo {
             Some(o) => {
                 let r = rows::<3>(py, o, "inertia")?;
                 if r.len() != 3 {
-                    return Err(PyValueError::new_err(format!(
+                    return Err(ErrorClass::Config.err(format!(
                         "`inertia` must have shape (3, 3), got ({}, 3)",
                         r.len()
                     )));
@@ -336,7 +340,7 @@ impl Smo {
         Ok(Self {
             inner: SlidingModeObserver::new(params, j).map_err(|e| match e {
                 vd_core::Error::InvalidParameter { field, .. } if field.starts_with("vehicle") => {
-                    PyValueError::new_err(format!("`inertia`: {e}"))
+                    ErrorClass::Config.err(format!("`inertia`: {e}"))
                 }
                 other => core_err(other),
             })?,
@@ -406,5 +410,131 @@ impl Smo {
     fn __repr__(&self) -> String {
         let p = self.inner.params();
         format!("SMO(l1={}, l2={}, l3={})", p.l1, p.l2, p.l3)
+    }
+}
+
+/// The PX4-style hover-thrust estimator of vd-core (`mc_hover_thrust_estimator`): a one-state
+/// Kalman filter on the normalised hover thrust `T̂_h`, with the parameters
+/// (`controller.hover_thrust_estimator`), the vehicle and the rotor model of a simulation config,
+/// started where the cascade starts it (`m g / T_max`).
+#[pyclass(module = "vdrone._vdrone", name = "HoverThrustEstimator", subclass)]
+pub struct HoverThrust {
+    inner: HoverThrustEstimator<f64>,
+    initial: HoverThrustEstimator<f64>,
+    thrust_max: f64,
+}
+
+#[pymethods]
+impl HoverThrust {
+    #[new]
+    #[pyo3(signature = (config_json=None))]
+    fn new(config_json: Option<&str>) -> PyResult<Self> {
+        let cfg = config::resolve(config_json)?;
+        let params = cfg.cascade_params(ControllerKind::Px4Hover);
+        let allocator = vd_core::Allocator::new(params.allocation).map_err(core_err)?;
+        let thrust_max = allocator.thrust_limits().1 * 8.0;
+        let v = &params.vehicle;
+        let inner = HoverThrustEstimator::new(
+            cfg.controller.hover_thrust_estimator,
+            v.weight() / thrust_max,
+            v.gravity,
+        )
+        .map_err(core_err)?;
+        Ok(Self {
+            inner,
+            initial: inner,
+            thrust_max,
+        })
+    }
+
+    /// The latest estimate `T̂_h` (dimensionless, collective thrust / `thrust_max`).
+    #[getter]
+    fn estimate(&self) -> f64 {
+        self.inner.estimate()
+    }
+
+    /// The collective thrust `T_max` of all 8 rotors at `V_ref` (N) that normalises `T_h`.
+    #[getter]
+    fn thrust_max(&self) -> f64 {
+        self.thrust_max
+    }
+
+    /// Back to the initial state.
+    fn reset(&mut self) {
+        self.inner = self.initial;
+    }
+
+    /// One update with the normalised vertical thrust `thrust` (dimensionless) commanded over the
+    /// last `dt` (s) and the measured upward acceleration `up_acceleration` (m/s², `−a_z` in
+    /// NED). Returns a dict: `estimate`, `std` (dimensionless), `innovation` (m/s²), `accepted`.
+    fn update<'py>(
+        &mut self,
+        py: Python<'py>,
+        thrust: f64,
+        up_acceleration: f64,
+        dt: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        check_dt(dt)?;
+        let thrust = finite(thrust, "thrust")?;
+        let (t, next) = self
+            .inner
+            .evaluate(thrust, up_acceleration, dt)
+            .map_err(core_err)?;
+        self.inner = next;
+        Ok(py_dict!(py, {
+            "estimate" => t.estimate,
+            "std" => t.std,
+            "innovation" => t.innovation,
+            "accepted" => t.accepted,
+        }))
+    }
+
+    /// One update per sample (`thrust`, `up_acceleration` of shape `(N,)`; `dt` a float or
+    /// `(N,)`). Returns a dict of `(N,)` arrays: `estimate`, `std`, `innovation` (m/s²) and
+    /// `accepted` (bool).
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        thrust: &Bound<'py, PyAny>,
+        up_acceleration: &Bound<'py, PyAny>,
+        dt: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let f = series(py, thrust, "thrust")?;
+        let a = series(py, up_acceleration, "up_acceleration")?;
+        same_len(f.len(), "up_acceleration", a.len(), "thrust")?;
+        let dts = time_steps(py, dt, f.len())?;
+        let mut est = self.inner;
+        let n = f.len();
+        let (mut x, mut std, mut nu, mut ok) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for i in 0..n {
+            let (t, next) = est
+                .evaluate(f[i], a[i], dts[i])
+                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
+            est = next;
+            x.push(t.estimate);
+            std.push(t.std);
+            nu.push(t.innovation);
+            ok.push(t.accepted);
+        }
+        self.inner = est;
+        Ok(py_dict!(py, {
+            "estimate" => py_vec(py, &x),
+            "std" => py_vec(py, &std),
+            "innovation" => py_vec(py, &nu),
+            "accepted" => numpy::PyArray1::from_vec(py, ok),
+        }))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "HoverThrustEstimator(estimate={}, thrust_max={} N)",
+            self.inner.estimate(),
+            self.thrust_max
+        )
     }
 }
