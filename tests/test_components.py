@@ -166,3 +166,131 @@ def test_plant_hover_with_rotor_speeds_and_with_esc_commands() -> None:
     assert step["collective_thrust"] == pytest.approx(M * G, rel=1e-2)
     np.testing.assert_allclose(esc.position, p0, atol=1e-2)
     assert esc.soc < 0.95
+
+
+# --------------------------------------------------------------------------- the comparators
+
+HOVER = {"position": [0.0, 0.0, -2.0], "velocity": [0.0, 0.0, 0.0], "attitude": LEVEL,
+         "body_rate": [0.0, 0.0, 0.0], "position_ref": [0.0, 0.0, -2.0], "dt": 0.01}
+MEASURED = {"acceleration": [0.0, 0.0, 0.0], "bus_voltage": 21.0, "current": 20.0}
+
+
+@pytest.mark.parametrize(
+    ("controller", "needs"),
+    [("px4-hover", "acceleration"), ("px4-battery", "bus_voltage"), ("px4", "bus_voltage"),
+     ("ardupilot-battery", "bus_voltage")],
+)
+def test_comparators_tick_with_their_measurements(controller: str, needs: str) -> None:
+    ctrl = vdrone.CascadeController(controller=controller)
+    with pytest.raises(vdrone.InputError, match=needs):
+        ctrl.translational_tick(**HOVER)
+    out = ctrl.translational_tick(**HOVER, **MEASURED)
+    assert np.isfinite(out["thrust"]) and out["thrust"] > 0
+    hover = controller in ("px4-hover", "px4")
+    battery = controller != "px4-hover"
+    assert (out["hover_thrust"] is not None) == hover
+    assert (out["compensation"] is not None) == battery
+    rot = ctrl.rotational_tick(LEVEL, [0.0, 0.0, 0.0], 0.002)
+    assert rot["commands"].shape == (8,)
+    if battery:
+        assert rot["thrust_scale"] == out["compensation"]["scale"]
+
+
+def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
+    """First sample: R̂ is the configured R, V_cell = V/n + R I unfiltered, scale =
+    clamp(V_charged / V_cell, 1, max_scale) — at a sagged 3.5 V per cell the set-points grow."""
+    cfg = vdrone.preset()
+    r = cfg["controller.resistance.resistance"]
+    n = cfg["controller.resistance.cells"]
+    px4 = cfg["controller.px4_scaling"]
+    ctrl = vdrone.CascadeController(cfg, controller="px4-battery")
+    out = ctrl.translational_tick(**HOVER, **MEASURED)["compensation"]
+    cell = MEASURED["bus_voltage"] / n + r * MEASURED["current"]
+    expected = min(max(px4["charged_cell_voltage"] / cell, 1.0), px4["max_scale"])
+    assert out["filtered"] == pytest.approx(cell, rel=1e-12)
+    assert out["scale"] == pytest.approx(expected, rel=1e-12)
+    assert out["scale"] > 1.1
+    # a fresh controller at the charged voltage and no current does not scale
+    full = vdrone.CascadeController(cfg, controller="px4-battery").translational_tick(
+        **HOVER, **{**MEASURED, "bus_voltage": px4["charged_cell_voltage"] * n, "current": 0.0})
+    assert full["compensation"]["scale"] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_ardupilot_lift_compensation_follows_the_thrust_curve() -> None:
+    """First sample: v = clamp((V + I R n)/V_max, 0.5, 1), scale = 1/(v (1 − e) + e v²)."""
+    cfg = vdrone.preset()
+    r = cfg["controller.resistance.resistance"]
+    n = cfg["controller.resistance.cells"]
+    ap = cfg["controller.ardupilot_lift"]
+    out = vdrone.CascadeController(cfg, controller="ardupilot-battery").translational_tick(
+        **HOVER, **MEASURED)["compensation"]
+    v = min(max((MEASURED["bus_voltage"] + MEASURED["current"] * r * n) / ap["max_voltage"],
+                0.5), 1.0)
+    e = ap["thrust_expo"]
+    assert out["filtered"] == pytest.approx(v, rel=1e-12)
+    assert out["scale"] == pytest.approx(1 / (v * (1 - e) + e * v * v), rel=1e-12)
+    assert out["scale"] > 1
+
+
+def test_hover_thrust_estimate_sets_the_effective_mass() -> None:
+    cfg = vdrone.preset()
+    ctrl = vdrone.CascadeController(cfg, controller="px4-hover")
+    hte = vdrone.HoverThrustEstimator(cfg)
+    for i in range(5):  # a moving state: the stale-state check rejects a repeated one
+        out = ctrl.translational_tick(**{**HOVER, "position": [0.0, 0.0, -2.0 + 1e-3 * i]},
+                                      **MEASURED)
+    h = out["hover_thrust"]
+    assert 0.05 <= h["estimate"] <= 0.9 and isinstance(h["accepted"], bool)
+    assert out["effective_mass"] == pytest.approx(
+        h["estimate"] * hte.thrust_max / cfg["vehicle.gravity"], rel=1e-12)
+
+
+def hover_thrust_reference(
+    cfg: vdrone.Config, thrust_max: float, thrust: np.ndarray, a_up: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The estimator's equations written out (PX4 mc_hover_thrust_estimator, one state)."""
+    hp = cfg["controller.hover_thrust_estimator"]
+    g = cfg["vehicle.gravity"]
+    x = min(max(cfg["vehicle.mass"] * g / thrust_max, hp["min"]), hp["max"])
+    p, r = hp["initial_std"] ** 2, hp["acceleration_noise"] ** 2
+    est, acc = np.empty(thrust.size), np.zeros(thrust.size, bool)
+    for i, (f, a) in enumerate(zip(thrust, a_up, strict=True)):
+        prior = p + hp["process_noise"] ** 2 * dt
+        h = -g * f / x**2
+        nu = a - (g * f / x - g)
+        s = h * h * prior + r
+        if nu * nu <= hp["gate"] ** 2 * s:
+            k = prior * h / s
+            x = min(max(x + k * nu, hp["min"]), hp["max"])
+            p = (1 - k * h) * prior
+            acc[i] = True
+        else:
+            p = prior
+        beta = hp["noise_adaptation"]
+        r = beta * r + (1 - beta) * max(nu * nu - h * h * prior, 1e-4)
+        est[i] = x
+    return est, acc
+
+
+def test_hover_thrust_estimator_matches_its_equations_and_converges() -> None:
+    cfg = vdrone.preset()
+    hte = vdrone.HoverThrustEstimator(cfg)
+    n, dt = 3000, 0.01
+    rng = np.random.default_rng(7)
+    true_th = 0.3
+    thrust = 0.3 + 0.05 * np.sin(np.arange(n) * dt)
+    g = cfg["vehicle.gravity"]
+    a_up = g * thrust / true_th - g + rng.normal(0.0, 0.3, n)
+    a_up[1500] = 50.0  # an outlier the 3σ gate rejects
+    out = hte.run(thrust, a_up, dt)
+    est, acc = hover_thrust_reference(cfg, hte.thrust_max, thrust, a_up, dt)
+    np.testing.assert_allclose(out["estimate"], est, rtol=1e-12)
+    np.testing.assert_array_equal(out["accepted"], acc)
+    assert not out["accepted"][1500]
+    assert abs(out["estimate"][-1] - true_th) < 0.01
+    assert hte.estimate == out["estimate"][-1]
+    hte.reset()
+    step = hte.update(float(thrust[0]), float(a_up[0]), dt)
+    assert step["estimate"] == out["estimate"][0]
+    with pytest.raises(vdrone.InputError, match="up_acceleration"):
+        hte.run(thrust, a_up[:10], dt)

@@ -201,3 +201,86 @@ def test_flight_construction_and_config_access() -> None:
         cfg["nope.x"]
     raises(TypeError, "string", lambda: vdrone.Config({1: 2}).to_json())  # type: ignore[dict-item]
     raises(TypeError, "mapping", lambda: vdrone.Config([1, 2]))  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- classes by variant
+
+
+def test_the_hierarchy_keeps_value_error_and_type_error() -> None:
+    for cls in (vdrone.ConfigError, vdrone.InputError, vdrone.LogError):
+        assert issubclass(cls, vdrone.VdroneError) and issubclass(cls, ValueError)
+    assert issubclass(vdrone.ConfigTypeError, vdrone.ConfigError)
+    assert issubclass(vdrone.ConfigTypeError, TypeError)
+    assert vdrone.ConfigError.__module__ == "vdrone"
+    assert not issubclass(vdrone.InputError, TypeError)
+
+
+def moving_state(i: int) -> dict[str, Any]:
+    return {"position": [0.0, 0.0, -2.0 + 1e-3 * i], "velocity": Z3, "attitude": Q,
+            "body_rate": Z3, "position_ref": [0.0, 0.0, -2.0], "dt": 0.01}
+
+
+def tick_twice(ctrl: vdrone.CascadeController) -> None:
+    for _ in range(2):
+        ctrl.translational_tick(**moving_state(0))
+
+
+@pytest.mark.parametrize(
+    ("variant", "fn", "cls", "names"),
+    [
+        # vd_core::Error
+        ("InvalidParameter", lambda: vdrone.VDO(gain=-1.0), vdrone.ConfigError,
+         ["vdo.gain", "-1"]),
+        ("NonFinite", lambda: vdrone.HoverThrustEstimator().update(0.3, NAN, 0.01),
+         vdrone.InputError, ["acceleration"]),
+        ("MissingMeasurement", lambda: vdrone.CascadeController(
+            controller="px4-hover").translational_tick(**moving_state(0)), vdrone.InputError,
+         ["acceleration"]),
+        ("SingularAttitudeReference", lambda: vdrone.CascadeController().translational_tick(
+            **moving_state(0), acceleration_ref=[0.0, 0.0, 9.81]), vdrone.InputError,
+         ["free fall"]),
+        ("StaleState", lambda: tick_twice(vdrone.CascadeController()), vdrone.InputError,
+         ["bit-identical"]),
+        # vd_sim::SimError
+        ("InvalidConfig", lambda: vdrone.Battery({"battery": {"soc0": 2.0}}), vdrone.ConfigError,
+         ["battery.soc0", "2"]),
+        ("ParseConfig (type)", lambda: vdrone.Plant({"scenario": {"duration": "long"}}),
+         vdrone.ConfigTypeError, ["scenario.duration", "long"]),
+        ("ParseConfig (key)", lambda: vdrone.Plant({"scenario": {"durration": 5.0}}),
+         vdrone.ConfigError, ["durration"]),
+        ("InvalidInput", lambda: setattr(vdrone.Battery(), "soc", NAN), vdrone.InputError,
+         ["soc", "NaN"]),
+        # checks of the bindings and of the Python package
+        ("argument", lambda: vdrone.VDO().update(Z3, Q, Z3, NAN, 0.01), vdrone.InputError,
+         ["applied_thrust", "NaN"]),
+        ("dt", lambda: vdrone.SMO().update(Z3, Z3, -1.0), vdrone.InputError, ["dt", "-1"]),
+        ("Config value", lambda: vdrone.Config({"seed": INF}).to_json(), vdrone.ConfigError,
+         ["seed", "inf"]),
+        ("config name", lambda: vdrone.Allocator("fast"), vdrone.ConfigError, ["fast"]),
+    ],
+)
+def test_each_variant_raises_its_class_naming_field_and_value(
+    variant: str, fn: Callable[[], Any], cls: type[Exception], names: list[str]
+) -> None:
+    with pytest.raises(cls) as info:
+        fn()
+    assert type(info.value) is cls, variant
+    for name in names:
+        assert name in str(info.value), (variant, name, str(info.value))
+    assert "\n" not in str(info.value)
+
+
+def test_io_errors_stay_os_errors(tmp_path: Path) -> None:
+    with pytest.raises(OSError):
+        vdrone.simulate(duration=0.5, mcap=tmp_path / "no" / "such" / "dir" / "f.mcap")
+
+
+def test_per_sample_errors_keep_their_class_and_name_the_sample() -> None:
+    thrust = np.full(4, 0.3)
+    acc = np.array([0.0, 0.0, 1e200, 0.0])  # finite, but its square overflows in the filter
+    hte = vdrone.HoverThrustEstimator()
+    with pytest.raises(vdrone.InputError, match=r"sample 2.*hover_thrust"):
+        hte.run(thrust, acc, 0.01)
+    assert hte.estimate == vdrone.HoverThrustEstimator().estimate  # nothing committed
+    with pytest.raises(vdrone.InputError, match=r"sample 0.*dt"):
+        vdrone.SMO().run(np.zeros((2, 3)), np.zeros((2, 3)), [0.0, 0.01])
