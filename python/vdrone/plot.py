@@ -5,6 +5,8 @@ Analogues of the paper's figures: :func:`baseline_descent` (Fig. 1), :func:`traj
 (Fig. 5), :func:`tracking` (Fig. 6), plus :func:`battery` (voltage and SoC over time) and
 :func:`lift_loss` (Δf vs Δf̂). Heights are plotted as ``−z`` (m, up), NED positions otherwise.
 Every function returns the ``Figure`` and, given ``path``, saves it there (PNG by extension).
+This is the one figure API of vdrone: :mod:`vdrone.study` and :mod:`vdrone.analysis` build their
+figures the same way and write them with :func:`save`.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ __all__ = [
     "battery",
     "lift_loss",
     "paper_figures",
+    "save",
     "tracking",
     "trajectory_3d",
 ]
@@ -46,10 +49,17 @@ def _flights(flights: Any) -> dict[str, Flight]:
     raise TypeError(f"expected a Flight, Comparison, dict or list of flights, got {flights!r}")
 
 
+def save(fig: Figure, path: str | os.PathLike[str], *, dpi: int = 120) -> Path:
+    """Write ``fig`` to ``path`` (format by extension; parent directories are created)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(os.fspath(path), dpi=dpi)
+    return path
+
+
 def _save(fig: Figure, path: str | os.PathLike[str] | None) -> Figure:
     if path is not None:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(os.fspath(path), dpi=120)
+        save(fig, path)
     return fig
 
 

@@ -1,12 +1,11 @@
-"""Figures and the Markdown report of :mod:`vdrone.study` (numbers in, text and PNGs out)."""
+"""The Markdown report of :mod:`vdrone.study` (``RESULTS.md``): the results in, text out."""
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
-from .study import DESCRIPTIONS, FAULTS, PAPER_TABLE_II
+from .catalogue import DESCRIPTIONS, FAULTS, PAPER_TABLE_II
 
 
 def _pct(better: float, worse: float) -> float:
@@ -20,81 +19,6 @@ def _mm(x: float) -> str:
 
 def _m(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{x:.4f}"
-
-
-def figures(results: dict[str, Any], out: Path) -> list[Path]:
-    """Aggressiveness, observer gain, Monte Carlo and fault figures (Agg, PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    written: list[Path] = []
-
-    def save(fig: Any, name: str) -> None:
-        path = out / name
-        fig.tight_layout()
-        fig.savefig(path, dpi=120)
-        plt.close(fig)
-        written.append(path)
-
-    agg = results["aggressiveness"]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for c, v in agg["rmse"].items():
-        axes[0].plot(agg["periods"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(agg["periods"], [1000 * x for x in v["norm"]], "o-", label=c)
-    for ax, what in zip(axes, ("z", "3-D"), strict=True):
-        ax.set_xlabel("circle period T (s)")
-        ax.set_ylabel(f"{what} RMSE after transient (mm)")
-        ax.set_yscale("log")
-        ax.invert_xaxis()
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle("Aggressiveness: faster circles to the right")
-    save(fig, "aggressiveness.png")
-
-    og = results["observer_gain"]
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for c, v in og["result"].items():
-        axes[0].plot(og["gains"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(og["gains"], v["thrust_std"], "o-", label=c)
-    axes[0].set_ylabel("z RMSE after transient (mm)")
-    axes[1].set_ylabel("std of Δf_cmd per tick (N)")
-    for ax in axes:
-        ax.set_xscale("log")
-        ax.set_xlabel("observer bandwidth λ (1/s)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
-    fig.suptitle("Observer gain with sensor noise on: accuracy vs noise passed to the rotors")
-    save(fig, "observer_gain.png")
-
-    mc = results["monte_carlo"]["per_flight"]
-    fig, ax = plt.subplots(figsize=(11, 4.5))
-    names = list(mc)
-    ax.boxplot([[1000 * x for x in mc[c]["z"]] for c in names], showfliers=True)
-    ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
-    ax.set_yscale("log")
-    ax.set_ylabel("z RMSE after transient (mm)")
-    ax.set_title(f"Monte Carlo: {results['monte_carlo']['summary'][names[0]]['flights']} "
-                 "flights per controller (battery health, SoC, temperature, mismatch)")
-    ax.grid(True, which="both", alpha=0.3)
-    save(fig, "monte_carlo.png")
-
-    fl = results["faults"]["result"]
-    fig, ax = plt.subplots(figsize=(11, 4.5))
-    faults = list(fl)
-    ctrls = list(next(iter(fl.values())))
-    width = 0.8 / len(ctrls)
-    for j, c in enumerate(ctrls):
-        ax.bar([i + j * width for i in range(len(faults))],
-               [1000 * fl[f][c]["peak_ez"] for f in faults], width, label=c)
-    ax.set_xticks([i + 0.4 - width / 2 for i in range(len(faults))], faults)
-    ax.set_yscale("log")
-    ax.set_ylabel("peak |e_z| after the fault (mm)")
-    ax.legend(fontsize=8, ncol=2)
-    ax.grid(True, which="both", axis="y", alpha=0.3)
-    save(fig, "faults.png")
-    return written
 
 
 def _table_ii(rows: list[dict[str, Any]]) -> list[str]:

@@ -1,75 +1,19 @@
-"""The study: the paper's comparison reproduced in simulation, beside what PX4 and ArduPilot ship.
+"""The study's sections, each a function of :class:`Settings` returning plain data (so tests can run
+them on short settings): :func:`table_ii`, :func:`aggressiveness`, :func:`observer_gain`,
+:func:`monte_carlo`, :func:`faults`, :func:`feed_forward_loop`."""
 
-``python -m vdrone study --out docs/`` regenerates ``docs/RESULTS.md``, ``docs/results.json`` and
-``docs/figures/*.png``. Every number in RESULTS.md comes from the flights this module runs; the
-prose around them is written from those numbers (the ``findings`` section states each claim with
-the figure that supports it, computed here, so a regeneration that changes a conclusion changes the
-text too).
-
-Sections (each a function returning plain data, so tests can run them on short settings):
-
-* :func:`table_ii` — the paper scenario (300 s, T = 10 s) for every controller: RMSE/MAE of z and
-  of the 3-D error, whole flight and after the transient, beside the paper's Table II;
-* :func:`aggressiveness` — the circle period T ∈ {20, 10, 6, 5, 4} s;
-* :func:`observer_gain` — λ ∈ {0.5, 1, 2, 5, 10} with sensor noise on;
-* :func:`monte_carlo` — battery health, start SoC, ambient temperature and motor-mismatch seeds;
-* :func:`faults` — a sudden 10 % voltage step, one motor at 70 % thrust, 10 ms sensor latency;
-* :func:`feed_forward_loop` — is the throttle → sag → throttle loop of the voltage feed-forward a
-  real risk? Loop gain from first principles, checked against flights with voltage-sensor noise,
-  filtering and latency.
-"""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
-import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .config import Config, preset
-from .flight import Comparison, Flight, simulate_many
-
-#: The paper's Table II (e_z, real flight, > 280 s).
-PAPER_TABLE_II: dict[str, dict[str, float]] = {
-    "baseline": {"rmse": 0.7436, "mae": 0.6388},
-    "ndo": {"rmse": 0.0260, "mae": 0.0227},
-    "vdo": {"rmse": 0.0239, "mae": 0.0197},
-}
-
-#: Every controller of the study, in table order.
-CONTROLLERS: tuple[str, ...] = (
-    "baseline", "pid", "ndo", "vdo", "vdo-literal",
-    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff", "vdo-torque",
-)
-
-#: What each controller is, for the tables.
-DESCRIPTIONS: dict[str, str] = {
-    "baseline": "paper baseline (PD + feed-forward, no observer)",
-    "pid": "baseline + position integral (K_i = K_p K_v / 10, anti-windup)",
-    "ndo": "NDO + SMO (paper comparator)",
-    "vdo": "VDO + SMO (paper, corrected ζ̇ term)",
-    "vdo-literal": "VDO as printed (no ζ̇ m v term) + SMO",
-    "px4-battery": "baseline + PX4-style battery scaling",
-    "px4-hover": "baseline + PX4-style hover-thrust estimator",
-    "px4": "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
-    "ardupilot-battery": "baseline + ArduPilot-style lift compensation",
-    "vdo-vff": "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
-    "vdo-torque": "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
-}
-
-#: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.
-SENSOR_NOISE: dict[str, Any] = {
-    "sensors.enabled": True,
-    "sensors.position_noise_std": 0.002,
-    "sensors.velocity_noise_std": 0.02,
-    "sensors.attitude_noise_std": 0.002,
-    "sensors.rate_noise_std": 0.01,
-}
+from ..config import Config, preset
+from ..flight import Flight, simulate_many
+from .catalogue import CONTROLLERS, FAULTS, SENSOR_NOISE, monte_carlo_draws
 
 
 @dataclass
@@ -205,21 +149,6 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
     return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out}
 
 
-def monte_carlo_draws(count: int, seed: int = 2026) -> list[dict[str, Any]]:
-    """The Monte Carlo's config overrides: mismatch/noise seed, R0 × U(1, 3), capacity × U(0.7, 1),
-    start SoC U(0.6, 1), ambient U(0, 40) °C. The first ``count`` of one seeded sequence, so any
-    analysis can fly the study's first draws (``scripts/*.py`` do)."""
-    rng = np.random.default_rng(seed)
-    base = preset("paper")
-    return [{
-        "seed": int(rng.integers(1, 2**31)),
-        "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
-        "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
-        "battery.soc0": float(rng.uniform(0.6, 1.0)),
-        "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
-    } for _ in range(count)]
-
-
 def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
     """Random battery health, start SoC, ambient temperature and mismatch seeds, per controller."""
     base = _config(settings.monte_carlo_duration)
@@ -257,13 +186,6 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
             "flights": len(runs["end"]),
         }
     return {"draws": draws, "summary": summary, "per_flight": per}
-
-
-FAULTS: dict[str, dict[str, Any]] = {
-    "voltage step −10 %": {"faults.voltage_step_fraction": 0.10},
-    "motor 0 at 70 % thrust": {"faults.motor_efficiency": [0.7] + [1.0] * 7},
-    "sensor latency 10 ms": {"sensors.enabled": True, "sensors.latency_s": 0.010},
-}
 
 
 def _recovery(f: Flight, t_fault: float, band: float = 0.02) -> dict[str, float]:
@@ -356,50 +278,3 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
         np.min(flights[0].battery_voltage))
     return {"r_pack": r_pack, "rows": rows, "worst_rho": worst_rho,
             "worst_loop_gain": 3 * worst_rho / (1 + 2 * worst_rho)}
-
-
-def _commit() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, check=True).stdout.strip()
-        return rev + (" (with uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def run(out: Path, settings: Settings) -> dict[str, Any]:
-    """Run every section, write ``RESULTS.md``, ``results.json`` and ``figures/`` into ``out``."""
-    from . import plot, study_report
-
-    started = time.perf_counter()
-    results: dict[str, Any] = {}
-    t2 = table_ii(settings)
-    results["table_ii"] = t2["rows"]
-    results["aggressiveness"] = aggressiveness(settings)
-    results["observer_gain"] = observer_gain(settings)
-    results["monte_carlo"] = monte_carlo(settings)
-    results["faults"] = faults(settings)
-    results["feed_forward_loop"] = feed_forward_loop(settings)
-    results["meta"] = {
-        "commit": _commit(), "wall_time_s": time.perf_counter() - started,
-        "settings": {k: v for k, v in settings.__dict__.items() if k != "extra"},
-    }
-    figures = out / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
-    paper = {c: t2["flights"][c] for c in ("baseline", "ndo", "vdo") if c in t2["flights"]}
-    plot.paper_figures(Comparison(paper), figures)
-    study_report.figures(results, figures)
-    (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n",
-                                      encoding="utf-8")
-    (out / "RESULTS.md").write_text(study_report.markdown(results), encoding="utf-8")
-    return results
-
-
-def _json_default(x: Any) -> Any:
-    if isinstance(x, np.generic):
-        return x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    raise TypeError(f"not JSON serialisable: {type(x).__name__}")

@@ -1,0 +1,63 @@
+"""The study: the paper's comparison reproduced in simulation, beside what PX4 and ArduPilot ship.
+
+``python -m vdrone study --out docs/`` (:func:`run`) regenerates ``docs/RESULTS.md``,
+``docs/results.json`` and ``docs/figures/*.png``. Every number in RESULTS.md comes from the flights
+this package runs; the prose around them is written from those numbers (the findings state each
+claim with the figure that supports it, computed here, so a regeneration that changes a conclusion
+changes the text too).
+
+The package: :mod:`~vdrone.study.catalogue` (controllers, the paper's table, noise, faults, the
+Monte Carlo draws), :mod:`~vdrone.study.sections` (:class:`Settings` and one function per
+section), :mod:`~vdrone.study.report` (Markdown), :mod:`~vdrone.study.figures` (PNG, through
+:mod:`vdrone.plot`'s figures) and :mod:`~vdrone.study.generate` (:func:`run`).
+
+Sections (each a function returning plain data, so tests can run them on short settings):
+
+* :func:`table_ii` — the paper scenario (300 s, T = 10 s) for every controller: RMSE/MAE of z and
+  of the 3-D error, whole flight and after the transient, beside the paper's Table II;
+* :func:`aggressiveness` — the circle period T ∈ {20, 10, 6, 5, 4} s;
+* :func:`observer_gain` — λ ∈ {0.5, 1, 2, 5, 10} with sensor noise on;
+* :func:`monte_carlo` — battery health, start SoC, ambient temperature and motor-mismatch seeds;
+* :func:`faults` — a sudden 10 % voltage step, one motor at 70 % thrust, 10 ms sensor latency;
+* :func:`feed_forward_loop` — is the throttle → sag → throttle loop of the voltage feed-forward a
+  real risk? Loop gain from first principles, checked against flights with voltage-sensor noise,
+  filtering and latency.
+"""
+
+from __future__ import annotations
+
+from .catalogue import (
+    CONTROLLERS,
+    DESCRIPTIONS,
+    FAULTS,
+    PAPER_TABLE_II,
+    SENSOR_NOISE,
+    monte_carlo_draws,
+)
+from .generate import run
+from .sections import (
+    Settings,
+    aggressiveness,
+    faults,
+    feed_forward_loop,
+    monte_carlo,
+    observer_gain,
+    table_ii,
+)
+
+__all__ = [
+    "CONTROLLERS",
+    "DESCRIPTIONS",
+    "FAULTS",
+    "PAPER_TABLE_II",
+    "SENSOR_NOISE",
+    "Settings",
+    "aggressiveness",
+    "faults",
+    "feed_forward_loop",
+    "monte_carlo",
+    "monte_carlo_draws",
+    "observer_gain",
+    "run",
+    "table_ii",
+]

@@ -1,0 +1,74 @@
+"""The study's catalogue: the controllers and what each is, the paper's own Table II, the sensor
+noise and faults of the sections, and the Monte Carlo draws (one seeded sequence, so that any
+analysis can fly the study's first draws)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..config import preset
+
+__all__ = [
+    "CONTROLLERS", "DESCRIPTIONS", "FAULTS", "PAPER_TABLE_II", "SENSOR_NOISE", "monte_carlo_draws",
+]
+
+#: The paper's Table II (e_z, real flight, > 280 s).
+PAPER_TABLE_II: dict[str, dict[str, float]] = {
+    "baseline": {"rmse": 0.7436, "mae": 0.6388},
+    "ndo": {"rmse": 0.0260, "mae": 0.0227},
+    "vdo": {"rmse": 0.0239, "mae": 0.0197},
+}
+
+#: Every controller of the study, in table order.
+CONTROLLERS: tuple[str, ...] = (
+    "baseline", "pid", "ndo", "vdo", "vdo-literal",
+    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff", "vdo-torque",
+)
+
+#: What each controller is, for the tables.
+DESCRIPTIONS: dict[str, str] = {
+    "baseline": "paper baseline (PD + feed-forward, no observer)",
+    "pid": "baseline + position integral (K_i = K_p K_v / 10, anti-windup)",
+    "ndo": "NDO + SMO (paper comparator)",
+    "vdo": "VDO + SMO (paper, corrected ζ̇ term)",
+    "vdo-literal": "VDO as printed (no ζ̇ m v term) + SMO",
+    "px4-battery": "baseline + PX4-style battery scaling",
+    "px4-hover": "baseline + PX4-style hover-thrust estimator",
+    "px4": "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
+    "ardupilot-battery": "baseline + ArduPilot-style lift compensation",
+    "vdo-vff": "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
+    "vdo-torque": "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
+}
+
+#: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.
+SENSOR_NOISE: dict[str, Any] = {
+    "sensors.enabled": True,
+    "sensors.position_noise_std": 0.002,
+    "sensors.velocity_noise_std": 0.02,
+    "sensors.attitude_noise_std": 0.002,
+    "sensors.rate_noise_std": 0.01,
+}
+
+
+FAULTS: dict[str, dict[str, Any]] = {
+    "voltage step −10 %": {"faults.voltage_step_fraction": 0.10},
+    "motor 0 at 70 % thrust": {"faults.motor_efficiency": [0.7] + [1.0] * 7},
+    "sensor latency 10 ms": {"sensors.enabled": True, "sensors.latency_s": 0.010},
+}
+
+
+def monte_carlo_draws(count: int, seed: int = 2026) -> list[dict[str, Any]]:
+    """The Monte Carlo's config overrides: mismatch/noise seed, R0 × U(1, 3), capacity × U(0.7, 1),
+    start SoC U(0.6, 1), ambient U(0, 40) °C. The first ``count`` of one seeded sequence, so any
+    analysis can fly the study's first draws (:mod:`vdrone.analysis` does)."""
+    rng = np.random.default_rng(seed)
+    base = preset("paper")
+    return [{
+        "seed": int(rng.integers(1, 2**31)),
+        "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
+        "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
+        "battery.soc0": float(rng.uniform(0.6, 1.0)),
+        "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
+    } for _ in range(count)]

@@ -1,0 +1,98 @@
+"""The study's own figures (aggressiveness, observer gain, Monte Carlo, faults) as PNG, built as
+:mod:`vdrone.plot` builds every figure: a ``matplotlib.figure.Figure`` without pyplot state."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from ..plot import save
+
+__all__ = ["write"]
+
+
+def aggressiveness(results: dict[str, Any]) -> Figure:
+    """z and 3-D RMSE after the transient (mm) against the circle period (s)."""
+    agg = results["aggressiveness"]
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    for c, v in agg["rmse"].items():
+        axes[0].plot(agg["periods"], [1000 * x for x in v["z"]], "o-", label=c)
+        axes[1].plot(agg["periods"], [1000 * x for x in v["norm"]], "o-", label=c)
+    for ax, what in zip(axes, ("z", "3-D"), strict=True):
+        ax.set_xlabel("circle period T (s)")
+        ax.set_ylabel(f"{what} RMSE after transient (mm)")
+        ax.set_yscale("log")
+        ax.invert_xaxis()
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("Aggressiveness: faster circles to the right")
+    return fig
+
+
+def observer_gain(results: dict[str, Any]) -> Figure:
+    """z RMSE (mm) and thrust-command noise (N) against the observer bandwidth λ (1/s)."""
+    og = results["observer_gain"]
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    for c, v in og["result"].items():
+        axes[0].plot(og["gains"], [1000 * x for x in v["z"]], "o-", label=c)
+        axes[1].plot(og["gains"], v["thrust_std"], "o-", label=c)
+    axes[0].set_ylabel("z RMSE after transient (mm)")
+    axes[1].set_ylabel("std of Δf_cmd per tick (N)")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("observer bandwidth λ (1/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.suptitle("Observer gain with sensor noise on: accuracy vs noise passed to the rotors")
+    return fig
+
+
+def monte_carlo(results: dict[str, Any]) -> Figure:
+    """Box plot of the z RMSE (mm) of every Monte Carlo flight, per controller."""
+    mc = results["monte_carlo"]["per_flight"]
+    fig = Figure(figsize=(11, 4.5))
+    ax = fig.add_subplot()
+    names = list(mc)
+    ax.boxplot([[1000 * x for x in mc[c]["z"]] for c in names], showfliers=True)
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
+    ax.set_yscale("log")
+    ax.set_ylabel("z RMSE after transient (mm)")
+    ax.set_title(f"Monte Carlo: {results['monte_carlo']['summary'][names[0]]['flights']} "
+                 "flights per controller (battery health, SoC, temperature, mismatch)")
+    ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def faults(results: dict[str, Any]) -> Figure:
+    """Peak |e_z| after each fault (mm), per controller."""
+    fl = results["faults"]["result"]
+    fig = Figure(figsize=(11, 4.5))
+    ax = fig.add_subplot()
+    names = list(fl)
+    ctrls = list(next(iter(fl.values())))
+    width = 0.8 / len(ctrls)
+    for j, c in enumerate(ctrls):
+        ax.bar([i + j * width for i in range(len(names))],
+               [1000 * fl[f][c]["peak_ez"] for f in names], width, label=c)
+    ax.set_xticks([i + 0.4 - width / 2 for i in range(len(names))], names)
+    ax.set_yscale("log")
+    ax.set_ylabel("peak |e_z| after the fault (mm)")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(True, which="both", axis="y", alpha=0.3)
+    return fig
+
+
+def write(results: dict[str, Any], out: Path) -> list[Path]:
+    """Every figure of this module as PNG into directory ``out``; returns the paths."""
+    written = []
+    for name, build in (("aggressiveness.png", aggressiveness),
+                        ("observer_gain.png", observer_gain),
+                        ("monte_carlo.png", monte_carlo), ("faults.png", faults)):
+        fig = build(results)
+        fig.tight_layout()
+        written.append(save(fig, out / name))
+    return written

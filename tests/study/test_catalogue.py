@@ -1,0 +1,37 @@
+"""The study's catalogue: every controller is described, the draws are one seeded sequence."""
+
+from __future__ import annotations
+
+import vdrone
+from vdrone.study import catalogue
+
+
+def test_every_controller_of_the_wheel_is_in_the_study_and_described() -> None:
+    assert set(catalogue.CONTROLLERS) == set(vdrone.CONTROLLERS)
+    assert set(catalogue.DESCRIPTIONS) == set(catalogue.CONTROLLERS)
+    assert set(catalogue.PAPER_TABLE_II) <= set(catalogue.CONTROLLERS)
+
+
+def test_monte_carlo_draws_are_a_prefix_of_one_sequence_within_their_ranges() -> None:
+    short, long = catalogue.monte_carlo_draws(3), catalogue.monte_carlo_draws(50)
+    assert long[:3] == short
+    assert catalogue.monte_carlo_draws(3, seed=1) != short
+    base = vdrone.preset()
+    for d in long:
+        assert 1 <= d["seed"] < 2**31
+        assert 1.0 <= d["battery.r0_per_cell"] / base["battery.r0_per_cell"] <= 3.0
+        assert 0.7 <= d["battery.capacity_ah"] / base["battery.capacity_ah"] <= 1.0
+        assert 0.6 <= d["battery.soc0"] <= 1.0
+        assert 0.0 <= d["battery.ambient_temperature_c"] <= 40.0
+        cfg = base.copy()
+        for k, v in d.items():
+            cfg[k] = v
+        cfg.validate()
+
+
+def test_faults_and_noise_are_valid_config_keys() -> None:
+    for values in [catalogue.SENSOR_NOISE, *catalogue.FAULTS.values()]:
+        cfg = vdrone.preset()
+        for k, v in values.items():
+            cfg[k] = v
+        cfg.validate()
