@@ -62,7 +62,7 @@ if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
 fi
 VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy
 RUFF=1
 "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
 
@@ -72,12 +72,12 @@ step "python: pip install . (builds the vdrone wheel with maturin)"
 step "python: stubtest of vdrone._vdrone against python/vdrone/_vdrone.pyi"
 "$VPY" -m mypy.stubtest vdrone._vdrone
 
-step "python: mypy --strict python/vdrone"
-"$VPY" -m mypy python/vdrone
+step "python: mypy --strict python/vdrone scripts"
+"$VPY" -m mypy python/vdrone scripts
 
 if [ "$RUFF" = 1 ]; then
-  step "python: ruff check python tests"
-  "$VPY" -m ruff check python tests
+  step "python: ruff check python tests scripts"
+  "$VPY" -m ruff check python tests scripts
 fi
 
 step "python: pytest (warnings are errors)"
