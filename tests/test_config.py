@@ -66,3 +66,10 @@ def test_the_rust_side_is_given_validated_json() -> None:
 def test_errors_pickle() -> None:
     err = pickle.loads(pickle.dumps(vdrone.ConfigError("invalid config: `x` = 1")))
     assert type(err) is vdrone.ConfigError and str(err) == "invalid config: `x` = 1"
+
+
+def test_with_values_sets_dotted_keys_on_a_copy() -> None:
+    cfg = vdrone.preset()
+    other = cfg.with_values({"scenario.duration": 3.0, "battery": {**cfg["battery"], "soc0": 0.5}})
+    assert other["scenario"]["duration"] == 3.0 and other["battery.soc0"] == 0.5
+    assert cfg == vdrone.preset()

@@ -135,6 +135,12 @@ class Config(MutableMapping[str, Any]):
         """A deep copy."""
         return Config(self._data)
 
+    def with_values(self, values: Mapping[str, Any]) -> Config:
+        """A deep copy with every (dotted) key of ``values`` set, in order."""
+        c = self.copy()
+        c.update(values)
+        return c
+
     # --- mapping protocol ---------------------------------------------------------------------
     def _walk(self, key: str, create: bool = False) -> tuple[dict[str, Any], str]:
         if not isinstance(key, str):

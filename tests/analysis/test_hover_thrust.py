@@ -39,6 +39,6 @@ def test_tilt_and_attitude_error_helpers() -> None:
 def test_variants_are_valid_configs() -> None:
     cfg = ht.base(10.0)
     for v in ht.VARIANTS.values():
-        ht.with_(cfg, ht.variant_values(cfg, v)).validate()
+        cfg.with_values(ht.variant_values(cfg, v)).validate()
     rate = ht.variant_values(cfg, "rate×1.4")
     assert rate["controller.rotational.kpp"] == [k * 1.4 for k in cfg["controller.rotational.kpp"]]

@@ -51,14 +51,6 @@ def base(duration: float) -> Config:
     return cfg
 
 
-def with_(cfg: Config, values: dict[str, Any]) -> Config:
-    """A copy of ``cfg`` with ``values`` (dotted keys) set."""
-    c = cfg.copy()
-    for k, v in values.items():
-        c[k] = v
-    return c
-
-
 def replay(f: Flight, cfg: Config, *, vertical: bool = False) -> dict[str, Any]:
     """Run the wheel's hover-thrust estimator offline on the flight's logged thrust and
     acceleration: ``estimate`` (T̂_h) and ``accepted`` (the gate) per sample.
@@ -140,7 +132,7 @@ def variant_values(cfg: Config, v: dict[str, Any] | str) -> dict[str, Any]:
 
 def step_replay(workers: int, fig_dir: Path | None) -> None:
     """A: the voltage-step flight of RESULTS §7, replayed."""
-    cfg = with_(base(120.0), {"faults.voltage_step_fraction": 0.10, "faults.time": 60.0})
+    cfg = base(120.0).with_values({"faults.voltage_step_fraction": 0.10, "faults.time": 60.0})
     fs = simulate_many([(cfg, "px4-hover"), (cfg, "px4")], workers=workers)
     for f in fs:
         r = replay(f, cfg)
@@ -197,11 +189,11 @@ def plot_step(f: Flight, r: dict[str, Any], tr: dict[str, Any], att: np.ndarray)
 
 def step_variants(workers: int) -> None:
     """B: existing-key variants on the voltage-step flight."""
-    cfg = with_(base(180.0), {"faults.voltage_step_fraction": 0.10, "faults.time": 60.0})
+    cfg = base(180.0).with_values({"faults.voltage_step_fraction": 0.10, "faults.time": 60.0})
     jobs, keys = [], []
     for name, v in VARIANTS.items():
         for c in ("px4-hover", "px4"):
-            jobs.append((with_(cfg, variant_values(cfg, v)), c))
+            jobs.append((cfg.with_values(variant_values(cfg, v)), c))
             keys.append((name, c))
     fs = simulate_many(jobs, workers=workers)
     print("\n### B. Voltage step −10 % at 60 s, 180 s flights, by variant")
@@ -230,7 +222,7 @@ def onset_rho(workers: int) -> None:
     jobs = []
     for k in kappas:
         for c in ("px4-hover", "px4", "vdo"):
-            jobs.append((with_(base(40.0), {"rotors.coaxial_factor": k}), c))
+            jobs.append((base(40.0).with_values({"rotors.coaxial_factor": k}), c))
     fs = simulate_many(jobs, workers=workers)
     print("| κ | ρ (10–40 s) | px4-hover att. RMS / end | px4 att. RMS / end "
           "| vdo att. RMS / end |")
@@ -256,7 +248,7 @@ def tilt_bias(workers: int) -> None:
     jobs = []
     for period in (10.0, 6.0, 5.0, 4.0):
         for c in ("px4-hover", "px4"):
-            jobs.append((with_(base(60.0), {"scenario.period": period}), c))
+            jobs.append((base(60.0).with_values({"scenario.period": period}), c))
     fs = simulate_many(jobs, workers=workers)
     for (cfg, c), f in zip(jobs, fs, strict=True):
         w = f.t > 20
@@ -289,8 +281,8 @@ def monte_carlo(n: int, workers: int, fig_dir: Path | None) -> None:
         for c in ("px4-hover", "px4"):
             jobs = []
             for d in draws:
-                cfg = with_(base(300.0), d)
-                jobs.append((with_(cfg, variant_values(cfg, VARIANTS[name])), c))
+                cfg = base(300.0).with_values(d)
+                jobs.append((cfg.with_values(variant_values(cfg, VARIANTS[name])), c))
             ends: dict[str, int] = {}
             zs, rho_on, th_on, th_max = [], [], [], []
             for i in range(0, len(jobs), 16):

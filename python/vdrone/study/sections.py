@@ -50,13 +50,6 @@ def _config(duration: float, **overrides: Any) -> Config:
     return cfg
 
 
-def _with(cfg: Config, values: dict[str, Any]) -> Config:
-    c = cfg.copy()
-    for k, v in values.items():
-        c[k] = v
-    return c
-
-
 def _fly(jobs: list[tuple[Config, str]], settings: Settings) -> list[Flight]:
     return simulate_many(jobs, workers=settings.workers, progress=settings.progress)
 
@@ -211,7 +204,7 @@ def faults(settings: Settings) -> dict[str, Any]:
         if any(k.startswith("faults.") for k in v):
             v["faults.time"] = settings.fault_time
         for c in settings.controllers:
-            jobs.append((_with(cfg, v), c))
+            jobs.append((cfg.with_values(v), c))
             keys.append((name, c))
     def reduce(name: str) -> Any:
         def summary(f: Flight) -> dict[str, Any]:
@@ -257,7 +250,7 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
         c["power_sensor.current_noise_std"] = 0.2
         c["power_sensor.latency_s"] = case["latency"]
         jobs.append((c, "vdo-vff"))
-    jobs.append((_with(cfg, SENSOR_NOISE), "vdo"))
+    jobs.append((cfg.with_values(SENSOR_NOISE), "vdo"))
     flights = _fly(jobs, settings)
     batt = cfg["battery"]
     r_pack = batt["cells"] * (batt["r0_per_cell"] + sum(b["r"] for b in batt["rc_branches"]))
