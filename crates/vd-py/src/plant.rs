@@ -12,8 +12,8 @@ use vd_sim::rigid_body::RigidBodyState;
 
 use crate::config;
 use crate::convert::{
-    check_dt, finite, input_err, py_rows, py_vec, quat_array, quaternion, rows, series, sim_err,
-    vec3, vector, with_context,
+    check_dt, finite, input_err, py_dict, py_rows, py_vec, quat_array, quaternion, rows, series,
+    sim_err, vec3, vector, with_context,
 };
 
 /// The Thevenin battery pack of a simulation config (`docs/DESIGN.md`, plant model).
@@ -152,16 +152,17 @@ fn discharge_dict<'py>(
     py: Python<'py>,
     s: &[vd_sim::battery::DischargeSample],
 ) -> PyResult<Bound<'py, PyDict>> {
-    let col =
-        |f: fn(&vd_sim::battery::DischargeSample) -> f64| -> Vec<f64> { s.iter().map(f).collect() };
-    let d = PyDict::new(py);
-    d.set_item("t", py_vec(py, &col(|x| x.time)))?;
-    d.set_item("current", py_vec(py, &col(|x| x.current)))?;
-    d.set_item("voltage", py_vec(py, &col(|x| x.bus_voltage)))?;
-    d.set_item("cell_voltage", py_vec(py, &col(|x| x.cell_voltage)))?;
-    d.set_item("soc", py_vec(py, &col(|x| x.soc)))?;
-    d.set_item("temperature", py_vec(py, &col(|x| x.temperature)))?;
-    Ok(d)
+    let col = |f: fn(&vd_sim::battery::DischargeSample) -> f64| {
+        py_vec(py, &s.iter().map(f).collect::<Vec<_>>())
+    };
+    Ok(py_dict!(py, {
+        "t" => col(|x| x.time),
+        "current" => col(|x| x.current),
+        "voltage" => col(|x| x.bus_voltage),
+        "cell_voltage" => col(|x| x.cell_voltage),
+        "soc" => col(|x| x.soc),
+        "temperature" => col(|x| x.temperature),
+    }))
 }
 
 /// The simulated vehicle (rigid body + 8 rotors + battery) of a simulation config.
@@ -171,26 +172,24 @@ pub struct Plant {
 }
 
 fn step_dict<'py>(py: Python<'py>, s: &PlantStep) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("time", s.time)?;
-    d.set_item("bus_voltage", s.bus_voltage)?;
-    d.set_item("current", s.current)?;
-    d.set_item("power", s.power)?;
-    d.set_item("demanded_power", s.demanded_power)?;
-    d.set_item("cell_voltage", s.cell_voltage)?;
-    d.set_item("collective_thrust", s.collective_thrust)?;
-    d.set_item("torque", py_vec(py, s.torque.as_slice()))?;
-    d.set_item("rotor_speeds", py_vec(py, &s.rotor_speeds))?;
-    d.set_item("rotor_thrusts", py_vec(py, &s.rotor_thrusts))?;
-    d.set_item(
-        "status",
-        match s.status {
-            PowerStatus::Nominal => "nominal",
-            PowerStatus::CutOff { .. } => "cut-off",
-            PowerStatus::CannotDeliver(_) => "power-limit",
-        },
-    )?;
-    Ok(d)
+    let status = match s.status {
+        PowerStatus::Nominal => "nominal",
+        PowerStatus::CutOff { .. } => "cut-off",
+        PowerStatus::CannotDeliver(_) => "power-limit",
+    };
+    Ok(py_dict!(py, {
+        "time" => s.time,
+        "bus_voltage" => s.bus_voltage,
+        "current" => s.current,
+        "power" => s.power,
+        "demanded_power" => s.demanded_power,
+        "cell_voltage" => s.cell_voltage,
+        "collective_thrust" => s.collective_thrust,
+        "torque" => py_vec(py, s.torque.as_slice()),
+        "rotor_speeds" => py_vec(py, &s.rotor_speeds),
+        "rotor_thrusts" => py_vec(py, &s.rotor_thrusts),
+        "status" => status,
+    }))
 }
 
 #[pymethods]
@@ -393,15 +392,15 @@ impl Plant {
             f.push(s.collective_thrust);
         }
         self.inner = plant;
-        let d = PyDict::new(py);
-        d.set_item("t", py_vec(py, &t))?;
-        d.set_item("position", py_rows(py, &p))?;
-        d.set_item("velocity", py_rows(py, &v))?;
-        d.set_item("attitude", py_rows(py, &q))?;
-        d.set_item("body_rate", py_rows(py, &om))?;
-        d.set_item("rotor_speed", py_rows(py, &rs))?;
-        d.set_item("collective_thrust", py_vec(py, &f))?;
-        Ok(d)
+        Ok(py_dict!(py, {
+            "t" => py_vec(py, &t),
+            "position" => py_rows(py, &p),
+            "velocity" => py_rows(py, &v),
+            "attitude" => py_rows(py, &q),
+            "body_rate" => py_rows(py, &om),
+            "rotor_speed" => py_rows(py, &rs),
+            "collective_thrust" => py_vec(py, &f),
+        }))
     }
 
     fn __repr__(&self) -> String {
