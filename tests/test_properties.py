@@ -149,3 +149,47 @@ def test_battery_soc_monotone_and_voltage_within_cutoff_and_full_ocv(
     cell = out["cell_voltage"][:end]
     assert np.all(cell >= CUTOFF) and np.all(cell <= OCV_FULL + 1e-12)
     assert np.all(out["voltage"][:end] <= CONFIG["battery"]["cells"] * OCV_FULL + 1e-12)
+
+
+def _leaves(node: object, path: str = "") -> list[tuple[str, object]]:
+    if isinstance(node, dict):
+        return [leaf for k, v in node.items() for leaf in _leaves(v, f"{path}.{k}" if path else k)]
+    return [(path, node)]
+
+
+LEAVES = _leaves(CONFIG)
+NUMERIC = [p for p, v in LEAVES if isinstance(v, int | float) and not isinstance(v, bool)]
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    path=st.sampled_from([p for p, _ in LEAVES]),
+    value=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True), st.integers(-(10**20), 10**20),
+        st.text(max_size=4), st.booleans(), st.none(),
+        st.lists(st.floats(-1e3, 1e3), max_size=4),
+    ),
+)
+def test_any_config_value_is_accepted_or_a_config_error(path: str, value: object) -> None:
+    """Whatever a key is set to, the config is accepted or rejected with a one-line ConfigError
+    (never another exception, never a panic)."""
+    cfg = vdrone.preset()
+    cfg[path] = value
+    try:
+        vdrone.Battery(cfg)
+    except vdrone.ConfigError as e:
+        assert "\n" not in str(e)
+
+
+@settings(max_examples=40, deadline=None)
+@given(path=st.sampled_from(NUMERIC), value=st.text(max_size=4))
+def test_a_string_for_a_number_is_a_config_type_error_naming_the_key(path: str,
+                                                                     value: str) -> None:
+    cfg = vdrone.preset()
+    cfg[path] = value
+    try:
+        vdrone.Plant(cfg)
+    except vdrone.ConfigTypeError as e:
+        assert f"`{path}`" in str(e) and isinstance(e, TypeError)
+    else:
+        raise AssertionError(f"{path} = {value!r} was accepted")
