@@ -185,3 +185,53 @@ pub fn with_context(py: Python<'_>, err: PyErr, context: &str) -> PyErr {
     let message = format!("{context}: {}", err.value(py));
     PyErr::from_type(err.get_type(py), message)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vd_core::Error as E;
+
+    #[test]
+    fn core_variants_map_to_their_class() {
+        let invalid = E::InvalidParameter {
+            field: "vdo.gain",
+            value: -1.0,
+            expected: "> 0",
+        };
+        assert_eq!(core_class(&invalid), ErrorClass::Config);
+        for e in [
+            E::NonFinite { field: "velocity" },
+            E::InvalidTimeStep { dt: 0.0 },
+            E::MissingMeasurement {
+                field: "bus_voltage",
+            },
+            E::NotUnitQuaternion { norm: 2.0 },
+            E::SingularAttitudeReference {
+                cause: vd_core::Singularity::FreeFall,
+            },
+            E::StaleState { repeats: 1 },
+        ] {
+            assert_eq!(core_class(&e), ErrorClass::Input, "{e}");
+        }
+    }
+
+    #[test]
+    fn serde_type_mismatches_are_recognised() {
+        assert!(is_type_mismatch("invalid type: string \"x\", expected f64"));
+        assert!(is_type_mismatch(
+            "invalid length 2, expected an array of length 3"
+        ));
+        assert!(!is_type_mismatch("unknown field `durration`"));
+        let names: Vec<&str> = ErrorClass::ALL.iter().map(|c| c.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "VdroneError",
+                "ConfigError",
+                "ConfigTypeError",
+                "InputError",
+                "LogError"
+            ]
+        );
+    }
+}

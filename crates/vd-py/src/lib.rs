@@ -3,10 +3,10 @@
 //! Thin PyO3 + numpy bindings of `vd-core` and `vd-sim`: type conversion and error mapping only.
 //! Every argument is validated before the Rust code is called (shapes, dtypes, finiteness, `dt`),
 //! so bad input raises an exception naming the argument, never a panic: the Rust error *variant*
-//! picks the class ([`errors`]: `ConfigError`, `InputError`, … all `ValueError`s), a wrong Python
-//! type is a `TypeError`. One file per area: [`config`] (JSON ↔ `SimConfig`), [`components`]
-//! (cascade controller, allocator), [`observers`] (VDO, NDO, SMO, hover-thrust estimator),
-//! [`plant`] (battery, plant), [`flight`] (flights, MCAP, metrics), [`convert`] (arrays).
+//! picks the class (`errors.rs`: `ConfigError`, `InputError`, … all `ValueError`s), a wrong Python
+//! type is a `TypeError`. One file per area: `config.rs` (JSON ↔ `SimConfig`), `components.rs`
+//! (cascade controller, allocator), `observers.rs` (VDO, NDO, SMO, hover-thrust estimator),
+//! `plant.rs` (battery, plant), `flight.rs` (flights, MCAP, metrics), `convert.rs` (arrays).
 //!
 //! The bindings point one way: nothing here imports the Python package `vdrone` (in
 //! `python/vdrone`), which builds the public API on top and converts its arguments (e.g. a
