@@ -7,6 +7,7 @@
 use nalgebra::Vector3;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use vd_core::allocation::ROTOR_COUNT;
 use vd_core::{AuxiliaryMeasurements, CascadeController, TrajectoryPoint, VehicleState};
 use vd_sim::ControllerKind;
 
@@ -246,7 +247,7 @@ impl Allocator {
     #[getter]
     fn effectiveness<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray2<f64>> {
         let b = self.inner.effectiveness();
-        let rows: Vec<[f64; 8]> = (0..4)
+        let rows: Vec<[f64; ROTOR_COUNT]> = (0..4)
             .map(|r| core::array::from_fn(|c| b[(r, c)]))
             .collect();
         py_rows(py, &rows)

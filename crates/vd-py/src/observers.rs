@@ -7,6 +7,7 @@ use numpy::PyArray1;
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use vd_core::allocation::ROTOR_COUNT;
 use vd_core::compensation::HoverThrustEstimator;
 use vd_core::{
     ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
@@ -432,7 +433,7 @@ impl HoverThrust {
         let cfg = config::resolve(config_json)?;
         let params = cfg.cascade_params(ControllerKind::Px4Hover);
         let allocator = vd_core::Allocator::new(params.allocation).map_err(core_err)?;
-        let thrust_max = allocator.thrust_limits().1 * 8.0;
+        let thrust_max = allocator.thrust_limits().1 * ROTOR_COUNT as f64;
         let v = &params.vehicle;
         let inner = HoverThrustEstimator::new(
             cfg.controller.hover_thrust_estimator,

@@ -6,6 +6,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use vd_core::allocation::ROTOR_COUNT;
 use vd_sim::battery::Battery as SimBattery;
 use vd_sim::plant::{Plant as SimPlant, PlantStep, PowerStatus};
 use vd_sim::rigid_body::RigidBodyState;
@@ -192,6 +193,25 @@ fn step_dict<'py>(py: Python<'py>, s: &PlantStep) -> PyResult<Bound<'py, PyDict>
     }))
 }
 
+type PlantStepFn = fn(&mut SimPlant, &[f64; ROTOR_COUNT], f64) -> vd_sim::Result<PlantStep>;
+
+impl Plant {
+    /// `step` with the 8 per-rotor values of argument `name`, checked.
+    fn step_by<'py>(
+        &mut self,
+        py: Python<'py>,
+        values: &Bound<'py, PyAny>,
+        name: &str,
+        dt: f64,
+        step: PlantStepFn,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        check_dt(dt)?;
+        let x = vector::<ROTOR_COUNT>(py, values, name)?;
+        let s = step(&mut self.inner, &x, dt).map_err(sim_err)?;
+        step_dict(py, &s)
+    }
+}
+
 #[pymethods]
 impl Plant {
     #[new]
@@ -279,7 +299,7 @@ impl Plant {
             s.body_rate = vec3(py, w, "body_rate")?;
         }
         let speeds = rotor_speeds
-            .map(|r| vector::<8>(py, r, "rotor_speeds"))
+            .map(|r| vector::<ROTOR_COUNT>(py, r, "rotor_speeds"))
             .transpose()?;
         if let Some(sp) = &speeds
             && let Some((i, x)) = sp.iter().enumerate().find(|(_, x)| **x < 0.0)
@@ -325,10 +345,7 @@ impl Plant {
         commands: &Bound<'py, PyAny>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        check_dt(dt)?;
-        let u = vector::<8>(py, commands, "commands")?;
-        let s = self.inner.step(&u, dt).map_err(sim_err)?;
-        step_dict(py, &s)
+        self.step_by(py, commands, "commands", dt, SimPlant::step)
     }
 
     /// One step of `dt` (s) with the rotor speeds (rad/s, ≥ 0) set directly and held: bypasses
@@ -339,10 +356,13 @@ impl Plant {
         rotor_speeds: &Bound<'py, PyAny>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        check_dt(dt)?;
-        let w = vector::<8>(py, rotor_speeds, "rotor_speeds")?;
-        let s = self.inner.step_rotor_speeds(&w, dt).map_err(sim_err)?;
-        step_dict(py, &s)
+        self.step_by(
+            py,
+            rotor_speeds,
+            "rotor_speeds",
+            dt,
+            SimPlant::step_rotor_speeds,
+        )
     }
 
     /// One `step_rotor_speeds` per row of `rotor_speeds` (rad/s, shape `(N, 8)`), `dt` (s).
@@ -356,7 +376,7 @@ impl Plant {
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         check_dt(dt)?;
-        let w = rows::<8>(py, rotor_speeds, "rotor_speeds")?;
+        let w = rows::<ROTOR_COUNT>(py, rotor_speeds, "rotor_speeds")?;
         if let Some((i, k)) = w
             .iter()
             .enumerate()
