@@ -1,31 +1,44 @@
 //! # vd-sim — the simulated plant of vdrone
 //!
-//! A coaxial X8 multirotor (DESIGN §5): 6-DoF rigid body ([`rigid_body`]), open-loop ESC propulsion
-//! with motor lag, coaxial loss and per-motor mismatch ([`propulsion`]), a Thevenin battery with
-//! voltage sag, SoC- and temperature-dependent resistance and a lumped thermal model ([`battery`]),
-//! optional sensor noise, bias and latency ([`sensors`]), all assembled in [`plant::Plant`] and
-//! configured by [`config::PlantConfig`] (TOML). [`runner`] flies the vd-core cascade on it
-//! ([`simulate`], [`compare`]); [`mcap_log`] writes and reads flight logs for Foxglove; the `vd-sim`
-//! binary is the command line (`vd-sim compare`, `run`, `preset`).
+//! A coaxial X8 multirotor (docs/DESIGN.md): 6-DoF rigid body ([`rigid_body`]), open-loop ESC
+//! propulsion with motor lag, coaxial loss and per-motor mismatch ([`propulsion`]), a Thevenin
+//! battery with voltage sag, SoC- and temperature-dependent resistance and a lumped thermal model
+//! ([`battery`]), optional sensor noise, bias and latency ([`sensors`]), all assembled in
+//! [`plant::Plant`] and configured by [`config::PlantConfig`] (TOML).
+//!
+//! Flying: [`Simulation`] is one flight of the vd-core cascade on the plant (step by step, or
+//! [`Simulation::run`] with progress, cancellation and sample hooks; [`simulate`] for short);
+//! [`batch`] flies many on a bounded pool ([`compare`], the CLI and the wheel use it). A flight's
+//! samples are a [`FlightRecord`], whose fields are declared once in [`record`] (the schema the
+//! MCAP logs of [`mcap_log`] and the Python bindings are derived from). [`report`] prints the
+//! comparison table (the paper's Table II) and its JSON document; the `vd-sim` binary is the
+//! command line (`vd-sim compare`, `run`, `preset`).
 //!
 //! Frames: earth NED (x north, y east, z down), body FRD; `R` maps body to earth. SI units
 //! throughout (temperatures in °C, battery capacity in A h).
 #![warn(missing_docs)]
 
 pub mod battery;
+pub mod batch;
 pub mod config;
 pub mod error;
 pub mod mcap_log;
 pub mod metrics;
 pub mod plant;
 pub mod propulsion;
+pub mod record;
+pub mod report;
 pub mod rigid_body;
 pub mod runner;
 pub mod scenario;
 pub mod sensors;
 pub mod sim_config;
+pub mod simulation;
 
+pub use batch::{BatchOptions, Job, JobProgress, run_batch};
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, simulate_logged, write_flight};
-pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
+pub use record::{FIELDS, FieldSpec, FlightRecord};
+pub use runner::{EndReason, Flight, compare, simulate};
 pub use sim_config::{ControllerKind, LogEncoding, RunConfig, SimConfig};
+pub use simulation::{RunHooks, Simulation, StepOutcome};

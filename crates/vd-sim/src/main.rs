@@ -9,7 +9,6 @@
 //! 1 run-time failure (e.g. I/O while writing a log); 130 interrupted (Ctrl-C / SIGTERM — the logs
 //! of the partial flights are still written, finished).
 
-use std::fmt::Write as _;
 use std::io::{IsTerminal, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -17,23 +16,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::{Args, Parser, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rayon::prelude::*;
-use serde_json::{Value, json};
 use vd_sim::config::parse_toml;
-use vd_sim::mcap_log::simulate_logged;
-use vd_sim::metrics::TrackingMetrics;
+use vd_sim::report::{self, ReportRun};
 use vd_sim::scenario::ScenarioKind;
-use vd_sim::{ControllerKind, EndReason, Flight, RunHooks, SimConfig, simulate};
+use vd_sim::{BatchOptions, ControllerKind, EndReason, Job, JobProgress, SimConfig, run_batch};
 
 /// Set by the Ctrl-C / SIGTERM handler; every running flight ends `interrupted`.
 static CANCEL: AtomicBool = AtomicBool::new(false);
-
-/// The paper's Table II (e_z over > 280 s, real flight): (scheme, RMSE m, MAE m).
-const PAPER_TABLE_II: [(&str, f64, f64); 3] = [
-    ("baseline", 0.7436, 0.6388),
-    ("NDO-based", 0.0260, 0.0227),
-    ("VDO-based", 0.0239, 0.0197),
-];
 
 #[derive(Parser)]
 #[command(
@@ -293,13 +282,14 @@ fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::SeqCst));
 }
 
-/// Flies `controllers` in parallel (one progress bar each), writing `log_path(c)` after each.
+/// Flies `controllers` in parallel through the batch runner (one progress bar each), writing
+/// `log_path(c)` while each flies.
 fn fly_all(
     config: &SimConfig,
     controllers: &[ControllerKind],
-    log_path: &(dyn Fn(ControllerKind) -> Option<PathBuf> + Sync),
+    log_path: &dyn Fn(ControllerKind) -> Option<PathBuf>,
     show_progress: bool,
-) -> Result<Vec<(Flight, Option<PathBuf>)>, Failure> {
+) -> Result<Vec<ReportRun>, Failure> {
     let multi = MultiProgress::with_draw_target(if show_progress {
         ProgressDrawTarget::stderr()
     } else {
@@ -321,34 +311,37 @@ fn fly_all(
             )
         })
         .collect();
-    let results: Vec<Result<(Flight, Option<PathBuf>), Failure>> = controllers
-        .par_iter()
-        .zip(bars.par_iter())
-        .map(|(c, bar)| {
-            let progress = |t: f64| bar.set_position(t as u64);
-            let hooks = RunHooks {
-                progress: Some(&progress),
-                cancel: Some(&CANCEL),
-                samples: None,
-            };
-            let path = log_path(*c);
-            // with a log, it is written by a second thread while the flight is flown
-            let flight = match &path {
-                Some(p) => simulate_logged(config, *c, hooks, p),
-                None => simulate(config, *c, hooks),
-            }
-            .map_err(|e| runtime(format!("{c}: {e}")))?;
-            bar.set_position(flight.duration.floor() as u64);
-            if flight.end_reason == EndReason::Completed {
-                bar.finish_with_message(flight.end_reason.name());
-            } else {
-                // keep the bar where the flight ended
-                bar.abandon_with_message(flight.end_reason.name());
-            }
-            Ok((flight, path))
+    let jobs: Vec<Job> = controllers
+        .iter()
+        .map(|&c| Job {
+            log: log_path(c),
+            ..Job::new(config.clone(), c)
         })
         .collect();
-    results.into_iter().collect()
+    let progress = |p: JobProgress| {
+        if let Some(bar) = bars.get(p.index) {
+            bar.set_position(if p.done { p.time.floor() } else { p.time } as u64);
+        }
+    };
+    let options = BatchOptions {
+        workers: None,
+        cancel: Some(&CANCEL),
+        progress: Some(&progress),
+    };
+    let results = run_batch(&jobs, &options).map_err(runtime)?;
+    let mut runs = Vec::with_capacity(jobs.len());
+    for ((job, bar), result) in jobs.into_iter().zip(&bars).zip(results) {
+        let c = job.controller;
+        let flight = result.map_err(|e| runtime(format!("{c}: {e}")))?;
+        if flight.end_reason == EndReason::Completed {
+            bar.finish_with_message(flight.end_reason.name());
+        } else {
+            // keep the bar where the flight ended
+            bar.abandon_with_message(flight.end_reason.name());
+        }
+        runs.push((flight, job.log));
+    }
+    Ok(runs)
 }
 
 fn compare(args: CompareArgs) -> Result<ExitCode, Failure> {
@@ -366,9 +359,9 @@ fn compare(args: CompareArgs) -> Result<ExitCode, Failure> {
     let show = !args.json && std::io::stdout().is_terminal();
     let flights = fly_all(&config, &controllers, &log_path, show)?;
     if args.json {
-        print_out(&json_document(&flights));
+        print_out(&report::json_document(&flights));
     } else {
-        print_out(&table(&config, &label, &flights, true));
+        print_out(&report::table(&config, &label, &flights, true));
     }
     finish(&flights)
 }
@@ -390,15 +383,15 @@ fn run(args: RunArgs) -> Result<ExitCode, Failure> {
     let show = !args.json && std::io::stdout().is_terminal();
     let flights = fly_all(&config, &[controller], &log_path, show)?;
     if args.json {
-        print_out(&json_document(&flights));
+        print_out(&report::json_document(&flights));
     } else {
-        print_out(&table(&config, &label, &flights, false));
+        print_out(&report::table(&config, &label, &flights, false));
     }
     finish(&flights)
 }
 
 /// Exit 130 with a one-line message when interrupted, else success.
-fn finish(flights: &[(Flight, Option<PathBuf>)]) -> Result<ExitCode, Failure> {
+fn finish(flights: &[ReportRun]) -> Result<ExitCode, Failure> {
     if CANCEL.load(Ordering::SeqCst)
         || flights
             .iter()
@@ -418,219 +411,3 @@ fn finish(flights: &[(Flight, Option<PathBuf>)]) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn axes(m: &TrackingMetrics, f: impl Fn(&vd_sim::metrics::ErrorStats) -> f64) -> Value {
-    json!({"x": f(&m.x), "y": f(&m.y), "z": f(&m.z)})
-}
-
-fn json_document(flights: &[(Flight, Option<PathBuf>)]) -> String {
-    let runs: Vec<Value> = flights
-        .iter()
-        .map(|(f, path)| {
-            let w = f.metrics_whole();
-            let a = f.metrics_after_transient();
-            let b = f.battery();
-            json!({
-                "controller": f.controller.name(),
-                "duration_s": f.duration,
-                "end_reason": f.end_reason.name(),
-                "rmse_m": axes(&w, |s| s.rmse),
-                "mae_m": axes(&w, |s| s.mae),
-                "max_abs_m": axes(&w, |s| s.max),
-                "rmse_3d_m": w.norm.rmse,
-                "mae_3d_m": w.norm.mae,
-                "lift_loss_error_n": {"rmse": w.lift_loss.rmse, "mae": w.lift_loss.mae, "max": w.lift_loss.max},
-                "samples": w.samples,
-                "after_transient": {
-                    "from_s": a.from,
-                    "samples": a.samples,
-                    "rmse_m": axes(&a, |s| s.rmse),
-                    "mae_m": axes(&a, |s| s.mae),
-                    "rmse_3d_m": a.norm.rmse,
-                    "mae_3d_m": a.norm.mae,
-                    "lift_loss_error_n": {"rmse": a.lift_loss.rmse, "mae": a.lift_loss.mae, "max": a.lift_loss.max},
-                },
-                "battery": {
-                    "v_start": b.v_start,
-                    "v_end": b.v_end,
-                    "soc_end": b.soc_end,
-                    "temperature_end": b.temperature_end,
-                    "mean_current": b.mean_current,
-                },
-                "seed": f.config.seed,
-                "controller_faults": f.controller_faults,
-                "wall_time_s": f.wall_time,
-                "mcap": path.as_ref().map(|p| p.display().to_string()),
-            })
-        })
-        .collect();
-    let mut text = serde_json::to_string_pretty(&json!({ "runs": runs }))
-        .unwrap_or_else(|_| "{\"runs\":[]}".into());
-    text.push('\n');
-    text
-}
-
-/// Relative improvement of `value` over `reference` (%).
-fn improvement(reference: f64, value: f64) -> f64 {
-    (reference - value) / reference * 100.0
-}
-
-/// [`improvement`] as table text, `—` when the window is empty or the reference is zero.
-fn percent(reference: f64, value: f64, samples: usize) -> String {
-    if samples == 0 || reference == 0.0 {
-        "—".into()
-    } else {
-        format!("{:.2}", improvement(reference, value))
-    }
-}
-
-/// A metric of window `m` as table text, `—` when the window is empty.
-fn cell(m: &TrackingMetrics, value: f64) -> String {
-    if m.samples == 0 {
-        "—".into()
-    } else {
-        format!("{value:.4}")
-    }
-}
-
-fn scenario_name(kind: ScenarioKind) -> &'static str {
-    match kind {
-        ScenarioKind::Paper => "paper",
-        ScenarioKind::Hover => "hover",
-        ScenarioKind::Step => "step",
-        ScenarioKind::Figure8 => "figure8",
-    }
-}
-
-fn table(
-    config: &SimConfig,
-    label: &str,
-    flights: &[(Flight, Option<PathBuf>)],
-    with_paper: bool,
-) -> String {
-    let s = &config.scenario;
-    let r = &config.run;
-    let mut o = String::new();
-    let _ = writeln!(
-        o,
-        "vd-sim — {label}: scenario {} (T = {} s), {} s, seed {}; plant {} Hz, rotational {} Hz, translational {} Hz",
-        scenario_name(s.kind),
-        s.period,
-        s.duration,
-        config.seed,
-        r.plant_hz,
-        r.rotational_hz,
-        r.translational_hz
-    );
-    let _ = writeln!(o);
-    let _ = writeln!(
-        o,
-        "{:<12} {:<16} {:>7} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>9} | {:>15} | {:>6} | {:>7}",
-        "controller",
-        "end",
-        "flown s",
-        "z RMSE",
-        "z MAE",
-        "z RMSE*",
-        "z MAE*",
-        "3D RMSE",
-        "3D MAE",
-        "Δf̂ err N",
-        "V start→end",
-        "SoC",
-        "wall s"
-    );
-    let _ = writeln!(o, "{}", "-".repeat(139));
-    for (f, _) in flights {
-        let w = f.metrics_whole();
-        let a = f.metrics_after_transient();
-        let b = f.battery();
-        let battery = |x: f64, width: usize, digits: usize| {
-            if w.samples == 0 {
-                format!("{:>width$}", "—")
-            } else {
-                format!("{x:>width$.digits$}")
-            }
-        };
-        let _ = writeln!(
-            o,
-            "{:<12} {:<16} {:>7.1} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>9} | {} → {} | {} | {:>7.2}",
-            f.controller.name(),
-            f.end_reason.name(),
-            f.duration,
-            cell(&w, w.z.rmse),
-            cell(&w, w.z.mae),
-            cell(&a, a.z.rmse),
-            cell(&a, a.z.mae),
-            cell(&w, w.norm.rmse),
-            cell(&w, w.norm.mae),
-            cell(&w, w.lift_loss.rmse),
-            battery(b.v_start, 6, 2),
-            battery(b.v_end, 6, 2),
-            battery(b.soc_end, 6, 3),
-            f.wall_time
-        );
-    }
-    let _ = writeln!(
-        o,
-        "errors in m (RMSE = ‖e‖/√n, MAE = ‖e‖₁/n, whole flight); * after the transient (t ≥ {} s); Δf̂ err = RMSE of Δf̂ − Δf; SoC at the end",
-        s.transient
-    );
-    let logs: Vec<String> = flights
-        .iter()
-        .filter_map(|(_, p)| p.as_ref().map(|p| p.display().to_string()))
-        .collect();
-    if !logs.is_empty() {
-        let _ = writeln!(o, "MCAP logs: {}", logs.join(", "));
-    }
-    if !with_paper {
-        return o;
-    }
-    let _ = writeln!(o);
-    let _ = writeln!(o, "Paper, Table II (e_z, real flight > 280 s):");
-    for (name, rmse, mae) in PAPER_TABLE_II {
-        let _ = writeln!(o, "  {name:<10} RMSE {rmse:.4} m  MAE {mae:.4} m");
-    }
-    let find = |k: ControllerKind| flights.iter().find(|(f, _)| f.controller == k);
-    let (p_base, p_ndo, p_vdo) = (PAPER_TABLE_II[0], PAPER_TABLE_II[1], PAPER_TABLE_II[2]);
-    if let Some((vdo, _)) = find(ControllerKind::Vdo) {
-        let _ = writeln!(o);
-        let _ = writeln!(
-            o,
-            "Improvement of VDO in z (positive = VDO better)   simulation, whole flight | after transient | paper"
-        );
-        for (kind, name, paper) in [
-            (ControllerKind::Ndo, "NDO", p_ndo),
-            (ControllerKind::Baseline, "baseline", p_base),
-        ] {
-            let Some((other, _)) = find(kind) else {
-                continue;
-            };
-            let (vw, ow) = (vdo.metrics_whole(), other.metrics_whole());
-            let (va, oa) = (
-                vdo.metrics_after_transient(),
-                other.metrics_after_transient(),
-            );
-            let (nw, na) = (vw.samples.min(ow.samples), va.samples.min(oa.samples));
-            let _ = writeln!(
-                o,
-                "  VDO vs {name:<9} RMSE {:>7} %  MAE {:>7} %  | RMSE {:>7} %  MAE {:>7} % | RMSE {:.2} %  MAE {:.2} %",
-                percent(ow.z.rmse, vw.z.rmse, nw),
-                percent(ow.z.mae, vw.z.mae, nw),
-                percent(oa.z.rmse, va.z.rmse, na),
-                percent(oa.z.mae, va.z.mae, na),
-                improvement(paper.1, p_vdo.1),
-                improvement(paper.2, p_vdo.2),
-            );
-        }
-    }
-    if flights
-        .windows(2)
-        .any(|p| p[0].0.duration != p[1].0.duration)
-    {
-        let _ = writeln!(
-            o,
-            "  (the flights differ in length: the comparison is indicative only)"
-        );
-    }
-    o
-}

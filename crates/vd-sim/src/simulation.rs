@@ -1,0 +1,467 @@
+//! The closed loop as an object: [`Simulation`] flies the vd-core cascade on the plant at the
+//! configured rates, one plant step per [`Simulation::step`], or a whole flight with hooks
+//! ([`Simulation::run`]).
+//!
+//! Per plant step `k` (period `1/plant_hz`): injected faults are applied once `t ≥ faults.time`;
+//! the sensors sample the true state; every `plant_hz/translational_hz` steps the translational
+//! tick runs, every `plant_hz/rotational_hz` steps the rotational tick runs and its ESC commands
+//! are held until the next one; every `plant_hz/log_hz` steps a [`FlightRecord`] sample is taken;
+//! then the plant advances one step. Ticks are scheduled by integer step counts, so no time error
+//! accumulates.
+//!
+//! "True" disturbances, for judging the observers: `Δf = f_alloc − f_produced` (the allocated
+//! collective thrust minus what the rotors produce, N) and `τ_dis = τ_produced − τ_alloc` (N m).
+//!
+//! A flight ends [`EndReason::Completed`], or early — battery cut-off, power limit, divergence,
+//! controller fault (input rejected for longer than `run.fault_hold_time`), or interruption — always
+//! with finite records.
+//!
+//! **Cancellation** ([`RunHooks::cancel`]) is polled by simulated time: before every step whose
+//! start is a multiple of [`CANCEL_POLL_PERIOD`] (10 ms; `⌊plant_hz · 0.01⌋` steps, at least one),
+//! so a cancelled flight flies at most 10 ms of simulated time more, whatever the plant rate.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use vd_core::{
+    AuxiliaryMeasurements, CascadeController, RotationalTickOutput, TrajectoryPoint,
+    TranslationalTickOutput, VehicleState,
+};
+
+use crate::error::Result;
+use crate::plant::{Plant, PowerStatus};
+use crate::propulsion::ROTORS;
+use crate::record::FlightRecord;
+use crate::rigid_body::RigidBodyState;
+use crate::runner::{EndReason, Flight};
+use crate::sensors::{PowerSensor, Sensors};
+use crate::{ControllerKind, SimConfig};
+
+/// Simulated time between two polls of [`RunHooks::cancel`] (s).
+pub const CANCEL_POLL_PERIOD: f64 = 0.01;
+
+/// A callback receiving the record of a flight so far and the index of its first new sample.
+pub type SamplesHook<'a> = &'a (dyn Fn(&FlightRecord, usize) + Sync);
+
+/// Hooks of a run: progress reports, cancellation, and the record as it grows.
+#[derive(Default, Clone, Copy)]
+pub struct RunHooks<'a> {
+    /// Called once per simulated second with the simulated time (s).
+    pub progress: Option<&'a (dyn Fn(f64) + Sync)>,
+    /// When set to `true` by another thread, the flight ends [`EndReason::Interrupted`] within
+    /// [`CANCEL_POLL_PERIOD`] of simulated time.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Called once per simulated second, and once when the flight ends, with the record so far
+    /// and the index of its first sample not passed before: every sample is passed exactly once,
+    /// in order (how [`crate::mcap_log::simulate_logged`] logs while flying).
+    pub samples: Option<SamplesHook<'a>>,
+}
+
+/// What one [`Simulation::step`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StepOutcome {
+    /// The plant advanced one step; the flight goes on.
+    Running,
+    /// The flight is over (this step ended it, or it had ended before).
+    Ended(EndReason),
+}
+
+/// The step counts of a flight, from its `run` rates (all in plant steps).
+#[derive(Debug, Clone, Copy)]
+struct Schedule {
+    plant_hz: f64,
+    plant_dt: f64,
+    rot_every: u64,
+    trans_every: u64,
+    log_every: u64,
+    rot_dt: f64,
+    trans_dt: f64,
+    steps: u64,
+    hold_steps: u64,
+    progress_every: u64,
+    cancel_every: u64,
+}
+
+impl Schedule {
+    fn new(config: &SimConfig) -> Self {
+        let run = &config.run;
+        let plant_hz = f64::from(run.plant_hz);
+        Self {
+            plant_hz,
+            plant_dt: 1.0 / plant_hz,
+            rot_every: (run.plant_hz / run.rotational_hz) as u64,
+            trans_every: (run.plant_hz / run.translational_hz) as u64,
+            log_every: (run.plant_hz / run.log_hz) as u64,
+            rot_dt: 1.0 / f64::from(run.rotational_hz),
+            trans_dt: 1.0 / f64::from(run.translational_hz),
+            steps: (config.scenario.duration * plant_hz).round() as u64,
+            hold_steps: (run.fault_hold_time * plant_hz).round() as u64,
+            progress_every: u64::from(run.plant_hz),
+            cancel_every: ((plant_hz * CANCEL_POLL_PERIOD).floor() as u64).max(1),
+        }
+    }
+}
+
+/// Controller-fault bookkeeping: a loop stays faulty until one of its ticks is accepted again (a
+/// frozen estimate fails only the translational ticks).
+#[derive(Debug, Clone, Copy, Default)]
+struct FaultTracking {
+    /// Ticks whose input the controller rejected.
+    count: u64,
+    /// The step since which a loop has been failing.
+    since: Option<u64>,
+    trans_failing: bool,
+    rot_failing: bool,
+    /// Whether the configured faults (`faults.*`) have been injected.
+    injected: bool,
+}
+
+/// The latest outputs the record and the next step read.
+#[derive(Debug, Clone, Copy)]
+struct LastOutputs {
+    trans: Option<TranslationalTickOutput<f64>>,
+    rot: Option<RotationalTickOutput<f64>>,
+    /// ESC commands held until the next rotational tick.
+    commands: [f64; ROTORS],
+    /// Bus voltage and current of the last plant step (V, A), as the record shows them.
+    load: (f64, f64),
+    /// What the power module reads (V, A), as the controller sees it.
+    power_reading: (f64, f64),
+    reference: TrajectoryPoint<f64>,
+    previous_velocity: Vector3<f64>,
+}
+
+/// One flight in progress: plant, sensors, controller and record.
+pub struct Simulation {
+    config: SimConfig,
+    controller: ControllerKind,
+    schedule: Schedule,
+    plant: Plant,
+    sensors: Sensors,
+    power_sensor: PowerSensor,
+    ctrl: CascadeController<f64>,
+    last: LastOutputs,
+    faults: FaultTracking,
+    record: FlightRecord,
+    /// The next step.
+    k: u64,
+    /// Steps flown (the plant advanced).
+    flown: u64,
+    end: Option<EndReason>,
+    started: Instant,
+}
+
+fn to_core_state(s: &RigidBodyState) -> VehicleState<f64> {
+    VehicleState {
+        position: s.position,
+        velocity: s.velocity,
+        attitude: s.attitude,
+        body_rate: s.body_rate,
+    }
+}
+
+/// What the power module reads before the first step: the pack under the initial rotor load.
+fn initial_power_reading(plant: &Plant) -> (f64, f64) {
+    plant
+        .battery()
+        .solve_load(plant.propulsion().electrical_power(plant.rotor_speeds()))
+        .map(|l| (l.bus_voltage, l.current))
+        .unwrap_or((plant.battery().emf(), 0.0))
+}
+
+impl Simulation {
+    /// A flight of `controller` through `config`'s scenario, at hover on the scenario's start
+    /// (validates `config` first).
+    pub fn new(config: &SimConfig, controller: ControllerKind) -> Result<Self> {
+        let started = Instant::now();
+        config.validate()?;
+        let schedule = Schedule::new(config);
+        let mut plant = Plant::new(&config.plant(), config.seed)?;
+        let start = config.scenario.reference(0.0);
+        let commands = plant.set_hover(start.position)?;
+        let sensors = Sensors::new(&config.sensors, config.seed ^ 0x5EED_5EED_5EED_5EED)?;
+        let power_sensor = PowerSensor::new(
+            &config.power_sensor,
+            schedule.plant_dt,
+            config.seed ^ 0x0B0A_77E2_0B0A_77E2,
+        )?;
+        let ctrl = CascadeController::new(config.cascade_params(controller))?;
+        let reading = initial_power_reading(&plant);
+        let last = LastOutputs {
+            trans: None,
+            rot: None,
+            commands,
+            load: reading,
+            power_reading: reading,
+            reference: start,
+            previous_velocity: plant.state().velocity,
+        };
+        Ok(Self {
+            config: config.clone(),
+            controller,
+            schedule,
+            plant,
+            sensors,
+            power_sensor,
+            ctrl,
+            last,
+            faults: FaultTracking::default(),
+            record: FlightRecord::default(),
+            k: 0,
+            flown: 0,
+            end: None,
+            started,
+        })
+    }
+
+    /// Simulated time of the next step (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 / self.schedule.plant_hz
+    }
+
+    /// Simulated time flown (s).
+    pub fn duration(&self) -> f64 {
+        self.flown as f64 / self.schedule.plant_hz
+    }
+
+    /// The record so far.
+    pub fn record(&self) -> &FlightRecord {
+        &self.record
+    }
+
+    /// The plant (true state, battery, rotors).
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Why the flight ended, once it has.
+    pub fn end_reason(&self) -> Option<EndReason> {
+        self.end
+    }
+
+    fn end_with(&mut self, reason: EndReason) -> StepOutcome {
+        self.end = Some(reason);
+        StepOutcome::Ended(reason)
+    }
+
+    /// Flies one plant step (with the ticks and the record sample due at it).
+    pub fn step(&mut self) -> Result<StepOutcome> {
+        if let Some(reason) = self.end {
+            return Ok(StepOutcome::Ended(reason));
+        }
+        let s = self.schedule;
+        let k = self.k;
+        if k >= s.steps {
+            return Ok(self.end_with(EndReason::Completed));
+        }
+        self.k += 1;
+        let t = k as f64 / s.plant_hz;
+        let faults = &self.config.faults;
+        if faults.any() && !self.faults.injected && t >= faults.time {
+            self.plant
+                .set_bus_voltage_factor(1.0 - faults.voltage_step_fraction)?;
+            self.plant.degrade_rotors(&faults.motor_efficiency)?;
+            self.faults.injected = true;
+        }
+        let truth = *self.plant.state();
+        let trans_due = k % s.trans_every == 0;
+        let rot_due = k % s.rot_every == 0;
+        let log_due = k % s.log_every == 0;
+        if trans_due || log_due {
+            self.last.reference = self.config.scenario.reference(t);
+            // divergence is judged against the reference at the translational/log rate
+            if (truth.position - self.last.reference.position).norm() > self.config.run.abort_distance
+            {
+                return Ok(self.end_with(EndReason::Diverged));
+            }
+        }
+        if (trans_due || rot_due) && self.tick(k, t, &truth, trans_due, rot_due)? {
+            return Ok(self.end_with(EndReason::ControllerFault));
+        }
+        if log_due {
+            self.push_sample(t, &truth);
+        }
+        self.last.previous_velocity = truth.velocity;
+        let step = self.plant.step(&self.last.commands, s.plant_dt)?;
+        self.flown = k + 1;
+        self.last.load = (step.bus_voltage, step.current);
+        self.last.power_reading = self.power_sensor.measure(step.bus_voltage, step.current);
+        match step.status {
+            PowerStatus::Nominal => {}
+            PowerStatus::CutOff { .. } => return Ok(self.end_with(EndReason::BatteryCutoff)),
+            PowerStatus::CannotDeliver(_) => return Ok(self.end_with(EndReason::PowerLimit)),
+        }
+        if !self.plant.state().is_finite() {
+            return Ok(self.end_with(EndReason::Diverged));
+        }
+        Ok(StepOutcome::Running)
+    }
+
+    /// The controller ticks due at step `k`; `true` if the controller has rejected its input for
+    /// longer than `run.fault_hold_time`.
+    fn tick(
+        &mut self,
+        k: u64,
+        t: f64,
+        truth: &RigidBodyState,
+        trans_due: bool,
+        rot_due: bool,
+    ) -> Result<bool> {
+        let s = self.schedule;
+        let measured = to_core_state(&self.sensors.measure(truth, t)?);
+        // what a flight stack's power module and accelerometer report (ideal, like the state)
+        let aux = AuxiliaryMeasurements {
+            bus_voltage: Some(self.last.power_reading.0),
+            current: Some(self.last.power_reading.1),
+            acceleration: Some((truth.velocity - self.last.previous_velocity) / s.plant_dt),
+        };
+        let f = &mut self.faults;
+        if trans_due {
+            let out =
+                self.ctrl
+                    .translational_tick_with(&self.last.reference, &measured, &aux, s.trans_dt);
+            f.trans_failing = match out {
+                Ok(out) => {
+                    self.last.trans = Some(out);
+                    false
+                }
+                Err(_) => {
+                    f.count += 1;
+                    true
+                }
+            };
+        }
+        if rot_due {
+            match self.ctrl.rotational_tick_with(
+                &measured.attitude,
+                &measured.body_rate,
+                &aux,
+                s.rot_dt,
+            ) {
+                Ok(out) => {
+                    self.last.commands = out.allocation.commands.into();
+                    self.last.rot = Some(out);
+                    f.rot_failing = false;
+                }
+                Err(_) => {
+                    f.count += 1;
+                    f.rot_failing = true;
+                }
+            }
+        }
+        if f.trans_failing || f.rot_failing {
+            let since = *f.since.get_or_insert(k);
+            Ok(k - since > s.hold_steps)
+        } else {
+            f.since = None;
+            Ok(false)
+        }
+    }
+
+    /// Appends the sample at `t` to the record.
+    fn push_sample(&mut self, t: f64, truth: &RigidBodyState) {
+        let (plant, trans, rot) = (&self.plant, &self.last.trans, &self.last.rot);
+        let (bus_voltage, current) = self.last.load;
+        let r = &mut self.record;
+        let a = |v: &Vector3<f64>| [v.x, v.y, v.z];
+        let q = truth.attitude.quaternion();
+        let (roll, pitch, yaw) = truth.attitude.euler_angles();
+        let wrench = plant.wrench();
+        let (f_alloc, tau_alloc, tau_cmd, tau_hat, sat) = match rot {
+            Some(o) => (
+                o.allocation.collective,
+                o.allocation.torque,
+                o.control.torque,
+                o.control.disturbance,
+                o.allocation.saturation.any(),
+            ),
+            None => (
+                wrench.collective,
+                wrench.torque,
+                Vector3::zeros(),
+                Vector3::zeros(),
+                false,
+            ),
+        };
+        let battery = plant.battery();
+        let reference = &self.last.reference;
+        r.t.push(t);
+        r.position.push(a(&truth.position));
+        r.position_ref.push(a(&reference.position));
+        r.velocity.push(a(&truth.velocity));
+        r.velocity_ref.push(a(&reference.velocity));
+        r.attitude.push([q.w, q.i, q.j, q.k]);
+        r.euler.push([roll, pitch, yaw]);
+        r.euler_ref
+            .push(trans.map_or([0.0; 3], |o| a(&o.reference.euler)));
+        r.body_rate.push(a(&truth.body_rate));
+        r.thrust_command
+            .push(trans.map_or(f_alloc, |o| o.terms.thrust));
+        r.torque_command.push(a(&tau_cmd));
+        r.throttle
+            .push(rot.map_or([0.0; ROTORS], |o| o.allocation.commands.into()));
+        r.rotor_speed.push(*plant.rotor_speeds());
+        r.battery_voltage.push(bus_voltage);
+        r.battery_current.push(current);
+        r.soc.push(battery.soc());
+        r.battery_temperature.push(battery.temperature());
+        r.battery_ocv.push(battery.ocv() * battery.cells());
+        r.lift_loss.push(f_alloc - wrench.collective);
+        r.lift_loss_estimate
+            .push(trans.map_or(0.0, |o| o.lift_loss));
+        r.force_estimate
+            .push(trans.map_or([0.0; 3], |o| a(&o.terms.disturbance)));
+        r.torque_disturbance.push(a(&(wrench.torque - tau_alloc)));
+        r.torque_disturbance_estimate.push(a(&tau_hat));
+        r.saturated.push(sat);
+    }
+
+    /// Flies the rest of the flight with `hooks` (progress and new samples once per simulated
+    /// second, cancellation polled every [`CANCEL_POLL_PERIOD`] of simulated time) and returns it.
+    pub fn run(mut self, hooks: RunHooks<'_>) -> Result<Flight> {
+        let s = self.schedule;
+        let mut passed = self.record.len();
+        while self.end.is_none() && self.k < s.steps {
+            let k = self.k;
+            if k % s.cancel_every == 0 && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+            {
+                self.end = Some(EndReason::Interrupted);
+                break;
+            }
+            if k % s.progress_every == 0 {
+                if let Some(p) = hooks.progress {
+                    p(self.time());
+                }
+                if let Some(f) = hooks.samples.filter(|_| self.record.len() > passed) {
+                    f(&self.record, passed);
+                    passed = self.record.len();
+                }
+            }
+            self.step()?;
+        }
+        if let Some(f) = hooks.samples.filter(|_| self.record.len() > passed) {
+            f(&self.record, passed);
+        }
+        Ok(self.finish())
+    }
+
+    /// The flight so far: ended as it ended, [`EndReason::Completed`] if every step was flown,
+    /// else [`EndReason::Interrupted`].
+    pub fn finish(self) -> Flight {
+        let end_reason = self.end.unwrap_or(if self.k >= self.schedule.steps {
+            EndReason::Completed
+        } else {
+            EndReason::Interrupted
+        });
+        Flight {
+            controller: self.controller,
+            end_reason,
+            duration: self.duration(),
+            controller_faults: self.faults.count,
+            wall_time: self.started.elapsed().as_secs_f64(),
+            record: self.record,
+            config: self.config,
+        }
+    }
+}
