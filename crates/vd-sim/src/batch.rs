@@ -149,7 +149,12 @@ mod tests {
     #[test]
     fn results_in_input_order_and_equal_to_single_runs() {
         let jobs: Vec<Job> = (0..5)
-            .map(|i| Job::new(short(0.5 + 0.25 * i as f64, i), ControllerKind::ALL[i as usize]))
+            .map(|i| {
+                Job::new(
+                    short(0.5 + 0.25 * i as f64, i),
+                    ControllerKind::ALL[i as usize],
+                )
+            })
             .collect();
         let out = run_batch(
             &jobs,
@@ -239,7 +244,13 @@ mod tests {
             },
         )
         .unwrap();
-        assert!(out[1].as_ref().unwrap_err().to_string().contains("rotational_hz"));
+        assert!(
+            out[1]
+                .as_ref()
+                .unwrap_err()
+                .to_string()
+                .contains("rotational_hz")
+        );
         for i in [0, 2] {
             let f = out[i].as_ref().unwrap();
             assert_eq!(f.end_reason, EndReason::Interrupted);

@@ -18,8 +18,8 @@
 //! throughout (temperatures in °C, battery capacity in A h).
 #![warn(missing_docs)]
 
-pub mod battery;
 pub mod batch;
+pub mod battery;
 pub mod config;
 pub mod error;
 pub mod mcap_log;

@@ -410,4 +410,3 @@ fn finish(flights: &[ReportRun]) -> Result<ExitCode, Failure> {
     }
     Ok(ExitCode::SUCCESS)
 }
-

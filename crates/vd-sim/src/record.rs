@@ -496,9 +496,7 @@ mod tests {
         for (i, spec) in FIELDS.iter().enumerate() {
             let column = match spec.kind {
                 FieldKind::Float => OwnedColumn::Float {
-                    flat: (0..n * spec.width)
-                        .map(|k| (i * 1000 + k) as f64)
-                        .collect(),
+                    flat: (0..n * spec.width).map(|k| (i * 1000 + k) as f64).collect(),
                     width: spec.width,
                 },
                 FieldKind::Bool => OwnedColumn::Bool((0..n).map(|k| k % 2 == 1).collect()),

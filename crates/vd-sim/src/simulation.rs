@@ -271,7 +271,8 @@ impl Simulation {
         if trans_due || log_due {
             self.last.reference = self.config.scenario.reference(t);
             // divergence is judged against the reference at the translational/log rate
-            if (truth.position - self.last.reference.position).norm() > self.config.run.abort_distance
+            if (truth.position - self.last.reference.position).norm()
+                > self.config.run.abort_distance
             {
                 return Ok(self.end_with(EndReason::Diverged));
             }
@@ -318,9 +319,12 @@ impl Simulation {
         };
         let f = &mut self.faults;
         if trans_due {
-            let out =
-                self.ctrl
-                    .translational_tick_with(&self.last.reference, &measured, &aux, s.trans_dt);
+            let out = self.ctrl.translational_tick_with(
+                &self.last.reference,
+                &measured,
+                &aux,
+                s.trans_dt,
+            );
             f.trans_failing = match out {
                 Ok(out) => {
                     self.last.trans = Some(out);
@@ -424,8 +428,7 @@ impl Simulation {
         let mut passed = self.record.len();
         while self.end.is_none() && self.k < s.steps {
             let k = self.k;
-            if k % s.cancel_every == 0 && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-            {
+            if k % s.cancel_every == 0 && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 self.end = Some(EndReason::Interrupted);
                 break;
             }

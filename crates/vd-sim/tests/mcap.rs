@@ -4,9 +4,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use mcap::records::Record;
-use vd_sim::mcap_log::{
-    JSON_SCHEMA_NAMES, ROS2_SCHEMA_NAMES, TOPICS, partial_path, read_flight, write_flight,
-};
+use vd_sim::mcap_log::{Topic, partial_path, read_flight, write_flight};
 use vd_sim::{ControllerKind, EndReason, Flight, LogEncoding, RunHooks, SimConfig, simulate};
 
 fn short_flight(controller: ControllerKind, duration: f64) -> Flight {
@@ -43,6 +41,51 @@ fn check_summary(
     let t_last = *flight.record.t.last().unwrap();
     assert_eq!(stats.message_end_time, (t_last * 1e9).round() as u64);
     topics
+}
+
+/// The topics of a log, written out independently of the crate's tables.
+const TOPICS: [&str; 8] = [
+    "/tf",
+    "/pose",
+    "/reference/pose",
+    "/state",
+    "/reference",
+    "/control",
+    "/battery",
+    "/observers",
+];
+
+const ROS2_SCHEMA_NAMES: [&str; 8] = [
+    "foxglove_msgs/msg/FrameTransform",
+    "foxglove_msgs/msg/PoseInFrame",
+    "foxglove_msgs/msg/PoseInFrame",
+    "vdrone_msgs/msg/State",
+    "vdrone_msgs/msg/Reference",
+    "vdrone_msgs/msg/Control",
+    "vdrone_msgs/msg/Battery",
+    "vdrone_msgs/msg/Observers",
+];
+
+const JSON_SCHEMA_NAMES: [&str; 8] = [
+    "foxglove.FrameTransform",
+    "foxglove.PoseInFrame",
+    "foxglove.PoseInFrame",
+    "vdrone.State",
+    "vdrone.Reference",
+    "vdrone.Control",
+    "vdrone.Battery",
+    "vdrone.Observers",
+];
+
+#[test]
+fn topics_by_name() {
+    assert_eq!(Topic::ALL.map(Topic::name), TOPICS);
+    assert_eq!(Topic::ALL.map(Topic::ros2_schema_name), ROS2_SCHEMA_NAMES);
+    assert_eq!(Topic::ALL.map(Topic::json_schema_name), JSON_SCHEMA_NAMES);
+    for t in Topic::ALL {
+        assert_eq!(Topic::from_name(t.name()), Some(t));
+    }
+    assert_eq!(Topic::from_name("/nope"), None);
 }
 
 fn expected_topics(names: [&str; 8]) -> BTreeMap<String, String> {
@@ -450,4 +493,50 @@ fn logging_while_flying_writes_the_same_bytes_as_logging_after() {
     let mut names = files_in(dir.path());
     names.retain(|n| n.ends_with(".partial") || n == "bad.mcap");
     assert!(names.is_empty(), "{names:?}");
+}
+
+/// Every field of the record takes values no other field has (and the booleans alternate), so a
+/// field written to or read from the wrong place cannot go unnoticed.
+#[test]
+fn every_schema_field_round_trips_bit_exactly_in_both_encodings() {
+    use vd_sim::record::{FIELDS, FieldKind, OwnedColumn};
+    let mut flight = short_flight(ControllerKind::Vdo, 0.3);
+    let n = flight.record.len();
+    for (i, spec) in FIELDS.iter().enumerate() {
+        if spec.name == "t" {
+            continue;
+        }
+        let column = match spec.kind {
+            FieldKind::Float => OwnedColumn::Float {
+                // distinct, not round in decimal, and of either sign
+                flat: (0..n * spec.width)
+                    .map(|k| (i as f64 + k as f64 / 7.0) * if k % 3 == 0 { -1.0 } else { 1e-3 })
+                    .collect(),
+                width: spec.width,
+            },
+            FieldKind::Bool => OwnedColumn::Bool((0..n).map(|k| k % 2 == 0).collect()),
+        };
+        assert!(flight.record.set_column(i, column), "{}", spec.name);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for encoding in [LogEncoding::Cdr, LogEncoding::Json] {
+        let f = with_encoding(flight.clone(), encoding);
+        let path = dir.path().join(format!("{encoding:?}.mcap"));
+        write_flight(&path, &f).unwrap();
+        let back = read_flight(&path).unwrap();
+        let (a, b) = (f.record.columns(), back.record.columns());
+        for (spec, (x, y)) in FIELDS.iter().zip(a.iter().zip(b.iter())) {
+            match (x, y) {
+                (
+                    vd_sim::record::Column::Float { flat: x, .. },
+                    vd_sim::record::Column::Float { flat: y, .. },
+                ) => {
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(x), bits(y), "{encoding:?} {}", spec.name);
+                }
+                _ => assert_eq!(x, y, "{encoding:?} {}", spec.name),
+            }
+        }
+        assert_eq!(back, f);
+    }
 }

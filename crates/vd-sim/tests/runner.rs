@@ -243,3 +243,84 @@ fn torque_authority_compensation_also_rescues_the_px4_hover_thrust_estimator() {
         plain.end_reason.name()
     );
 }
+
+#[test]
+fn stepping_by_hand_equals_run() {
+    use vd_sim::{Simulation, StepOutcome};
+    let mut c = short(3.0);
+    c.faults.time = 1.0;
+    c.faults.voltage_step_fraction = 0.1;
+    let ran = simulate(&c, ControllerKind::Vdo, RunHooks::default()).unwrap();
+    let mut sim = Simulation::new(&c, ControllerKind::Vdo).unwrap();
+    let mut steps = 0u64;
+    let reason = loop {
+        match sim.step().unwrap() {
+            StepOutcome::Running => steps += 1,
+            StepOutcome::Ended(r) => break r,
+        }
+    };
+    assert_eq!(reason, EndReason::Completed);
+    assert_eq!(steps, 3000);
+    // a finished simulation stays finished
+    assert_eq!(
+        sim.step().unwrap(),
+        StepOutcome::Ended(EndReason::Completed)
+    );
+    let stepped = sim.finish();
+    assert_eq!(stepped.record, ran.record);
+    assert_eq!(stepped.duration, ran.duration);
+    assert_eq!(stepped.end_reason, ran.end_reason);
+    assert_eq!(stepped.controller_faults, ran.controller_faults);
+
+    // half by hand, the rest by run: the same flight again
+    let mut sim = Simulation::new(&c, ControllerKind::Vdo).unwrap();
+    for _ in 0..1234 {
+        assert_eq!(sim.step().unwrap(), StepOutcome::Running);
+    }
+    assert_eq!(sim.time(), 1.234);
+    let resumed = sim.run(RunHooks::default()).unwrap();
+    assert_eq!(resumed.record, ran.record);
+
+    // stopped early by hand: interrupted, with what was flown
+    let mut sim = Simulation::new(&c, ControllerKind::Vdo).unwrap();
+    for _ in 0..500 {
+        sim.step().unwrap();
+    }
+    let early = sim.finish();
+    assert_eq!(early.end_reason, EndReason::Interrupted);
+    assert_eq!(early.duration, 0.5);
+    assert_eq!(early.record, ran.record.rows(0..50));
+}
+
+#[test]
+fn cancellation_is_polled_by_simulated_time_at_any_plant_rate() {
+    // the cancel flag is raised by the progress hook at t = 1 s, just after that step's poll;
+    // the flight must stop within the documented 10 ms of simulated time, at either plant rate
+    for plant_hz in [1000, 4000] {
+        let mut c = short(5.0);
+        c.run.plant_hz = plant_hz;
+        let cancel = AtomicBool::new(false);
+        let progress = |t: f64| {
+            if t >= 1.0 {
+                cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        };
+        let f = simulate(
+            &c,
+            ControllerKind::Vdo,
+            RunHooks {
+                progress: Some(&progress),
+                cancel: Some(&cancel),
+                samples: None,
+            },
+        )
+        .unwrap();
+        assert_eq!(f.end_reason, EndReason::Interrupted, "{plant_hz} Hz");
+        let late = f.duration - 1.0;
+        assert!(
+            late > 0.0 && late <= vd_sim::simulation::CANCEL_POLL_PERIOD + 1e-12,
+            "{plant_hz} Hz: stopped at {} s",
+            f.duration
+        );
+    }
+}

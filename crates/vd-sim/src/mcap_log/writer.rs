@@ -12,8 +12,7 @@ use serde::Serialize;
 
 use super::json_schema::json_schema;
 use super::messages::{
-    FrameTransform, Pose, PoseInFrame, Quat, RecordMessage, RosTime, Time, Vec3,
-    all_message_fields,
+    FrameTransform, Pose, PoseInFrame, Quat, RecordMessage, RosTime, Time, Vec3, all_message_fields,
 };
 use super::ros2_schema::ros2_schema;
 use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err, partial_path};
