@@ -265,9 +265,9 @@ impl Simulation {
             self.faults.injected = true;
         }
         let truth = *self.plant.state();
-        let trans_due = k % s.trans_every == 0;
-        let rot_due = k % s.rot_every == 0;
-        let log_due = k % s.log_every == 0;
+        let trans_due = k.is_multiple_of(s.trans_every);
+        let rot_due = k.is_multiple_of(s.rot_every);
+        let log_due = k.is_multiple_of(s.log_every);
         if trans_due || log_due {
             self.last.reference = self.config.scenario.reference(t);
             // divergence is judged against the reference at the translational/log rate
@@ -428,11 +428,13 @@ impl Simulation {
         let mut passed = self.record.len();
         while self.end.is_none() && self.k < s.steps {
             let k = self.k;
-            if k % s.cancel_every == 0 && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+            if k.is_multiple_of(s.cancel_every)
+                && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
+            {
                 self.end = Some(EndReason::Interrupted);
                 break;
             }
-            if k % s.progress_every == 0 {
+            if k.is_multiple_of(s.progress_every) {
                 if let Some(p) = hooks.progress {
                     p(self.time());
                 }
