@@ -31,7 +31,7 @@ def test_flight_arrays_shapes_and_dtypes(flight: vdrone.Flight) -> None:
         assert a.dtype == np.float64 and a.shape == (n, 8), name
     assert flight.attitude.shape == (n, 4)
     assert flight.saturated.dtype == np.bool_ and flight.saturated.shape == (n,)
-    assert set(vdrone.ARRAYS) == set(vdrone._vdrone.FLIGHT_ARRAYS)
+    assert list(vdrone.ARRAYS) == [f[0] for f in vdrone._vdrone.FLIGHT_ARRAYS]
     assert np.all(np.diff(flight.t) > 0)
     assert flight.controller == "vdo"
     assert flight.end_reason == "completed"
@@ -107,8 +107,13 @@ def test_compare_table(comparison: vdrone.Comparison) -> None:
     md = comparison.to_markdown()
     assert md.startswith("| controller | e_z RMSE (m)")
     doc = json.loads(comparison.to_json())
-    assert set(doc["metrics"]) == {"baseline", "ndo", "vdo"}
-    assert "ndo" in doc["improvements"]
+    assert [r["controller"] for r in doc["runs"]] == ["baseline", "ndo", "vdo"]
+    for r, row in zip(doc["runs"], rows, strict=True):
+        assert r["after_transient"]["rmse_m"]["z"] == row["z_rmse_m"]
+        assert r["after_transient"]["samples"] == row["samples"]
+    text = comparison.to_text()
+    assert text.startswith("vd-sim — paper: scenario paper")
+    assert "Paper, Table II" in text and "VDO vs NDO" in text
     z = {r["controller"]: r["z_rmse_m"] for r in rows}
     assert z["vdo"] < z["baseline"] and z["ndo"] < z["baseline"]
 
@@ -145,3 +150,37 @@ def test_controller_component_runs_a_hover_tick() -> None:
 
 def test_version() -> None:
     assert vdrone.__version__.count(".") == 2
+
+
+def test_flight_arrays_table_matches_the_flight(flight: vdrone.Flight) -> None:
+    """The schema the Rust core exports describes every array of a Flight: shape, dtype, unit."""
+    table = vdrone._vdrone.FLIGHT_ARRAYS
+    names = [f[0] for f in table]
+    assert len(set(names)) == len(names) == len(vdrone.ARRAYS)
+    n = len(flight)
+    topics = set()
+    for name, shape, dtype, unit, topic, key in table:
+        a = getattr(flight, name)
+        assert a.shape == (n, *shape), name
+        assert a.dtype == np.dtype(dtype), name
+        assert unit and key, name
+        assert vdrone.ARRAYS[name] == (unit, "N" + "".join(f"×{w}" for w in shape))
+        topics.add(topic)
+    assert topics == {"/state", "/reference", "/control", "/battery", "/observers"}
+    assert dict((f[0], f[1]) for f in table)["throttle"] == (8,)
+
+
+def test_flight_pickles_exactly(flight: vdrone.Flight) -> None:
+    import pickle
+
+    g = pickle.loads(pickle.dumps(flight))
+    assert isinstance(g, vdrone.Flight) and g is not flight
+    assert g.equals(flight) and g.wall_time == flight.wall_time
+    for name in vdrone.ARRAYS:
+        a, b = getattr(flight, name), getattr(g, name)
+        assert a.dtype == b.dtype and a.shape == b.shape, name
+        assert a.tobytes() == b.tobytes(), name
+        assert not b.flags.writeable, name
+    assert g.metrics() == flight.metrics()
+    assert g.metrics("transient") == flight.metrics("transient")
+    assert g.config == flight.config

@@ -213,7 +213,9 @@ def test_cli_paper(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert (out / "table.md").read_text().startswith("| controller |")
     doc = json.loads((out / "table.json").read_text())
-    assert [row["controller"] for row in doc["table"]] == ["baseline", "ndo", "vdo"]
+    assert [run["controller"] for run in doc["runs"]] == ["baseline", "ndo", "vdo"]
+    assert r.stdout.startswith("vd-sim — paper: scenario paper")
+    assert "Paper, Table II" in r.stdout
     assert len(list(out.glob("*.png"))) == 5
     bad = subprocess.run(
         [sys.executable, "-m", "vdrone", "paper", "--out", str(out), "--duration", "-1"],

@@ -1,4 +1,5 @@
-"""Crash-safe logs (issue 6): SIGINT or SIGTERM during ``vd-sim compare`` finishes the MCAP files of
+"""The ``vd-sim`` binary seen from Python: ``python -m vdrone paper`` prints the same report, and
+crash-safe logs (issue 6): SIGINT or SIGTERM during ``vd-sim compare`` finishes the MCAP files of
 the partial flights and exits 130 with a one-line message; the files read back with the ``mcap``
 reader and ``vdrone.read_mcap``.
 
@@ -7,11 +8,14 @@ of ``target/{release,debug}/vd-sim``, else ``cargo build -p vd-sim`` builds it."
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
+import re
 import shutil
 import signal
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -91,3 +95,34 @@ def test_signal_during_compare_leaves_finished_logs(vd_sim: pathlib.Path, tmp_pa
             assert messages > 0 and flight.t.size > 0
             assert {"/state", "/battery", "/observers"} <= topics
     assert flown >= 1
+
+
+def _without_wall_times(text: str) -> str:
+    """The table without its last column (wall-clock seconds, different in every run)."""
+    return re.sub(r"\|\s+[0-9.]+$", "|", text, flags=re.MULTILINE)
+
+
+def test_cli_and_python_print_the_same_report(vd_sim: pathlib.Path, tmp_path: pathlib.Path) -> None:
+    """`vd-sim compare` and `python -m vdrone paper` print the same table and write the same JSON
+    document (apart from wall-clock times) for the same flights."""
+    args = [str(vd_sim), "compare", "--duration", "11", "--no-log"]
+    table = subprocess.run(args, capture_output=True, text=True, check=True, timeout=300).stdout
+    doc = json.loads(
+        subprocess.run([*args, "--json"], capture_output=True, text=True, check=True,
+                       timeout=300).stdout)
+    r = subprocess.run(
+        [sys.executable, "-m", "vdrone", "paper", "--out", str(tmp_path), "--duration", "11",
+         "--no-progress"],
+        capture_output=True, text=True, check=False, timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    printed = r.stdout.splitlines(keepends=True)
+    assert printed[-1].startswith("wrote ")
+    assert "Paper, Table II" in table and "VDO vs NDO" in table
+    assert _without_wall_times("".join(printed[:-1])) == _without_wall_times(table)
+    written = json.loads((tmp_path / "table.json").read_text())
+    for runs in (doc["runs"], written["runs"]):
+        for run in runs:
+            assert run.pop("wall_time_s") > 0
+    assert written == doc
+    assert [run["controller"] for run in doc["runs"]] == ["baseline", "ndo", "vdo"]

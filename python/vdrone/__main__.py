@@ -1,8 +1,9 @@
 """Command line.
 
 * ``python -m vdrone paper --out DIR [--duration S]`` runs the paper comparison (baseline, NDO,
-  VDO on the ``paper`` preset), writes the metrics table as Markdown (``table.md``) and JSON
-  (``table.json``) and the figures (PNG) into ``DIR``.
+  VDO on the ``paper`` preset), prints the table of ``vd-sim compare`` (the same Rust report: the
+  paper's Table II and VDO's improvements), writes it as Markdown (``table.md``), the JSON
+  document of ``vd-sim compare --json`` (``table.json``) and the figures (PNG) into ``DIR``.
 * ``python -m vdrone study --out docs/ [--quick]`` regenerates the study (``RESULTS.md``,
   ``results.json``, ``figures/``): every controller, aggressiveness, observer gain, Monte Carlo,
   faults and the feed-forward loop (see :mod:`vdrone.study`).
@@ -55,12 +56,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
+    table, document = cmp.report(_label(args.config))
     (out / "table.md").write_text(cmp.to_markdown(), encoding="utf-8")
-    (out / "table.json").write_text(cmp.to_json(), encoding="utf-8")
+    (out / "table.json").write_text(document, encoding="utf-8")
     figures = plot.paper_figures(cmp, out)
-    print(cmp.to_markdown())
+    print(table, end="")
     print(f"wrote {out / 'table.md'}, {out / 'table.json'} and {len(figures)} figures in {out}")
     return 0
+
+
+def _label(config: str | None) -> str:
+    """The config's name in the table header, as ``vd-sim`` shows it: the preset name or the
+    TOML file's stem (characters other than letters, digits, ``-`` and ``_`` as ``_``)."""
+    if config is None:
+        return "paper"
+    name = Path(config).stem if config.endswith(".toml") or Path(config).is_file() else config
+    return "".join(c if c.isascii() and (c.isalnum() or c in "-_") else "_" for c in name)
 
 
 def _study(args: argparse.Namespace) -> int:

@@ -21,6 +21,7 @@ __all__ = [
     "CascadeController",
     "Plant",
     "__version__",
+    "comparison_report",
     "controllers",
     "json_to_toml",
     "metrics",
@@ -33,7 +34,8 @@ __all__ = [
 
 __version__: str
 MAX_TIME_STEP: float
-FLIGHT_ARRAYS: list[str]
+#: The record schema: ``(name, per-sample shape, dtype, unit, MCAP topic, MCAP field)`` per field.
+FLIGHT_ARRAYS: tuple[tuple[str, tuple[int, ...], str, str, str, str], ...]
 
 _F64 = npt.NDArray[np.float64]
 _ArrayLike = npt.ArrayLike
@@ -73,6 +75,11 @@ def metrics(
 
 def controllers() -> tuple[str, ...]:
     """Every controller name."""
+
+def comparison_report(
+    flights: list[dict[str, Any]], label: str = "paper", with_paper: bool = True
+) -> tuple[str, str]:
+    """``(table_text, json_text)`` of ``vd-sim compare`` for flight dicts flown on one config."""
 
 @final
 class VDO:

@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ARRAYS",
     "CONTROLLERS",
+    "FIELDS",
     "Comparison",
     "Flight",
     "compare",
@@ -33,32 +34,18 @@ __all__ = [
 #: Every controller name, in table order.
 CONTROLLERS: tuple[str, ...] = tuple(_vdrone.controllers())
 
+#: The record schema, from the Rust core (``vd_sim::record::FIELDS``): one
+#: ``(name, per-sample shape, dtype, unit, MCAP topic, MCAP field)`` per array, in record order.
+FIELDS: tuple[tuple[str, tuple[int, ...], str, str, str, str], ...] = _vdrone.FLIGHT_ARRAYS
+
 #: The per-sample arrays of a :class:`Flight` with their unit and shape (N samples).
 ARRAYS: dict[str, tuple[str, str]] = {
-    "t": ("s", "N"),
-    "position": ("m, NED", "N×3"),
-    "position_ref": ("m, NED", "N×3"),
-    "velocity": ("m/s, NED", "N×3"),
-    "velocity_ref": ("m/s, NED", "N×3"),
-    "attitude": ("quaternion [w, x, y, z], body FRD → NED", "N×4"),
-    "euler": ("rad, [roll, pitch, yaw] ZYX", "N×3"),
-    "euler_ref": ("rad, desired [roll, pitch, yaw]", "N×3"),
-    "body_rate": ("rad/s, FRD", "N×3"),
-    "thrust_command": ("N, collective thrust command", "N"),
-    "torque_command": ("N m, desired torque", "N×3"),
-    "throttle": ("dimensionless ESC commands", "N×8"),
-    "rotor_speed": ("rad/s", "N×8"),
-    "battery_voltage": ("V, bus", "N"),
-    "battery_current": ("A", "N"),
-    "soc": ("state of charge, 0–1", "N"),
-    "battery_temperature": ("°C", "N"),
-    "battery_ocv": ("V, pack open-circuit voltage", "N"),
-    "lift_loss": ("N, true Δf = allocated − produced thrust", "N"),
-    "lift_loss_estimate": ("N, Δf̂ (VDO), Θᵀ ΔF̂ (NDO) or 0", "N"),
-    "force_estimate": ("N, ΔF̂ (NED)", "N×3"),
-    "torque_disturbance": ("N m, true τ_dis", "N×3"),
-    "torque_disturbance_estimate": ("N m, τ̂_dis", "N×3"),
-    "saturated": ("bool, allocation saturated", "N"),
+    name: (unit, "N" + "".join(f"×{w}" for w in shape))
+    for name, shape, _dtype, unit, _topic, _key in FIELDS
+}
+
+_DTYPES: dict[str, type[np.generic]] = {
+    name: (np.bool_ if dtype == "bool" else np.float64) for name, _, dtype, *_ in FIELDS
 }
 
 _META = ("controller", "end_reason", "duration", "controller_faults", "wall_time")
@@ -109,8 +96,8 @@ class Flight:
         for name in ARRAYS:
             if name not in data:
                 raise ValueError(f"flight data has no `{name}`")
-            dtype = np.bool_ if name == "saturated" else np.float64
-            arr: npt.NDArray[Any] = np.ascontiguousarray(np.asarray(data[name], dtype=dtype))
+            arr: npt.NDArray[Any] = np.ascontiguousarray(
+                np.asarray(data[name], dtype=_DTYPES[name]))
             arr.setflags(write=False)
             setattr(self, name, arr)
         self.controller = str(data["controller"])
@@ -132,6 +119,10 @@ class Flight:
             f"Flight(controller={self.controller!r}, end_reason={self.end_reason!r}, "
             f"duration={self.duration:.3f} s, samples={len(self)})"
         )
+
+    def __reduce__(self) -> tuple[type[Flight], tuple[dict[str, Any]]]:
+        """Pickle as :meth:`to_dict` (arrays, metadata and the config as JSON text)."""
+        return (Flight, (self.to_dict(),))
 
     def to_dict(self) -> dict[str, Any]:
         """Every array and metadata field as a dict, the config as ``config_json`` (JSON text)."""
@@ -445,17 +436,26 @@ class Comparison:
             )
         return "\n".join(lines) + "\n"
 
-    def to_json(self, window: Any = "auto") -> str:
-        """The table, the improvements and both windows' metrics as JSON text."""
-        doc = {
-            "table": self.table(window),
-            "improvements": self.improvements(window),
-            "metrics": {
-                name: {"whole": f.metrics(None), "after_transient": f.metrics("auto")}
-                for name, f in self.flights.items()
-            },
-        }
-        return json.dumps(doc, indent=2, allow_nan=True)
+    def report(self, label: str = "paper", with_paper: bool = True) -> tuple[str, str]:
+        """``(table_text, json_text)``: the table ``vd-sim compare`` prints (``with_paper``: with
+        the paper's Table II and VDO's improvements; ``label`` names the config in the header) and
+        the document of ``vd-sim compare --json`` — the same Rust code (``vd_sim::report``)."""
+        if not self.flights:
+            raise ValueError("the comparison has no flights")
+        dicts = [f.to_dict() for f in self.flights.values()]
+        table, doc = _vdrone.comparison_report(dicts, label, with_paper)
+        return table, doc
+
+    def to_text(self, label: str = "paper") -> str:
+        """The comparison table of ``vd-sim compare``, with the paper's Table II (see
+        :meth:`report`)."""
+        return self.report(label)[0]
+
+    def to_json(self, label: str = "paper") -> str:
+        """The JSON document of ``vd-sim compare --json``: ``{"runs": [...]}``, one entry per
+        flight with the whole-flight and after-transient metrics and the battery summary (see
+        :meth:`report`)."""
+        return self.report(label)[1]
 
 
 def compare(

@@ -1,6 +1,7 @@
 """Reading vdrone MCAP logs with the ``mcap`` Python package.
 
-Layout (written by the Rust ``vd_sim::mcap_log``): one message per record sample on every topic,
+Layout (written by the Rust ``vd_sim::mcap_log``; the topics and message fields come from the
+record schema ``vdrone._vdrone.FLIGHT_ARRAYS``): one message per record sample on every topic,
 log time = simulation time (ns), sequence = sample index. Topics ``/state``, ``/reference``,
 ``/control``, ``/battery``, ``/observers`` carry the record; ``/tf``, ``/pose`` and
 ``/reference/pose`` are for Foxglove's 3-D view. Metadata ``vdrone`` (version, controller, seed,
@@ -26,56 +27,28 @@ import numpy as np
 
 from . import _vdrone
 from .config import Config
-from .flight import Flight
+from .flight import FIELDS, Flight
 
 __all__ = ["read_mcap"]
 
-# topic → [(message field, Flight array)]
-_FIELDS: dict[str, list[tuple[str, str]]] = {
-    "/state": [
-        ("t", "t"), ("position", "position"), ("velocity", "velocity"),
-        ("attitude", "attitude"), ("euler", "euler"), ("body_rate", "body_rate"),
-    ],
-    "/reference": [
-        ("position", "position_ref"), ("velocity", "velocity_ref"), ("euler", "euler_ref"),
-    ],
-    "/control": [
-        ("thrust", "thrust_command"), ("torque", "torque_command"), ("throttle", "throttle"),
-        ("rotor_speed", "rotor_speed"), ("saturated", "saturated"),
-    ],
-    "/battery": [
-        ("voltage", "battery_voltage"), ("current", "battery_current"), ("soc", "soc"),
-        ("temperature", "battery_temperature"), ("ocv", "battery_ocv"),
-    ],
-    "/observers": [
-        ("lift_loss", "lift_loss"), ("lift_loss_estimate", "lift_loss_estimate"),
-        ("force_estimate", "force_estimate"), ("torque_disturbance", "torque_disturbance"),
-        ("torque_disturbance_estimate", "torque_disturbance_estimate"),
-    ],
-}
+# topic → [(message field, Flight array, per-sample shape, dtype)] in message order, from the
+# record schema (`t` first on every topic; the Flight's `t` comes from /state)
+_Field = tuple[str, str, tuple[int, ...], str]
+_T: _Field = ("t", "t", (), "float64")
+_FIELDS: dict[str, list[_Field]] = {}
+for _name, _shape, _dtype, _unit, _topic, _key in FIELDS:
+    if _name != "t":
+        _FIELDS.setdefault(_topic, [_T]).append((_key, _name, _shape, _dtype))
 
 _CDR_HEADER = b"\x00\x01\x00\x00"  # CDR, little-endian, no options
-
-_WIDTH = {
-    "position": 3, "velocity": 3, "attitude": 4, "euler": 3, "body_rate": 3,
-    "position_ref": 3, "velocity_ref": 3, "euler_ref": 3, "torque_command": 3, "throttle": 8,
-    "rotor_speed": 8, "force_estimate": 3, "torque_disturbance": 3,
-    "torque_disturbance_estimate": 3,
-}
 
 
 def _cdr_dtype(topic: str) -> np.dtype[Any]:
     """The packed structured dtype of one CDR message of a ``vdrone_msgs`` topic."""
     fields: list[tuple[Any, ...]] = [("cdr_header", "V4")]
-    if topic != "/state":
-        fields.append(("t", "<f8"))
-    for key, name in _FIELDS[topic]:
-        if name == "saturated":
-            fields.append((key, "?"))
-        elif name in _WIDTH:
-            fields.append((key, "<f8", (_WIDTH[name],)))
-        else:
-            fields.append((key, "<f8"))
+    for key, _name, shape, dtype in _FIELDS[topic]:
+        kind = "?" if dtype == "bool" else "<f8"
+        fields.append((key, kind, shape) if shape else (key, kind))
     return np.dtype(fields)
 
 
@@ -85,10 +58,9 @@ def _decode_topic(path: str, topic: str, encoding: str, msgs: list[bytes]) -> di
     if encoding == "json":
         docs = [json.loads(m) for m in msgs]
         out: dict[str, Any] = {}
-        for key, name in _FIELDS[topic]:
-            kind: type[np.generic] = np.bool_ if name == "saturated" else np.float64
+        for key, _name, shape, kind in _FIELDS[topic]:
             arr: np.ndarray[Any, Any] = np.array([d[key] for d in docs], dtype=kind)
-            out[key] = arr.reshape(n, _WIDTH[name]) if name in _WIDTH else arr
+            out[key] = arr.reshape((n, *shape))
         return out
     if encoding != "cdr":
         raise ValueError(f"{path}: topic {topic} has message encoding {encoding!r}")
@@ -130,9 +102,10 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
         if len(msgs) != n:
             raise ValueError(f"{path}: topic {topic} has {len(msgs)} messages, /state has {n}")
         decoded = _decode_topic(path, topic, encodings.get(topic, "cdr"), msgs)
-        for key, name in fields:
-            arr = decoded[key]
-            data[name] = arr.reshape(n, _WIDTH[name]) if name in _WIDTH else arr.reshape(n)
+        for key, name, shape, _dtype in fields:
+            if name == "t" and topic != "/state":
+                continue
+            data[name] = decoded[key].reshape((n, *shape))
     v = meta["vdrone"]
     data.update(
         controller=v["controller"],

@@ -1,27 +1,24 @@
-//! Flights: running the closed loop (one, or many in parallel on a rayon pool with the GIL
-//! released), converting a [`Flight`] to a dict of numpy arrays and back, the paper metrics.
+//! Flights: running the closed loop (one, or many in parallel through `vd_sim::run_batch` with the
+//! GIL released), converting a [`Flight`] to a dict of numpy arrays and back through the record
+//! schema (`vd_sim::record::FIELDS`, also exported as `FLIGHT_ARRAYS`), the paper metrics.
 
-use std::path::Path;
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
+use numpy::IntoPyArray;
+use numpy::ndarray::Array2;
 use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
-use rayon::prelude::*;
 use vd_sim::metrics::TrackingMetrics;
-use vd_sim::{ControllerKind, EndReason, Flight, FlightRecord, RunHooks, SimConfig};
+use vd_sim::record::{FIELD_COUNT, FIELDS, FieldKind, OwnedColumn};
+use vd_sim::{
+    BatchOptions, ControllerKind, EndReason, Flight, FlightRecord, Job, JobProgress, run_batch,
+};
 
 use crate::config;
-use crate::convert::{py_rows_owned, rows, same_len, series, sim_err, to_py};
-use numpy::IntoPyArray;
-
-/// One flight to run: config, controller, optional MCAP path.
-struct Job {
-    config: SimConfig,
-    controller: ControllerKind,
-    mcap: Option<String>,
-}
+use crate::convert::{rows, same_len, series, sim_err, to_py};
 
 fn parse_job(item: &Bound<'_, PyAny>, index: usize) -> PyResult<Job> {
     let (json, controller, mcap): (String, String, Option<String>) = item.extract()?;
@@ -29,21 +26,14 @@ fn parse_job(item: &Bound<'_, PyAny>, index: usize) -> PyResult<Job> {
         .map_err(|e| crate::convert::with_context(item.py(), e, &format!("configs[{index}]")))?;
     let controller = ControllerKind::from_name(&controller).map_err(sim_err)?;
     Ok(Job {
-        config: cfg,
-        controller,
-        mcap,
+        log: mcap.map(PathBuf::from),
+        ..Job::new(cfg, controller)
     })
 }
 
-fn run_one(job: &Job, hooks: RunHooks<'_>) -> vd_sim::Result<Flight> {
-    match &job.mcap {
-        Some(path) => vd_sim::simulate_logged(&job.config, job.controller, hooks, Path::new(path)),
-        None => vd_sim::simulate(&job.config, job.controller, hooks),
-    }
-}
-
-/// Runs `jobs` on a rayon pool of `workers` threads (default: one per core) while the calling
-/// thread, holding the GIL only between 50 ms waits, reports progress and checks for Ctrl-C.
+/// Runs `jobs` through the batch runner on `workers` threads (default: one per core) while the
+/// calling thread, holding the GIL only between 50 ms waits, reports progress and checks for
+/// Ctrl-C.
 fn run_jobs(
     py: Python<'_>,
     jobs: Vec<Job>,
@@ -55,10 +45,6 @@ fn run_jobs(
             "`workers` = 0 (expected >= 1, or None for one per core)",
         ));
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(workers.unwrap_or(0))
-        .build()
-        .map_err(|e| PyRuntimeError::new_err(format!("cannot start worker threads: {e}")))?;
     let cancel = AtomicBool::new(false);
     let times: Vec<AtomicU64> = jobs.iter().map(|_| AtomicU64::new(0)).collect();
     let report = |py: Python<'_>| -> PyResult<()> {
@@ -71,31 +57,19 @@ fn run_jobs(
         }
         Ok(())
     };
+    let set = |p: JobProgress| {
+        if let Some(a) = times.get(p.index) {
+            a.store(p.time.to_bits(), Ordering::Relaxed);
+        }
+    };
     std::thread::scope(|s| {
         let handle = s.spawn(|| {
-            let out: Vec<vd_sim::Result<Flight>> = pool.install(|| {
-                jobs.par_iter()
-                    .enumerate()
-                    .map(|(i, job)| {
-                        let set = |t: f64| {
-                            if let Some(a) = times.get(i) {
-                                a.store(t.to_bits(), Ordering::Relaxed);
-                            }
-                        };
-                        let hooks = RunHooks {
-                            progress: Some(&set),
-                            cancel: Some(&cancel),
-                            samples: None,
-                        };
-                        let r = run_one(job, hooks);
-                        if let (Ok(f), Some(a)) = (&r, times.get(i)) {
-                            a.store(f.duration.to_bits(), Ordering::Relaxed);
-                        }
-                        r
-                    })
-                    .collect()
-            });
-            out
+            let options = BatchOptions {
+                workers,
+                cancel: Some(&cancel),
+                progress: Some(&set),
+            };
+            run_batch(&jobs, &options)
         });
         let mut failure: Option<PyErr> = None;
         loop {
@@ -126,7 +100,11 @@ fn run_jobs(
         let results = results.map_err(|_| {
             PyRuntimeError::new_err("internal error: a simulation thread panicked (please report)")
         })?;
-        results.into_iter().map(|r| r.map_err(sim_err)).collect()
+        results
+            .map_err(sim_err)?
+            .into_iter()
+            .map(|r| r.map_err(sim_err))
+            .collect()
     })
 }
 
@@ -152,74 +130,57 @@ pub fn simulate_many<'py>(
         .collect()
 }
 
-/// The names of the per-sample arrays of a flight dict, in record order.
-pub const ARRAYS: [&str; 24] = [
-    "t",
-    "position",
-    "position_ref",
-    "velocity",
-    "velocity_ref",
-    "attitude",
-    "euler",
-    "euler_ref",
-    "body_rate",
-    "thrust_command",
-    "torque_command",
-    "throttle",
-    "rotor_speed",
-    "battery_voltage",
-    "battery_current",
-    "soc",
-    "battery_temperature",
-    "battery_ocv",
-    "lift_loss",
-    "lift_loss_estimate",
-    "force_estimate",
-    "torque_disturbance",
-    "torque_disturbance_estimate",
-    "saturated",
-];
+/// The record schema for Python: one `(name, shape, dtype, unit, mcap_topic, mcap_field)` per
+/// field in record order; `shape` is the per-sample shape (`()` or `(width,)`), `dtype` `"float64"`
+/// or `"bool"`.
+pub fn flight_arrays(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
+    let rows: Vec<Bound<'_, PyTuple>> = FIELDS
+        .iter()
+        .map(|f| {
+            let shape = if f.width == 1 {
+                PyTuple::empty(py)
+            } else {
+                PyTuple::new(py, [f.width])?
+            };
+            let dtype = match f.kind {
+                FieldKind::Float => "float64",
+                FieldKind::Bool => "bool",
+            };
+            (
+                f.name,
+                shape,
+                dtype,
+                f.unit,
+                f.mcap.topic.name(),
+                f.mcap.key,
+            )
+                .into_pyobject(py)
+        })
+        .collect::<PyResult<_>>()?;
+    PyTuple::new(py, rows)
+}
 
-/// A flight as a dict: every record field as a numpy array (float64; `saturated` bool) plus
-/// `controller`, `end_reason`, `duration`, `controller_faults`, `wall_time`, `config_json`. The
-/// arrays take over the record's buffers (no copy).
+/// A flight as a dict: every record field (`FIELDS`) as a numpy array (float64 `(N,)` or
+/// `(N, width)`; `saturated` bool) plus `controller`, `end_reason`, `duration`,
+/// `controller_faults`, `wall_time`, `config_json`. The float arrays take over the record's
+/// buffers (no copy).
 pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     let config_json = config::to_json(&f.config)?;
-    let r = f.record;
-    d.set_item("t", r.t.into_pyarray(py))?;
-    d.set_item("position", py_rows_owned(py, r.position))?;
-    d.set_item("position_ref", py_rows_owned(py, r.position_ref))?;
-    d.set_item("velocity", py_rows_owned(py, r.velocity))?;
-    d.set_item("velocity_ref", py_rows_owned(py, r.velocity_ref))?;
-    d.set_item("attitude", py_rows_owned(py, r.attitude))?;
-    d.set_item("euler", py_rows_owned(py, r.euler))?;
-    d.set_item("euler_ref", py_rows_owned(py, r.euler_ref))?;
-    d.set_item("body_rate", py_rows_owned(py, r.body_rate))?;
-    d.set_item("thrust_command", r.thrust_command.into_pyarray(py))?;
-    d.set_item("torque_command", py_rows_owned(py, r.torque_command))?;
-    d.set_item("throttle", py_rows_owned(py, r.throttle))?;
-    d.set_item("rotor_speed", py_rows_owned(py, r.rotor_speed))?;
-    d.set_item("battery_voltage", r.battery_voltage.into_pyarray(py))?;
-    d.set_item("battery_current", r.battery_current.into_pyarray(py))?;
-    d.set_item("soc", r.soc.into_pyarray(py))?;
-    d.set_item(
-        "battery_temperature",
-        r.battery_temperature.into_pyarray(py),
-    )?;
-    d.set_item("battery_ocv", r.battery_ocv.into_pyarray(py))?;
-    d.set_item("lift_loss", r.lift_loss.into_pyarray(py))?;
-    d.set_item("lift_loss_estimate", r.lift_loss_estimate.into_pyarray(py))?;
-    d.set_item("force_estimate", py_rows_owned(py, r.force_estimate))?;
-    d.set_item(
-        "torque_disturbance",
-        py_rows_owned(py, r.torque_disturbance),
-    )?;
-    d.set_item(
-        "torque_disturbance_estimate",
-        py_rows_owned(py, r.torque_disturbance_estimate),
-    )?;
-    d.set_item("saturated", r.saturated.into_pyarray(py))?;
+    for (spec, column) in FIELDS.iter().zip(f.record.into_columns()) {
+        match column {
+            OwnedColumn::Float { flat, width: 1 } => {
+                d.set_item(spec.name, flat.into_pyarray(py))?
+            }
+            OwnedColumn::Float { flat, width } => {
+                let n = flat.len() / width;
+                let a = Array2::from_shape_vec((n, width), flat)
+                    .map_err(|e| PyRuntimeError::new_err(format!("`{}`: {e}", spec.name)))?;
+                d.set_item(spec.name, a.into_pyarray(py))?
+            }
+            OwnedColumn::Bool(b) => d.set_item(spec.name, b.into_pyarray(py))?,
+        }
+    }
     d.set_item("controller", f.controller.name())?;
     d.set_item("end_reason", f.end_reason.name())?;
     d.set_item("duration", f.duration)?;
@@ -230,20 +191,11 @@ pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>
 }
 
 fn end_reason_from_name(name: &str) -> PyResult<EndReason> {
-    [
-        EndReason::Completed,
-        EndReason::BatteryCutoff,
-        EndReason::PowerLimit,
-        EndReason::Diverged,
-        EndReason::ControllerFault,
-        EndReason::Interrupted,
-    ]
-    .into_iter()
-    .find(|r| r.name() == name)
-    .ok_or_else(|| {
+    name.parse().map_err(|_| {
+        let names: Vec<&str> = EndReason::ALL.iter().map(|r| r.name()).collect();
         PyValueError::new_err(format!(
-            "`end_reason` = {name:?} (expected one of completed, battery-cutoff, power-limit, \
-             diverged, controller-fault, interrupted)"
+            "`end_reason` = {name:?} (expected one of {})",
+            names.join(", ")
         ))
     })
 }
@@ -253,74 +205,67 @@ fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
         .ok_or_else(|| PyKeyError::new_err(format!("flight dict has no `{key}`")))
 }
 
+/// One record field of a flight dict, checked (shape, dtype, finiteness) by the schema.
+fn column(py: Python<'_>, d: &Bound<'_, PyDict>, index: usize) -> PyResult<OwnedColumn> {
+    let spec = &FIELDS[index];
+    let value = item(d, spec.name)?;
+    Ok(match (spec.kind, spec.width) {
+        (FieldKind::Bool, _) => {
+            let np = py.import("numpy")?;
+            OwnedColumn::Bool(
+                np.call_method1("asarray", (value, "bool"))?
+                    .call_method0("tolist")?
+                    .extract()?,
+            )
+        }
+        (FieldKind::Float, 1) => OwnedColumn::Float {
+            flat: series(py, &value, spec.name)?.to_vec(),
+            width: 1,
+        },
+        (FieldKind::Float, 3) => float_rows::<3>(py, &value, spec.name)?,
+        (FieldKind::Float, 4) => float_rows::<4>(py, &value, spec.name)?,
+        (FieldKind::Float, vd_sim::propulsion::ROTORS) => {
+            float_rows::<{ vd_sim::propulsion::ROTORS }>(py, &value, spec.name)?
+        }
+        (FieldKind::Float, w) => {
+            return Err(PyRuntimeError::new_err(format!(
+                "internal error: no conversion for a field of width {w} (`{}`)",
+                spec.name
+            )));
+        }
+    })
+}
+
+fn float_rows<const C: usize>(
+    py: Python<'_>,
+    value: &Bound<'_, PyAny>,
+    name: &str,
+) -> PyResult<OwnedColumn> {
+    Ok(OwnedColumn::Float {
+        flat: rows::<C>(py, value, name)?.into_flattened(),
+        width: C,
+    })
+}
+
 /// The inverse of [`flight_into_dict`] (arrays checked: shapes, dtypes, finiteness, equal lengths).
 pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Flight> {
-    let s = |k: &str| -> PyResult<Vec<f64>> { Ok(series(py, &item(d, k)?, k)?.to_vec()) };
-    let r3 = |k: &str| rows::<3>(py, &item(d, k)?, k);
-    let r8 = |k: &str| rows::<8>(py, &item(d, k)?, k);
-    let saturated: Vec<bool> = {
-        let np = py.import("numpy")?;
-        np.call_method1("asarray", (item(d, "saturated")?, "bool"))?
-            .call_method0("tolist")?
-            .extract()?
-    };
-    let record = FlightRecord {
-        t: s("t")?,
-        position: r3("position")?,
-        position_ref: r3("position_ref")?,
-        velocity: r3("velocity")?,
-        velocity_ref: r3("velocity_ref")?,
-        attitude: rows::<4>(py, &item(d, "attitude")?, "attitude")?,
-        euler: r3("euler")?,
-        euler_ref: r3("euler_ref")?,
-        body_rate: r3("body_rate")?,
-        thrust_command: s("thrust_command")?,
-        torque_command: r3("torque_command")?,
-        throttle: r8("throttle")?,
-        rotor_speed: r8("rotor_speed")?,
-        battery_voltage: s("battery_voltage")?,
-        battery_current: s("battery_current")?,
-        soc: s("soc")?,
-        battery_temperature: s("battery_temperature")?,
-        battery_ocv: s("battery_ocv")?,
-        lift_loss: s("lift_loss")?,
-        lift_loss_estimate: s("lift_loss_estimate")?,
-        force_estimate: r3("force_estimate")?,
-        torque_disturbance: r3("torque_disturbance")?,
-        torque_disturbance_estimate: r3("torque_disturbance_estimate")?,
-        saturated,
-    };
-    let n = record.t.len();
-    let lens = [
-        ("position", record.position.len()),
-        ("position_ref", record.position_ref.len()),
-        ("velocity", record.velocity.len()),
-        ("velocity_ref", record.velocity_ref.len()),
-        ("attitude", record.attitude.len()),
-        ("euler", record.euler.len()),
-        ("euler_ref", record.euler_ref.len()),
-        ("body_rate", record.body_rate.len()),
-        ("thrust_command", record.thrust_command.len()),
-        ("torque_command", record.torque_command.len()),
-        ("throttle", record.throttle.len()),
-        ("rotor_speed", record.rotor_speed.len()),
-        ("battery_voltage", record.battery_voltage.len()),
-        ("battery_current", record.battery_current.len()),
-        ("soc", record.soc.len()),
-        ("battery_temperature", record.battery_temperature.len()),
-        ("battery_ocv", record.battery_ocv.len()),
-        ("lift_loss", record.lift_loss.len()),
-        ("lift_loss_estimate", record.lift_loss_estimate.len()),
-        ("force_estimate", record.force_estimate.len()),
-        ("torque_disturbance", record.torque_disturbance.len()),
-        (
-            "torque_disturbance_estimate",
-            record.torque_disturbance_estimate.len(),
-        ),
-        ("saturated", record.saturated.len()),
-    ];
-    for (k, len) in lens {
-        same_len(n, k, len, "t")?;
+    let mut record = FlightRecord::default();
+    let mut lengths = [0usize; FIELD_COUNT];
+    for (i, len) in lengths.iter_mut().enumerate() {
+        let c = column(py, d, i)?;
+        *len = match &c {
+            OwnedColumn::Float { flat, width } => flat.len() / width,
+            OwnedColumn::Bool(b) => b.len(),
+        };
+        if !record.set_column(i, c) {
+            return Err(PyRuntimeError::new_err(format!(
+                "internal error: `{}` does not fit the record",
+                FIELDS[i].name
+            )));
+        }
+    }
+    for (spec, len) in FIELDS.iter().zip(lengths) {
+        same_len(record.len(), spec.name, len, "t")?;
     }
     let controller: String = item(d, "controller")?.extract()?;
     let end_reason: String = item(d, "end_reason")?.extract()?;
@@ -340,7 +285,7 @@ pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Fligh
 #[pyfunction]
 pub fn write_mcap(py: Python<'_>, path: &str, flight: &Bound<'_, PyDict>) -> PyResult<()> {
     let f = flight_from_dict(py, flight)?;
-    py.detach(|| vd_sim::mcap_log::write_flight(Path::new(path), &f))
+    py.detach(|| vd_sim::mcap_log::write_flight(std::path::Path::new(path), &f))
         .map_err(sim_err)
 }
 

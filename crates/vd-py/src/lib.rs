@@ -10,6 +10,7 @@ mod config;
 mod convert;
 mod flight;
 mod observers;
+mod report;
 
 use pyo3::prelude::*;
 
@@ -18,7 +19,7 @@ use pyo3::prelude::*;
 fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("MAX_TIME_STEP", vd_core::MAX_TIME_STEP)?;
-    m.add("FLIGHT_ARRAYS", flight::ARRAYS.to_vec())?;
+    m.add("FLIGHT_ARRAYS", flight::flight_arrays(m.py())?)?;
     m.add_function(wrap_pyfunction!(config::preset_json, m)?)?;
     m.add_function(wrap_pyfunction!(config::toml_to_json, m)?)?;
     m.add_function(wrap_pyfunction!(config::json_to_toml, m)?)?;
@@ -27,6 +28,7 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::write_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(flight::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(flight::controllers, m)?)?;
+    m.add_function(wrap_pyfunction!(report::comparison_report, m)?)?;
     m.add_class::<observers::Vdo>()?;
     m.add_class::<observers::Ndo>()?;
     m.add_class::<observers::Smo>()?;

@@ -41,6 +41,9 @@ pub enum EndReason {
 }
 
 impl EndReason {
+    /// Every end reason, in declaration order.
+    pub const ALL: &'static [EndReason] = <Self as strum::VariantArray>::VARIANTS;
+
     /// The machine-readable name (as in `--json`).
     pub fn name(self) -> &'static str {
         self.into()
