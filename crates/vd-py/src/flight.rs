@@ -165,8 +165,9 @@ pub fn flight_arrays(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
 /// `controller_faults`, `wall_time`, `config_json`. The float arrays take over the record's
 /// buffers (no copy).
 pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>> {
-    let d = PyDict::new(py);
-    let config_json = config::to_json(&f.config)?;
+    // the summary fields through serde (`Flight` skips config and record)
+    let d = to_py(py, &f)?.cast_into::<PyDict>()?;
+    d.set_item("config_json", config::to_json(&f.config)?)?;
     for (spec, column) in FIELDS.iter().zip(f.record.into_columns()) {
         match column {
             OwnedColumn::Float { flat, width: 1 } => {
@@ -181,12 +182,6 @@ pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>
             OwnedColumn::Bool(b) => d.set_item(spec.name, b.into_pyarray(py))?,
         }
     }
-    d.set_item("controller", f.controller.name())?;
-    d.set_item("end_reason", f.end_reason.name())?;
-    d.set_item("duration", f.duration)?;
-    d.set_item("controller_faults", f.controller_faults)?;
-    d.set_item("wall_time", f.wall_time)?;
-    d.set_item("config_json", config_json)?;
     Ok(d)
 }
 
