@@ -168,6 +168,9 @@ def test_flight_arrays_table_matches_the_flight(flight: vdrone.Flight) -> None:
         topics.add(topic)
     assert topics == {"/state", "/reference", "/control", "/battery", "/observers"}
     assert dict((f[0], f[1]) for f in table)["throttle"] == (8,)
+    # the typed attributes of Flight (for mypy) name exactly the schema's arrays, in its order
+    typed = [k for k, v in vdrone.Flight.__annotations__.items() if "NDArray" in str(v)]
+    assert typed == names
 
 
 def test_flight_pickles_exactly(flight: vdrone.Flight) -> None:

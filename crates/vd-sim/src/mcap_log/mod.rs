@@ -59,7 +59,7 @@ pub mod reader;
 pub mod ros2_schema;
 pub mod writer;
 
-pub use crate::sim_config::LogEncoding;
+pub use crate::LogEncoding;
 pub use reader::read_flight;
 pub use writer::{FlightLogWriter, simulate_logged, write_flight};
 
