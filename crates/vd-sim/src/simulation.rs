@@ -235,6 +235,31 @@ impl Simulation {
         &self.plant
     }
 
+    /// The latest accepted translational tick (thrust, desired attitude, disturbance estimates).
+    pub fn translational_output(&self) -> Option<&TranslationalTickOutput<f64>> {
+        self.last.trans.as_ref()
+    }
+
+    /// The latest accepted rotational tick (torque, allocation, ESC commands).
+    pub fn rotational_output(&self) -> Option<&RotationalTickOutput<f64>> {
+        self.last.rot.as_ref()
+    }
+
+    /// Ticks whose input the controller has rejected so far.
+    pub fn controller_faults(&self) -> u64 {
+        self.faults.count
+    }
+
+    /// The configuration flown.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The controller flying.
+    pub fn controller(&self) -> ControllerKind {
+        self.controller
+    }
+
     /// Why the flight ended, once it has.
     pub fn end_reason(&self) -> Option<EndReason> {
         self.end

@@ -278,6 +278,11 @@ fn stepping_by_hand_equals_run() {
         assert_eq!(sim.step().unwrap(), StepOutcome::Running);
     }
     assert_eq!(sim.time(), 1.234);
+    assert_eq!(sim.controller(), ControllerKind::Vdo);
+    assert_eq!(sim.controller_faults(), 0);
+    assert!(sim.translational_output().is_some() && sim.rotational_output().is_some());
+    assert_eq!(sim.record().len(), 124);
+    assert_eq!(sim.end_reason(), None);
     let resumed = sim.run(RunHooks::default()).unwrap();
     assert_eq!(resumed.record, ran.record);
 
