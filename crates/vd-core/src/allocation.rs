@@ -31,8 +31,9 @@
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
-use crate::check;
-use crate::error::{Error, Result};
+use crate::check::{self, Named};
+use crate::error::{Error, Expected, Result};
+use crate::input;
 use crate::scalar::{Real, lit, max, min};
 
 /// Number of rotors of the coaxial X8.
@@ -113,27 +114,20 @@ impl<T: Real> Default for AllocationParams<T> {
 impl<T: Real> AllocationParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive("allocation.arm_length", self.arm_length)?;
-        check::positive("allocation.thrust_coefficient", self.thrust_coefficient)?;
-        check::positive("allocation.torque_coefficient", self.torque_coefficient)?;
-        check::positive("allocation.speed_constant", self.speed_constant)?;
-        check::positive("allocation.reference_voltage", self.reference_voltage)?;
-        check::non_negative("allocation.command_min", self.command_min)?;
-        check::positive("allocation.command_max", self.command_max)?;
-        if self.command_max > T::one() {
-            return Err(Error::InvalidParameter {
-                field: "allocation.command_max",
-                value: crate::scalar::to_f64(self.command_max),
-                expected: "<= 1",
-            });
-        }
-        if self.command_min >= self.command_max {
-            return Err(Error::InvalidParameter {
-                field: "allocation.command_min",
-                value: crate::scalar::to_f64(self.command_min),
-                expected: "< allocation.command_max",
-            });
-        }
+        check::positive(self.arm_length).named("allocation.arm_length")?;
+        check::positive(self.thrust_coefficient).named("allocation.thrust_coefficient")?;
+        check::positive(self.torque_coefficient).named("allocation.torque_coefficient")?;
+        check::positive(self.speed_constant).named("allocation.speed_constant")?;
+        check::positive(self.reference_voltage).named("allocation.reference_voltage")?;
+        check::non_negative(self.command_min).named("allocation.command_min")?;
+        check::positive(self.command_max).named("allocation.command_max")?;
+        check::at_most(self.command_max, 1.0).named("allocation.command_max")?;
+        check::that(
+            self.command_min,
+            self.command_min < self.command_max,
+            "< allocation.command_max",
+        )
+        .named("allocation.command_min")?;
         Ok(())
     }
 
@@ -218,7 +212,7 @@ impl<T: Real> Allocator<T> {
         let gram_inv = gram.try_inverse().ok_or(Error::InvalidParameter {
             field: "allocation.arm_length",
             value: crate::scalar::to_f64(params.arm_length),
-            expected: "a geometry with full-rank effectiveness",
+            expected: Expected::Described("a geometry with full-rank effectiveness"),
         })?;
         let pseudo_inverse = effectiveness.transpose() * gram_inv;
         let entry = |m: &SMatrix<T, ROTOR_COUNT, 4>, c: usize| -> [T; ROTOR_COUNT] {
@@ -257,7 +251,9 @@ impl<T: Real> Allocator<T> {
             return Err(Error::InvalidParameter {
                 field: "allocation",
                 value: crate::scalar::to_f64(thrust_max),
-                expected: "a finite rotor model (B, B⁺, T_max, 1/k_T, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
+                expected: Expected::Described(
+                    "a finite rotor model (B, B⁺, T_max, 1/k_T, T_max/k_T, 1/(K_v V_ref)) with T_max > T_min",
+                ),
             });
         }
         let yaw = entry(&pseudo_inverse, 3);
@@ -314,14 +310,14 @@ impl<T: Real> Allocator<T> {
         torque: &Vector3<T>,
         voltage: T,
     ) -> Result<AllocationOutput<T>> {
-        check::finite("collective", collective)?;
-        check::finite_vec("torque", torque)?;
-        check::positive("voltage", voltage)?;
+        input::finite("collective", collective)?;
+        input::finite_vec("torque", torque)?;
+        check::positive(voltage).named("voltage")?;
         if !(T::one() / (self.params.speed_constant * voltage)).is_finite() {
             return Err(Error::InvalidParameter {
                 field: "voltage",
                 value: crate::scalar::to_f64(voltage),
-                expected: "a voltage whose command scale 1/(K_v V) is finite",
+                expected: Expected::Described("a voltage whose command scale 1/(K_v V) is finite"),
             });
         }
         Ok(self.allocate_unchecked(collective, torque, voltage))
@@ -670,11 +666,13 @@ mod tests {
         let a = alloc();
         let (_, hi) = a.thrust_limits();
         // request more than the rotors can give, plus a roll torque
-        let out = a.allocate(8.0 * hi, &Vector3::new(1.0, 0.0, 0.0)).unwrap();
+        let out = a
+            .allocate(ROTOR_COUNT as f64 * hi, &Vector3::new(1.0, 0.0, 0.0))
+            .unwrap();
         assert!(out.saturation.collective);
         assert!(!out.saturation.roll_pitch);
         assert_relative_eq!(out.torque.x, 1.0, epsilon = 1e-9);
-        assert!(out.collective < 8.0 * hi);
+        assert!(out.collective < ROTOR_COUNT as f64 * hi);
     }
 
     #[test]

@@ -32,9 +32,10 @@
 
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::{Error, Result, Singularity};
 use crate::frames::euler_from_quaternion;
+use crate::input;
 use crate::scalar::{Real, lit};
 
 /// Limits of the attitude reference.
@@ -63,9 +64,9 @@ impl<T: Real> Default for AttitudeReferenceParams<T> {
 impl<T: Real> AttitudeReferenceParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive("attitude_reference.min_force", self.min_force)?;
-        check::positive("attitude_reference.inverted_margin", self.inverted_margin)?;
-        check::positive("attitude_reference.yaw_margin", self.yaw_margin)
+        check::positive(self.min_force).named("attitude_reference.min_force")?;
+        check::positive(self.inverted_margin).named("attitude_reference.inverted_margin")?;
+        check::positive(self.yaw_margin).named("attitude_reference.yaw_margin")
     }
 }
 
@@ -94,10 +95,10 @@ pub fn attitude_reference<T: Real>(
     yaw: T,
     yaw_rate: T,
 ) -> Result<AttitudeReference<T>> {
-    check::finite_vec("force", force)?;
-    check::finite_vec("force_rate", force_rate)?;
-    check::finite("yaw", yaw)?;
-    check::finite("yaw_rate", yaw_rate)?;
+    input::finite_vec("force", force)?;
+    input::finite_vec("force_rate", force_rate)?;
+    input::finite("yaw", yaw)?;
+    input::finite("yaw_rate", yaw_rate)?;
     let one = T::one();
     // z-up chart
     let xi = Vector3::new(force.x, -force.y, -force.z);
@@ -178,7 +179,7 @@ pub fn attitude_reference<T: Real>(
     let attitude = UnitQuaternion::new_normalize(Quaternion::new(q_up.w, q_up.i, -q_up.j, -q_up.k));
     let body_rate = Vector3::new(omega_up.x, -omega_up.y, -omega_up.z);
     let euler = euler_from_quaternion(&attitude);
-    check::finite_vec("attitude_reference.body_rate", &body_rate)?;
+    input::finite_vec("attitude_reference.body_rate", &body_rate)?;
     Ok(AttitudeReference {
         attitude,
         euler,

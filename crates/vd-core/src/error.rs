@@ -5,6 +5,8 @@
 
 use core::fmt;
 
+pub use crate::check::Expected;
+
 /// Why an attitude reference cannot be built from a desired force (Hopf fibration, DESIGN §4.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Singularity {
@@ -58,8 +60,8 @@ pub enum Error {
         field: &'static str,
         /// The rejected value (as `f64`).
         value: f64,
-        /// What is expected, e.g. `"> 0"`.
-        expected: &'static str,
+        /// What is expected, e.g. [`Expected::Positive`] (`> 0`).
+        expected: Expected,
     },
 }
 

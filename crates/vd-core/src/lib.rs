@@ -11,32 +11,39 @@ pub use nalgebra;
 pub mod allocation;
 pub mod attitude_reference;
 pub mod cascade;
-mod check;
+pub mod check;
 pub mod compensation;
 pub mod error;
+pub mod estimator;
 pub mod frames;
+mod input;
 pub mod observer;
 pub mod rotational;
 pub mod scalar;
 pub mod translational;
 pub mod vehicle;
 
-pub use allocation::{AllocationOutput, AllocationParams, Allocator, SaturationFlags};
+pub use allocation::{AllocationOutput, AllocationParams, Allocator, ROTOR_COUNT, SaturationFlags};
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
     AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserverKind,
     LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueAuthority, TorqueAuthorityParams,
     TorqueObserverKind, TranslationalTickOutput,
 };
-pub use check::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
 pub use compensation::{
-    BatteryCompensationKind, BatteryScalingParams, HoverThrustKind, HoverThrustParams,
-    LiftCompensationParams, ResistanceParams, VoltageFeedForwardParams,
+    ArduPilotLift, BatteryCompensation, BatteryCompensator, BatteryScalingParams, BusVoltageInput,
+    CompensationTerms, EscVoltage, HoverThrust, HoverThrustEstimator, HoverThrustInput,
+    HoverThrustParams, HoverThrustTerms, LiftCompensationParams, PowerInput, Px4BatteryScaling,
+    ResistanceEstimate, ResistanceEstimator, ResistanceParams, VoltageFeedForward,
+    VoltageFeedForwardOutput, VoltageFeedForwardParams,
 };
 pub use error::{Error, Result, Singularity};
+pub use estimator::Estimator;
+pub use input::{MAX_TIME_STEP, UNIT_NORM_TOLERANCE};
 pub use observer::{
-    ForceObserverInput, NdoOutput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,
-    SmoInput, SmoOutput, SmoParams, VdoOutput, VdoParams, VdoVariant, VoltageDropObserver,
+    ForceObserverInput, NdoOutput, NdoParams, NdoState, NonlinearDisturbanceObserver,
+    SlidingModeObserver, SmoInput, SmoOutput, SmoParams, SmoState, VdoOutput, VdoParams, VdoState,
+    VdoVariant, VoltageDropObserver,
 };
 pub use rotational::{RotationalController, RotationalInput, RotationalOutput, RotationalParams};
 pub use scalar::Real;

@@ -15,9 +15,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::Result;
 use crate::frames::{EulerRateInverse, euler_with_rate_terms, wrap_angle};
+use crate::input;
 use crate::scalar::{Real, lit, max, min};
 use crate::vehicle::Matrix3Product;
 
@@ -53,11 +54,11 @@ impl<T: Real> Default for RotationalParams<T> {
 impl<T: Real> RotationalParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive_vec("rotational.k_eta", &self.k_eta)?;
-        check::positive_vec("rotational.kpp", &self.kpp)?;
-        check::non_negative_vec("rotational.kii", &self.kii)?;
-        check::non_negative("rotational.integrator_delay", self.integrator_delay)?;
-        check::non_negative_vec("rotational.integral_limit", &self.integral_limit)
+        check::each(&self.k_eta, check::positive).named("rotational.k_eta")?;
+        check::each(&self.kpp, check::positive).named("rotational.kpp")?;
+        check::each(&self.kii, check::non_negative).named("rotational.kii")?;
+        check::non_negative(self.integrator_delay).named("rotational.integrator_delay")?;
+        check::each(&self.integral_limit, check::non_negative).named("rotational.integral_limit")
     }
 }
 
@@ -156,13 +157,13 @@ impl<T: Real> RotationalController<T> {
 
     /// One tick.
     pub fn update(&mut self, input: &RotationalInput<T>) -> Result<RotationalOutput<T>> {
-        check::time_step(input.dt)?;
-        check::unit_quaternion("attitude", &input.attitude)?;
-        check::finite_vec("body_rate", &input.body_rate)?;
-        check::finite_vec("euler_reference", &input.euler_reference)?;
-        check::finite_vec("rate_feed_forward", &input.rate_feed_forward)?;
-        check::finite_vec("disturbance", &input.disturbance)?;
-        check::positive("authority_gain", input.authority_gain)?;
+        input::time_step(input.dt)?;
+        input::unit_quaternion("attitude", &input.attitude)?;
+        input::finite_vec("body_rate", &input.body_rate)?;
+        input::finite_vec("euler_reference", &input.euler_reference)?;
+        input::finite_vec("rate_feed_forward", &input.rate_feed_forward)?;
+        input::finite_vec("disturbance", &input.disturbance)?;
+        check::positive(input.authority_gain).named("authority_gain")?;
         let out = self.evaluate(input)?;
         self.commit(&out);
         Ok(out)
@@ -183,7 +184,7 @@ impl<T: Real> RotationalController<T> {
             &euler_with_rate_terms(&input.attitude),
             &self.gyroscopic(&input.body_rate),
         );
-        check::finite_vec("rotational.torque", &out.torque)?;
+        input::finite_vec("rotational.torque", &out.torque)?;
         Ok(out)
     }
 

@@ -14,7 +14,7 @@
 
 use nalgebra::Vector3;
 
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::Result;
 use crate::scalar::{Real, lit};
 
@@ -65,10 +65,10 @@ impl<T: Real> Default for TranslationalParams<T> {
 impl<T: Real> TranslationalParams<T> {
     /// Checks every field (gains finite and > 0).
     pub fn validate(&self) -> Result<()> {
-        check::positive_vec("translational.kp", &self.kp)?;
-        check::positive_vec("translational.kv", &self.kv)?;
-        check::non_negative_vec("translational.ki", &self.ki)?;
-        check::non_negative_vec("translational.integral_limit", &self.integral_limit)
+        check::each(&self.kp, check::positive).named("translational.kp")?;
+        check::each(&self.kv, check::positive).named("translational.kv")?;
+        check::each(&self.ki, check::non_negative).named("translational.ki")?;
+        check::each(&self.integral_limit, check::non_negative).named("translational.integral_limit")
     }
 
     /// The PID comparator's gains: `K_i = K_p K_v / 10`, a tenth of the Routh–Hurwitz limit of

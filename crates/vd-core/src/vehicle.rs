@@ -2,8 +2,9 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
-use crate::check;
-use crate::error::{Error, Result};
+use crate::check::{self, Named};
+use crate::error::{Error, Expected, Result};
+use crate::input;
 use crate::scalar::{Real, lit, to_f64};
 
 /// Mass properties of the vehicle as the controller knows them.
@@ -32,8 +33,8 @@ impl<T: Real> Default for VehicleParams<T> {
 impl<T: Real> VehicleParams<T> {
     /// Checks every field (`J` must be finite, symmetric and positive definite).
     pub fn validate(&self) -> Result<()> {
-        check::positive("vehicle.mass", self.mass)?;
-        check::positive("vehicle.gravity", self.gravity)?;
+        check::positive(self.mass).named("vehicle.mass")?;
+        check::positive(self.gravity).named("vehicle.gravity")?;
         self.inverse_inertia().map(|_| ())
     }
 
@@ -43,7 +44,7 @@ impl<T: Real> VehicleParams<T> {
         let bad = |value: T| Error::InvalidParameter {
             field: "vehicle.inertia",
             value: to_f64(value),
-            expected: "finite, symmetric, positive definite",
+            expected: Expected::Described("finite, symmetric, positive definite"),
         };
         if let Some(x) = j.iter().find(|x| !x.is_finite()) {
             return Err(bad(*x));
@@ -129,10 +130,10 @@ impl<T: Real> VehicleState<T> {
 
     /// Checks that every value is finite and the quaternion is unit-norm.
     pub fn validate(&self) -> Result<()> {
-        check::finite_vec("state.position", &self.position)?;
-        check::finite_vec("state.velocity", &self.velocity)?;
-        check::unit_quaternion("state.attitude", &self.attitude)?;
-        check::finite_vec("state.body_rate", &self.body_rate)
+        input::finite_vec("state.position", &self.position)?;
+        input::finite_vec("state.velocity", &self.velocity)?;
+        input::unit_quaternion("state.attitude", &self.attitude)?;
+        input::finite_vec("state.body_rate", &self.body_rate)
     }
 }
 
@@ -168,12 +169,12 @@ impl<T: Real> TrajectoryPoint<T> {
 
     /// Checks that every value is finite.
     pub fn validate(&self) -> Result<()> {
-        check::finite_vec("reference.position", &self.position)?;
-        check::finite_vec("reference.velocity", &self.velocity)?;
-        check::finite_vec("reference.acceleration", &self.acceleration)?;
-        check::finite_vec("reference.jerk", &self.jerk)?;
-        check::finite("reference.yaw", self.yaw)?;
-        check::finite("reference.yaw_rate", self.yaw_rate)
+        input::finite_vec("reference.position", &self.position)?;
+        input::finite_vec("reference.velocity", &self.velocity)?;
+        input::finite_vec("reference.acceleration", &self.acceleration)?;
+        input::finite_vec("reference.jerk", &self.jerk)?;
+        input::finite("reference.yaw", self.yaw)?;
+        input::finite("reference.yaw_rate", self.yaw_rate)
     }
 }
 

@@ -372,13 +372,16 @@ fn pid_removes_the_constant_lift_loss_offset_the_baseline_keeps() {
 
 #[test]
 fn comparators_demand_their_measurements_and_fail_atomically() {
-    use vd_core::{AuxiliaryMeasurements, BatteryCompensationKind, HoverThrustKind};
+    use vd_core::{AuxiliaryMeasurements, BatteryCompensation, EscVoltage, HoverThrust};
     let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let s = VehicleState::at_rest(Vector3::new(0.0, 0.0, -2.0));
     let mut p = params(ForceObserverKind::None);
-    p.battery_compensation = BatteryCompensationKind::Px4Scaling;
-    p.hover_thrust = HoverThrustKind::Estimator;
-    p.voltage_feed_forward.enabled = true;
+    p.battery_compensation = BatteryCompensation::Px4Scaling {
+        scaling: Default::default(),
+        resistance: Default::default(),
+    };
+    p.hover_thrust = HoverThrust::Estimator(Default::default());
+    p.esc_voltage = EscVoltage::FeedForward(Default::default());
     let mut c = CascadeController::new(p).unwrap();
     let before = c.clone();
     assert_eq!(
@@ -553,11 +556,11 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
     // PX4 fuses the vertical component of its thrust set-point; fusing the allocated magnitude
     // instead reads m g / cos(tilt) as the hover thrust. On a 4 s circle of radius 2 m the tilt is
     // atan(2 ω² / g) = 26.7°, a 12 % bias; the estimate must come out at m g / f_max.
-    use vd_core::{AuxiliaryMeasurements, HoverThrustKind};
+    use vd_core::{AuxiliaryMeasurements, HoverThrust, ROTOR_COUNT};
     let mut p = params(ForceObserverKind::None);
-    p.hover_thrust = HoverThrustKind::Estimator;
+    p.hover_thrust = HoverThrust::Estimator(Default::default());
     let mut ctrl = CascadeController::new(p).unwrap();
-    let f_max = ctrl.allocator().thrust_limits().1 * 8.0;
+    let f_max = ctrl.allocator().thrust_limits().1 * ROTOR_COUNT as f64;
     let period = 4.0;
     let start = circle(0.0, period).position;
     let mut body = Body::at_rest(start);

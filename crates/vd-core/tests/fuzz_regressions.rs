@@ -6,8 +6,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use vd_core::frames::thrust_axis;
 use vd_core::{
     AllocationParams, Allocator, AttitudeReferenceParams, AuxiliaryMeasurements,
-    BatteryCompensationKind, CascadeController, CascadeParams, Error, ForceObserverInput,
-    ForceObserverKind, HoverThrustKind, NdoParams, NonlinearDisturbanceObserver, Singularity,
+    BatteryCompensation, CascadeController, CascadeParams, Error, ForceObserverInput,
+    ForceObserverKind, HoverThrust, NdoParams, NonlinearDisturbanceObserver, Singularity,
     TrajectoryPoint, VdoParams, VdoVariant, VehicleState, VoltageDropObserver, attitude_reference,
 };
 
@@ -189,7 +189,7 @@ fn level(z: f64) -> VehicleState<f64> {
 fn hover_thrust_estimator_overflow_is_a_typed_error() {
     let p = CascadeParams::<f64> {
         force_observer: ForceObserverKind::None,
-        hover_thrust: HoverThrustKind::Estimator,
+        hover_thrust: HoverThrust::Estimator(Default::default()),
         ..Default::default()
     };
     let mut c = CascadeController::new(p).unwrap();
@@ -221,7 +221,10 @@ fn a_huge_thrust_set_point_is_bounded_before_the_battery_scale() {
     // f · scale overflowed to ∞ in the rotational tick (f ≈ 1.4e308 N, PX4 scale > 1)
     let p = CascadeParams::<f64> {
         force_observer: ForceObserverKind::None,
-        battery_compensation: BatteryCompensationKind::Px4Scaling,
+        battery_compensation: BatteryCompensation::Px4Scaling {
+            scaling: Default::default(),
+            resistance: Default::default(),
+        },
         ..Default::default()
     };
     let mut c = CascadeController::new(p).unwrap();
@@ -300,7 +303,10 @@ fn a_huge_torque_times_the_battery_scale_is_a_typed_error() {
     let p = CascadeParams::<f64> {
         force_observer: ForceObserverKind::None,
         torque_observer: vd_core::TorqueObserverKind::None,
-        battery_compensation: BatteryCompensationKind::ArduPilotLift,
+        battery_compensation: BatteryCompensation::ArduPilotLift {
+            lift: Default::default(),
+            resistance: Default::default(),
+        },
         ..Default::default()
     };
     let mut c = CascadeController::new(p).unwrap();

@@ -4,7 +4,8 @@
 //! with motor lag, coaxial loss and per-motor mismatch ([`propulsion`]), a Thevenin battery with
 //! voltage sag, SoC- and temperature-dependent resistance and a lumped thermal model ([`battery`]),
 //! optional sensor noise, bias and latency ([`sensors`]), all assembled in [`plant::Plant`] and
-//! configured by [`config::PlantConfig`] (TOML). [`runner`] flies the vd-core cascade on it
+//! configured by [`config::PlantConfig`] (TOML; the whole flight by [`SimConfig`], the controller
+//! choice by [`ControllerKind`]). [`runner`] flies the vd-core cascade on it
 //! ([`simulate`], [`compare`]); [`mcap_log`] writes and reads flight logs for Foxglove; the `vd-sim`
 //! binary is the command line (`vd-sim compare`, `run`, `preset`).
 //!
@@ -14,18 +15,20 @@
 
 pub mod battery;
 pub mod config;
+pub mod controller;
 pub mod error;
 pub mod mcap_log;
 pub mod metrics;
+pub mod names;
 pub mod plant;
 pub mod propulsion;
 pub mod rigid_body;
 pub mod runner;
 pub mod scenario;
 pub mod sensors;
-pub mod sim_config;
 
+pub use config::{LogEncoding, RunConfig, SimConfig};
+pub use controller::ControllerKind;
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, simulate_logged, write_flight};
 pub use runner::{EndReason, Flight, FlightRecord, RunHooks, compare, simulate};
-pub use sim_config::{ControllerKind, LogEncoding, RunConfig, SimConfig};

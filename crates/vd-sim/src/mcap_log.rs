@@ -48,11 +48,11 @@ use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
+pub use crate::config::LogEncoding;
 use crate::error::{Result, SimError};
 use crate::propulsion::ROTORS;
 use crate::runner::{EndReason, Flight, FlightRecord, RunHooks, simulate};
-pub use crate::sim_config::LogEncoding;
-use crate::sim_config::{ControllerKind, SimConfig};
+use crate::{ControllerKind, SimConfig};
 
 /// Name of the fixed earth frame (NED) in the log.
 pub const WORLD_FRAME: &str = "ned";

@@ -29,7 +29,7 @@ use crate::plant::{Plant, PowerStatus};
 use crate::propulsion::ROTORS;
 use crate::rigid_body::RigidBodyState;
 use crate::sensors::{PowerSensor, Sensors};
-use crate::sim_config::{ControllerKind, SimConfig};
+use crate::{ControllerKind, SimConfig};
 
 /// Why a flight ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

@@ -12,10 +12,27 @@ use serde::{Deserialize, Serialize};
 use vd_core::TrajectoryPoint;
 
 use crate::error::{Result, SimError};
+use crate::names;
 
 /// Which reference is flown.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+///
+/// Names: serde and strum kebab-case ([`crate::names`]); `figure-8` is accepted for `figure8`.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Serialize,
+    Deserialize,
+    Default,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantNames,
+    strum::EnumIter,
+)]
 #[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
 pub enum ScenarioKind {
     /// The paper's circle with vertical oscillation.
     #[default]
@@ -25,26 +42,22 @@ pub enum ScenarioKind {
     /// Hover, then a position step.
     Step,
     /// Horizontal figure-8.
+    #[strum(to_string = "figure8", serialize = "figure-8")]
     Figure8,
 }
 
 impl ScenarioKind {
-    /// The names accepted on the command line.
-    pub const NAMES: [&'static str; 4] = ["paper", "hover", "step", "figure8"];
+    /// The names accepted on the command line (without the `figure-8` alias).
+    pub const NAMES: &'static [&'static str] = <Self as strum::VariantNames>::VARIANTS;
 
-    /// Parses a scenario name.
+    /// The name (`paper`, `hover`, `step`, `figure8`).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a scenario name; the error lists the valid ones.
     pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "paper" => Ok(Self::Paper),
-            "hover" => Ok(Self::Hover),
-            "step" => Ok(Self::Step),
-            "figure8" | "figure-8" => Ok(Self::Figure8),
-            _ => Err(SimError::invalid_input(
-                "scenario",
-                name,
-                "one of paper, hover, step, figure8",
-            )),
-        }
+        names::parse("scenario", name)
     }
 }
 
@@ -222,5 +235,10 @@ mod tests {
                 .contains("scenario.period")
         );
         assert!(ScenarioKind::from_name("loop").is_err());
+        assert_eq!(
+            ScenarioKind::from_name("figure-8").unwrap(),
+            ScenarioKind::Figure8
+        );
+        assert_eq!(ScenarioKind::NAMES, ["paper", "hover", "step", "figure8"]);
     }
 }

@@ -16,22 +16,21 @@
 //! * The SMO uses explicit Euler: its sign term is discontinuous, and the resulting `l3·dt`
 //!   zig-zag is the documented chattering.
 //!
-//! Every update validates its inputs first and changes no state on error.
+//! Each observer is an [`Estimator`](crate::Estimator): `evaluate` validates its inputs first and
+//! returns the output with the next state, `commit` installs it; no state changes on error.
 
 mod ndo;
 mod smo;
 mod vdo;
 
-pub(crate) use ndo::NdoState;
-pub use ndo::{NdoOutput, NdoParams, NonlinearDisturbanceObserver};
-pub use smo::{SlidingModeObserver, SmoInput, SmoOutput, SmoParams};
-pub(crate) use vdo::VdoState;
-pub use vdo::{VdoOutput, VdoParams, VdoVariant, VoltageDropObserver};
+pub use ndo::{NdoOutput, NdoParams, NdoState, NonlinearDisturbanceObserver};
+pub use smo::{SlidingModeObserver, SmoInput, SmoOutput, SmoParams, SmoState};
+pub use vdo::{VdoOutput, VdoParams, VdoState, VdoVariant, VoltageDropObserver};
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use crate::check;
 use crate::error::Result;
+use crate::input;
 use crate::scalar::Real;
 
 /// What a translational (force) observer needs at one sample.
@@ -52,10 +51,10 @@ pub struct ForceObserverInput<T: Real> {
 impl<T: Real> ForceObserverInput<T> {
     /// Checks every input.
     pub fn validate(&self) -> Result<()> {
-        check::time_step(self.dt)?;
-        check::finite_vec("velocity", &self.velocity)?;
-        check::unit_quaternion("attitude", &self.attitude)?;
-        check::finite_vec("body_rate", &self.body_rate)?;
-        check::finite("applied_thrust", self.applied_thrust)
+        input::time_step(self.dt)?;
+        input::finite_vec("velocity", &self.velocity)?;
+        input::unit_quaternion("attitude", &self.attitude)?;
+        input::finite_vec("body_rate", &self.body_rate)?;
+        input::finite("applied_thrust", self.applied_thrust)
     }
 }

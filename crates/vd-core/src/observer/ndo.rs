@@ -7,9 +7,11 @@
 use nalgebra::Vector3;
 
 use super::ForceObserverInput;
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::Result;
+use crate::estimator::Estimator;
 use crate::frames::thrust_axis;
+use crate::input;
 use crate::scalar::{Real, lit};
 
 /// NDO parameters.
@@ -35,8 +37,8 @@ impl<T: Real> Default for NdoParams<T> {
 impl<T: Real> NdoParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive_vec("ndo.gain", &self.gain)?;
-        check::finite_vec("ndo.initial_estimate", &self.initial_estimate)
+        check::each(&self.gain, check::positive).named("ndo.gain")?;
+        check::each(&self.initial_estimate, check::finite).named("ndo.initial_estimate")
     }
 }
 
@@ -53,8 +55,9 @@ pub struct NdoOutput<T: Real> {
     pub auxiliary: Vector3<T>,
 }
 
+/// The state an NDO update leaves (opaque): `z`, `ΔF̂`, `Θ` and the previous rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct NdoState<T: Real> {
+pub struct NdoState<T: Real> {
     auxiliary: Vector3<T>,
     estimate: Vector3<T>,
     axis: Vector3<T>,
@@ -75,8 +78,8 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
     /// An NDO for a vehicle of mass `mass` (kg) under gravity `gravity` (m/s²).
     pub fn new(params: NdoParams<T>, mass: T, gravity: T) -> Result<Self> {
         params.validate()?;
-        check::positive("vehicle.mass", mass)?;
-        check::positive("vehicle.gravity", gravity)?;
+        check::positive(mass).named("vehicle.mass")?;
+        check::positive(gravity).named("vehicle.gravity")?;
         Ok(Self {
             params,
             mass,
@@ -101,24 +104,24 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
         self.state = None;
     }
 
-    /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
+    /// One update ([`Estimator::update`], callable without importing the trait):
+    /// `input.applied_thrust` is the collective thrust that acted since the previous update.
     pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<NdoOutput<T>> {
-        let (out, state) = self.evaluate(input)?;
+        Estimator::update(self, input)
+    }
+}
+
+impl<T: Real> Estimator for NonlinearDisturbanceObserver<T> {
+    type Input = ForceObserverInput<T>;
+    type Output = NdoOutput<T>;
+    type State = NdoState<T>;
+
+    fn commit(&mut self, state: NdoState<T>) {
         self.state = Some(state);
-        Ok(out)
     }
 
-    /// Commits a state returned by [`NonlinearDisturbanceObserver::evaluate`].
-    pub(crate) fn commit(&mut self, state: NdoState<T>) {
-        self.state = Some(state);
-    }
-
-    /// The update without committing it: the output and the state it would leave.
     #[inline]
-    pub(crate) fn evaluate(
-        &self,
-        input: &ForceObserverInput<T>,
-    ) -> Result<(NdoOutput<T>, NdoState<T>)> {
+    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(NdoOutput<T>, NdoState<T>)> {
         input.validate()?;
         let l = &self.params.gain;
         let m = self.mass;
@@ -143,11 +146,11 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
         let estimate = auxiliary + l.component_mul(&momentum);
         let rate_without_thrust = -l.component_mul(&(estimate + gravity));
         // every stored and returned term (an overflow here would poison the next update)
-        check::finite_vec("ndo.estimate", &estimate)?;
-        check::finite_vec("ndo.estimate", &auxiliary)?;
-        check::finite_vec("ndo.estimate", &rate_without_thrust)?;
+        input::finite_vec("ndo.estimate", &estimate)?;
+        input::finite_vec("ndo.estimate", &auxiliary)?;
+        input::finite_vec("ndo.estimate", &rate_without_thrust)?;
         let lift_loss = axis.dot(&estimate);
-        check::finite("ndo.estimate", lift_loss)?;
+        input::finite("ndo.estimate", lift_loss)?;
         let state = NdoState {
             auxiliary,
             estimate,

@@ -13,8 +13,10 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::Result;
+use crate::estimator::Estimator;
+use crate::input;
 use crate::scalar::{Real, lit};
 use crate::vehicle::Matrix3Product;
 
@@ -44,9 +46,9 @@ impl<T: Real> Default for SmoParams<T> {
 impl<T: Real> SmoParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive("smo.l1", self.l1)?;
-        check::positive("smo.l2", self.l2)?;
-        check::positive("smo.l3", self.l3)
+        check::positive(self.l1).named("smo.l1")?;
+        check::positive(self.l2).named("smo.l2")?;
+        check::positive(self.l3).named("smo.l3")
     }
 }
 
@@ -76,8 +78,9 @@ pub struct SmoOutput<T: Real> {
     pub xi2: Vector3<T>,
 }
 
+/// The state an SMO update leaves (opaque): `μ`, `ξ2` and the previous drift and direction.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct SmoState<T: Real> {
+pub struct SmoState<T: Real> {
     mu: Vector3<T>,
     xi2: Vector3<T>,
     /// `−J⁻¹(ω×Jω) + ξ1` at the previous sample (rad/s²).
@@ -123,37 +126,20 @@ impl<T: Real> SlidingModeObserver<T> {
             .map_or(Vector3::zeros(), |s| self.inertia.mul(&s.xi2))
     }
 
-    /// Commits a state returned by [`SlidingModeObserver::evaluate`].
-    pub(crate) fn commit(&mut self, state: SmoState<T>) {
-        self.state = Some(state);
-    }
-
     /// Forgets all history; the next update re-initialises (`μ = ω`, `ξ2 = 0`).
     pub fn reset(&mut self) {
         self.state = None;
     }
 
-    /// One update.
+    /// One update ([`Estimator::update`], callable without importing the trait).
     pub fn update(&mut self, input: &SmoInput<T>) -> Result<SmoOutput<T>> {
-        check::time_step(input.dt)?;
-        check::finite_vec("body_rate", &input.body_rate)?;
-        check::finite_vec("applied_torque", &input.applied_torque)?;
-        let (out, state) = self.evaluate(input)?;
-        self.state = Some(state);
-        Ok(out)
+        Estimator::update(self, input)
     }
 
-    /// The update without committing it: the output and the state it would leave. The caller has
-    /// validated `input` (as [`SlidingModeObserver::update`] does); non-finite results are still errors.
-    #[inline]
-    pub(crate) fn evaluate(&self, input: &SmoInput<T>) -> Result<(SmoOutput<T>, SmoState<T>)> {
-        let w = input.body_rate;
-        self.evaluate_with_gyroscopic(input, &w.cross(&self.inertia.mul(&w)))
-    }
-
-    /// As [`SlidingModeObserver::evaluate`], with `ω×Jω` of the input's body rate computed by the
-    /// caller (the rotational law needs it too; the same `J` and `ω`, so the same value). Always
-    /// inlined, so that the output is built in place.
+    /// [`Estimator::evaluate`] on an input the caller has validated, with `ω×Jω` of the input's
+    /// body rate computed by the caller (the rotational law needs it too; the same `J` and `ω`, so
+    /// the same value). Always inlined, so that the output is built in place; non-finite results
+    /// are still errors.
     #[inline(always)]
     pub(crate) fn evaluate_with_gyroscopic(
         &self,
@@ -181,7 +167,7 @@ impl<T: Real> SlidingModeObserver<T> {
         let drift = xi1 - self.inverse_inertia.mul(gyroscopic);
         let torque = self.inertia.mul(&xi2);
         // `ω` is finite, so a non-finite `μ` makes `e1 = μ − ω` non-finite: checking `e1` covers it
-        check::finite_vecs("smo.state", [&drift, &e1, &torque])?;
+        input::finite_vecs("smo.state", [&drift, &e1, &torque])?;
         let state = SmoState {
             mu,
             xi2,
@@ -196,5 +182,23 @@ impl<T: Real> SlidingModeObserver<T> {
             xi2,
         };
         Ok((out, state))
+    }
+}
+
+impl<T: Real> Estimator for SlidingModeObserver<T> {
+    type Input = SmoInput<T>;
+    type Output = SmoOutput<T>;
+    type State = SmoState<T>;
+
+    fn evaluate(&self, input: &SmoInput<T>) -> Result<(SmoOutput<T>, SmoState<T>)> {
+        input::time_step(input.dt)?;
+        input::finite_vec("body_rate", &input.body_rate)?;
+        input::finite_vec("applied_torque", &input.applied_torque)?;
+        let w = input.body_rate;
+        self.evaluate_with_gyroscopic(input, &w.cross(&self.inertia.mul(&w)))
+    }
+
+    fn commit(&mut self, state: SmoState<T>) {
+        self.state = Some(state);
     }
 }

@@ -16,8 +16,9 @@
 use nalgebra::Vector3;
 
 use super::ForceObserverInput;
-use crate::check;
+use crate::check::{self, Named};
 use crate::error::Result;
+use crate::estimator::Estimator;
 use crate::frames::{thrust_axis, thrust_axis_rate};
 use crate::scalar::{Real, lit};
 
@@ -56,8 +57,8 @@ impl<T: Real> Default for VdoParams<T> {
 impl<T: Real> VdoParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive("vdo.gain", self.gain)?;
-        check::finite("vdo.initial_estimate", self.initial_estimate)
+        check::positive(self.gain).named("vdo.gain")?;
+        check::finite(self.initial_estimate).named("vdo.initial_estimate")
     }
 }
 
@@ -80,8 +81,9 @@ pub struct VdoOutput<T: Real> {
     pub correction: T,
 }
 
+/// The state a VDO update leaves (opaque): `℘`, `Δf̂` and the previous rate, for the trapezoidal step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct VdoState<T: Real> {
+pub struct VdoState<T: Real> {
     auxiliary: T,
     estimate: T,
     /// `℘̇` at the previous sample without its thrust term: `−ζ G − λ Δf̂ − ζ̇ m v` (N/s).
@@ -102,8 +104,8 @@ impl<T: Real> VoltageDropObserver<T> {
     /// A VDO of form `variant` for a vehicle of mass `mass` (kg) under gravity `gravity` (m/s²).
     pub fn new(params: VdoParams<T>, variant: VdoVariant, mass: T, gravity: T) -> Result<Self> {
         params.validate()?;
-        check::positive("vehicle.mass", mass)?;
-        check::positive("vehicle.gravity", gravity)?;
+        check::positive(mass).named("vehicle.mass")?;
+        check::positive(gravity).named("vehicle.gravity")?;
         Ok(Self {
             params,
             variant,
@@ -134,24 +136,24 @@ impl<T: Real> VoltageDropObserver<T> {
         self.state = None;
     }
 
-    /// One update: `input.applied_thrust` is the collective thrust that acted since the previous update.
+    /// One update ([`Estimator::update`], callable without importing the trait):
+    /// `input.applied_thrust` is the collective thrust that acted since the previous update.
     pub fn update(&mut self, input: &ForceObserverInput<T>) -> Result<VdoOutput<T>> {
-        let (out, state) = self.evaluate(input)?;
+        Estimator::update(self, input)
+    }
+}
+
+impl<T: Real> Estimator for VoltageDropObserver<T> {
+    type Input = ForceObserverInput<T>;
+    type Output = VdoOutput<T>;
+    type State = VdoState<T>;
+
+    fn commit(&mut self, state: VdoState<T>) {
         self.state = Some(state);
-        Ok(out)
     }
 
-    /// Commits a state returned by [`VoltageDropObserver::evaluate`].
-    pub(crate) fn commit(&mut self, state: VdoState<T>) {
-        self.state = Some(state);
-    }
-
-    /// The update without committing it: the output and the state it would leave.
     #[inline]
-    pub(crate) fn evaluate(
-        &self,
-        input: &ForceObserverInput<T>,
-    ) -> Result<(VdoOutput<T>, VdoState<T>)> {
+    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(VdoOutput<T>, VdoState<T>)> {
         input.validate()?;
         let lambda = self.params.gain;
         let m = self.mass;

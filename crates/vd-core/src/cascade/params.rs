@@ -1,0 +1,307 @@
+//! The parameters of the cascade: every choice (observers, compensations) and every gain.
+
+use crate::allocation::AllocationParams;
+use crate::attitude_reference::AttitudeReferenceParams;
+use crate::check::{self, Named};
+use crate::compensation::{BatteryCompensation, EscVoltage, HoverThrust};
+use crate::error::Result;
+use crate::observer::{NdoParams, SmoParams, VdoParams};
+use crate::rotational::RotationalParams;
+use crate::scalar::Real;
+use crate::translational::TranslationalParams;
+use crate::vehicle::VehicleParams;
+
+/// Which observer compensates the force disturbance in the translational loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum ForceObserverKind {
+    /// None: the paper's baseline controller.
+    None,
+    /// Nonlinear disturbance observer (3-vector `ΔF̂`).
+    Ndo,
+    /// Voltage drop observer, corrected form (DESIGN §4.3).
+    #[default]
+    Vdo,
+    /// Voltage drop observer exactly as printed in the paper (no `ζ̇ m v` term).
+    VdoLiteral,
+}
+
+/// Along which axis the VDO's lift-loss estimate `Δf̂` is added to the desired force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum LiftLossAxis {
+    /// The paper's `ΔF̂ = Δf̂ Θ`, `Θ` the *current* thrust axis (default). While the attitude is
+    /// still turning towards `R_d`, this tilts `F_d` towards the current attitude by an angle that
+    /// grows with `Δf̂ / (m ‖a_d‖)`.
+    #[default]
+    Current,
+    /// `ΔF̂ = Δf̂ Θ_d` with `Θ_d = −m a_d / ‖m a_d‖` the thrust axis being asked for, i.e.
+    /// `F_d = m a_d (1 + Δf̂ / ‖m a_d‖)`: the lift loss is made up along the axis the rotors will
+    /// push along. Measured in the study (docs/RESULTS.md): better with a very large lift loss in
+    /// fast circles, worse in the paper's conditions, so it is an option, not the default.
+    Desired,
+}
+
+/// Whether the rotational loop makes up for the torque authority a lift loss takes away (not in the
+/// paper; docs/VDO_AXIS_COUPLING.md).
+///
+/// Voltage sag and the coaxial loss scale every rotor's thrust by one factor, so a lift loss `Δf`
+/// of the collective `f` also removes the fraction `Δf/f` of every differential thrust: the rate
+/// loop's gain drops to `K_pp (f − Δf)/f` (the allocation uses the nominal rotor model). The SMO
+/// does not give it back at the attitude loop's frequencies (its `ξ₂` moves at most `l₃` per
+/// second). With the VDO, which restores the full position-loop gain, the cascade then loses its
+/// damping from `ρ = Δf/(f − Δf) ≈ 0.6` on (linear model and simulation agree).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum TorqueAuthority {
+    /// The paper: `ĝ = 1`, the nominal rotor model's torque authority is assumed.
+    #[default]
+    Nominal,
+    /// `ĝ = (m̂/m) · f/(f − Δf̂)`, clamped to `[1, max_gain]`: the estimated ratio of commanded to
+    /// produced thrust, from the force observer's lift-loss estimate along the thrust axis (`Δf̂`,
+    /// or `Θᵀ ΔF̂` for the NDO; 0 without one), the collective thrust `f` allocated over the last
+    /// translational interval, and the hover-thrust estimator's mass `m̂ = T̂_h f_max/g` (`m̂ = m`
+    /// without it). Updated at every translational tick, it multiplies `α_d` in the rotational law.
+    LiftLossRatio,
+}
+
+/// Torque-authority compensation ([`TorqueAuthority`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct TorqueAuthorityParams<T: Real> {
+    /// Which compensation (default: the paper's none).
+    pub compensation: TorqueAuthority,
+    /// Upper bound of `ĝ` (≥ 1; default 2.5, i.e. a lift loss of at most 60 % is made up).
+    pub max_gain: T,
+}
+
+impl<T: Real> Default for TorqueAuthorityParams<T> {
+    fn default() -> Self {
+        Self {
+            compensation: TorqueAuthority::Nominal,
+            max_gain: crate::scalar::lit(2.5),
+        }
+    }
+}
+
+impl<T: Real> TorqueAuthorityParams<T> {
+    /// Checks `max_gain` (finite, ≥ 1).
+    pub fn validate(&self) -> Result<()> {
+        check::at_least(self.max_gain, 1.0).named("torque_authority.max_gain")?;
+        Ok(())
+    }
+
+    /// `ĝ` for the collective thrust `applied` (N), the lift-loss estimate `lift_loss` (N) and the
+    /// hover-thrust estimator's mass ratio `mass_ratio = m̂/m` (1 without it):
+    /// `mass_ratio · applied/(applied − lift_loss)` clamped to `[1, max_gain]`; `max_gain` when the
+    /// estimate leaves too little thrust (`applied − lift_loss ≤ mass_ratio · applied/max_gain`), 1
+    /// for no thrust or [`TorqueAuthority::Nominal`]. Never divides by zero; finite for finite
+    /// inputs with `mass_ratio > 0`.
+    pub fn gain(&self, applied: T, lift_loss: T, mass_ratio: T) -> T {
+        let one = T::one();
+        if self.compensation == TorqueAuthority::Nominal || applied <= T::zero() {
+            return one;
+        }
+        let produced = applied - lift_loss;
+        let demanded = applied * mass_ratio;
+        if produced * self.max_gain <= demanded {
+            self.max_gain
+        } else {
+            // produced > demanded / max_gain > 0, so the ratio is finite and below max_gain
+            (demanded / produced).max(one)
+        }
+    }
+}
+
+/// Which observer compensates the torque disturbance in the rotational loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum TorqueObserverKind {
+    /// None: `τ̂_dis = 0`.
+    None,
+    /// Fixed-time sliding mode observer.
+    #[default]
+    Smo,
+}
+
+/// Frozen-sample detection of the translational tick (not in the paper; our choice).
+///
+/// Two state estimates are *identical* when every component of position, velocity, attitude
+/// quaternion and body rate has the same bit pattern. After an accepted tick, up to
+/// `tolerated_repeats` identical estimates in a row are accepted; the next one is rejected with
+/// [`Error::StaleState`](crate::Error::StaleState) (and so is every further one until the estimate changes), leaving the
+/// controller unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct StaleStateParams {
+    /// Whether the detector runs (default `true`).
+    pub enabled: bool,
+    /// Identical estimates in a row accepted after the first (count; default 0: the first repeat is
+    /// rejected).
+    pub tolerated_repeats: u32,
+}
+
+impl Default for StaleStateParams {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            tolerated_repeats: 0,
+        }
+    }
+}
+
+/// Every parameter of the cascade. `Default` is the paper's Table I plus DESIGN's choices, with
+/// none of the flight-stack comparators.
+///
+/// Each choice is an enum: [`ForceObserverKind`] picks the force observer (its parameters are `vdo`
+/// or `ndo`), [`TorqueObserverKind`] the torque observer (`smo`), and the comparators carry their
+/// parameters in their variants ([`BatteryCompensation`], [`HoverThrust`], [`EscVoltage`]).
+/// [`CascadeParams::validate`] checks only what the chosen variants use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct CascadeParams<T: Real> {
+    /// Mass properties the controller assumes.
+    pub vehicle: VehicleParams<T>,
+    /// Translational gains.
+    pub translational: TranslationalParams<T>,
+    /// Force observer choice.
+    pub force_observer: ForceObserverKind,
+    /// VDO parameters (used by `Vdo` and `VdoLiteral`).
+    pub vdo: VdoParams<T>,
+    /// Axis along which the VDO's `Δf̂` enters `F_d`.
+    pub lift_loss_axis: LiftLossAxis,
+    /// NDO parameters (used by `Ndo`).
+    pub ndo: NdoParams<T>,
+    /// Attitude-reference limits.
+    pub attitude_reference: AttitudeReferenceParams<T>,
+    /// Rotational gains.
+    pub rotational: RotationalParams<T>,
+    /// Torque observer choice.
+    pub torque_observer: TorqueObserverKind,
+    /// SMO gains (used by `Smo`).
+    pub smo: SmoParams<T>,
+    /// Torque-authority compensation of the rotational law (none in the paper).
+    pub torque_authority: TorqueAuthorityParams<T>,
+    /// Allocation and nominal propulsion model.
+    pub allocation: AllocationParams<T>,
+    /// Battery-voltage compensation of the set-points (PX4 / ArduPilot style; none in the paper).
+    pub battery_compensation: BatteryCompensation<T>,
+    /// Hover thrust assumed by the position controller (nominal `m g`, or PX4's estimator).
+    pub hover_thrust: HoverThrust<T>,
+    /// Voltage of the ESC map (`V_ref`, or the measured-bus-voltage feed-forward).
+    pub esc_voltage: EscVoltage<T>,
+    /// Frozen-sample detection of the state estimate.
+    pub stale_state: StaleStateParams,
+}
+
+impl<T: Real> Default for CascadeParams<T> {
+    fn default() -> Self {
+        Self {
+            vehicle: VehicleParams::default(),
+            translational: TranslationalParams::default(),
+            force_observer: ForceObserverKind::default(),
+            vdo: VdoParams::default(),
+            lift_loss_axis: LiftLossAxis::Current,
+            ndo: NdoParams::default(),
+            attitude_reference: AttitudeReferenceParams::default(),
+            rotational: RotationalParams::default(),
+            torque_observer: TorqueObserverKind::default(),
+            smo: SmoParams::default(),
+            torque_authority: TorqueAuthorityParams::default(),
+            allocation: AllocationParams::default(),
+            battery_compensation: BatteryCompensation::None,
+            hover_thrust: HoverThrust::Nominal,
+            esc_voltage: EscVoltage::Reference,
+            stale_state: StaleStateParams::default(),
+        }
+    }
+}
+
+impl<T: Real> CascadeParams<T> {
+    /// Checks every field the chosen observers and compensations use (the parameters of an
+    /// observer that is not chosen are not checked).
+    pub fn validate(&self) -> Result<()> {
+        self.vehicle.validate()?;
+        self.translational.validate()?;
+        match self.force_observer {
+            ForceObserverKind::None => {}
+            ForceObserverKind::Ndo => self.ndo.validate()?,
+            ForceObserverKind::Vdo | ForceObserverKind::VdoLiteral => self.vdo.validate()?,
+        }
+        self.attitude_reference.validate()?;
+        self.rotational.validate()?;
+        if self.torque_observer == TorqueObserverKind::Smo {
+            self.smo.validate()?;
+        }
+        self.torque_authority.validate()?;
+        self.allocation.validate()?;
+        self.battery_compensation.validate()?;
+        self.hover_thrust.validate()?;
+        self.esc_voltage.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Error;
+
+    #[test]
+    fn authority_gain_is_the_clamped_lift_loss_ratio() {
+        let p = TorqueAuthorityParams {
+            compensation: TorqueAuthority::LiftLossRatio,
+            max_gain: 2.5f64,
+        };
+        // hand-computed: 30 / (30 − 10) = 1.5; 40 / (40 − 8) = 1.25
+        assert_eq!(p.gain(30.0, 10.0, 1.0), 1.5);
+        assert_eq!(p.gain(40.0, 8.0, 1.0), 1.25);
+        // the hover-thrust estimator's m̂/m alone, and both: 1.2 · 1.5 = 1.8
+        assert_eq!(p.gain(30.0, 0.0, 1.4), 1.4);
+        assert_eq!(p.gain(30.0, 10.0, 1.2), 1.8);
+        // more lift than modelled never lowers the gain; no thrust, no scaling
+        assert_eq!(p.gain(30.0, -5.0, 1.0), 1.0);
+        assert_eq!(p.gain(30.0, 0.0, 0.8), 1.0);
+        assert_eq!(p.gain(0.0, 3.0, 1.0), 1.0);
+        assert_eq!(p.gain(-1.0, 3.0, 1.0), 1.0);
+        // the bound: 30 / (30 − 18) = 2.5 exactly, and everything beyond it, incl. Δf̂ ≥ f
+        assert_eq!(p.gain(30.0, 18.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 25.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 30.0, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 1e300, 1.0), 2.5);
+        assert_eq!(p.gain(30.0, 0.0, 1e300), 2.5);
+        assert_eq!(p.gain(1e-300, 1e-301, 1.0), 1e-300 / (1e-300 - 1e-301));
+        // the paper's law
+        let nominal = TorqueAuthorityParams::<f64>::default();
+        assert_eq!(nominal.compensation, TorqueAuthority::Nominal);
+        assert_eq!(nominal.gain(30.0, 10.0, 1.4), 1.0);
+    }
+
+    #[test]
+    fn authority_gain_bound_is_validated() {
+        for bad in [0.5, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let p = TorqueAuthorityParams {
+                max_gain: bad,
+                ..Default::default()
+            };
+            let e = p.validate().unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::InvalidParameter {
+                        field: "torque_authority.max_gain",
+                        ..
+                    }
+                ),
+                "{e:?}"
+            );
+        }
+        assert!(TorqueAuthorityParams::<f64>::default().validate().is_ok());
+    }
+}

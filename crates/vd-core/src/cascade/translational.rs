@@ -1,0 +1,370 @@
+//! The translational tick of the cascade, in named stages.
+//!
+//! Every stage reads the controller and returns what it computed together with the state it would
+//! leave; only [`CascadeController::commit_translational`] writes, once every stage succeeded.
+
+use nalgebra::Vector3;
+
+use super::{
+    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, LiftLossAxis,
+    TranslationalTickOutput, collective_thrust_max, identical_states, required,
+};
+use crate::attitude_reference::{AttitudeReference, attitude_reference};
+use crate::compensation::{
+    BatteryCompensator, CompensationTerms, HoverThrustEstimator, HoverThrustInput,
+    HoverThrustTerms, PowerInput,
+};
+use crate::error::{Error, Result};
+use crate::estimator::Estimator;
+use crate::input;
+use crate::observer::{ForceObserverInput, NonlinearDisturbanceObserver, VoltageDropObserver};
+use crate::scalar::{Real, lit};
+use crate::translational::{TranslationalTerms, translational_law};
+use crate::vehicle::{TrajectoryPoint, VehicleState};
+
+/// The force observer of the cascade with its whole state.
+///
+/// Its [`Estimator::State`] is the next observer itself, so a commit cannot pair the state of one
+/// observer with another (the commit is total).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum ForceObserver<T: Real> {
+    /// None: `ΔF̂ = 0`.
+    None,
+    /// The NDO.
+    Ndo(NonlinearDisturbanceObserver<T>),
+    /// The VDO (corrected or paper-literal).
+    Vdo(VoltageDropObserver<T>),
+}
+
+/// What the force observer found at one tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct ForceEstimate<T: Real> {
+    /// `ΔF̂` (N, earth frame).
+    pub(super) disturbance: Vector3<T>,
+    /// Its component along the current thrust axis (N): `Δf̂` (VDO), `Θᵀ ΔF̂` (NDO), 0 (none).
+    pub(super) lift_loss: T,
+}
+
+/// Evaluates `observer`, returning the output and the observer with the state committed.
+#[inline(always)]
+fn advanced<E: Estimator + Copy>(observer: &E, input: &E::Input) -> Result<(E::Output, E)> {
+    let (output, state) = observer.evaluate(input)?;
+    let mut next = *observer;
+    next.commit(state);
+    Ok((output, next))
+}
+
+impl<T: Real> Estimator for ForceObserver<T> {
+    type Input = ForceObserverInput<T>;
+    type Output = ForceEstimate<T>;
+    type State = Self;
+
+    #[inline]
+    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(ForceEstimate<T>, Self)> {
+        Ok(match self {
+            Self::None => (
+                ForceEstimate {
+                    disturbance: Vector3::zeros(),
+                    lift_loss: T::zero(),
+                },
+                Self::None,
+            ),
+            Self::Ndo(o) => {
+                let (out, next) = advanced(o, input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, Self::Ndo(next))
+            }
+            Self::Vdo(o) => {
+                let (out, next) = advanced(o, input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, Self::Vdo(next))
+            }
+        })
+    }
+
+    #[inline]
+    fn commit(&mut self, state: Self) {
+        *self = state;
+    }
+}
+
+/// Everything a successful translational tick leaves behind, applied at once.
+struct TranslationalCommit<T: Real> {
+    force_observer: ForceObserver<T>,
+    battery_compensation: Option<BatteryCompensator<T>>,
+    hover_thrust: Option<HoverThrustEstimator<T>>,
+    position_integral: Vector3<T>,
+    vertical_thrust_setpoint: T,
+    state: VehicleState<T>,
+    state_repeats: u32,
+    setpoint: AttitudeSetpoint<T>,
+}
+
+impl<T: Real> CascadeController<T> {
+    /// Translational tick (100 Hz in the paper): observer update, translational law, attitude reference.
+    ///
+    /// `dt` is the time since the previous translational tick (s).
+    pub fn translational_tick(
+        &mut self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        dt: T,
+    ) -> Result<TranslationalTickOutput<T>> {
+        self.translational_tick_with(reference, state, &AuxiliaryMeasurements::default(), dt)
+    }
+
+    /// As [`CascadeController::translational_tick`], with the measurements the flight-stack
+    /// comparators need (bus voltage and current for battery compensation, acceleration for the
+    /// hover-thrust estimator).
+    pub fn translational_tick_with(
+        &mut self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        aux: &AuxiliaryMeasurements<T>,
+        dt: T,
+    ) -> Result<TranslationalTickOutput<T>> {
+        let state_repeats = self.check_inputs(reference, state, dt)?;
+        let applied_thrust = self.applied_thrust();
+        let (force, force_observer) = self.force_observer_stage(state, applied_thrust, dt)?;
+        let battery = self.battery_compensation_stage(aux, dt)?;
+        let hover = self.hover_thrust_stage(aux, dt)?;
+        let effective_mass = self.effective_mass(hover.as_ref().map(|(terms, _)| terms));
+        let compensation = battery.map(|(terms, _)| terms);
+        let position_integral = self.params.translational.integrate(
+            &self.position_integral,
+            &(reference.position - state.position),
+            dt,
+        );
+        let terms = self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
+        let (force_rate, attitude) = self.attitude_stage(reference, &terms, effective_mass)?;
+        let authority_gain = self.params.torque_authority.gain(
+            applied_thrust,
+            force.lift_loss,
+            effective_mass / self.params.vehicle.mass,
+        );
+        self.commit_translational(TranslationalCommit {
+            force_observer,
+            battery_compensation: battery.map(|(_, next)| next),
+            hover_thrust: hover.map(|(_, next)| next),
+            position_integral,
+            vertical_thrust_setpoint: -terms.force.z,
+            state: *state,
+            state_repeats,
+            setpoint: AttitudeSetpoint {
+                euler: attitude.euler,
+                body_rate: attitude.body_rate,
+                thrust: terms.thrust,
+                scale: compensation.map_or(T::one(), |c| c.scale),
+                authority_gain,
+            },
+        });
+        Ok(TranslationalTickOutput {
+            terms,
+            lift_loss: force.lift_loss,
+            applied_thrust,
+            force_rate,
+            reference: attitude,
+            position_integral,
+            compensation,
+            hover_thrust: hover.map(|(terms, _)| terms),
+            effective_mass,
+            authority_gain,
+        })
+    }
+
+    /// Stage 0, inputs: the time step, the reference and the state estimate are valid and the
+    /// estimate is not frozen; returns the repeat count the estimate would leave.
+    #[inline]
+    fn check_inputs(
+        &self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        dt: T,
+    ) -> Result<u32> {
+        input::time_step(dt)?;
+        reference.validate()?;
+        state.validate()?;
+        self.stale_check(state)
+    }
+
+    /// The repeat count this state estimate would leave, or [`Error::StaleState`].
+    #[inline]
+    fn stale_check(&self, state: &VehicleState<T>) -> Result<u32> {
+        let p = &self.params.stale_state;
+        match &self.last_state {
+            Some(prev) if p.enabled && identical_states(prev, state) => {
+                let repeats = self.state_repeats.saturating_add(1);
+                if repeats > p.tolerated_repeats {
+                    Err(Error::StaleState { repeats })
+                } else {
+                    Ok(repeats)
+                }
+            }
+            _ => Ok(0),
+        }
+    }
+
+    /// Stage 1, applied thrust: the mean collective thrust allocated by the rotational ticks since
+    /// the previous translational tick (N), or the set-point before the first rotational tick.
+    #[inline]
+    fn applied_thrust(&self) -> T {
+        if self.allocated_thrust_count > 0 {
+            self.allocated_thrust_sum / lit::<T>(f64::from(self.allocated_thrust_count))
+        } else {
+            self.setpoint.thrust
+        }
+    }
+
+    /// Stage 2, force observer: `ΔF̂` and the observer it would leave.
+    #[inline]
+    fn force_observer_stage(
+        &self,
+        state: &VehicleState<T>,
+        applied_thrust: T,
+        dt: T,
+    ) -> Result<(ForceEstimate<T>, ForceObserver<T>)> {
+        self.force_observer.evaluate(&ForceObserverInput {
+            velocity: state.velocity,
+            attitude: state.attitude,
+            body_rate: state.body_rate,
+            applied_thrust,
+            dt,
+        })
+    }
+
+    /// Stage 3, battery compensation (needs bus voltage and current): its terms and the
+    /// compensator it would leave, if one is configured.
+    #[inline]
+    fn battery_compensation_stage(
+        &self,
+        aux: &AuxiliaryMeasurements<T>,
+        dt: T,
+    ) -> Result<Option<(CompensationTerms<T>, BatteryCompensator<T>)>> {
+        let Some(c) = &self.battery_compensation else {
+            return Ok(None);
+        };
+        let input = PowerInput {
+            bus_voltage: required(aux.bus_voltage, "bus_voltage")?,
+            current: required(aux.current, "current")?,
+            dt,
+        };
+        c.evaluate(&input).map(Some)
+    }
+
+    /// Stage 4, hover-thrust estimate (needs the acceleration): its terms and the estimator it
+    /// would leave, if one is configured.
+    #[inline]
+    fn hover_thrust_stage(
+        &self,
+        aux: &AuxiliaryMeasurements<T>,
+        dt: T,
+    ) -> Result<Option<(HoverThrustTerms<T>, HoverThrustEstimator<T>)>> {
+        let Some(h) = &self.hover_thrust else {
+            return Ok(None);
+        };
+        let a = required(aux.acceleration, "acceleration")?;
+        input::finite_vec("acceleration", &a)?;
+        let thrust_max = collective_thrust_max(&self.allocator);
+        // PX4 fuses the vertical component of its (unscaled) thrust set-point; the allocated
+        // magnitude would overstate the lift by 1/cos(tilt) on a circle
+        h.evaluate(&HoverThrustInput {
+            thrust: self.vertical_thrust_setpoint / thrust_max,
+            up_acceleration: -a.z,
+            dt,
+        })
+        .map(Some)
+    }
+
+    /// The mass the law uses (kg): `m`, or `m̂ = T̂_h f_max / g` with the hover-thrust estimate.
+    #[inline]
+    fn effective_mass(&self, hover: Option<&HoverThrustTerms<T>>) -> T {
+        let v = &self.params.vehicle;
+        hover.map_or(v.mass, |h| {
+            h.estimate * collective_thrust_max(&self.allocator) / v.gravity
+        })
+    }
+
+    /// Stage 5, the translational law: `F_d` and `f` from the errors, the feed-forward and `ΔF̂`
+    /// (with [`LiftLossAxis::Desired`], the VDO's `Δf̂` along the thrust axis being asked for).
+    #[inline]
+    fn law_stage(
+        &self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        force: &ForceEstimate<T>,
+        effective_mass: T,
+        position_integral: &Vector3<T>,
+    ) -> Result<TranslationalTerms<T>> {
+        let axis = crate::frames::thrust_axis(&state.attitude);
+        let law = |disturbance: &Vector3<T>| {
+            translational_law(
+                &self.params.translational,
+                effective_mass,
+                self.params.vehicle.gravity,
+                &state.position,
+                &state.velocity,
+                reference,
+                &axis,
+                disturbance,
+                position_integral,
+            )
+        };
+        let terms = match (&self.force_observer, self.params.lift_loss_axis) {
+            (ForceObserver::Vdo(_), LiftLossAxis::Desired) => {
+                // compensate Δf̂ along the thrust axis being asked for, Θ_d = −m a_d/‖m a_d‖
+                let uncompensated = law(&Vector3::zeros());
+                let norm = uncompensated.force.norm();
+                if norm > self.params.attitude_reference.min_force {
+                    law(&(uncompensated.force * (-force.lift_loss / norm)))
+                } else {
+                    law(&force.disturbance)
+                }
+            }
+            _ => law(&force.disturbance),
+        };
+        // a finite but huge F_d can overflow the projection on the thrust axis
+        input::finite("translational.thrust", terms.thrust)?;
+        Ok(terms)
+    }
+
+    /// Stage 6, attitude reference: the force rate `Ḟ_d = m p⃛_d` (N/s) and the Hopf reference
+    /// `q_d`, `η_d`, `ω_d` of `F_d`.
+    #[inline]
+    fn attitude_stage(
+        &self,
+        reference: &TrajectoryPoint<T>,
+        terms: &TranslationalTerms<T>,
+        effective_mass: T,
+    ) -> Result<(Vector3<T>, AttitudeReference<T>)> {
+        let force_rate = reference.jerk * effective_mass;
+        let attitude = attitude_reference(
+            &self.params.attitude_reference,
+            &terms.force,
+            &force_rate,
+            reference.yaw,
+            reference.yaw_rate,
+        )?;
+        Ok((force_rate, attitude))
+    }
+
+    /// Stage 7, commit: every state the stages computed, at once (cannot fail).
+    #[inline]
+    fn commit_translational(&mut self, next: TranslationalCommit<T>) {
+        self.force_observer.commit(next.force_observer);
+        self.battery_compensation = next.battery_compensation;
+        self.hover_thrust = next.hover_thrust;
+        self.position_integral = next.position_integral;
+        self.vertical_thrust_setpoint = next.vertical_thrust_setpoint;
+        self.last_state = Some(next.state);
+        self.state_repeats = next.state_repeats;
+        self.setpoint = next.setpoint;
+        self.allocated_thrust_sum = T::zero();
+        self.allocated_thrust_count = 0;
+    }
+}

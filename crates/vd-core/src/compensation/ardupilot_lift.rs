@@ -1,0 +1,179 @@
+//! ArduPilot-style lift compensation (ArduPilot `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`).
+//!
+//! Resting voltage `V_rest = V + I R̂ n` (the [`ResistanceEstimator`]'s `R̂`, Ω per cell, `n` cells),
+//! `v = lowpass(clamp(V_rest / V_max, 0.5, 1))` with cut-off `f_c` (0.5 Hz, ArduPilot's),
+//! `lift_max = v (1 − e) + e v²` with the thrust-curve exponent `e = 0.65`; the cascade multiplies
+//! its thrust and torque set-points by `1 / max(lift_max, 0.25)`.
+
+use crate::check::{self, Interval, Named};
+use crate::error::{Error, Result};
+use crate::estimator::Estimator;
+use crate::scalar::{Real, lit};
+
+use super::{CompensationTerms, PowerInput, ResistanceEstimator, ResistanceParams, low_pass};
+
+/// ArduPilot-style lift compensation parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct LiftCompensationParams<T: Real> {
+    /// `V_max`, `MOT_BAT_VOLT_MAX` (V, whole pack).
+    pub max_voltage: T,
+    /// Thrust-curve exponent `e`, `MOT_THST_EXPO` (dimensionless, in [0, 1]).
+    pub thrust_expo: T,
+    /// Low-pass cut-off `f_c` of `V_rest / V_max` (Hz; ArduPilot uses 0.5 Hz).
+    pub filter_hz: T,
+}
+
+impl<T: Real> Default for LiftCompensationParams<T> {
+    fn default() -> Self {
+        Self {
+            max_voltage: lit(25.2),
+            thrust_expo: lit(0.65),
+            filter_hz: lit(0.5),
+        }
+    }
+}
+
+impl<T: Real> LiftCompensationParams<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check::positive(self.max_voltage).named("ardupilot_lift.max_voltage")?;
+        check::in_range(self.thrust_expo, Interval::closed(0.0, 1.0))
+            .named("ardupilot_lift.thrust_expo")?;
+        check::positive(self.filter_hz).named("ardupilot_lift.filter_hz")
+    }
+}
+
+/// ArduPilot-style lift compensation with its state: the resistance estimate and the filtered
+/// voltage ratio.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArduPilotLift<T: Real> {
+    params: LiftCompensationParams<T>,
+    cells: T,
+    estimator: ResistanceEstimator<T>,
+    /// Filtered `V_rest / V_max` (dimensionless); `None` before the first update.
+    filtered: Option<T>,
+}
+
+impl<T: Real> ArduPilotLift<T> {
+    /// A new compensation for a pack of `resistance.cells` cells.
+    pub fn new(params: LiftCompensationParams<T>, resistance: ResistanceParams<T>) -> Result<Self> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            cells: resistance.cells,
+            estimator: ResistanceEstimator::new(resistance)?,
+            filtered: None,
+        })
+    }
+
+    /// The last scale (1 before the first update).
+    pub fn scale(&self) -> T {
+        self.filtered.map_or(T::one(), |v| self.scale_at(v))
+    }
+
+    fn scale_at(&self, v: T) -> T {
+        let e = self.params.thrust_expo;
+        let lift_max = v * (T::one() - e) + e * v * v;
+        // ArduPilot bounds the filtered ratio to its valid range before this; so do we
+        T::one() / lift_max.max(lit(0.25))
+    }
+}
+
+impl<T: Real> Estimator for ArduPilotLift<T> {
+    type Input = PowerInput<T>;
+    type Output = CompensationTerms<T>;
+    type State = Self;
+
+    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
+        input.validate()?;
+        let (voltage, current) = (input.bus_voltage, input.current);
+        let mut next = *self;
+        next.estimator = self.estimator.step(voltage, current);
+        let r = next.estimator.resistance();
+        let rest = (voltage + current * r * self.cells) / self.params.max_voltage;
+        let tau = T::one() / (T::two_pi() * self.params.filter_hz);
+        let filtered = low_pass(
+            self.filtered,
+            rest.max(lit(0.5)).min(T::one()),
+            input.dt,
+            tau,
+        );
+        let scale = self.scale_at(filtered);
+        next.filtered = Some(filtered);
+        // extreme measurements overflow the estimator: a typed error, the state kept
+        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
+            return Err(Error::NonFinite {
+                field: "battery_compensation",
+            });
+        }
+        Ok((
+            CompensationTerms {
+                scale,
+                resistance: r,
+                filtered,
+            },
+            next,
+        ))
+    }
+
+    fn commit(&mut self, state: Self) {
+        *self = state;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compensation::test_inputs;
+    use crate::estimator::contract;
+
+    #[test]
+    fn lift_matches_its_formula() {
+        let c = ArduPilotLift::new(
+            LiftCompensationParams::<f64>::default(),
+            ResistanceParams {
+                online: false,
+                resistance: 0.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(c.scale(), 1.0);
+        let (t, next) = c
+            .evaluate(&PowerInput {
+                bus_voltage: 0.9 * 25.2,
+                current: 0.0,
+                dt: 0.01,
+            })
+            .unwrap();
+        let lift = 0.9 * 0.35 + 0.65 * 0.81;
+        assert!((t.scale - 1.0 / lift).abs() < 1e-12);
+        assert_eq!(next.scale(), t.scale);
+    }
+
+    #[test]
+    fn follows_the_estimator_contract() {
+        let c = ArduPilotLift::new(LiftCompensationParams::default(), Default::default()).unwrap();
+        let accepted = contract::check(c, test_inputs::power(300));
+        assert!(accepted > 200 && accepted < 300, "{accepted}");
+    }
+
+    #[test]
+    fn thrust_expo_is_in_the_unit_interval() {
+        for bad in [-0.1, 1.1, f64::NAN] {
+            let p = LiftCompensationParams {
+                thrust_expo: bad,
+                ..Default::default()
+            };
+            assert!(matches!(
+                p.validate(),
+                Err(Error::InvalidParameter {
+                    field: "ardupilot_lift.thrust_expo",
+                    ..
+                })
+            ));
+        }
+    }
+}

@@ -1,0 +1,319 @@
+//! What flight stacks ship against battery sag, implemented from their documented behaviour so they
+//! can be flown beside the paper's observers on the same flights (the study, docs/RESULTS.md).
+//!
+//! Unlike the VDO, these use the measured bus voltage `V` (V) and current `I` (A), or a measured
+//! acceleration. One file per component, each an [`Estimator`](crate::Estimator) with a plain
+//! parameter struct (`Default` + `validate()`):
+//!
+//! * [`resistance`]: [`ResistanceEstimator`], recursive least squares on the cell model
+//!   `V/n = V_oc − R I`, forgetting factor `λ_f` (0.95), giving `R̂` (Ω per cell) and `V̂_oc` (V).
+//! * [`px4_battery`]: PX4 battery scaling ([`Px4BatteryScaling`], PX4 `MC_BAT_SCALE_EN`):
+//!   `V_cell = V/n + R̂ I` (the sag added back), low-passed with time constant `τ` (1 s),
+//!   `scale = clamp(V_charged / V_cell, 1, 1.3)`; thrust and torque set-points are multiplied by
+//!   `scale`.
+//! * [`ardupilot_lift`]: ArduPilot lift compensation ([`ArduPilotLift`], ArduPilot
+//!   `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`): resting voltage `V_rest = V + I R̂ n`,
+//!   `v = lowpass(V_rest / V_max)`, `lift_max = v (1 − e) + e v²` (`e = 0.65`); set-points are
+//!   multiplied by `1 / lift_max`.
+//! * [`hover_thrust`]: [`HoverThrustEstimator`] (PX4 `mc_hover_thrust_estimator`), a one-state
+//!   Kalman filter on the normalised hover thrust `T_h`; the position controller uses `T̂_h` as its
+//!   hover thrust.
+//! * [`voltage_feed_forward`]: [`VoltageFeedForward`] (vdrone's hybrid): the ESC map uses a
+//!   low-passed, limited measured bus voltage instead of `V_ref`, `u_i = ω_i / (K_v V̄)`.
+//!
+//! The cascade chooses them in [`CascadeParams`](crate::CascadeParams) by the enums of this module:
+//! [`BatteryCompensation`], [`HoverThrust`] and [`EscVoltage`]; only the chosen component's
+//! parameters are validated and used.
+
+pub mod ardupilot_lift;
+pub mod hover_thrust;
+pub mod px4_battery;
+pub mod resistance;
+pub mod voltage_feed_forward;
+
+pub use ardupilot_lift::{ArduPilotLift, LiftCompensationParams};
+pub use hover_thrust::{
+    HoverThrustEstimator, HoverThrustInput, HoverThrustParams, HoverThrustTerms,
+};
+pub use px4_battery::{BatteryScalingParams, Px4BatteryScaling};
+pub use resistance::{ResistanceEstimate, ResistanceEstimator, ResistanceParams};
+pub use voltage_feed_forward::{
+    BusVoltageInput, VoltageFeedForward, VoltageFeedForwardOutput, VoltageFeedForwardParams,
+};
+
+use crate::check::{self, Named};
+use crate::error::Result;
+use crate::estimator::Estimator;
+use crate::input;
+use crate::scalar::Real;
+
+/// The power-module measurement of one update of the battery compensations.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PowerInput<T: Real> {
+    /// Measured bus voltage `V` (V).
+    pub bus_voltage: T,
+    /// Measured battery current `I` (A).
+    pub current: T,
+    /// Time since the previous update (s).
+    pub dt: T,
+}
+
+impl<T: Real> PowerInput<T> {
+    /// Checks every input: `dt` a valid step, `V > 0`, `I` finite.
+    pub fn validate(&self) -> Result<()> {
+        input::time_step(self.dt)?;
+        check::positive(self.bus_voltage).named("bus_voltage")?;
+        input::finite("current", self.current)
+    }
+}
+
+/// Terms of one battery-compensation update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompensationTerms<T: Real> {
+    /// Multiplier applied to thrust and torque set-points (dimensionless, ≥ 1 when boosting).
+    pub scale: T,
+    /// Estimated resistance per cell `R̂` (Ω).
+    pub resistance: T,
+    /// The filtered quantity: compensated cell voltage (V, PX4) or `V_rest/V_max` (ArduPilot,
+    /// dimensionless).
+    pub filtered: T,
+}
+
+/// Which battery-voltage compensation scales the set-points, with its parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum BatteryCompensation<T: Real> {
+    /// No scaling (the paper).
+    #[default]
+    None,
+    /// PX4-style battery scaling.
+    Px4Scaling {
+        /// Scaling parameters.
+        scaling: BatteryScalingParams<T>,
+        /// Internal-resistance estimation.
+        resistance: ResistanceParams<T>,
+    },
+    /// ArduPilot-style lift compensation.
+    ArduPilotLift {
+        /// Lift-compensation parameters.
+        lift: LiftCompensationParams<T>,
+        /// Internal-resistance estimation.
+        resistance: ResistanceParams<T>,
+    },
+}
+
+impl<T: Real> BatteryCompensation<T> {
+    /// Checks the parameters of the chosen compensation (nothing for `None`).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::None => Ok(()),
+            Self::Px4Scaling {
+                scaling,
+                resistance,
+            } => scaling.validate().and_then(|_| resistance.validate()),
+            Self::ArduPilotLift { lift, resistance } => {
+                lift.validate().and_then(|_| resistance.validate())
+            }
+        }
+    }
+}
+
+/// Which hover thrust the position controller assumes.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum HoverThrust<T: Real> {
+    /// `m g` from the nominal model (the paper).
+    #[default]
+    Nominal,
+    /// PX4-style hover-thrust estimator.
+    Estimator(HoverThrustParams<T>),
+}
+
+impl<T: Real> HoverThrust<T> {
+    /// Checks the estimator's parameters (nothing for `Nominal`).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::Nominal => Ok(()),
+            Self::Estimator(p) => p.validate(),
+        }
+    }
+}
+
+/// Which voltage the ESC map divides by.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum EscVoltage<T: Real> {
+    /// The calibration voltage `V_ref` (the paper).
+    #[default]
+    Reference,
+    /// The low-passed, limited measured bus voltage ([`VoltageFeedForward`]).
+    FeedForward(VoltageFeedForwardParams<T>),
+}
+
+impl<T: Real> EscVoltage<T> {
+    /// Checks the feed-forward's parameters (nothing for `Reference`).
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::Reference => Ok(()),
+            Self::FeedForward(p) => p.validate(),
+        }
+    }
+}
+
+/// The running battery compensation of the cascade: the chosen compensator with its state.
+///
+/// Its [`Estimator::State`] is the whole next compensator, so a commit can never pair the state of
+/// one compensation with another.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BatteryCompensator<T: Real> {
+    /// PX4-style battery scaling.
+    Px4Scaling(Px4BatteryScaling<T>),
+    /// ArduPilot-style lift compensation.
+    ArduPilotLift(ArduPilotLift<T>),
+}
+
+impl<T: Real> BatteryCompensator<T> {
+    /// The compensator `choice` asks for (`None` for [`BatteryCompensation::None`]).
+    pub fn new(choice: &BatteryCompensation<T>) -> Result<Option<Self>> {
+        Ok(match choice {
+            BatteryCompensation::None => None,
+            BatteryCompensation::Px4Scaling {
+                scaling,
+                resistance,
+            } => Some(Self::Px4Scaling(Px4BatteryScaling::new(
+                *scaling,
+                *resistance,
+            )?)),
+            BatteryCompensation::ArduPilotLift { lift, resistance } => {
+                Some(Self::ArduPilotLift(ArduPilotLift::new(*lift, *resistance)?))
+            }
+        })
+    }
+}
+
+impl<T: Real> Estimator for BatteryCompensator<T> {
+    type Input = PowerInput<T>;
+    type Output = CompensationTerms<T>;
+    type State = Self;
+
+    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
+        Ok(match self {
+            Self::Px4Scaling(c) => {
+                let (terms, next) = c.evaluate(input)?;
+                (terms, Self::Px4Scaling(next))
+            }
+            Self::ArduPilotLift(c) => {
+                let (terms, next) = c.evaluate(input)?;
+                (terms, Self::ArduPilotLift(next))
+            }
+        })
+    }
+
+    fn commit(&mut self, state: Self) {
+        *self = state;
+    }
+}
+
+/// First-order low-pass `y += (x − y)(1 − e^{−dt/τ})`, initialised on the first sample.
+#[inline]
+pub(crate) fn low_pass<T: Real>(previous: Option<T>, x: T, dt: T, tau: T) -> T {
+    match previous {
+        None => x,
+        Some(y) => y + (x - y) * (T::one() - (-dt / tau).exp()),
+    }
+}
+
+/// Input sequences for the [`Estimator`] contract tests of the compensations.
+#[cfg(test)]
+pub(crate) mod test_inputs {
+    use super::PowerInput;
+
+    /// Power measurements with excitation, a few invalid ones among them.
+    pub(crate) fn power(n: usize) -> impl Iterator<Item = PowerInput<f64>> {
+        (0..n).map(|k| {
+            let i = 20.0 + 10.0 * (k as f64 * 0.05).sin();
+            let bus_voltage = match k % 17 {
+                5 => -1.0,
+                11 => f64::NAN,
+                _ => 6.0 * (4.0 - 0.012 * i),
+            };
+            let current = if k % 13 == 7 { f64::INFINITY } else { i };
+            let dt = if k % 19 == 3 { 0.0 } else { 0.01 };
+            PowerInput {
+                bus_voltage,
+                current,
+                dt,
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimator::contract;
+
+    #[test]
+    fn battery_compensator_follows_the_estimator_contract() {
+        for choice in [
+            BatteryCompensation::Px4Scaling {
+                scaling: BatteryScalingParams::default(),
+                resistance: ResistanceParams::default(),
+            },
+            BatteryCompensation::ArduPilotLift {
+                lift: LiftCompensationParams::default(),
+                resistance: ResistanceParams::default(),
+            },
+        ] {
+            let c = BatteryCompensator::new(&choice).unwrap().unwrap();
+            let accepted = contract::check(c, test_inputs::power(300));
+            assert!(accepted > 200 && accepted < 300, "{accepted}");
+        }
+        assert!(
+            BatteryCompensator::<f64>::new(&BatteryCompensation::None)
+                .unwrap()
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn only_the_chosen_compensation_is_validated() {
+        let bad_resistance = ResistanceParams {
+            forgetting: 2.0,
+            ..Default::default()
+        };
+        assert!(BatteryCompensation::<f64>::None.validate().is_ok());
+        let e = BatteryCompensation::Px4Scaling {
+            scaling: BatteryScalingParams::default(),
+            resistance: bad_resistance,
+        }
+        .validate()
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                crate::Error::InvalidParameter {
+                    field: "resistance.forgetting",
+                    value: 2.0,
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
+        assert!(HoverThrust::<f64>::Nominal.validate().is_ok());
+        let bad_hover = HoverThrustParams {
+            gate: -1.0,
+            ..Default::default()
+        };
+        assert!(HoverThrust::Estimator(bad_hover).validate().is_err());
+        assert!(EscVoltage::<f64>::Reference.validate().is_ok());
+        let bad_vff = VoltageFeedForwardParams {
+            min_fraction: 1.5,
+            ..Default::default()
+        };
+        assert!(EscVoltage::FeedForward(bad_vff).validate().is_err());
+    }
+}

@@ -1,0 +1,175 @@
+//! PX4-style battery scaling (PX4 `MC_BAT_SCALE_EN`).
+//!
+//! `V_cell = V/n + R̂ I` (the sag added back with the [`ResistanceEstimator`]'s `R̂`, Ω per cell),
+//! low-passed with time constant `τ` (1 s), `scale = clamp(V_charged / V_cell, 1, s_max)` with
+//! `s_max = 1.3`; the cascade multiplies its thrust and torque set-points by `scale`.
+//! `V_charged` (PX4's `BAT_V_CHARGED`) is the cell voltage at which the scale is 1.
+
+use crate::check::{self, Named};
+use crate::error::{Error, Result};
+use crate::estimator::Estimator;
+use crate::scalar::{Real, lit};
+
+use super::{CompensationTerms, PowerInput, ResistanceEstimator, ResistanceParams, low_pass};
+
+/// PX4-style battery scaling parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct BatteryScalingParams<T: Real> {
+    /// `V_charged`, the cell voltage at which the scale is 1 (V). PX4's `BAT_V_CHARGED` defaults to
+    /// 4.05 V; ours is the 4.2 V at which the ESC map was calibrated, so the scale is 1 at `V_ref`.
+    pub charged_cell_voltage: T,
+    /// Low-pass time constant `τ` of the compensated cell voltage (s).
+    pub time_constant: T,
+    /// Largest scale `s_max` (dimensionless, ≥ 1).
+    pub max_scale: T,
+}
+
+impl<T: Real> Default for BatteryScalingParams<T> {
+    fn default() -> Self {
+        Self {
+            charged_cell_voltage: lit(4.2),
+            time_constant: lit(1.0),
+            max_scale: lit(1.3),
+        }
+    }
+}
+
+impl<T: Real> BatteryScalingParams<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        check::positive(self.charged_cell_voltage).named("px4_scaling.charged_cell_voltage")?;
+        check::positive(self.time_constant).named("px4_scaling.time_constant")?;
+        check::at_least(self.max_scale, 1.0).named("px4_scaling.max_scale")
+    }
+}
+
+/// PX4-style battery scaling with its state: the resistance estimate and the filtered cell
+/// voltage.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Px4BatteryScaling<T: Real> {
+    params: BatteryScalingParams<T>,
+    cells: T,
+    estimator: ResistanceEstimator<T>,
+    /// Filtered compensated cell voltage (V); `None` before the first update.
+    filtered: Option<T>,
+}
+
+impl<T: Real> Px4BatteryScaling<T> {
+    /// A new scaling for a pack of `resistance.cells` cells.
+    pub fn new(params: BatteryScalingParams<T>, resistance: ResistanceParams<T>) -> Result<Self> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            cells: resistance.cells,
+            estimator: ResistanceEstimator::new(resistance)?,
+            filtered: None,
+        })
+    }
+
+    /// The last scale (1 before the first update).
+    pub fn scale(&self) -> T {
+        self.filtered.map_or(T::one(), |v| self.scale_at(v))
+    }
+
+    fn scale_at(&self, cell_voltage: T) -> T {
+        (self.params.charged_cell_voltage / cell_voltage)
+            .max(T::one())
+            .min(self.params.max_scale)
+    }
+}
+
+impl<T: Real> Estimator for Px4BatteryScaling<T> {
+    type Input = PowerInput<T>;
+    type Output = CompensationTerms<T>;
+    type State = Self;
+
+    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
+        input.validate()?;
+        let (voltage, current) = (input.bus_voltage, input.current);
+        let mut next = *self;
+        next.estimator = self.estimator.step(voltage, current);
+        let r = next.estimator.resistance();
+        let cell = voltage / self.cells + r * current;
+        let filtered = low_pass(self.filtered, cell, input.dt, self.params.time_constant);
+        let scale = self.scale_at(filtered);
+        next.filtered = Some(filtered);
+        // extreme measurements overflow the estimator: a typed error, the state kept
+        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
+            return Err(Error::NonFinite {
+                field: "battery_compensation",
+            });
+        }
+        Ok((
+            CompensationTerms {
+                scale,
+                resistance: r,
+                filtered,
+            },
+            next,
+        ))
+    }
+
+    fn commit(&mut self, state: Self) {
+        *self = state;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compensation::test_inputs;
+    use crate::estimator::contract;
+
+    fn without_resistance() -> ResistanceParams<f64> {
+        ResistanceParams {
+            online: false,
+            resistance: 0.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn scale_is_one_at_full_charge_and_limited() {
+        let c =
+            Px4BatteryScaling::new(BatteryScalingParams::default(), without_resistance()).unwrap();
+        assert_eq!(c.scale(), 1.0);
+        let at = |v: f64| {
+            c.evaluate(&PowerInput {
+                bus_voltage: v,
+                current: 0.0,
+                dt: 0.01,
+            })
+            .unwrap()
+            .0
+            .scale
+        };
+        assert!((at(25.2) - 1.0).abs() < 1e-12);
+        assert!((at(6.0 * 3.7) - 4.2 / 3.7).abs() < 1e-12);
+        assert!((at(6.0 * 3.0) - 1.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn follows_the_estimator_contract() {
+        let c =
+            Px4BatteryScaling::new(BatteryScalingParams::default(), Default::default()).unwrap();
+        let accepted = contract::check(c, test_inputs::power(300));
+        assert!(accepted > 200 && accepted < 300, "{accepted}");
+    }
+
+    #[test]
+    fn max_scale_below_one_is_rejected() {
+        let p = BatteryScalingParams {
+            max_scale: 0.9,
+            ..Default::default()
+        };
+        assert!(matches!(
+            p.validate(),
+            Err(Error::InvalidParameter {
+                field: "px4_scaling.max_scale",
+                ..
+            })
+        ));
+    }
+}

@@ -1,0 +1,125 @@
+//! The run section `[run]`: loop rates, logging and abort limits.
+
+use serde::{Deserialize, Serialize};
+use vd_core::check;
+
+use super::Key;
+use crate::error::{Result, SimError};
+use crate::names;
+
+/// Message encoding of a flight's MCAP log ([`crate::mcap_log`]).
+///
+/// Names: serde and strum kebab-case ([`crate::names`]).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Default,
+    Serialize,
+    Deserialize,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantNames,
+    strum::EnumIter,
+)]
+#[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
+pub enum LogEncoding {
+    /// ROS 2 CDR messages with `ros2msg` schemas: binary, compact, fast (the default).
+    #[default]
+    Cdr,
+    /// JSON messages with `jsonschema` schemas: human-readable, several times slower to write.
+    Json,
+}
+
+impl LogEncoding {
+    /// The name (`cdr`, `json`).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a name; the error lists the valid ones.
+    pub fn from_name(name: &str) -> Result<Self> {
+        names::parse("run.log_encoding", name)
+    }
+}
+
+/// Loop rates, logging and abort limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// Plant integration rate (Hz).
+    pub plant_hz: u32,
+    /// Rotational tick rate (Hz); must divide `plant_hz`.
+    pub rotational_hz: u32,
+    /// Translational tick rate (Hz); must divide `rotational_hz`.
+    pub translational_hz: u32,
+    /// Log / record rate (Hz); must divide `plant_hz`.
+    pub log_hz: u32,
+    /// Message encoding of the MCAP log (`"cdr"` or `"json"`).
+    pub log_encoding: LogEncoding,
+    /// Position error beyond which the flight is declared diverged (m).
+    pub abort_distance: f64,
+    /// How long the runner keeps flying on the last good command while the controller rejects its
+    /// input before ending the flight (s).
+    pub fault_hold_time: f64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self {
+            plant_hz: 1000,
+            rotational_hz: 500,
+            translational_hz: 100,
+            log_hz: 100,
+            log_encoding: LogEncoding::Cdr,
+            abort_distance: 20.0,
+            fault_hold_time: 0.5,
+        }
+    }
+}
+
+impl RunConfig {
+    /// Checks rates (positive, exact integer ratios) and limits.
+    pub fn validate(&self) -> Result<()> {
+        for (k, v) in [
+            ("plant_hz", self.plant_hz),
+            ("rotational_hz", self.rotational_hz),
+            ("translational_hz", self.translational_hz),
+            ("log_hz", self.log_hz),
+        ] {
+            if v == 0 {
+                return Err(SimError::invalid_config(format!("run.{k}"), v, "> 0"));
+            }
+        }
+        let ratio = |k: &str, a: u32, b: u32, what: &str| {
+            if a.is_multiple_of(b) {
+                Ok(())
+            } else {
+                Err(SimError::invalid_config(
+                    format!("run.{k}"),
+                    b,
+                    format!("a divisor of {what} = {a}"),
+                ))
+            }
+        };
+        ratio(
+            "rotational_hz",
+            self.plant_hz,
+            self.rotational_hz,
+            "run.plant_hz",
+        )?;
+        ratio(
+            "translational_hz",
+            self.rotational_hz,
+            self.translational_hz,
+            "run.rotational_hz",
+        )?;
+        ratio("log_hz", self.plant_hz, self.log_hz, "run.plant_hz")?;
+        check::positive(self.abort_distance).key("run.abort_distance")?;
+        check::non_negative(self.fault_hold_time).key("run.fault_hold_time")?;
+        Ok(())
+    }
+}

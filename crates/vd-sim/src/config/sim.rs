@@ -1,0 +1,276 @@
+//! The whole configuration of a flight, [`SimConfig`]: one TOML document.
+//!
+//! Sections: `seed`; the plant (`[vehicle]`, `[rotors]`, `[electrical]`, `[battery]`, `[sensors]`);
+//! `[controller]` (the vd-core gains); `[scenario]`; `[run]` (rates and abort limits);
+//! `[power_sensor]`; `[faults]`. Unknown keys are errors naming their path; every value is
+//! validated.
+//!
+//! The controller's *model* (mass, inertia, rotor coefficients, arm length, ESC range) is the plant's
+//! nominal one: the controller knows the airframe but not the coaxial loss, the motor mismatch or the
+//! battery state — those are the disturbances. `controller.reference_voltage` is the bus voltage the
+//! ESC map was calibrated at.
+
+use serde::{Deserialize, Serialize};
+use vd_core::{
+    AllocationParams, CascadeParams, LiftLossAxis, TorqueAuthorityParams, TranslationalParams,
+    VehicleParams,
+};
+
+use super::{
+    BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, RotorConfig,
+    RunConfig, SensorConfig, VehicleConfig, parse_toml, to_toml_string,
+};
+use crate::ControllerKind;
+use crate::error::{Result, SimError};
+use crate::scenario::ScenarioConfig;
+use crate::sensors::PowerSensorConfig;
+
+/// The complete configuration of a flight.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Seed of the motor mismatch and the sensor noise.
+    pub seed: u64,
+    /// Rigid body.
+    pub vehicle: VehicleConfig,
+    /// Rotors, ESCs, coaxial loss, mismatch.
+    pub rotors: RotorConfig,
+    /// Electrical load.
+    pub electrical: ElectricalConfig,
+    /// Battery.
+    pub battery: BatteryConfig,
+    /// Sensor model.
+    pub sensors: SensorConfig,
+    /// Controller gains.
+    pub controller: ControllerConfig,
+    /// Reference trajectory and duration.
+    pub scenario: ScenarioConfig,
+    /// Rates and limits.
+    pub run: RunConfig,
+    /// The power module (bus voltage and current) the comparators read.
+    pub power_sensor: PowerSensorConfig,
+    /// Faults injected during the flight (off by default).
+    pub faults: FaultConfig,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        Self::paper()
+    }
+}
+
+impl SimConfig {
+    /// The built-in preset `paper` (DESIGN §5).
+    pub fn paper() -> Self {
+        Self {
+            seed: 1,
+            vehicle: VehicleConfig::default(),
+            rotors: RotorConfig::default(),
+            electrical: ElectricalConfig::default(),
+            battery: BatteryConfig::default(),
+            sensors: SensorConfig::default(),
+            controller: ControllerConfig::default(),
+            scenario: ScenarioConfig::default(),
+            run: RunConfig::default(),
+            power_sensor: PowerSensorConfig::default(),
+            faults: FaultConfig::default(),
+        }
+    }
+
+    /// The preset called `name` (only `paper` today).
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper" => Ok(Self::paper()),
+            _ => Err(SimError::invalid_input("preset", name, "one of paper")),
+        }
+    }
+
+    /// Parses and validates a TOML document (missing keys take the `paper` values).
+    pub fn from_toml_str(text: &str) -> Result<Self> {
+        let c: Self = parse_toml(text)?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Reads, parses and validates a TOML file.
+    pub fn from_file(path: &std::path::Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            SimError::invalid_input("config", path.display(), format!("a readable file ({e})"))
+        })?;
+        Self::from_toml_str(&text)
+    }
+
+    /// The config as TOML.
+    pub fn to_toml_string(&self) -> Result<String> {
+        to_toml_string(self)
+    }
+
+    /// The plant part.
+    pub fn plant(&self) -> PlantConfig {
+        PlantConfig {
+            vehicle: self.vehicle.clone(),
+            rotors: self.rotors.clone(),
+            electrical: self.electrical.clone(),
+            battery: self.battery.clone(),
+            sensors: self.sensors.clone(),
+        }
+    }
+
+    /// The controller's nominal rigid-body model: the plant's mass, gravity and inertia.
+    pub fn vehicle_params(&self) -> VehicleParams<f64> {
+        VehicleParams {
+            mass: self.vehicle.mass,
+            gravity: self.vehicle.gravity,
+            inertia: self.vehicle.inertia_matrix(),
+        }
+    }
+
+    /// The controller's nominal allocation model: the plant's rotor geometry and coefficients,
+    /// its ESC command range, calibrated at `controller.reference_voltage`.
+    pub fn allocation_params(&self) -> AllocationParams<f64> {
+        AllocationParams {
+            arm_length: self.rotors.arm_length,
+            thrust_coefficient: self.rotors.thrust_coefficient,
+            torque_coefficient: self.rotors.torque_coefficient,
+            speed_constant: self.rotors.speed_constant,
+            reference_voltage: self.controller.reference_voltage,
+            command_min: self.rotors.command_min,
+            command_max: self.rotors.command_max,
+        }
+    }
+
+    /// The vd-core parameters of `controller`: gains from `[controller]`, model from the plant's
+    /// nominal airframe, and the choices of the controller kind ([`ControllerKind`]).
+    pub fn cascade_params(&self, controller: ControllerKind) -> CascadeParams<f64> {
+        let c = &self.controller;
+        let (force_observer, torque_observer) = controller.observers();
+        CascadeParams {
+            vehicle: self.vehicle_params(),
+            translational: TranslationalParams {
+                ki: if controller.integral() {
+                    c.integral_gain
+                } else {
+                    c.translational.ki
+                },
+                ..c.translational
+            },
+            force_observer,
+            vdo: c.vdo,
+            lift_loss_axis: match controller {
+                ControllerKind::VdoLiteral => LiftLossAxis::Current,
+                _ => c.lift_loss_axis,
+            },
+            ndo: c.ndo,
+            attitude_reference: c.attitude_reference,
+            rotational: c.rotational,
+            torque_observer,
+            smo: c.smo,
+            torque_authority: TorqueAuthorityParams {
+                compensation: controller.torque_authority(c.torque_authority.compensation),
+                ..c.torque_authority
+            },
+            allocation: self.allocation_params(),
+            battery_compensation: controller.battery_compensation(c, self.battery.cells),
+            hover_thrust: controller.hover_thrust(c),
+            esc_voltage: controller.esc_voltage(c),
+            stale_state: c.stale_state,
+        }
+    }
+
+    /// Checks every section once; errors name the key path. Besides the sections, the controller's
+    /// nominal model derived from the plant ([`SimConfig::vehicle_params`],
+    /// [`SimConfig::allocation_params`]) must be valid for vd-core.
+    pub fn validate(&self) -> Result<()> {
+        self.plant().validate()?;
+        self.scenario.validate()?;
+        self.run.validate()?;
+        self.power_sensor.validate()?;
+        self.faults.validate()?;
+        self.controller.validate()?;
+        self.vehicle_params()
+            .validate()
+            .and_then(|_| self.allocation_params().validate())
+            .map_err(|e| match e {
+                vd_core::Error::InvalidParameter {
+                    field,
+                    value,
+                    expected,
+                } => SimError::invalid_config(model_key(field), value, expected.to_string()),
+                other => SimError::Core(other),
+            })
+    }
+}
+
+/// The TOML key of a field of the nominal model: `vehicle.*` as is, `allocation.reference_voltage`
+/// from `[controller]`, every other `allocation.*` from `[rotors]`.
+fn model_key(field: &str) -> String {
+    match field.split_once('.') {
+        Some(("allocation", "reference_voltage")) => "controller.reference_voltage".into(),
+        Some(("allocation", key)) => format!("rotors.{key}"),
+        _ => field.into(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_round_trips_through_toml() {
+        let c = SimConfig::paper();
+        let text = c.to_toml_string().unwrap();
+        assert_eq!(SimConfig::from_toml_str(&text).unwrap(), c);
+        assert_eq!(SimConfig::from_toml_str("").unwrap(), c);
+    }
+
+    #[test]
+    fn errors_name_the_key() {
+        let e = SimConfig::from_toml_str("[controller.smo]\nl1 = -5.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("controller.smo.l1") && e.contains("-5"), "{e}");
+        let e = SimConfig::from_toml_str("[run]\nrotational_hz = 300\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("run.rotational_hz"), "{e}");
+        let e = SimConfig::from_toml_str("[scenario]\nperiodd = 3.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scenario") && e.contains("periodd"), "{e}");
+        let e = SimConfig::from_toml_str("[scenario]\nkind = \"loop\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("scenario.kind"), "{e}");
+        let e = SimConfig::from_toml_str("[controller.translational]\nkp = [1.0, 2.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("controller.translational.kp"), "{e}");
+    }
+
+    #[test]
+    fn a_valid_config_builds_every_controller() {
+        // validation no longer goes through the cascade: it must still imply that every
+        // controller can be built
+        for text in [
+            "",
+            "[battery]\ncells = 4\n",
+            "[rotors]\ncommand_min = 0.1\ncommand_max = 0.9\n",
+            "[controller.hover_thrust_estimator]\nmin = 0.2\nmax = 0.3\n",
+            "[controller.voltage_feed_forward]\nmin_fraction = 1.0\n",
+        ] {
+            let c = SimConfig::from_toml_str(text).unwrap();
+            for k in ControllerKind::ALL {
+                vd_core::CascadeController::new(c.cascade_params(k))
+                    .unwrap_or_else(|e| panic!("{text:?} {k}: {e}"));
+            }
+        }
+    }
+
+    #[test]
+    fn the_nominal_model_is_validated_under_the_plant_keys() {
+        let e = SimConfig::from_toml_str("[vehicle]\ngravity = 0.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`vehicle.gravity` = 0 (expected > 0)"), "{e}");
+    }
+}

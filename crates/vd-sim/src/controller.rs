@@ -1,0 +1,234 @@
+//! Which controller flies: the paper's schemes and the study's comparators, and the vd-core
+//! choices each one makes (observers, integral action, battery compensation, hover thrust, ESC
+//! voltage, torque authority).
+
+use serde::{Deserialize, Serialize};
+use vd_core::{
+    BatteryCompensation, EscVoltage, ForceObserverKind, HoverThrust, TorqueAuthority,
+    TorqueObserverKind,
+};
+
+use crate::config::ControllerConfig;
+use crate::error::Result;
+use crate::names;
+
+/// Which controller flies (the names of `vd-sim --controllers`).
+///
+/// The paper's schemes (`baseline`, `ndo`, `vdo`) and the paper-literal VDO, plus the comparators of
+/// the study: what PX4 and ArduPilot ship against battery sag, the PID fix every engineer tries
+/// first, and vdrone's VDO + bus-voltage feed-forward hybrid. The comparators without an observer
+/// keep the paper's PD gains, so each row changes one thing.
+///
+/// Names: serde and strum kebab-case ([`crate::names`]).
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    PartialEq,
+    Eq,
+    Hash,
+    Serialize,
+    Deserialize,
+    strum::EnumString,
+    strum::IntoStaticStr,
+    strum::VariantNames,
+    strum::VariantArray,
+    strum::EnumIter,
+    strum::EnumCount,
+)]
+#[serde(rename_all = "kebab-case")]
+#[strum(serialize_all = "kebab-case")]
+pub enum ControllerKind {
+    /// The paper's baseline: PD + feed-forward, no observers.
+    Baseline,
+    /// NDO in the translational loop, SMO in the rotational loop.
+    Ndo,
+    /// Corrected VDO + SMO (the proposed scheme).
+    Vdo,
+    /// The paper-literal VDO (no `ζ̇ m v` term) + SMO.
+    VdoLiteral,
+    /// Baseline + integral action on the position error (`controller.integral_gain`, anti-windup).
+    Pid,
+    /// Baseline + PX4-style battery scaling of thrust and torque set-points.
+    Px4Battery,
+    /// Baseline + PX4-style hover-thrust estimator.
+    Px4Hover,
+    /// PID + hover-thrust estimator + battery scaling: the PX4 stack as users fly it.
+    Px4,
+    /// Baseline + ArduPilot-style lift compensation.
+    ArdupilotBattery,
+    /// Corrected VDO + SMO + measured-bus-voltage feed-forward in the ESC map.
+    VdoVff,
+    /// Corrected VDO + SMO + torque-authority compensation `ĝ = f/(f − Δf̂)` of the rate loop
+    /// (docs/VDO_AXIS_COUPLING.md).
+    VdoTorque,
+}
+
+impl ControllerKind {
+    /// Every controller, in declaration (table) order.
+    pub const ALL: [ControllerKind; <Self as strum::EnumCount>::COUNT] = {
+        let variants = <Self as strum::VariantArray>::VARIANTS;
+        let mut all = [Self::Baseline; <Self as strum::EnumCount>::COUNT];
+        let mut i = 0;
+        while i < all.len() {
+            all[i] = variants[i];
+            i += 1;
+        }
+        all
+    };
+
+    /// The paper's three schemes (the default of `vd-sim compare`).
+    pub const PAPER: [ControllerKind; 3] = [Self::Baseline, Self::Ndo, Self::Vdo];
+
+    /// The command-line name (kebab-case, as in TOML and the logs).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a command-line name; the error lists the valid ones.
+    pub fn from_name(name: &str) -> Result<Self> {
+        names::parse("controller", name)
+    }
+
+    /// What the controller is, in one line (the study's tables).
+    pub fn description(self) -> &'static str {
+        match self {
+            Self::Baseline => "paper baseline (PD + feed-forward, no observer)",
+            Self::Ndo => "NDO + SMO (paper comparator)",
+            Self::Vdo => "VDO + SMO (paper, corrected ζ̇ term)",
+            Self::VdoLiteral => "VDO as printed (no ζ̇ m v term) + SMO",
+            Self::Pid => "baseline + position integral (K_i = K_p K_v / 10, anti-windup)",
+            Self::Px4Battery => "baseline + PX4-style battery scaling",
+            Self::Px4Hover => "baseline + PX4-style hover-thrust estimator",
+            Self::Px4 => "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
+            Self::ArdupilotBattery => "baseline + ArduPilot-style lift compensation",
+            Self::VdoVff => "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
+            Self::VdoTorque => "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
+        }
+    }
+
+    /// The observers this controller runs.
+    pub fn observers(self) -> (ForceObserverKind, TorqueObserverKind) {
+        match self {
+            Self::Ndo => (ForceObserverKind::Ndo, TorqueObserverKind::Smo),
+            Self::Vdo | Self::VdoVff | Self::VdoTorque => {
+                (ForceObserverKind::Vdo, TorqueObserverKind::Smo)
+            }
+            Self::VdoLiteral => (ForceObserverKind::VdoLiteral, TorqueObserverKind::Smo),
+            _ => (ForceObserverKind::None, TorqueObserverKind::None),
+        }
+    }
+
+    /// Whether the position loop integrates its error.
+    pub fn integral(self) -> bool {
+        matches!(self, Self::Pid | Self::Px4)
+    }
+
+    /// The battery compensation of the set-points, with its parameters from `[controller]`
+    /// (`resistance.cells` = `cells`, the pack's).
+    pub fn battery_compensation(
+        self,
+        c: &ControllerConfig,
+        cells: u32,
+    ) -> BatteryCompensation<f64> {
+        let resistance = vd_core::ResistanceParams {
+            cells: f64::from(cells),
+            ..c.resistance
+        };
+        match self {
+            Self::Px4Battery | Self::Px4 => BatteryCompensation::Px4Scaling {
+                scaling: c.px4_scaling,
+                resistance,
+            },
+            Self::ArdupilotBattery => BatteryCompensation::ArduPilotLift {
+                lift: c.ardupilot_lift,
+                resistance,
+            },
+            _ => BatteryCompensation::None,
+        }
+    }
+
+    /// The hover thrust of the position loop, with the estimator's parameters from `[controller]`.
+    pub fn hover_thrust(self, c: &ControllerConfig) -> HoverThrust<f64> {
+        match self {
+            Self::Px4Hover | Self::Px4 => HoverThrust::Estimator(c.hover_thrust_estimator),
+            _ => HoverThrust::Nominal,
+        }
+    }
+
+    /// The voltage of the ESC map, with the feed-forward's parameters from `[controller]`.
+    pub fn esc_voltage(self, c: &ControllerConfig) -> EscVoltage<f64> {
+        match self {
+            Self::VdoVff => EscVoltage::FeedForward(c.voltage_feed_forward.params()),
+            _ => EscVoltage::Reference,
+        }
+    }
+
+    /// Whether the ESC map uses the measured bus voltage.
+    pub fn voltage_feed_forward(self) -> bool {
+        matches!(self, Self::VdoVff)
+    }
+
+    /// The torque-authority compensation: `lift-loss-ratio` for `vdo-torque`, else `configured`.
+    pub fn torque_authority(self, configured: TorqueAuthority) -> TorqueAuthority {
+        match self {
+            Self::VdoTorque => TorqueAuthority::LiftLossRatio,
+            _ => configured,
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_all_is_in_declaration_order() {
+        for k in ControllerKind::ALL {
+            assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
+        }
+        assert_eq!(ControllerKind::ALL.len(), 11);
+        assert_eq!(ControllerKind::ALL[0], ControllerKind::Baseline);
+        assert_eq!(ControllerKind::ALL[10], ControllerKind::VdoTorque);
+        // the names as the CLI, the wheel and the logs know them
+        let names: Vec<_> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "baseline",
+                "ndo",
+                "vdo",
+                "vdo-literal",
+                "pid",
+                "px4-battery",
+                "px4-hover",
+                "px4",
+                "ardupilot-battery",
+                "vdo-vff",
+                "vdo-torque"
+            ]
+        );
+        let e = ControllerKind::from_name("pid-tuned")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`controller` = pid-tuned") && e.contains("vdo-torque"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn every_controller_has_a_description() {
+        let mut seen = std::collections::HashSet::new();
+        for k in ControllerKind::ALL {
+            assert!(!k.description().is_empty());
+            assert!(seen.insert(k.description()), "{k}");
+        }
+    }
+}
