@@ -27,10 +27,10 @@ use arbitrary::Unstructured;
 use vd_core::nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use vd_core::{
     AllocationParams, Allocator, AttitudeReferenceParams, AuxiliaryMeasurements,
-    BatteryCompensationKind, CascadeController, CascadeParams, Error, ForceObserverInput,
-    ForceObserverKind, HoverThrustKind, NdoParams, NonlinearDisturbanceObserver,
-    SlidingModeObserver, SmoInput, SmoParams, StaleStateParams, TorqueObserverKind,
-    TrajectoryPoint, VdoParams, VdoVariant, VehicleState, VoltageDropObserver, attitude_reference,
+    BatteryCompensation, CascadeController, CascadeParams, Error, EscVoltage, ForceObserverInput,
+    ForceObserverKind, HoverThrust, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,
+    SmoInput, SmoParams, StaleStateParams, TorqueObserverKind, TrajectoryPoint, VdoParams,
+    VdoVariant, VehicleState, VoltageDropObserver, VoltageFeedForwardParams, attitude_reference,
 };
 
 /// Most calls one input drives.
@@ -436,19 +436,31 @@ fn cascade_params(u: &mut Unstructured<'_>) -> CascadeParams<f64> {
         battery_compensation: pick(
             u,
             &[
-                BatteryCompensationKind::None,
-                BatteryCompensationKind::Px4Scaling,
-                BatteryCompensationKind::ArduPilotLift,
+                BatteryCompensation::None,
+                BatteryCompensation::Px4Scaling {
+                    scaling: Default::default(),
+                    resistance: Default::default(),
+                },
+                BatteryCompensation::ArduPilotLift {
+                    lift: Default::default(),
+                    resistance: Default::default(),
+                },
             ],
         ),
-        hover_thrust: pick(u, &[HoverThrustKind::Nominal, HoverThrustKind::Estimator]),
+        hover_thrust: pick(
+            u,
+            &[
+                HoverThrust::Nominal,
+                HoverThrust::Estimator(Default::default()),
+            ],
+        ),
         stale_state: StaleStateParams {
             enabled: !u.ratio(1u8, 4u8).unwrap_or(false),
             tolerated_repeats: pick(u, &[0, 0, 1, 3, u32::MAX]),
         },
         ..Default::default()
     };
-    p.voltage_feed_forward.enabled = u.ratio(1u8, 3u8).unwrap_or(false);
+    let feed_forward = u.ratio(1u8, 3u8).unwrap_or(false);
     if u.ratio(1u8, 3u8).unwrap_or(false) {
         p.translational = p.translational.with_integral();
     }
@@ -466,7 +478,11 @@ fn cascade_params(u: &mut Unstructured<'_>) -> CascadeParams<f64> {
     p.attitude_reference.min_force = param(u, p.attitude_reference.min_force);
     p.allocation.reference_voltage = param(u, p.allocation.reference_voltage);
     p.allocation.command_min = param(u, p.allocation.command_min);
-    p.voltage_feed_forward.min_fraction = param(u, p.voltage_feed_forward.min_fraction);
+    let d = VoltageFeedForwardParams::default();
+    let min_fraction = param(u, d.min_fraction);
+    if feed_forward {
+        p.esc_voltage = EscVoltage::FeedForward(VoltageFeedForwardParams { min_fraction, ..d });
+    }
     p
 }
 

@@ -62,9 +62,15 @@ pub(crate) mod contract {
     use core::fmt::Debug;
 
     /// Feeds `inputs` one by one and checks, at every step: `evaluate` leaves the estimator
-    /// unchanged; `commit(evaluate)` and `update` give the same estimator and output; an error
-    /// leaves it unchanged. Returns the number of accepted inputs.
-    pub(crate) fn check<E>(mut estimator: E, inputs: impl IntoIterator<Item = E::Input>) -> usize
+    /// unchanged; `commit(evaluate)` and `update` give the same estimator and output; after the
+    /// commit the estimator reports what the output said (`reports`, e.g. `lift_loss()` equals the
+    /// output's `lift_loss`: the commit installed the evaluated state); an error leaves it
+    /// unchanged. Returns the number of accepted inputs.
+    pub(crate) fn check<E>(
+        mut estimator: E,
+        inputs: impl IntoIterator<Item = E::Input>,
+        reports: impl Fn(&E, &E::Output) -> bool,
+    ) -> usize
     where
         E: Estimator + Clone + PartialEq + Debug,
         E::Output: PartialEq + Debug,
@@ -79,6 +85,10 @@ pub(crate) mod contract {
             match evaluated {
                 Ok((out, state)) => {
                     estimator.commit(state);
+                    assert!(
+                        reports(&estimator, &out),
+                        "the committed state disagrees with {out:?}"
+                    );
                     assert_eq!(estimator, updated, "commit(evaluate) differs from update");
                     assert_eq!(Some(out), output.ok(), "outputs differ");
                     accepted += 1;

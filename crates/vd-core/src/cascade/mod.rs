@@ -24,7 +24,7 @@
 
 //!
 //! # Layout
-//! * [`params`]: [`CascadeParams`] and the choice enums;
+//! * `params` (private, re-exported): [`CascadeParams`] and the choice enums;
 //! * `translational` (private): the translational tick, in named stages (applied thrust, force
 //!   observer, battery compensation, hover-thrust estimate, law, attitude reference, commit);
 //! * `rotational` (private): the rotational tick.

@@ -156,7 +156,7 @@ mod tests {
     #[test]
     fn follows_the_estimator_contract() {
         let c = ArduPilotLift::new(LiftCompensationParams::default(), Default::default()).unwrap();
-        let accepted = contract::check(c, test_inputs::power(300));
+        let accepted = contract::check(c, test_inputs::power(300), |c, out| c.scale() == out.scale);
         assert!(accepted > 200 && accepted < 300, "{accepted}");
     }
 

@@ -231,7 +231,7 @@ mod tests {
             },
             _ => input(k),
         });
-        let accepted = contract::check(h, inputs);
+        let accepted = contract::check(h, inputs, |h, out| h.estimate() == out.estimate);
         assert!(accepted > 300 && accepted < 400, "{accepted}");
     }
 

@@ -2,7 +2,7 @@
 //! can be flown beside the paper's observers on the same flights (the study, docs/RESULTS.md).
 //!
 //! Unlike the VDO, these use the measured bus voltage `V` (V) and current `I` (A), or a measured
-//! acceleration. One file per component, each an [`Estimator`](crate::Estimator) with a plain
+//! acceleration. One file per component, each an [`Estimator`] with a plain
 //! parameter struct (`Default` + `validate()`):
 //!
 //! * [`resistance`]: [`ResistanceEstimator`], recursive least squares on the cell model
@@ -269,7 +269,10 @@ mod tests {
             },
         ] {
             let c = BatteryCompensator::new(&choice).unwrap().unwrap();
-            let accepted = contract::check(c, test_inputs::power(300));
+            let accepted = contract::check(c, test_inputs::power(300), |c, out| match c {
+                BatteryCompensator::Px4Scaling(p) => p.scale() == out.scale,
+                BatteryCompensator::ArduPilotLift(a) => a.scale() == out.scale,
+            });
             assert!(accepted > 200 && accepted < 300, "{accepted}");
         }
         assert!(

@@ -154,7 +154,7 @@ mod tests {
     fn follows_the_estimator_contract() {
         let c =
             Px4BatteryScaling::new(BatteryScalingParams::default(), Default::default()).unwrap();
-        let accepted = contract::check(c, test_inputs::power(300));
+        let accepted = contract::check(c, test_inputs::power(300), |c, out| c.scale() == out.scale);
         assert!(accepted > 200 && accepted < 300, "{accepted}");
     }
 

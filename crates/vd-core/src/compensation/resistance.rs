@@ -211,7 +211,9 @@ mod tests {
                 ..Default::default()
             })
             .unwrap();
-            let accepted = contract::check(est, test_inputs::power(300));
+            let accepted = contract::check(est, test_inputs::power(300), |e, out| {
+                e.resistance() == out.resistance
+            });
             assert!(accepted > 200 && accepted < 300, "{accepted}");
         }
     }

@@ -80,6 +80,11 @@ impl<T: Real> VoltageFeedForward<T> {
             filtered: None,
         })
     }
+
+    /// The low-passed measured voltage (V); `None` before the first update.
+    pub fn filtered(&self) -> Option<T> {
+        self.filtered
+    }
 }
 
 impl<T: Real> Estimator for VoltageFeedForward<T> {
@@ -148,7 +153,7 @@ mod tests {
             7 => at(f64::NAN),
             _ => at(24.0 - 0.02 * k as f64),
         });
-        let accepted = contract::check(f, inputs);
+        let accepted = contract::check(f, inputs, |f, out| f.filtered() == Some(out.filtered));
         assert!(accepted > 150 && accepted < 200, "{accepted}");
     }
 }

@@ -58,3 +58,111 @@ impl<T: Real> ForceObserverInput<T> {
         input::finite("applied_thrust", self.applied_thrust)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Matrix3;
+    use proptest::prelude::*;
+
+    use super::*;
+    use crate::estimator::contract;
+
+    extern crate std;
+    use std::vec::Vec;
+
+    /// One force-observer input: usually valid, sometimes a NaN velocity, a non-unit quaternion
+    /// or a zero step (which the observers reject).
+    fn force_input() -> impl Strategy<Value = ForceObserverInput<f64>> {
+        (
+            proptest::array::uniform3(-8.0f64..8.0),
+            proptest::array::uniform3(-0.6f64..0.6),
+            proptest::array::uniform3(-3.0f64..3.0),
+            0.0f64..60.0,
+            0u8..20,
+        )
+            .prop_map(|(v, eta, w, f, fault)| {
+                let mut input = ForceObserverInput {
+                    velocity: Vector3::from(v),
+                    attitude: crate::frames::quaternion_from_euler(&Vector3::from(eta)),
+                    body_rate: Vector3::from(w),
+                    applied_thrust: f,
+                    dt: 0.01,
+                };
+                match fault {
+                    0 => input.velocity.y = f64::NAN,
+                    1 => {
+                        input.attitude =
+                            UnitQuaternion::new_unchecked(input.attitude.into_inner() * 1.1)
+                    }
+                    2 => input.dt = 0.0,
+                    _ => {}
+                }
+                input
+            })
+    }
+
+    fn smo_input() -> impl Strategy<Value = SmoInput<f64>> {
+        (
+            proptest::array::uniform3(-4.0f64..4.0),
+            proptest::array::uniform3(-2.0f64..2.0),
+            0u8..20,
+        )
+            .prop_map(|(w, tau, fault)| {
+                let mut input = SmoInput {
+                    body_rate: Vector3::from(w),
+                    applied_torque: Vector3::from(tau),
+                    dt: 0.002,
+                };
+                match fault {
+                    0 => input.applied_torque.z = f64::INFINITY,
+                    1 => input.dt = -1.0,
+                    _ => {}
+                }
+                input
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn vdo_follows_the_estimator_contract(
+            inputs in proptest::collection::vec(force_input(), 1..40),
+            lambda in 0.1f64..20.0,
+            literal in any::<bool>(),
+        ) {
+            let variant = if literal { VdoVariant::PaperLiteral } else { VdoVariant::Corrected };
+            let params = VdoParams { gain: lambda, initial_estimate: 0.5 };
+            let o = VoltageDropObserver::new(params, variant, 2.8, 9.81).unwrap();
+            let valid = inputs.iter().filter(|i| i.validate().is_ok()).count();
+            prop_assert_eq!(contract::check(o, inputs, |o, out| o.lift_loss() == out.lift_loss), valid);
+        }
+
+        #[test]
+        fn ndo_follows_the_estimator_contract(
+            inputs in proptest::collection::vec(force_input(), 1..40),
+            gain in proptest::array::uniform3(0.1f64..20.0),
+        ) {
+            let params = NdoParams { gain: Vector3::from(gain), initial_estimate: Vector3::zeros() };
+            let o = NonlinearDisturbanceObserver::new(params, 2.8, 9.81).unwrap();
+            let valid = inputs.iter().filter(|i| i.validate().is_ok()).count();
+            prop_assert_eq!(contract::check(o, inputs, |o, out| o.force() == out.force), valid);
+        }
+
+        #[test]
+        fn smo_follows_the_estimator_contract(
+            inputs in proptest::collection::vec(smo_input(), 1..60),
+        ) {
+            let j = Matrix3::from_diagonal(&Vector3::new(0.045, 0.045, 0.08));
+            let o = SlidingModeObserver::new(SmoParams::default(), j).unwrap();
+            let valid = inputs
+                .iter()
+                .filter(|i| i.dt > 0.0 && i.applied_torque.iter().all(|x| x.is_finite()))
+                .count();
+            let accepted = contract::check(o, inputs.iter().copied().collect::<Vec<_>>(), |o, out| {
+                o.torque() == out.torque
+            });
+            prop_assert_eq!(accepted, valid);
+        }
+    }
+}
