@@ -3,6 +3,7 @@
 //! voltage, torque authority).
 
 use serde::{Deserialize, Serialize};
+use strum::{EnumCount, EnumIter, EnumString, IntoStaticStr, VariantArray, VariantNames};
 use vd_core::{
     BatteryCompensation, EscVoltage, ForceObserverKind, HoverThrust, TorqueAuthority,
     TorqueObserverKind,
@@ -20,23 +21,9 @@ use crate::names;
 /// keep the paper's PD gains, so each row changes one thing.
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Hash,
-    Serialize,
-    Deserialize,
-    strum::EnumString,
-    strum::IntoStaticStr,
-    strum::VariantNames,
-    strum::VariantArray,
-    strum::EnumIter,
-    strum::EnumCount,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, VariantArray, EnumIter, EnumCount)]
 #[strum(serialize_all = "kebab-case")]
 pub enum ControllerKind {
     /// The paper's baseline: PD + feed-forward, no observers.

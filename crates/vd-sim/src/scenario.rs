@@ -9,6 +9,7 @@
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::TrajectoryPoint;
 
 use crate::error::{Result, SimError};
@@ -17,21 +18,9 @@ use crate::names;
 /// Which reference is flown.
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]); `figure-8` is accepted for `figure8`.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Serialize,
-    Deserialize,
-    Default,
-    strum::EnumString,
-    strum::IntoStaticStr,
-    strum::VariantNames,
-    strum::EnumIter,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
 #[strum(serialize_all = "kebab-case")]
 pub enum ScenarioKind {
     /// The paper's circle with vertical oscillation.

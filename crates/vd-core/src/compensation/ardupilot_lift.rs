@@ -6,11 +6,11 @@
 //! its thrust and torque set-points by `1 / max(lift_max, 0.25)`.
 
 use crate::check::{self, Interval, Named};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::estimator::Estimator;
 use crate::scalar::{Real, lit};
 
-use super::{CompensationTerms, PowerInput, ResistanceEstimator, ResistanceParams, low_pass};
+use super::{CompensationTerms, PowerInput, ResistanceParams, SagFilter};
 
 /// ArduPilot-style lift compensation parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,10 +50,7 @@ impl<T: Real> LiftCompensationParams<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ArduPilotLift<T: Real> {
     params: LiftCompensationParams<T>,
-    cells: T,
-    estimator: ResistanceEstimator<T>,
-    /// Filtered `V_rest / V_max` (dimensionless); `None` before the first update.
-    filtered: Option<T>,
+    sag: SagFilter<T>,
 }
 
 impl<T: Real> ArduPilotLift<T> {
@@ -62,15 +59,13 @@ impl<T: Real> ArduPilotLift<T> {
         params.validate()?;
         Ok(Self {
             params,
-            cells: resistance.cells,
-            estimator: ResistanceEstimator::new(resistance)?,
-            filtered: None,
+            sag: SagFilter::new(resistance)?,
         })
     }
 
     /// The last scale (1 before the first update).
     pub fn scale(&self) -> T {
-        self.filtered.map_or(T::one(), |v| self.scale_at(v))
+        self.sag.filtered().map_or(T::one(), |v| self.scale_at(v))
     }
 
     fn scale_at(&self, v: T) -> T {
@@ -88,34 +83,19 @@ impl<T: Real> Estimator for ArduPilotLift<T> {
 
     fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
         input.validate()?;
-        let (voltage, current) = (input.bus_voltage, input.current);
-        let mut next = *self;
-        next.estimator = self.estimator.step(voltage, current);
-        let r = next.estimator.resistance();
-        let rest = (voltage + current * r * self.cells) / self.params.max_voltage;
-        let tau = T::one() / (T::two_pi() * self.params.filter_hz);
-        let filtered = low_pass(
-            self.filtered,
-            rest.max(lit(0.5)).min(T::one()),
-            input.dt,
-            tau,
-        );
-        let scale = self.scale_at(filtered);
-        next.filtered = Some(filtered);
-        // extreme measurements overflow the estimator: a typed error, the state kept
-        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
-            return Err(Error::NonFinite {
-                field: "battery_compensation",
-            });
-        }
-        Ok((
-            CompensationTerms {
-                scale,
-                resistance: r,
-                filtered,
+        let max_voltage = self.params.max_voltage;
+        // clamp(V_rest / V_max, 0.5, 1) with V_rest = V + I R̂ n
+        let (terms, sag) = self.sag.evaluate(
+            input,
+            T::one() / (T::two_pi() * self.params.filter_hz),
+            |voltage, current, r, cells| {
+                ((voltage + current * r * cells) / max_voltage)
+                    .max(lit(0.5))
+                    .min(T::one())
             },
-            next,
-        ))
+            |v| self.scale_at(v),
+        )?;
+        Ok((terms, Self { sag, ..*self }))
     }
 
     fn commit(&mut self, state: Self) {
@@ -169,7 +149,7 @@ mod tests {
             };
             assert!(matches!(
                 p.validate(),
-                Err(Error::InvalidParameter {
+                Err(crate::Error::InvalidParameter {
                     field: "ardupilot_lift.thrust_expo",
                     ..
                 })

@@ -42,7 +42,7 @@ pub use voltage_feed_forward::{
 };
 
 use crate::check::{self, Named};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::estimator::Estimator;
 use crate::input;
 use crate::scalar::Real;
@@ -214,6 +214,63 @@ impl<T: Real> Estimator for BatteryCompensator<T> {
 
     fn commit(&mut self, state: Self) {
         *self = state;
+    }
+}
+
+/// What both battery compensations run: the resistance estimate `R̂` and one low-passed
+/// quantity computed from `V`, `I`, `R̂` and the cell count `n`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SagFilter<T: Real> {
+    cells: T,
+    estimator: ResistanceEstimator<T>,
+    /// The low-passed quantity; `None` before the first update.
+    filtered: Option<T>,
+}
+
+impl<T: Real> SagFilter<T> {
+    pub(crate) fn new(resistance: ResistanceParams<T>) -> Result<Self> {
+        Ok(Self {
+            cells: resistance.cells,
+            estimator: ResistanceEstimator::new(resistance)?,
+            filtered: None,
+        })
+    }
+
+    /// The low-passed quantity of the last update.
+    pub(crate) fn filtered(&self) -> Option<T> {
+        self.filtered
+    }
+
+    /// One update on a validated `input`: `R̂`, then `x = measured(V, I, R̂, n)` low-passed with
+    /// time constant `tau` (s), then `scale(x̄)`; the terms and the next filter, or a typed error
+    /// (the state kept) when an extreme measurement overflows.
+    #[inline]
+    pub(crate) fn evaluate(
+        &self,
+        input: &PowerInput<T>,
+        tau: T,
+        measured: impl Fn(T, T, T, T) -> T,
+        scale: impl Fn(T) -> T,
+    ) -> Result<(CompensationTerms<T>, Self)> {
+        let (voltage, current) = (input.bus_voltage, input.current);
+        let mut next = *self;
+        next.estimator = self.estimator.step(voltage, current);
+        let r = next.estimator.resistance();
+        let x = measured(voltage, current, r, self.cells);
+        let filtered = low_pass(self.filtered, x, input.dt, tau);
+        let scale = scale(filtered);
+        next.filtered = Some(filtered);
+        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
+            return Err(Error::NonFinite {
+                field: "battery_compensation",
+            });
+        }
+        let terms = CompensationTerms {
+            scale,
+            resistance: r,
+            filtered,
+        };
+        Ok((terms, next))
     }
 }
 

@@ -6,11 +6,11 @@
 //! `V_charged` (PX4's `BAT_V_CHARGED`) is the cell voltage at which the scale is 1.
 
 use crate::check::{self, Named};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::estimator::Estimator;
 use crate::scalar::{Real, lit};
 
-use super::{CompensationTerms, PowerInput, ResistanceEstimator, ResistanceParams, low_pass};
+use super::{CompensationTerms, PowerInput, ResistanceParams, SagFilter};
 
 /// PX4-style battery scaling parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,10 +50,7 @@ impl<T: Real> BatteryScalingParams<T> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Px4BatteryScaling<T: Real> {
     params: BatteryScalingParams<T>,
-    cells: T,
-    estimator: ResistanceEstimator<T>,
-    /// Filtered compensated cell voltage (V); `None` before the first update.
-    filtered: Option<T>,
+    sag: SagFilter<T>,
 }
 
 impl<T: Real> Px4BatteryScaling<T> {
@@ -62,15 +59,13 @@ impl<T: Real> Px4BatteryScaling<T> {
         params.validate()?;
         Ok(Self {
             params,
-            cells: resistance.cells,
-            estimator: ResistanceEstimator::new(resistance)?,
-            filtered: None,
+            sag: SagFilter::new(resistance)?,
         })
     }
 
     /// The last scale (1 before the first update).
     pub fn scale(&self) -> T {
-        self.filtered.map_or(T::one(), |v| self.scale_at(v))
+        self.sag.filtered().map_or(T::one(), |v| self.scale_at(v))
     }
 
     fn scale_at(&self, cell_voltage: T) -> T {
@@ -87,28 +82,14 @@ impl<T: Real> Estimator for Px4BatteryScaling<T> {
 
     fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
         input.validate()?;
-        let (voltage, current) = (input.bus_voltage, input.current);
-        let mut next = *self;
-        next.estimator = self.estimator.step(voltage, current);
-        let r = next.estimator.resistance();
-        let cell = voltage / self.cells + r * current;
-        let filtered = low_pass(self.filtered, cell, input.dt, self.params.time_constant);
-        let scale = self.scale_at(filtered);
-        next.filtered = Some(filtered);
-        // extreme measurements overflow the estimator: a typed error, the state kept
-        if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
-            return Err(Error::NonFinite {
-                field: "battery_compensation",
-            });
-        }
-        Ok((
-            CompensationTerms {
-                scale,
-                resistance: r,
-                filtered,
-            },
-            next,
-        ))
+        // V_cell = V/n + R̂ I
+        let (terms, sag) = self.sag.evaluate(
+            input,
+            self.params.time_constant,
+            |voltage, current, r, cells| voltage / cells + r * current,
+            |cell| self.scale_at(cell),
+        )?;
+        Ok((terms, Self { sag, ..*self }))
     }
 
     fn commit(&mut self, state: Self) {
@@ -166,7 +147,7 @@ mod tests {
         };
         assert!(matches!(
             p.validate(),
-            Err(Error::InvalidParameter {
+            Err(crate::Error::InvalidParameter {
                 field: "px4_scaling.max_scale",
                 ..
             })

@@ -67,9 +67,6 @@ mod tests {
     use super::*;
     use crate::estimator::contract;
 
-    extern crate std;
-    use std::vec::Vec;
-
     /// One force-observer input: usually valid, sometimes a NaN velocity, a non-unit quaternion
     /// or a zero step (which the observers reject).
     fn force_input() -> impl Strategy<Value = ForceObserverInput<f64>> {
@@ -159,7 +156,7 @@ mod tests {
                 .iter()
                 .filter(|i| i.dt > 0.0 && i.applied_torque.iter().all(|x| x.is_finite()))
                 .count();
-            let accepted = contract::check(o, inputs.iter().copied().collect::<Vec<_>>(), |o, out| {
+            let accepted = contract::check(o, inputs, |o, out| {
                 o.torque() == out.torque
             });
             prop_assert_eq!(accepted, valid);

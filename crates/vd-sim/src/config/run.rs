@@ -1,6 +1,7 @@
 //! The run section `[run]`: loop rates, logging and abort limits.
 
 use serde::{Deserialize, Serialize};
+use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::check;
 
 use super::Key;
@@ -10,21 +11,9 @@ use crate::names;
 /// Message encoding of a flight's MCAP log ([`crate::mcap_log`]).
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    Serialize,
-    Deserialize,
-    strum::EnumString,
-    strum::IntoStaticStr,
-    strum::VariantNames,
-    strum::EnumIter,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
 #[strum(serialize_all = "kebab-case")]
 pub enum LogEncoding {
     /// ROS 2 CDR messages with `ros2msg` schemas: binary, compact, fast (the default).

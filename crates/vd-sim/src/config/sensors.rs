@@ -1,6 +1,7 @@
 //! The sensor section `[sensors]`: noise, bias, latency and fault injection of the state estimate.
 
 use serde::{Deserialize, Serialize};
+use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::check::{self, Interval};
 
 use super::{Key, finite_vec3};
@@ -10,21 +11,9 @@ use crate::names;
 /// What a faulty state-estimate sample is (`sensors.fault_kind`).
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]).
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Default,
-    Serialize,
-    Deserialize,
-    strum::EnumString,
-    strum::IntoStaticStr,
-    strum::VariantNames,
-    strum::EnumIter,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
 #[strum(serialize_all = "kebab-case")]
 pub enum SensorFaultKind {
     /// Every component NaN (a glitching estimator): the ticks reject it as non-finite.
