@@ -7,12 +7,14 @@
 //!   are zero (a true step, as a waypoint change);
 //! * `figure8`: a lemniscate of Gerono in the horizontal plane, `[r sin(2wt)/2, r sin(wt), −h]`.
 
+use crate::config::Key;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::TrajectoryPoint;
+use vd_core::check;
 
-use crate::error::{Result, SimError};
+use crate::error::Result;
 use crate::names;
 
 /// Which reference is flown.
@@ -96,45 +98,17 @@ impl Default for ScenarioConfig {
 impl ScenarioConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        let pos = |k: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::invalid_config(
-                    format!("scenario.{k}"),
-                    v,
-                    "finite and > 0",
-                ))
-            }
-        };
-        let fin = |k: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(SimError::invalid_config(
-                    format!("scenario.{k}"),
-                    v,
-                    "a finite number",
-                ))
-            }
-        };
-        pos("duration", self.duration)?;
-        pos("period", self.period)?;
-        fin("radius", self.radius)?;
-        fin("height", self.height)?;
-        fin("vertical_amplitude", self.vertical_amplitude)?;
+        check::positive(self.duration).key("scenario.duration")?;
+        check::positive(self.period).key("scenario.period")?;
+        check::finite(self.radius).key("scenario.radius")?;
+        check::finite(self.height).key("scenario.height")?;
+        check::finite(self.vertical_amplitude).key("scenario.vertical_amplitude")?;
         for (i, s) in self.step.iter().enumerate() {
-            fin(&format!("step[{i}]"), *s)?;
+            check::finite(*s).key(&format!("scenario.step[{i}]"))?;
         }
-        fin("step_time", self.step_time)?;
-        fin("yaw", self.yaw)?;
-        if !(self.transient.is_finite() && self.transient >= 0.0) {
-            return Err(SimError::invalid_config(
-                "scenario.transient",
-                self.transient,
-                "finite and >= 0",
-            ));
-        }
+        check::finite(self.step_time).key("scenario.step_time")?;
+        check::finite(self.yaw).key("scenario.yaw")?;
+        check::non_negative(self.transient).key("scenario.transient")?;
         Ok(())
     }
 

@@ -21,6 +21,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub use crate::config::PowerSensorConfig;
 use crate::config::{SensorConfig, SensorFaultKind};
 use crate::error::{Result, SimError, check_finite};
 use crate::rigid_body::RigidBodyState;
@@ -184,53 +185,6 @@ fn standard_normal(rng: &mut ChaCha8Rng, spare: &mut Option<f64>) -> f64 {
     let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
     *spare = Some(r * s);
     r * c
-}
-
-/// The power module a flight stack reads bus voltage and current from (used by the battery
-/// compensations and the voltage feed-forward). Ideal by default.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PowerSensorConfig {
-    /// Standard deviation of the voltage noise (V).
-    pub voltage_noise_std: f64,
-    /// Standard deviation of the current noise (A).
-    pub current_noise_std: f64,
-    /// Latency of the measurement (s), rounded to whole plant steps.
-    pub latency_s: f64,
-}
-
-impl Default for PowerSensorConfig {
-    fn default() -> Self {
-        Self {
-            voltage_noise_std: 0.0,
-            current_noise_std: 0.0,
-            latency_s: 0.0,
-        }
-    }
-}
-
-impl PowerSensorConfig {
-    /// Checks every field (finite, non-negative, latency ≤ 1 s).
-    pub fn validate(&self) -> Result<()> {
-        for (k, v, max) in [
-            ("voltage_noise_std", self.voltage_noise_std, f64::MAX),
-            ("current_noise_std", self.current_noise_std, f64::MAX),
-            ("latency_s", self.latency_s, 1.0),
-        ] {
-            if !(v.is_finite() && v >= 0.0 && v <= max) {
-                return Err(SimError::invalid_config(
-                    format!("power_sensor.{k}"),
-                    v,
-                    if max < f64::MAX {
-                        "in [0, 1]"
-                    } else {
-                        "finite and >= 0"
-                    },
-                ));
-            }
-        }
-        Ok(())
-    }
 }
 
 /// Noisy, delayed bus voltage and current (seeded).

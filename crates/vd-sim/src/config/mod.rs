@@ -7,8 +7,8 @@
 //!   and [`ElectricalConfig`] (`[electrical]`) in `plant.rs`, [`BatteryConfig`] (`[battery]`) in
 //!   `battery.rs`, [`SensorConfig`] (`[sensors]`) in `sensors.rs`;
 //! * [`ControllerConfig`] (`[controller]`, the vd-core gains of every controller), [`RunConfig`]
-//!   (`[run]`), [`FaultConfig`] (`[faults]`); the scenario is [`crate::scenario::ScenarioConfig`],
-//!   the power module [`crate::sensors::PowerSensorConfig`].
+//!   (`[run]`), [`FaultConfig`] (`[faults]`); the scenario is [`crate::scenario::ScenarioConfig`];
+//!   the power module [`PowerSensorConfig`] (`sensors.rs`).
 //!
 //! Every section rejects unknown keys, fills missing keys from its `Default` (the `paper` preset),
 //! and has a `validate()` whose errors name the full key path and the rejected value, e.g.
@@ -32,7 +32,7 @@ pub use controller::{ControllerConfig, VoltageFeedForwardConfig};
 pub use faults::FaultConfig;
 pub use plant::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
 pub use run::{LogEncoding, RunConfig};
-pub use sensors::{SensorConfig, SensorFaultKind};
+pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
 pub use sim::SimConfig;
 
 use serde::Serialize;

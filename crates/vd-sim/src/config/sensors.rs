@@ -1,4 +1,5 @@
-//! The sensor section `[sensors]`: noise, bias, latency and fault injection of the state estimate.
+//! The sensor sections: `[sensors]` (noise, bias, latency and fault injection of the state
+//! estimate) and `[power_sensor]` (the power module the comparators read).
 
 use serde::{Deserialize, Serialize};
 use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
@@ -118,5 +119,37 @@ impl SensorConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// The power module a flight stack reads bus voltage and current from (used by the battery
+/// compensations and the voltage feed-forward). Ideal by default.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PowerSensorConfig {
+    /// Standard deviation of the voltage noise (V).
+    pub voltage_noise_std: f64,
+    /// Standard deviation of the current noise (A).
+    pub current_noise_std: f64,
+    /// Latency of the measurement (s), rounded to whole plant steps.
+    pub latency_s: f64,
+}
+
+impl Default for PowerSensorConfig {
+    fn default() -> Self {
+        Self {
+            voltage_noise_std: 0.0,
+            current_noise_std: 0.0,
+            latency_s: 0.0,
+        }
+    }
+}
+
+impl PowerSensorConfig {
+    /// Checks every field (finite, non-negative, latency ≤ 1 s).
+    pub fn validate(&self) -> Result<()> {
+        check::non_negative(self.voltage_noise_std).key("power_sensor.voltage_noise_std")?;
+        check::non_negative(self.current_noise_std).key("power_sensor.current_noise_std")?;
+        check::in_range(self.latency_s, Interval::closed(0.0, 1.0)).key("power_sensor.latency_s")
     }
 }

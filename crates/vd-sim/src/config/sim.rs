@@ -17,13 +17,12 @@ use vd_core::{
 };
 
 use super::{
-    BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, RotorConfig,
-    RunConfig, SensorConfig, VehicleConfig, parse_toml, to_toml_string,
+    BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, PowerSensorConfig,
+    RotorConfig, RunConfig, SensorConfig, VehicleConfig, parse_toml, to_toml_string,
 };
 use crate::ControllerKind;
 use crate::error::{Result, SimError};
 use crate::scenario::ScenarioConfig;
-use crate::sensors::PowerSensorConfig;
 
 /// The complete configuration of a flight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
