@@ -4,8 +4,8 @@
 
 use nalgebra::Vector3;
 use vd_core::{
-    CascadeController, CascadeParams, ForceObserverInput, ForceObserverKind, Real, TrajectoryPoint,
-    VehicleState,
+    CascadeController, CascadeParams, ForceObserver, ForceObserverInput, Real, TrajectoryPoint,
+    VdoVariant, VehicleState,
 };
 use vd_sim::scenario::ScenarioConfig;
 
@@ -43,7 +43,7 @@ pub fn nudged<T: Real>(s: &VehicleState<T>, k: usize) -> VehicleState<T> {
 /// A VDO + SMO cascade after one second of ticks on (nudged copies of) `flight_state`.
 pub fn warm_cascade<T: Real>() -> CascadeController<T> {
     let mut c = CascadeController::new(CascadeParams::<T> {
-        force_observer: ForceObserverKind::Vdo,
+        force_observer: ForceObserver::vdo(VdoVariant::Corrected),
         ..Default::default()
     })
     .expect("default parameters are valid");

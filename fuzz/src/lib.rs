@@ -27,10 +27,11 @@ use arbitrary::Unstructured;
 use vd_core::nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use vd_core::{
     AllocationParams, Allocator, AttitudeReferenceParams, AuxiliaryMeasurements,
-    BatteryCompensation, CascadeController, CascadeParams, Error, EscVoltage, ForceObserverInput,
-    ForceObserverKind, HoverThrust, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver,
-    SmoInput, SmoParams, StaleStateParams, TorqueObserverKind, TrajectoryPoint, VdoParams,
-    VdoVariant, VehicleState, VoltageDropObserver, VoltageFeedForwardParams, attitude_reference,
+    BatteryCompensation, CascadeController, CascadeParams, Error, EscVoltage, ForceObserver,
+    ForceObserverInput, HoverThrust, LiftLossAxis, NdoParams, NonlinearDisturbanceObserver,
+    SlidingModeObserver, SmoInput, SmoParams, StaleStateParams, TorqueObserver, TrajectoryPoint,
+    VdoParams, VdoVariant, VehicleState, VoltageDropObserver, VoltageFeedForwardParams,
+    attitude_reference,
 };
 
 /// Most calls one input drives.
@@ -422,17 +423,10 @@ fn param3(u: &mut Unstructured<'_>, default: Vector3<f64>) -> Vector3<f64> {
 // ---------------------------------------------------------------------------------------------
 
 fn cascade_params(u: &mut Unstructured<'_>) -> CascadeParams<f64> {
+    // which force observer: the corrected VDO, the NDO, the literal VDO, none
+    let force = pick(u, &[0u8, 1, 2, 3]);
+    let smo = pick(u, &[true, false]);
     let mut p = CascadeParams::<f64> {
-        force_observer: pick(
-            u,
-            &[
-                ForceObserverKind::Vdo,
-                ForceObserverKind::Ndo,
-                ForceObserverKind::VdoLiteral,
-                ForceObserverKind::None,
-            ],
-        ),
-        torque_observer: pick(u, &[TorqueObserverKind::Smo, TorqueObserverKind::None]),
         battery_compensation: pick(
             u,
             &[
@@ -468,13 +462,39 @@ fn cascade_params(u: &mut Unstructured<'_>) -> CascadeParams<f64> {
     p.vehicle.gravity = param(u, p.vehicle.gravity);
     p.translational.kp = param3(u, p.translational.kp);
     p.translational.kv = param3(u, p.translational.kv);
-    p.vdo.gain = param(u, p.vdo.gain);
-    p.vdo.initial_estimate = param(u, p.vdo.initial_estimate);
-    p.ndo.gain = param3(u, p.ndo.gain);
+    let d = VdoParams::<f64>::default();
+    let vdo = VdoParams {
+        gain: param(u, d.gain),
+        initial_estimate: param(u, d.initial_estimate),
+    };
+    let ndo = NdoParams {
+        gain: param3(u, NdoParams::<f64>::default().gain),
+        ..Default::default()
+    };
     p.rotational.kpp = param3(u, p.rotational.kpp);
     p.rotational.integrator_delay = param(u, p.rotational.integrator_delay);
-    p.smo.l1 = param(u, p.smo.l1);
-    p.smo.l3 = param(u, p.smo.l3);
+    let d = SmoParams::<f64>::default();
+    let smo_params = SmoParams {
+        l1: param(u, d.l1),
+        l3: param(u, d.l3),
+        ..d
+    };
+    let vdo_of = |variant| ForceObserver::Vdo {
+        params: vdo,
+        variant,
+        lift_loss_axis: LiftLossAxis::Current,
+    };
+    p.force_observer = match force {
+        0 => vdo_of(VdoVariant::Corrected),
+        1 => ForceObserver::Ndo(ndo),
+        2 => vdo_of(VdoVariant::PaperLiteral),
+        _ => ForceObserver::None,
+    };
+    p.torque_observer = if smo {
+        TorqueObserver::Smo(smo_params)
+    } else {
+        TorqueObserver::None
+    };
     p.attitude_reference.min_force = param(u, p.attitude_reference.min_force);
     p.allocation.reference_voltage = param(u, p.allocation.reference_voltage);
     p.allocation.command_min = param(u, p.allocation.command_min);

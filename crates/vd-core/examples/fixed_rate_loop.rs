@@ -5,11 +5,13 @@
 //! `cargo run -p vd-core --example fixed_rate_loop`
 
 use vd_core::nalgebra::{UnitQuaternion, Vector3};
-use vd_core::{CascadeController, CascadeParams, ForceObserverKind, TrajectoryPoint, VehicleState};
+use vd_core::{
+    CascadeController, CascadeParams, ForceObserver, TrajectoryPoint, VdoVariant, VehicleState,
+};
 
 fn main() -> Result<(), vd_core::Error> {
     let params = CascadeParams::<f32> {
-        force_observer: ForceObserverKind::Vdo,
+        force_observer: ForceObserver::vdo(VdoVariant::Corrected),
         ..Default::default()
     };
     let (m, g) = (params.vehicle.mass, params.vehicle.gravity);

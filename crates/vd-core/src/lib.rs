@@ -26,9 +26,9 @@ pub mod vehicle;
 pub use allocation::{AllocationOutput, AllocationParams, Allocator, ROTOR_COUNT, SaturationFlags};
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
-    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserverKind,
+    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserver,
     LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueAuthority, TorqueAuthorityParams,
-    TorqueObserverKind, TranslationalTickOutput,
+    TorqueObserver, TranslationalTickOutput,
 };
 pub use compensation::{
     ArduPilotLift, BatteryCompensation, BatteryCompensator, BatteryScalingParams, BusVoltageInput,

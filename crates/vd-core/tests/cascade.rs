@@ -6,8 +6,8 @@
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use vd_core::{
-    CascadeController, CascadeParams, Error, ForceObserverKind, Real, TorqueObserverKind,
-    TrajectoryPoint, VehicleState,
+    CascadeController, CascadeParams, Error, ForceObserver, Real, TorqueObserver, TrajectoryPoint,
+    VdoVariant, VehicleState,
 };
 
 struct Body {
@@ -152,7 +152,7 @@ fn fly<T: Real>(
     log
 }
 
-fn params(force: ForceObserverKind) -> CascadeParams<f64> {
+fn params(force: ForceObserver<f64>) -> CascadeParams<f64> {
     CascadeParams {
         force_observer: force,
         ..Default::default()
@@ -172,7 +172,7 @@ fn settled_max(log: &Log, after: f64, axis: usize) -> f64 {
 fn vdo_hover_converges_and_estimates_the_lift_loss() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let log = fly(
-        params(ForceObserverKind::Vdo),
+        params(ForceObserver::vdo(VdoVariant::Corrected)),
         hold,
         Vector3::new(0.3, -0.2, -1.5),
         |_| 3.0,
@@ -194,7 +194,7 @@ fn baseline_hover_sags_by_the_closed_form_offset() {
     // steady state: f − Δf = m g with f = −m(K_p,z e_z − g) ⇒ e_z = −Δf / (m K_p,z)
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let log = fly(
-        params(ForceObserverKind::None),
+        params(ForceObserver::None),
         hold,
         Vector3::new(0.0, 0.0, -2.0),
         |_| 3.0,
@@ -212,7 +212,10 @@ fn baseline_hover_sags_by_the_closed_form_offset() {
 #[test]
 fn ndo_and_vdo_track_the_paper_circle_under_a_sagging_lift() {
     let sag = |t: f64| 3.0 + 0.02 * t; // lift loss growing as the battery drains
-    for kind in [ForceObserverKind::Ndo, ForceObserverKind::Vdo] {
+    for kind in [
+        ForceObserver::ndo(),
+        ForceObserver::vdo(VdoVariant::Corrected),
+    ] {
         let log = fly(
             params(kind),
             |t| circle(t, 10.0),
@@ -225,7 +228,7 @@ fn ndo_and_vdo_track_the_paper_circle_under_a_sagging_lift() {
         assert!(ez < 0.02, "{kind:?}: max |e_z| after 10 s = {ez}");
     }
     let base = fly(
-        params(ForceObserverKind::None),
+        params(ForceObserver::None),
         |t| circle(t, 10.0),
         Vector3::new(0.0, 2.0, -2.0),
         sag,
@@ -239,7 +242,7 @@ fn ndo_and_vdo_track_the_paper_circle_under_a_sagging_lift() {
 fn f32_controller_flies_like_f64() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.5, 0.0, -2.0), 0.3);
     let a = fly(
-        params(ForceObserverKind::Vdo),
+        params(ForceObserver::vdo(VdoVariant::Corrected)),
         hold,
         Vector3::new(0.0, 0.0, -1.5),
         |_| 2.0,
@@ -248,7 +251,7 @@ fn f32_controller_flies_like_f64() {
     );
     let b = fly(
         CascadeParams::<f32> {
-            force_observer: ForceObserverKind::Vdo,
+            force_observer: ForceObserver::vdo(VdoVariant::Corrected),
             ..Default::default()
         },
         hold,
@@ -266,8 +269,8 @@ fn f32_controller_flies_like_f64() {
 fn without_smo_the_torque_disturbance_is_left_to_the_integrator() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let p = CascadeParams {
-        torque_observer: TorqueObserverKind::None,
-        ..params(ForceObserverKind::Vdo)
+        torque_observer: TorqueObserver::None,
+        ..params(ForceObserver::vdo(VdoVariant::Corrected))
     };
     let log = fly(
         p,
@@ -282,7 +285,7 @@ fn without_smo_the_torque_disturbance_is_left_to_the_integrator() {
 
 #[test]
 fn a_failed_tick_changes_nothing() {
-    let mut c = CascadeController::new(params(ForceObserverKind::Vdo)).unwrap();
+    let mut c = CascadeController::new(params(ForceObserver::vdo(VdoVariant::Corrected))).unwrap();
     let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let s = VehicleState::at_rest(Vector3::new(0.0, 0.0, -1.9));
     for k in 0..10 {
@@ -310,7 +313,7 @@ fn a_failed_tick_changes_nothing() {
     bad_r.jerk.x = f64::INFINITY;
     assert!(c.translational_tick(&bad_r, &s, 0.01).is_err());
     // a reference that asks for free fall: singular attitude reference, typed error, state kept
-    let mut base = CascadeController::new(params(ForceObserverKind::None)).unwrap();
+    let mut base = CascadeController::new(params(ForceObserver::None)).unwrap();
     let mut fall = r;
     fall.acceleration.z = G;
     fall.position = s.position;
@@ -330,8 +333,15 @@ fn a_failed_tick_changes_nothing() {
 
 #[test]
 fn invalid_parameters_name_the_field() {
-    let mut p = params(ForceObserverKind::Vdo);
-    p.vdo.gain = 0.0;
+    let p = params(ForceObserver::Vdo {
+        params: vd_core::VdoParams {
+            gain: 0.0,
+            initial_estimate: 0.0,
+        },
+        variant: VdoVariant::Corrected,
+        lift_loss_axis: vd_core::LiftLossAxis::Current,
+    });
+    assert!(p.validate().is_err());
     assert!(matches!(
         CascadeController::new(p),
         Err(Error::InvalidParameter {
@@ -339,7 +349,7 @@ fn invalid_parameters_name_the_field() {
             ..
         })
     ));
-    let mut p = params(ForceObserverKind::Vdo);
+    let mut p = params(ForceObserver::vdo(VdoVariant::Corrected));
     p.rotational.kpp.y = f64::NAN;
     let e = CascadeController::new(p).unwrap_err();
     assert!(matches!(
@@ -355,7 +365,7 @@ fn invalid_parameters_name_the_field() {
 #[test]
 fn pid_removes_the_constant_lift_loss_offset_the_baseline_keeps() {
     let hold = |_| TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
-    let mut p = params(ForceObserverKind::None);
+    let mut p = params(ForceObserver::None);
     p.translational = p.translational.with_integral();
     let log = fly(
         p,
@@ -375,7 +385,7 @@ fn comparators_demand_their_measurements_and_fail_atomically() {
     use vd_core::{AuxiliaryMeasurements, BatteryCompensation, EscVoltage, HoverThrust};
     let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let s = VehicleState::at_rest(Vector3::new(0.0, 0.0, -2.0));
-    let mut p = params(ForceObserverKind::None);
+    let mut p = params(ForceObserver::None);
     p.battery_compensation = BatteryCompensation::Px4Scaling {
         scaling: Default::default(),
         resistance: Default::default(),
@@ -425,7 +435,7 @@ fn a_frozen_state_estimate_is_rejected_atomically() {
     use vd_core::StaleStateParams;
     let r = TrajectoryPoint::hold(Vector3::new(0.0, 0.0, -2.0), 0.0);
     let s = VehicleState::at_rest(Vector3::new(0.1, 0.0, -1.9));
-    let mut c = CascadeController::new(params(ForceObserverKind::Vdo)).unwrap();
+    let mut c = CascadeController::new(params(ForceObserver::vdo(VdoVariant::Corrected))).unwrap();
     c.translational_tick(&r, &s, 0.01).unwrap();
     let before = c.clone();
     // default: the first bit-identical repeat is rejected, and every further one
@@ -448,7 +458,7 @@ fn a_frozen_state_estimate_is_rejected_atomically() {
     assert!(c.rotational_tick(&s.attitude, &s.body_rate, 0.002).is_ok());
 
     // tolerated_repeats = 2: two repeats pass, the third is rejected
-    let mut p = params(ForceObserverKind::Ndo);
+    let mut p = params(ForceObserver::ndo());
     p.stale_state = StaleStateParams {
         enabled: true,
         tolerated_repeats: 2,
@@ -515,7 +525,7 @@ fn fly_with_rotor_efficiency(
 #[test]
 fn torque_authority_compensation_restores_the_rate_loop_under_a_multiplicative_loss() {
     use vd_core::{TorqueAuthority, TorqueAuthorityParams};
-    let vdo = params(ForceObserverKind::Vdo);
+    let vdo = params(ForceObserver::vdo(VdoVariant::Corrected));
     let compensated = CascadeParams {
         torque_authority: TorqueAuthorityParams {
             compensation: TorqueAuthority::LiftLossRatio,
@@ -557,7 +567,7 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
     // instead reads m g / cos(tilt) as the hover thrust. On a 4 s circle of radius 2 m the tilt is
     // atan(2 ω² / g) = 26.7°, a 12 % bias; the estimate must come out at m g / f_max.
     use vd_core::{AuxiliaryMeasurements, HoverThrust, ROTOR_COUNT};
-    let mut p = params(ForceObserverKind::None);
+    let mut p = params(ForceObserver::None);
     p.hover_thrust = HoverThrust::Estimator(Default::default());
     let mut ctrl = CascadeController::new(p).unwrap();
     let f_max = ctrl.allocator().thrust_limits().1 * ROTOR_COUNT as f64;

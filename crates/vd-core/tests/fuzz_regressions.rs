@@ -6,8 +6,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use vd_core::frames::thrust_axis;
 use vd_core::{
     AllocationParams, Allocator, AttitudeReferenceParams, AuxiliaryMeasurements,
-    BatteryCompensation, CascadeController, CascadeParams, Error, ForceObserverInput,
-    ForceObserverKind, HoverThrust, NdoParams, NonlinearDisturbanceObserver, Singularity,
+    BatteryCompensation, CascadeController, CascadeParams, Error, ForceObserver,
+    ForceObserverInput, HoverThrust, NdoParams, NonlinearDisturbanceObserver, Singularity,
     TrajectoryPoint, VdoParams, VdoVariant, VehicleState, VoltageDropObserver, attitude_reference,
 };
 
@@ -188,7 +188,7 @@ fn level(z: f64) -> VehicleState<f64> {
 #[test]
 fn hover_thrust_estimator_overflow_is_a_typed_error() {
     let p = CascadeParams::<f64> {
-        force_observer: ForceObserverKind::None,
+        force_observer: ForceObserver::None,
         hover_thrust: HoverThrust::Estimator(Default::default()),
         ..Default::default()
     };
@@ -220,7 +220,7 @@ fn hover_thrust_estimator_overflow_is_a_typed_error() {
 fn a_huge_thrust_set_point_is_bounded_before_the_battery_scale() {
     // f · scale overflowed to ∞ in the rotational tick (f ≈ 1.4e308 N, PX4 scale > 1)
     let p = CascadeParams::<f64> {
-        force_observer: ForceObserverKind::None,
+        force_observer: ForceObserver::None,
         battery_compensation: BatteryCompensation::Px4Scaling {
             scaling: Default::default(),
             resistance: Default::default(),
@@ -301,8 +301,8 @@ fn a_huge_torque_times_the_battery_scale_is_a_typed_error() {
     // found by cargo-fuzz: τ_d ≈ −6e307 N m (the gyroscopic term of an absurd body rate) is
     // finite, but the ArduPilot lift-compensation scale 2.96 made it −∞ inside the allocation
     let p = CascadeParams::<f64> {
-        force_observer: ForceObserverKind::None,
-        torque_observer: vd_core::TorqueObserverKind::None,
+        force_observer: ForceObserver::None,
+        torque_observer: vd_core::TorqueObserver::None,
         battery_compensation: BatteryCompensation::ArduPilotLift {
             lift: Default::default(),
             resistance: Default::default(),

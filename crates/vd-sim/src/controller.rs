@@ -5,8 +5,8 @@
 use serde::{Deserialize, Serialize};
 use strum::{EnumCount, EnumIter, EnumString, IntoStaticStr, VariantArray, VariantNames};
 use vd_core::{
-    BatteryCompensation, EscVoltage, ForceObserverKind, HoverThrust, TorqueAuthority,
-    TorqueObserverKind,
+    BatteryCompensation, EscVoltage, ForceObserver, HoverThrust, LiftLossAxis, TorqueAuthority,
+    TorqueObserver, VdoVariant,
 };
 
 use crate::config::ControllerConfig;
@@ -94,15 +94,29 @@ impl ControllerKind {
         }
     }
 
-    /// The observers this controller runs.
-    pub fn observers(self) -> (ForceObserverKind, TorqueObserverKind) {
+    /// The force observer this controller runs, with its parameters from `[controller]`
+    /// (`vdo-literal` always along the paper's current thrust axis).
+    pub fn force_observer(self, c: &ControllerConfig) -> ForceObserver<f64> {
+        let vdo = |variant, lift_loss_axis| ForceObserver::Vdo {
+            params: c.vdo,
+            variant,
+            lift_loss_axis,
+        };
         match self {
-            Self::Ndo => (ForceObserverKind::Ndo, TorqueObserverKind::Smo),
+            Self::Ndo => ForceObserver::Ndo(c.ndo),
             Self::Vdo | Self::VdoVff | Self::VdoTorque => {
-                (ForceObserverKind::Vdo, TorqueObserverKind::Smo)
+                vdo(VdoVariant::Corrected, c.lift_loss_axis)
             }
-            Self::VdoLiteral => (ForceObserverKind::VdoLiteral, TorqueObserverKind::Smo),
-            _ => (ForceObserverKind::None, TorqueObserverKind::None),
+            Self::VdoLiteral => vdo(VdoVariant::PaperLiteral, LiftLossAxis::Current),
+            _ => ForceObserver::None,
+        }
+    }
+
+    /// The torque observer this controller runs: the SMO with every observer, none without.
+    pub fn torque_observer(self, c: &ControllerConfig) -> TorqueObserver<f64> {
+        match self.force_observer(c) {
+            ForceObserver::None => TorqueObserver::None,
+            _ => TorqueObserver::Smo(c.smo),
         }
     }
 

@@ -37,8 +37,8 @@ mod rotational;
 mod translational;
 
 pub use params::{
-    CascadeParams, ForceObserverKind, LiftLossAxis, StaleStateParams, TorqueAuthority,
-    TorqueAuthorityParams, TorqueObserverKind,
+    CascadeParams, ForceObserver, LiftLossAxis, StaleStateParams, TorqueAuthority,
+    TorqueAuthorityParams, TorqueObserver,
 };
 
 use nalgebra::Vector3;
@@ -52,14 +52,14 @@ use crate::compensation::{
 use crate::error::{Error, Result};
 use crate::input;
 use crate::observer::{
-    NonlinearDisturbanceObserver, SlidingModeObserver, SmoOutput, VdoVariant, VoltageDropObserver,
+    NonlinearDisturbanceObserver, SlidingModeObserver, SmoOutput, VoltageDropObserver,
 };
 use crate::rotational::{RotationalController, RotationalOutput};
 use crate::scalar::{Real, lit};
 use crate::translational::TranslationalTerms;
 use crate::vehicle::VehicleState;
 
-use translational::ForceObserver;
+use translational::ForceEstimator;
 
 /// Measurements beyond the state estimate, needed only by the flight-stack comparators
 /// (battery compensation, hover-thrust estimator, voltage feed-forward). The paper's controllers
@@ -145,7 +145,7 @@ pub struct RotationalTickOutput<T: Real> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CascadeController<T: Real> {
     params: CascadeParams<T>,
-    force_observer: ForceObserver<T>,
+    force_observer: ForceEstimator<T>,
     torque_observer: Option<SlidingModeObserver<T>>,
     rotational: RotationalController<T>,
     allocator: Allocator<T>,
@@ -173,26 +173,17 @@ impl<T: Real> CascadeController<T> {
         params.validate()?;
         let v = &params.vehicle;
         let force_observer = match params.force_observer {
-            ForceObserverKind::None => ForceObserver::None,
-            ForceObserverKind::Ndo => ForceObserver::Ndo(NonlinearDisturbanceObserver::new(
-                params.ndo, v.mass, v.gravity,
-            )?),
-            ForceObserverKind::Vdo => ForceObserver::Vdo(VoltageDropObserver::new(
-                params.vdo,
-                VdoVariant::Corrected,
-                v.mass,
-                v.gravity,
-            )?),
-            ForceObserverKind::VdoLiteral => ForceObserver::Vdo(VoltageDropObserver::new(
-                params.vdo,
-                VdoVariant::PaperLiteral,
-                v.mass,
-                v.gravity,
-            )?),
+            ForceObserver::None => ForceEstimator::None,
+            ForceObserver::Ndo(p) => {
+                ForceEstimator::Ndo(NonlinearDisturbanceObserver::new(p, v.mass, v.gravity)?)
+            }
+            ForceObserver::Vdo {
+                params: p, variant, ..
+            } => ForceEstimator::Vdo(VoltageDropObserver::new(p, variant, v.mass, v.gravity)?),
         };
         let torque_observer = match params.torque_observer {
-            TorqueObserverKind::None => None,
-            TorqueObserverKind::Smo => Some(SlidingModeObserver::new(params.smo, v.inertia)?),
+            TorqueObserver::None => None,
+            TorqueObserver::Smo(p) => Some(SlidingModeObserver::new(p, v.inertia)?),
         };
         let allocator = Allocator::new(params.allocation)?;
         let hover_thrust = match params.hover_thrust {

@@ -5,26 +5,63 @@ use crate::attitude_reference::AttitudeReferenceParams;
 use crate::check::{self, Named};
 use crate::compensation::{BatteryCompensation, EscVoltage, HoverThrust};
 use crate::error::Result;
-use crate::observer::{NdoParams, SmoParams, VdoParams};
+use crate::observer::{NdoParams, SmoParams, VdoParams, VdoVariant};
 use crate::rotational::RotationalParams;
 use crate::scalar::Real;
 use crate::translational::TranslationalParams;
 use crate::vehicle::VehicleParams;
 
-/// Which observer compensates the force disturbance in the translational loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which observer compensates the force disturbance in the translational loop, with its
+/// parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum ForceObserverKind {
+pub enum ForceObserver<T: Real> {
     /// None: the paper's baseline controller.
     None,
     /// Nonlinear disturbance observer (3-vector `ΔF̂`).
-    Ndo,
-    /// Voltage drop observer, corrected form (DESIGN §4.3).
-    #[default]
-    Vdo,
-    /// Voltage drop observer exactly as printed in the paper (no `ζ̇ m v` term).
-    VdoLiteral,
+    Ndo(NdoParams<T>),
+    /// Voltage drop observer (scalar `Δf̂` along the thrust axis).
+    Vdo {
+        /// Bandwidth and initial estimate.
+        params: VdoParams<T>,
+        /// The corrected form (DESIGN §4.3, the default) or the paper's as printed.
+        variant: VdoVariant,
+        /// Axis along which `Δf̂` enters `F_d`.
+        lift_loss_axis: LiftLossAxis,
+    },
+}
+
+impl<T: Real> ForceObserver<T> {
+    /// The VDO of `variant` with default parameters, along the paper's current thrust axis.
+    pub fn vdo(variant: VdoVariant) -> Self {
+        Self::Vdo {
+            params: VdoParams::default(),
+            variant,
+            lift_loss_axis: LiftLossAxis::Current,
+        }
+    }
+
+    /// The NDO with default parameters.
+    pub fn ndo() -> Self {
+        Self::Ndo(NdoParams::default())
+    }
+
+    /// Checks the chosen observer's parameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::None => Ok(()),
+            Self::Ndo(p) => p.validate(),
+            Self::Vdo { params, .. } => params.validate(),
+        }
+    }
+}
+
+impl<T: Real> Default for ForceObserver<T> {
+    /// The corrected VDO with default parameters.
+    fn default() -> Self {
+        Self::vdo(VdoVariant::Corrected)
+    }
 }
 
 /// Along which axis the VDO's lift-loss estimate `Δf̂` is added to the desired force.
@@ -117,16 +154,33 @@ impl<T: Real> TorqueAuthorityParams<T> {
     }
 }
 
-/// Which observer compensates the torque disturbance in the rotational loop.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// Which observer compensates the torque disturbance in the rotational loop, with its
+/// parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum TorqueObserverKind {
+pub enum TorqueObserver<T: Real> {
     /// None: `τ̂_dis = 0`.
     None,
     /// Fixed-time sliding mode observer.
-    #[default]
-    Smo,
+    Smo(SmoParams<T>),
+}
+
+impl<T: Real> TorqueObserver<T> {
+    /// Checks the chosen observer's parameters.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Self::None => Ok(()),
+            Self::Smo(p) => p.validate(),
+        }
+    }
+}
+
+impl<T: Real> Default for TorqueObserver<T> {
+    /// The SMO with Table I's gains.
+    fn default() -> Self {
+        Self::Smo(SmoParams::default())
+    }
 }
 
 /// Frozen-sample detection of the translational tick (not in the paper; our choice).
@@ -156,13 +210,13 @@ impl Default for StaleStateParams {
     }
 }
 
-/// Every parameter of the cascade. `Default` is the paper's Table I plus DESIGN's choices, with
-/// none of the flight-stack comparators.
+/// Every parameter of the cascade. `Default` is the paper's Table I plus DESIGN's choices (the
+/// corrected VDO and the SMO), with none of the flight-stack comparators.
 ///
-/// Each choice is an enum: [`ForceObserverKind`] picks the force observer (its parameters are `vdo`
-/// or `ndo`), [`TorqueObserverKind`] the torque observer (`smo`), and the comparators carry their
-/// parameters in their variants ([`BatteryCompensation`], [`HoverThrust`], [`EscVoltage`]).
-/// [`CascadeParams::validate`] checks only what the chosen variants use.
+/// Each choice is an enum that carries the chosen component's parameters: [`ForceObserver`],
+/// [`TorqueObserver`], and the comparators [`BatteryCompensation`], [`HoverThrust`] and
+/// [`EscVoltage`]. [`CascadeParams::validate`] checks the always-used parts and the chosen
+/// variants, nothing else.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
@@ -171,22 +225,14 @@ pub struct CascadeParams<T: Real> {
     pub vehicle: VehicleParams<T>,
     /// Translational gains.
     pub translational: TranslationalParams<T>,
-    /// Force observer choice.
-    pub force_observer: ForceObserverKind,
-    /// VDO parameters (used by `Vdo` and `VdoLiteral`).
-    pub vdo: VdoParams<T>,
-    /// Axis along which the VDO's `Δf̂` enters `F_d`.
-    pub lift_loss_axis: LiftLossAxis,
-    /// NDO parameters (used by `Ndo`).
-    pub ndo: NdoParams<T>,
+    /// Force observer of the translational loop (none, NDO or VDO).
+    pub force_observer: ForceObserver<T>,
     /// Attitude-reference limits.
     pub attitude_reference: AttitudeReferenceParams<T>,
     /// Rotational gains.
     pub rotational: RotationalParams<T>,
-    /// Torque observer choice.
-    pub torque_observer: TorqueObserverKind,
-    /// SMO gains (used by `Smo`).
-    pub smo: SmoParams<T>,
+    /// Torque observer of the rotational loop (none or SMO).
+    pub torque_observer: TorqueObserver<T>,
     /// Torque-authority compensation of the rotational law (none in the paper).
     pub torque_authority: TorqueAuthorityParams<T>,
     /// Allocation and nominal propulsion model.
@@ -206,14 +252,10 @@ impl<T: Real> Default for CascadeParams<T> {
         Self {
             vehicle: VehicleParams::default(),
             translational: TranslationalParams::default(),
-            force_observer: ForceObserverKind::default(),
-            vdo: VdoParams::default(),
-            lift_loss_axis: LiftLossAxis::Current,
-            ndo: NdoParams::default(),
+            force_observer: ForceObserver::default(),
             attitude_reference: AttitudeReferenceParams::default(),
             rotational: RotationalParams::default(),
-            torque_observer: TorqueObserverKind::default(),
-            smo: SmoParams::default(),
+            torque_observer: TorqueObserver::default(),
             torque_authority: TorqueAuthorityParams::default(),
             allocation: AllocationParams::default(),
             battery_compensation: BatteryCompensation::None,
@@ -225,21 +267,15 @@ impl<T: Real> Default for CascadeParams<T> {
 }
 
 impl<T: Real> CascadeParams<T> {
-    /// Checks every field the chosen observers and compensations use (the parameters of an
-    /// observer that is not chosen are not checked).
+    /// Checks every field that is used: the model, the gains, and the chosen observers and
+    /// compensations (the parameters of a component that is not chosen are not there to check).
     pub fn validate(&self) -> Result<()> {
         self.vehicle.validate()?;
         self.translational.validate()?;
-        match self.force_observer {
-            ForceObserverKind::None => {}
-            ForceObserverKind::Ndo => self.ndo.validate()?,
-            ForceObserverKind::Vdo | ForceObserverKind::VdoLiteral => self.vdo.validate()?,
-        }
+        self.force_observer.validate()?;
         self.attitude_reference.validate()?;
         self.rotational.validate()?;
-        if self.torque_observer == TorqueObserverKind::Smo {
-            self.smo.validate()?;
-        }
+        self.torque_observer.validate()?;
         self.torque_authority.validate()?;
         self.allocation.validate()?;
         self.battery_compensation.validate()?;

@@ -6,7 +6,7 @@
 use nalgebra::Vector3;
 
 use super::{
-    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, LiftLossAxis,
+    AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, ForceObserver, LiftLossAxis,
     TranslationalTickOutput, collective_thrust_max, identical_states, required,
 };
 use crate::attitude_reference::{AttitudeReference, attitude_reference};
@@ -22,12 +22,13 @@ use crate::scalar::{Real, lit};
 use crate::translational::{TranslationalTerms, translational_law};
 use crate::vehicle::{TrajectoryPoint, VehicleState};
 
-/// The force observer of the cascade with its whole state.
+/// The running force observer of the cascade ([`ForceObserver`](super::ForceObserver) built),
+/// with its whole state.
 ///
 /// Its [`Estimator::State`] is the next observer itself, so a commit cannot pair the state of one
 /// observer with another (the commit is total).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) enum ForceObserver<T: Real> {
+pub(super) enum ForceEstimator<T: Real> {
     /// None: `ΔF̂ = 0`.
     None,
     /// The NDO.
@@ -54,7 +55,7 @@ fn advanced<E: Estimator + Copy>(observer: &E, input: &E::Input) -> Result<(E::O
     Ok((output, next))
 }
 
-impl<T: Real> Estimator for ForceObserver<T> {
+impl<T: Real> Estimator for ForceEstimator<T> {
     type Input = ForceObserverInput<T>;
     type Output = ForceEstimate<T>;
     type State = Self;
@@ -96,7 +97,7 @@ impl<T: Real> Estimator for ForceObserver<T> {
 
 /// Everything a successful translational tick leaves behind, applied at once.
 struct TranslationalCommit<T: Real> {
-    force_observer: ForceObserver<T>,
+    force_observer: ForceEstimator<T>,
     battery_compensation: Option<BatteryCompensator<T>>,
     hover_thrust: Option<HoverThrustEstimator<T>>,
     position_integral: Vector3<T>,
@@ -228,7 +229,7 @@ impl<T: Real> CascadeController<T> {
         state: &VehicleState<T>,
         applied_thrust: T,
         dt: T,
-    ) -> Result<(ForceEstimate<T>, ForceObserver<T>)> {
+    ) -> Result<(ForceEstimate<T>, ForceEstimator<T>)> {
         self.force_observer.evaluate(&ForceObserverInput {
             velocity: state.velocity,
             attitude: state.attitude,
@@ -315,18 +316,24 @@ impl<T: Real> CascadeController<T> {
                 position_integral,
             )
         };
-        let terms = match (&self.force_observer, self.params.lift_loss_axis) {
-            (ForceObserver::Vdo(_), LiftLossAxis::Desired) => {
-                // compensate Δf̂ along the thrust axis being asked for, Θ_d = −m a_d/‖m a_d‖
-                let uncompensated = law(&Vector3::zeros());
-                let norm = uncompensated.force.norm();
-                if norm > self.params.attitude_reference.min_force {
-                    law(&(uncompensated.force * (-force.lift_loss / norm)))
-                } else {
-                    law(&force.disturbance)
-                }
+        let along_desired = matches!(
+            self.params.force_observer,
+            ForceObserver::Vdo {
+                lift_loss_axis: LiftLossAxis::Desired,
+                ..
             }
-            _ => law(&force.disturbance),
+        );
+        let terms = if along_desired {
+            // compensate Δf̂ along the thrust axis being asked for, Θ_d = −m a_d/‖m a_d‖
+            let uncompensated = law(&Vector3::zeros());
+            let norm = uncompensated.force.norm();
+            if norm > self.params.attitude_reference.min_force {
+                law(&(uncompensated.force * (-force.lift_loss / norm)))
+            } else {
+                law(&force.disturbance)
+            }
+        } else {
+            law(&force.disturbance)
         };
         // a finite but huge F_d can overflow the projection on the thrust axis
         input::finite("translational.thrust", terms.thrust)?;
@@ -394,16 +401,16 @@ mod tests {
         let vdo = VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, 2.8, 9.81);
         let ndo = NonlinearDisturbanceObserver::new(NdoParams::default(), 2.8, 9.81);
         for o in [
-            ForceObserver::None,
-            ForceObserver::Vdo(vdo.unwrap()),
-            ForceObserver::Ndo(ndo.unwrap()),
+            ForceEstimator::None,
+            ForceEstimator::Vdo(vdo.unwrap()),
+            ForceEstimator::Ndo(ndo.unwrap()),
         ] {
             let accepted = contract::check(o, inputs(), |o, out| match o {
-                ForceObserver::None => out.lift_loss == 0.0,
-                ForceObserver::Vdo(v) => v.lift_loss() == out.lift_loss,
-                ForceObserver::Ndo(n) => n.force() == out.disturbance,
+                ForceEstimator::None => out.lift_loss == 0.0,
+                ForceEstimator::Vdo(v) => v.lift_loss() == out.lift_loss,
+                ForceEstimator::Ndo(n) => n.force() == out.disturbance,
             });
-            let expected = if o == ForceObserver::None { 200 } else { 171 };
+            let expected = if o == ForceEstimator::None { 200 } else { 171 };
             assert_eq!(accepted, expected);
         }
     }

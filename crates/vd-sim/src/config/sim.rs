@@ -12,8 +12,7 @@
 
 use serde::{Deserialize, Serialize};
 use vd_core::{
-    AllocationParams, CascadeParams, LiftLossAxis, TorqueAuthorityParams, TranslationalParams,
-    VehicleParams,
+    AllocationParams, CascadeParams, TorqueAuthorityParams, TranslationalParams, VehicleParams,
 };
 
 use super::{
@@ -142,7 +141,6 @@ impl SimConfig {
     /// nominal airframe, and the choices of the controller kind ([`ControllerKind`]).
     pub fn cascade_params(&self, controller: ControllerKind) -> CascadeParams<f64> {
         let c = &self.controller;
-        let (force_observer, torque_observer) = controller.observers();
         CascadeParams {
             vehicle: self.vehicle_params(),
             translational: TranslationalParams {
@@ -153,17 +151,10 @@ impl SimConfig {
                 },
                 ..c.translational
             },
-            force_observer,
-            vdo: c.vdo,
-            lift_loss_axis: match controller {
-                ControllerKind::VdoLiteral => LiftLossAxis::Current,
-                _ => c.lift_loss_axis,
-            },
-            ndo: c.ndo,
+            force_observer: controller.force_observer(c),
             attitude_reference: c.attitude_reference,
             rotational: c.rotational,
-            torque_observer,
-            smo: c.smo,
+            torque_observer: controller.torque_observer(c),
             torque_authority: TorqueAuthorityParams {
                 compensation: controller.torque_authority(c.torque_authority.compensation),
                 ..c.torque_authority
