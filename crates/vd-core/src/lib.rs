@@ -34,8 +34,8 @@ pub use compensation::{
     ArduPilotLift, BatteryCompensation, BatteryCompensator, BatteryScalingParams, BusVoltageInput,
     CompensationTerms, EscVoltage, HoverThrust, HoverThrustEstimator, HoverThrustInput,
     HoverThrustParams, HoverThrustTerms, LiftCompensationParams, PowerInput, Px4BatteryScaling,
-    ResistanceEstimate, ResistanceEstimator, ResistanceParams, VoltageFeedForward,
-    VoltageFeedForwardOutput, VoltageFeedForwardParams,
+    ResistanceEstimate, ResistanceEstimator, ResistanceParams, SagCompensation, SagLaw,
+    VoltageFeedForward, VoltageFeedForwardOutput, VoltageFeedForwardParams,
 };
 pub use error::{Error, Result, Singularity};
 pub use estimator::Estimator;

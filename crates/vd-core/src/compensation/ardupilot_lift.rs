@@ -7,10 +7,9 @@
 
 use crate::check::{self, Interval, Named};
 use crate::error::Result;
-use crate::estimator::Estimator;
 use crate::scalar::{Real, lit};
 
-use super::{CompensationTerms, PowerInput, ResistanceParams, SagFilter};
+use super::{SagCompensation, SagLaw};
 
 /// ArduPilot-style lift compensation parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,59 +46,31 @@ impl<T: Real> LiftCompensationParams<T> {
 
 /// ArduPilot-style lift compensation with its state: the resistance estimate and the filtered
 /// voltage ratio.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArduPilotLift<T: Real> {
-    params: LiftCompensationParams<T>,
-    sag: SagFilter<T>,
-}
+pub type ArduPilotLift<T> = SagCompensation<T, LiftCompensationParams<T>>;
 
-impl<T: Real> ArduPilotLift<T> {
-    /// A new compensation for a pack of `resistance.cells` cells.
-    pub fn new(params: LiftCompensationParams<T>, resistance: ResistanceParams<T>) -> Result<Self> {
-        params.validate()?;
-        Ok(Self {
-            params,
-            sag: SagFilter::new(resistance)?,
-        })
+impl<T: Real> SagLaw<T> for LiftCompensationParams<T> {
+    fn validate(&self) -> Result<()> {
+        LiftCompensationParams::validate(self)
     }
 
-    /// The last scale (1 before the first update).
-    pub fn scale(&self) -> T {
-        self.sag.filtered().map_or(T::one(), |v| self.scale_at(v))
+    /// `1 / (2π f_c)` (s).
+    fn time_constant(&self) -> T {
+        T::one() / (T::two_pi() * self.filter_hz)
     }
 
-    fn scale_at(&self, v: T) -> T {
-        let e = self.params.thrust_expo;
+    /// `clamp(V_rest / V_max, 0.5, 1)` with `V_rest = V + I R̂ n` (dimensionless).
+    fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T {
+        ((voltage + current * resistance * cells) / self.max_voltage)
+            .max(lit(0.5))
+            .min(T::one())
+    }
+
+    /// `1 / max(v (1 − e) + e v², 0.25)`.
+    fn scale(&self, v: T) -> T {
+        let e = self.thrust_expo;
         let lift_max = v * (T::one() - e) + e * v * v;
         // ArduPilot bounds the filtered ratio to its valid range before this; so do we
         T::one() / lift_max.max(lit(0.25))
-    }
-}
-
-impl<T: Real> Estimator for ArduPilotLift<T> {
-    type Input = PowerInput<T>;
-    type Output = CompensationTerms<T>;
-    type State = Self;
-
-    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
-        input.validate()?;
-        let max_voltage = self.params.max_voltage;
-        // clamp(V_rest / V_max, 0.5, 1) with V_rest = V + I R̂ n
-        let (terms, sag) = self.sag.evaluate(
-            input,
-            T::one() / (T::two_pi() * self.params.filter_hz),
-            |voltage, current, r, cells| {
-                ((voltage + current * r * cells) / max_voltage)
-                    .max(lit(0.5))
-                    .min(T::one())
-            },
-            |v| self.scale_at(v),
-        )?;
-        Ok((terms, Self { sag, ..*self }))
-    }
-
-    fn commit(&mut self, state: Self) {
-        *self = state;
     }
 }
 
@@ -107,6 +78,8 @@ impl<T: Real> Estimator for ArduPilotLift<T> {
 mod tests {
     use super::*;
     use crate::compensation::test_inputs;
+    use crate::compensation::{PowerInput, ResistanceParams};
+    use crate::estimator::Estimator;
     use crate::estimator::contract;
 
     #[test]

@@ -217,48 +217,67 @@ impl<T: Real> Estimator for BatteryCompensator<T> {
     }
 }
 
-/// What both battery compensations run: the resistance estimate `R̂` and one low-passed
-/// quantity computed from `V`, `I`, `R̂` and the cell count `n`.
+/// The law of a battery compensation: from the measured bus voltage `V` (V), current `I` (A),
+/// the resistance estimate `R̂` (Ω per cell) and the cell count `n`, the quantity that is
+/// low-passed, its filter time constant, and the set-point scale of the filtered value.
+/// Implemented by each compensation's parameter struct ([`BatteryScalingParams`],
+/// [`LiftCompensationParams`]); [`SagCompensation`] runs it.
+pub trait SagLaw<T: Real>: Copy {
+    /// Checks the parameters.
+    fn validate(&self) -> Result<()>;
+    /// Time constant `τ` of the low-pass (s).
+    fn time_constant(&self) -> T;
+    /// The quantity to low-pass.
+    fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T;
+    /// The scale of thrust and torque set-points for the filtered quantity (dimensionless).
+    fn scale(&self, filtered: T) -> T;
+}
+
+/// A battery compensation with its state: the resistance estimate `R̂` and one low-passed
+/// quantity, under the law `L` ([`Px4BatteryScaling`], [`ArduPilotLift`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct SagFilter<T: Real> {
+pub struct SagCompensation<T: Real, L> {
+    law: L,
     cells: T,
     estimator: ResistanceEstimator<T>,
     /// The low-passed quantity; `None` before the first update.
     filtered: Option<T>,
 }
 
-impl<T: Real> SagFilter<T> {
-    pub(crate) fn new(resistance: ResistanceParams<T>) -> Result<Self> {
+impl<T: Real, L: SagLaw<T>> SagCompensation<T, L> {
+    /// A new compensation for a pack of `resistance.cells` cells.
+    pub fn new(law: L, resistance: ResistanceParams<T>) -> Result<Self> {
+        law.validate()?;
         Ok(Self {
+            law,
             cells: resistance.cells,
             estimator: ResistanceEstimator::new(resistance)?,
             filtered: None,
         })
     }
 
-    /// The low-passed quantity of the last update.
-    pub(crate) fn filtered(&self) -> Option<T> {
-        self.filtered
+    /// The last scale (1 before the first update).
+    pub fn scale(&self) -> T {
+        self.filtered.map_or(T::one(), |x| self.law.scale(x))
     }
+}
 
-    /// One update on a validated `input`: `R̂`, then `x = measured(V, I, R̂, n)` low-passed with
-    /// time constant `tau` (s), then `scale(x̄)`; the terms and the next filter, or a typed error
-    /// (the state kept) when an extreme measurement overflows.
-    #[inline]
-    pub(crate) fn evaluate(
-        &self,
-        input: &PowerInput<T>,
-        tau: T,
-        measured: impl Fn(T, T, T, T) -> T,
-        scale: impl Fn(T) -> T,
-    ) -> Result<(CompensationTerms<T>, Self)> {
+impl<T: Real, L: SagLaw<T>> Estimator for SagCompensation<T, L> {
+    type Input = PowerInput<T>;
+    type Output = CompensationTerms<T>;
+    type State = Self;
+
+    /// `R̂` from the measurement, then the law's quantity low-passed, then its scale; an extreme
+    /// measurement that overflows is a typed error (the state kept).
+    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
+        input.validate()?;
         let (voltage, current) = (input.bus_voltage, input.current);
         let mut next = *self;
         next.estimator = self.estimator.step(voltage, current);
         let r = next.estimator.resistance();
-        let x = measured(voltage, current, r, self.cells);
-        let filtered = low_pass(self.filtered, x, input.dt, tau);
-        let scale = scale(filtered);
+        let x = self.law.measured(voltage, current, r, self.cells);
+        let filtered = low_pass(self.filtered, x, input.dt, self.law.time_constant());
+        let scale = self.law.scale(filtered);
         next.filtered = Some(filtered);
         if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {
             return Err(Error::NonFinite {
@@ -271,6 +290,10 @@ impl<T: Real> SagFilter<T> {
             filtered,
         };
         Ok((terms, next))
+    }
+
+    fn commit(&mut self, state: Self) {
+        *self = state;
     }
 }
 

@@ -7,10 +7,9 @@
 
 use crate::check::{self, Named};
 use crate::error::Result;
-use crate::estimator::Estimator;
 use crate::scalar::{Real, lit};
 
-use super::{CompensationTerms, PowerInput, ResistanceParams, SagFilter};
+use super::{SagCompensation, SagLaw};
 
 /// PX4-style battery scaling parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -47,53 +46,27 @@ impl<T: Real> BatteryScalingParams<T> {
 
 /// PX4-style battery scaling with its state: the resistance estimate and the filtered cell
 /// voltage.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Px4BatteryScaling<T: Real> {
-    params: BatteryScalingParams<T>,
-    sag: SagFilter<T>,
-}
+pub type Px4BatteryScaling<T> = SagCompensation<T, BatteryScalingParams<T>>;
 
-impl<T: Real> Px4BatteryScaling<T> {
-    /// A new scaling for a pack of `resistance.cells` cells.
-    pub fn new(params: BatteryScalingParams<T>, resistance: ResistanceParams<T>) -> Result<Self> {
-        params.validate()?;
-        Ok(Self {
-            params,
-            sag: SagFilter::new(resistance)?,
-        })
+impl<T: Real> SagLaw<T> for BatteryScalingParams<T> {
+    fn validate(&self) -> Result<()> {
+        BatteryScalingParams::validate(self)
     }
 
-    /// The last scale (1 before the first update).
-    pub fn scale(&self) -> T {
-        self.sag.filtered().map_or(T::one(), |v| self.scale_at(v))
+    fn time_constant(&self) -> T {
+        self.time_constant
     }
 
-    fn scale_at(&self, cell_voltage: T) -> T {
-        (self.params.charged_cell_voltage / cell_voltage)
+    /// `V_cell = V/n + R̂ I` (V).
+    fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T {
+        voltage / cells + resistance * current
+    }
+
+    /// `clamp(V_charged / V̄_cell, 1, s_max)`.
+    fn scale(&self, cell_voltage: T) -> T {
+        (self.charged_cell_voltage / cell_voltage)
             .max(T::one())
-            .min(self.params.max_scale)
-    }
-}
-
-impl<T: Real> Estimator for Px4BatteryScaling<T> {
-    type Input = PowerInput<T>;
-    type Output = CompensationTerms<T>;
-    type State = Self;
-
-    fn evaluate(&self, input: &PowerInput<T>) -> Result<(CompensationTerms<T>, Self)> {
-        input.validate()?;
-        // V_cell = V/n + R̂ I
-        let (terms, sag) = self.sag.evaluate(
-            input,
-            self.params.time_constant,
-            |voltage, current, r, cells| voltage / cells + r * current,
-            |cell| self.scale_at(cell),
-        )?;
-        Ok((terms, Self { sag, ..*self }))
-    }
-
-    fn commit(&mut self, state: Self) {
-        *self = state;
+            .min(self.max_scale)
     }
 }
 
@@ -101,6 +74,8 @@ impl<T: Real> Estimator for Px4BatteryScaling<T> {
 mod tests {
     use super::*;
     use crate::compensation::test_inputs;
+    use crate::compensation::{PowerInput, ResistanceParams};
+    use crate::estimator::Estimator;
     use crate::estimator::contract;
 
     fn without_resistance() -> ResistanceParams<f64> {
