@@ -193,3 +193,37 @@ fn a_nan_in_an_overridden_key_is_still_rejected() {
     assert!(e.contains("controller.resistance.cells"), "{e}");
     assert!(vd_sim::SimConfig::from_toml_str("[controller.resistance]\ncells = 4.0\n").is_ok());
 }
+
+#[test]
+fn both_crates_word_a_violation_alike() {
+    let sim_err = |doc: &str| {
+        vd_sim::SimConfig::from_toml_str(doc)
+            .unwrap_err()
+            .to_string()
+    };
+    // one check (vd_core::check), named by vd-core with its field and by vd-sim with the key path
+    let core = vd_core::SmoParams {
+        l1: -5.0,
+        ..Default::default()
+    }
+    .validate()
+    .unwrap_err()
+    .to_string();
+    assert_eq!(core, "parameter `smo.l1` = -5 is invalid (expected > 0)");
+    assert_eq!(
+        sim_err("[controller.smo]\nl1 = -5.0\n"),
+        "invalid config: `controller.smo.l1` = -5 (expected > 0)"
+    );
+    assert_eq!(
+        sim_err("[rotors]\nmismatch = 1.0\n"),
+        "invalid config: `rotors.mismatch` = 1 (expected in [0, 1))"
+    );
+    assert_eq!(
+        sim_err("[controller.hover_thrust_estimator]\nnoise_adaptation = 1.0\n"),
+        "invalid config: `controller.hover_thrust_estimator.noise_adaptation` = 1 (expected in (0, 1))"
+    );
+    assert_eq!(
+        sim_err("[faults]\nmotor_efficiency = [1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"),
+        "invalid config: `faults.motor_efficiency[2]` = 0 (expected in (0, 1])"
+    );
+}
