@@ -232,4 +232,21 @@ mod tests {
             assert!(seen.insert(k.description()), "{k}");
         }
     }
+
+    #[test]
+    fn cascade_params_of_every_controller_round_trip_through_serde() {
+        // the choice enums carry their parameters: what a binding or a log would (de)serialise
+        let c = crate::SimConfig::paper();
+        for k in ControllerKind::ALL {
+            let p = c.cascade_params(k);
+            let json = serde_json::to_string(&p).unwrap();
+            let back: vd_core::CascadeParams<f64> = serde_json::from_str(&json).unwrap();
+            assert_eq!(back, p, "{k}: {json}");
+        }
+        let p = c.cascade_params(ControllerKind::Px4);
+        let v = serde_json::to_value(p).unwrap();
+        assert!(v["battery_compensation"]["px4-scaling"]["scaling"].is_object(), "{v}");
+        assert!(v["hover_thrust"]["estimator"].is_object(), "{v}");
+        assert_eq!(v["force_observer"], "none");
+    }
 }
