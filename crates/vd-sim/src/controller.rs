@@ -245,7 +245,10 @@ mod tests {
         }
         let p = c.cascade_params(ControllerKind::Px4);
         let v = serde_json::to_value(p).unwrap();
-        assert!(v["battery_compensation"]["px4-scaling"]["scaling"].is_object(), "{v}");
+        assert!(
+            v["battery_compensation"]["px4-scaling"]["scaling"].is_object(),
+            "{v}"
+        );
         assert!(v["hover_thrust"]["estimator"].is_object(), "{v}");
         assert_eq!(v["force_observer"], "none");
     }
