@@ -15,6 +15,9 @@
 //!   `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`): resting voltage `V_rest = V + I R̂ n`,
 //!   `v = lowpass(V_rest / V_max)`, `lift_max = v (1 − e) + e v²` (`e = 0.65`); set-points are
 //!   multiplied by `1 / lift_max`.
+//!
+//!   Both are a [`SagCompensation`] under their [`SagLaw`] (implemented by the parameter struct):
+//!   the resistance estimate, one low-passed quantity and its scale.
 //! * [`hover_thrust`]: [`HoverThrustEstimator`] (PX4 `mc_hover_thrust_estimator`), a one-state
 //!   Kalman filter on the normalised hover thrust `T_h`; the position controller uses `T̂_h` as its
 //!   hover thrust.
