@@ -196,7 +196,7 @@ mod tests {
         let invalid = E::InvalidParameter {
             field: "vdo.gain",
             value: -1.0,
-            expected: "> 0",
+            expected: vd_core::check::Expected::Positive,
         };
         assert_eq!(core_class(&invalid), ErrorClass::Config);
         for e in [

@@ -7,8 +7,9 @@ use numpy::PyArray1;
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use vd_core::Estimator;
 use vd_core::allocation::ROTOR_COUNT;
-use vd_core::compensation::HoverThrustEstimator;
+use vd_core::compensation::{HoverThrustEstimator, HoverThrustInput};
 use vd_core::{
     ForceObserverInput, NdoParams, NonlinearDisturbanceObserver, SlidingModeObserver, SmoInput,
     SmoParams, VdoParams, VdoVariant, VoltageDropObserver,
@@ -479,7 +480,11 @@ impl HoverThrust {
         let thrust = finite(thrust, "thrust")?;
         let (t, next) = self
             .inner
-            .evaluate(thrust, up_acceleration, dt)
+            .evaluate(&HoverThrustInput {
+                thrust,
+                up_acceleration,
+                dt,
+            })
             .map_err(core_err)?;
         self.inner = next;
         Ok(py_dict!(py, {
@@ -514,7 +519,11 @@ impl HoverThrust {
         );
         for i in 0..n {
             let (t, next) = est
-                .evaluate(f[i], a[i], dts[i])
+                .evaluate(&HoverThrustInput {
+                    thrust: f[i],
+                    up_acceleration: a[i],
+                    dt: dts[i],
+                })
                 .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
             est = next;
             x.push(t.estimate);

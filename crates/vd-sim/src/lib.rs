@@ -21,9 +21,11 @@
 pub mod batch;
 pub mod battery;
 pub mod config;
+pub mod controller;
 pub mod error;
 pub mod mcap_log;
 pub mod metrics;
+pub mod names;
 pub mod plant;
 pub mod propulsion;
 pub mod record;
@@ -32,13 +34,13 @@ pub mod rigid_body;
 pub mod runner;
 pub mod scenario;
 pub mod sensors;
-pub mod sim_config;
 pub mod simulation;
 
 pub use batch::{BatchOptions, Job, JobProgress, run_batch};
+pub use config::{LogEncoding, RunConfig, SimConfig};
+pub use controller::ControllerKind;
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, simulate_logged, write_flight};
 pub use record::{FIELDS, FieldSpec, FlightRecord};
 pub use runner::{EndReason, Flight, compare, simulate};
-pub use sim_config::{ControllerKind, LogEncoding, RunConfig, SimConfig};
 pub use simulation::{RunHooks, Simulation, StepOutcome};

@@ -7,15 +7,23 @@
 //!   are zero (a true step, as a waypoint change);
 //! * `figure8`: a lemniscate of Gerono in the horizontal plane, `[r sin(2wt)/2, r sin(wt), −h]`.
 
+use crate::config::Key;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::TrajectoryPoint;
+use vd_core::check;
 
-use crate::error::{Result, SimError};
+use crate::error::Result;
+use crate::names;
 
 /// Which reference is flown.
+///
+/// Names: serde and strum kebab-case ([`crate::names`]); `figure-8` is accepted for `figure8`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
+#[strum(serialize_all = "kebab-case")]
 pub enum ScenarioKind {
     /// The paper's circle with vertical oscillation.
     #[default]
@@ -25,26 +33,22 @@ pub enum ScenarioKind {
     /// Hover, then a position step.
     Step,
     /// Horizontal figure-8.
+    #[strum(to_string = "figure8", serialize = "figure-8")]
     Figure8,
 }
 
 impl ScenarioKind {
-    /// The names accepted on the command line.
-    pub const NAMES: [&'static str; 4] = ["paper", "hover", "step", "figure8"];
+    /// The names accepted on the command line (without the `figure-8` alias).
+    pub const NAMES: &'static [&'static str] = <Self as strum::VariantNames>::VARIANTS;
 
-    /// Parses a scenario name.
+    /// The name (`paper`, `hover`, `step`, `figure8`).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a scenario name; the error lists the valid ones.
     pub fn from_name(name: &str) -> Result<Self> {
-        match name {
-            "paper" => Ok(Self::Paper),
-            "hover" => Ok(Self::Hover),
-            "step" => Ok(Self::Step),
-            "figure8" | "figure-8" => Ok(Self::Figure8),
-            _ => Err(SimError::invalid_input(
-                "scenario",
-                name,
-                "one of paper, hover, step, figure8",
-            )),
-        }
+        names::parse("scenario", name)
     }
 }
 
@@ -94,45 +98,17 @@ impl Default for ScenarioConfig {
 impl ScenarioConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        let pos = |k: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SimError::invalid_config(
-                    format!("scenario.{k}"),
-                    v,
-                    "finite and > 0",
-                ))
-            }
-        };
-        let fin = |k: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(SimError::invalid_config(
-                    format!("scenario.{k}"),
-                    v,
-                    "a finite number",
-                ))
-            }
-        };
-        pos("duration", self.duration)?;
-        pos("period", self.period)?;
-        fin("radius", self.radius)?;
-        fin("height", self.height)?;
-        fin("vertical_amplitude", self.vertical_amplitude)?;
+        check::positive(self.duration).key("scenario.duration")?;
+        check::positive(self.period).key("scenario.period")?;
+        check::finite(self.radius).key("scenario.radius")?;
+        check::finite(self.height).key("scenario.height")?;
+        check::finite(self.vertical_amplitude).key("scenario.vertical_amplitude")?;
         for (i, s) in self.step.iter().enumerate() {
-            fin(&format!("step[{i}]"), *s)?;
+            check::finite(*s).key(&format!("scenario.step[{i}]"))?;
         }
-        fin("step_time", self.step_time)?;
-        fin("yaw", self.yaw)?;
-        if !(self.transient.is_finite() && self.transient >= 0.0) {
-            return Err(SimError::invalid_config(
-                "scenario.transient",
-                self.transient,
-                "finite and >= 0",
-            ));
-        }
+        check::finite(self.step_time).key("scenario.step_time")?;
+        check::finite(self.yaw).key("scenario.yaw")?;
+        check::non_negative(self.transient).key("scenario.transient")?;
         Ok(())
     }
 
@@ -222,5 +198,10 @@ mod tests {
                 .contains("scenario.period")
         );
         assert!(ScenarioKind::from_name("loop").is_err());
+        assert_eq!(
+            ScenarioKind::from_name("figure-8").unwrap(),
+            ScenarioKind::Figure8
+        );
+        assert_eq!(ScenarioKind::NAMES, ["paper", "hover", "step", "figure8"]);
     }
 }
