@@ -1,4 +1,4 @@
-//! Control allocation for the coaxial X8 (DESIGN §4.8): `[f, τ]` → 8 rotor thrusts → rotor speeds →
+//! Control allocation for the coaxial X8 (docs/DESIGN.md §4.8): `[f, τ]` → 8 rotor thrusts → rotor speeds →
 //! normalised open-loop ESC commands.
 //!
 //! # Geometry

@@ -1,5 +1,5 @@
 //! Desired attitude and body rate from the desired force, via the Hopf fibration (paper §III-C,
-//! Watterson & Kumar 2017; DESIGN §4.5).
+//! Watterson & Kumar 2017; docs/DESIGN.md §4.5).
 //!
 //! # Construction
 //! The desired force `F_d` (NED) is mapped to a z-up frame by the rotation of π about x,

@@ -7,7 +7,7 @@ use core::fmt;
 
 pub use crate::check::Expected;
 
-/// Why an attitude reference cannot be built from a desired force (Hopf fibration, DESIGN §4.5).
+/// Why an attitude reference cannot be built from a desired force (Hopf fibration, docs/DESIGN.md §4.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Singularity {
     /// `‖F_d‖` is below the configured minimum: the thrust direction is undefined (free fall).

@@ -1,4 +1,4 @@
-//! Rotational loop (paper §III-C-1, DESIGN §4.6), run at 500 Hz.
+//! Rotational loop (paper §III-C-1, docs/DESIGN.md §4.6), run at 500 Hz.
 //!
 //! `e_η = η_d − η` (each angle wrapped to (−π, π]), `q_d = ω_d + C⁻¹ K_η e_η`, `e_q = q_d − ω`,
 //! `α_d = ĝ (K_pp e_q + K_ii ∫_{t0}^{t} e_q)`, `τ_d = J α_d − τ̂_dis + ω×Jω`.

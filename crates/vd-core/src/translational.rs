@@ -1,4 +1,4 @@
-//! Translational loop (paper §III-A, DESIGN §4.2), run at 100 Hz.
+//! Translational loop (paper §III-A, docs/DESIGN.md §4.2), run at 100 Hz.
 //!
 //! `e_p = p_d − p`, `e_v = v_d − v`,
 //! `a_d = K_p e_p + K_v e_v − g e3 + p̈_d`, `F_d = m a_d − ΔF̂`.

@@ -1,4 +1,4 @@
-//! Thevenin equivalent-circuit battery pack with voltage sag (DESIGN §5).
+//! Thevenin equivalent-circuit battery pack with voltage sag (docs/DESIGN.md §5).
 //!
 //! Per cell: open-circuit voltage `OCV(SoC)` (piecewise linear table, clamped outside), an ohmic
 //! resistance `R0(SoC, T)` and one or two RC branches `(R_k, C_k)`. `N` identical cells in series

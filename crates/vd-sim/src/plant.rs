@@ -1,4 +1,4 @@
-//! The assembled plant: rigid body + eight rotors + battery (DESIGN §5).
+//! The assembled plant: rigid body + eight rotors + battery (docs/DESIGN.md §5).
 //!
 //! One [`Plant::step`] of `dt` (s) with ESC commands `u` (dimensionless):
 //!

@@ -1,5 +1,5 @@
 //! Propulsion of the coaxial X8: open-loop ESCs, first-order motors, rotor thrust and torque, and the
-//! electrical power they draw (DESIGN §5).
+//! electrical power they draw (docs/DESIGN.md §5).
 //!
 //! Rotor layout, order and spin signs are `vd_core::allocation::coaxial_x8_geometry` (rotors `0..4`
 //! upper, `4..8` lower), so plant and controller agree. Per rotor `i` (speeds in rad/s):

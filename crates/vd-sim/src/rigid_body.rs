@@ -1,4 +1,4 @@
-//! 6-DoF rigid body with a quaternion attitude, integrated with classical RK4 (DESIGN §5).
+//! 6-DoF rigid body with a quaternion attitude, integrated with classical RK4 (docs/DESIGN.md §5).
 //!
 //! Frames: earth NED (position `p`, velocity `v`), body FRD (body rate `ω`, body force `F_b`, torque
 //! `τ`); the attitude `q` maps body to earth (`R = R(q)`). With mass `m` (kg), inertia `J` (kg m²) and

@@ -12,7 +12,7 @@ fn default_round_trips_and_is_the_paper_preset() {
     let c = PlantConfig::default();
     let text = c.to_toml_string().unwrap();
     assert_eq!(PlantConfig::from_toml_str(&text).unwrap(), c);
-    // DESIGN §5 values, spot-checked from the document text
+    // docs/DESIGN.md §5 values, spot-checked from the document text
     for needle in [
         "mass = 2.8",
         "time_constant = 0.03",

@@ -25,7 +25,7 @@ pub enum ForceObserver<T: Real> {
     Vdo {
         /// Bandwidth and initial estimate.
         params: VdoParams<T>,
-        /// The corrected form (DESIGN §4.3, the default) or the paper's as printed.
+        /// The corrected form (docs/DESIGN.md §4.3, the default) or the paper's as printed.
         variant: VdoVariant,
         /// Axis along which `Δf̂` enters `F_d`.
         lift_loss_axis: LiftLossAxis,
@@ -210,7 +210,7 @@ impl Default for StaleStateParams {
     }
 }
 
-/// Every parameter of the cascade. `Default` is the paper's Table I plus DESIGN's choices (the
+/// Every parameter of the cascade. `Default` is the paper's Table I plus the choices of docs/DESIGN.md (the
 /// corrected VDO and the SMO), with none of the flight-stack comparators.
 ///
 /// Each choice is an enum that carries the chosen component's parameters: [`ForceObserver`],

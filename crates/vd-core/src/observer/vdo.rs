@@ -1,4 +1,4 @@
-//! Voltage drop observer (VDO), paper eq. (VDO) with the correction of DESIGN §4.3.
+//! Voltage drop observer (VDO), paper eq. (VDO) with the correction of docs/DESIGN.md §4.3.
 //!
 //! The lift lost to the voltage drop acts along the thrust axis, `ΔF = Δf Θ`, so the VDO estimates the
 //! scalar `Δf` (N, positive = lift lost) instead of a 3-vector:
@@ -27,7 +27,7 @@ use crate::scalar::{Real, lit};
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum VdoVariant {
-    /// `℘̇` includes `− ζ̇ m v` (DESIGN §4.3): the error dynamics are exactly first order.
+    /// `℘̇` includes `− ζ̇ m v` (docs/DESIGN.md §4.3): the error dynamics are exactly first order.
     #[default]
     Corrected,
     /// The paper's equation as printed (no `ζ̇` term).

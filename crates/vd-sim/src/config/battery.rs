@@ -1,5 +1,5 @@
 //! The battery pack section `[battery]`: a Thevenin equivalent circuit with SoC- and
-//! temperature-dependent resistance and a lumped thermal model (DESIGN §5).
+//! temperature-dependent resistance and a lumped thermal model (docs/DESIGN.md §5).
 
 use serde::{Deserialize, Serialize};
 use vd_core::check::{self, Interval};
@@ -32,7 +32,7 @@ const TEMPERATURES: Interval = Interval::left_open(-273.15, 1000.0);
 /// Nominal full-charge cell voltage of a LiPo cell, used for the controller's `V_ref` (V).
 pub const FULL_CELL_VOLTAGE: f64 = 4.2;
 
-/// The LiPo open-circuit voltage per cell of DESIGN §5 (ArduPilot SITL), `[SoC, V]` pairs ascending.
+/// The LiPo open-circuit voltage per cell of docs/DESIGN.md §5 (ArduPilot SITL), `[SoC, V]` pairs ascending.
 pub const LIPO_OCV_TABLE: [[f64; 2]; 13] = [
     [0.0385, 3.091],
     [0.077, 3.165],
@@ -49,7 +49,7 @@ pub const LIPO_OCV_TABLE: [[f64; 2]; 13] = [
     [1.000, 4.173],
 ];
 
-/// Battery pack parameters (section `battery`), Thevenin equivalent circuit of DESIGN §5:
+/// Battery pack parameters (section `battery`), Thevenin equivalent circuit of docs/DESIGN.md §5:
 /// `V_bus = N (OCV(SoC) − I R0(SoC, T) − Σ v_k) − I R_wire`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

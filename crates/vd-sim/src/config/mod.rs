@@ -1,5 +1,5 @@
 //! The configuration of a flight, read from and written to TOML: one document, preset `paper` by
-//! default (DESIGN §5).
+//! default (docs/DESIGN.md §5).
 //!
 //! * [`SimConfig`] (`sim.rs`): the whole document — `seed`, the plant sections, `[controller]`,
 //!   `[scenario]`, `[run]`, `[power_sensor]`, `[faults]`;
@@ -16,7 +16,7 @@
 //! ([`vd_core::check`]), named here with the key path ([`Key::key`]).
 //!
 //! Units are SI everywhere except where a field's doc says otherwise (temperatures in °C, capacity
-//! in A h). Frames: earth NED, body FRD (DESIGN §3).
+//! in A h). Frames: earth NED, body FRD (docs/DESIGN.md §3).
 
 mod battery;
 mod controller;

@@ -181,7 +181,7 @@ impl ElectricalConfig {
     }
 }
 
-/// The whole plant: one field per TOML section. `Default` is the `paper` preset of DESIGN §5.
+/// The whole plant: one field per TOML section. `Default` is the `paper` preset of docs/DESIGN.md §5.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
@@ -209,7 +209,7 @@ impl PlantConfig {
     }
 
     /// The controller's *nominal* allocation model matching this plant: the same arm length, `k_T`,
-    /// `k_Q` and nominal `K_v`, calibrated at full charge `V_ref = N × 4.2 V` (DESIGN §4.8), with
+    /// `k_Q` and nominal `K_v`, calibrated at full charge `V_ref = N × 4.2 V` (docs/DESIGN.md §4.8), with
     /// `vd_core`'s default command range. It knows neither the coaxial loss, the mismatch nor the sag.
     pub fn nominal_allocation_params(&self) -> vd_core::allocation::AllocationParams<f64> {
         vd_core::allocation::AllocationParams {

@@ -58,7 +58,7 @@ impl Default for SimConfig {
 }
 
 impl SimConfig {
-    /// The built-in preset `paper` (DESIGN §5).
+    /// The built-in preset `paper` (docs/DESIGN.md §5).
     pub fn paper() -> Self {
         Self {
             seed: 1,
