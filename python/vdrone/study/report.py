@@ -53,7 +53,8 @@ def markdown(results: dict[str, Any]) -> str:
         f"`{meta['commit']}` in {meta['wall_time_s']:.0f} s of wall time. Every number below comes "
         "from that run (raw data: `docs/results.json`); the sentences that compare numbers are "
         "generated from them too. Nothing here is tuned to agree with the paper: the plant is the "
-        "`paper` preset of docs/DESIGN.md §5, whose parameters were fixed before any controller was flown.",
+        "`paper` preset of [docs/DESIGN.md §5](DESIGN.md), whose parameters were fixed before any "
+        "controller was flown.",
         "",
         f"Settings: {s['duration']:.0f} s flights, circle periods {list(s['periods'])} s, observer "
         f"gains {list(s['gains'])} 1/s, {s['monte_carlo']} Monte Carlo flights per controller of "
