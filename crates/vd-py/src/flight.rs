@@ -321,3 +321,13 @@ pub fn metrics<'py>(
 pub fn controllers<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
     PyTuple::new(py, ControllerKind::ALL.iter().map(|k| k.name()))
 }
+
+/// The dict controller name → what it is (`ControllerKind::description`), in table order.
+#[pyfunction]
+pub fn controller_descriptions(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let out = PyDict::new(py);
+    for k in ControllerKind::ALL {
+        out.set_item(k.name(), k.description())?;
+    }
+    Ok(out)
+}
