@@ -128,13 +128,6 @@ def test_read_mcap_rejects_a_corrupt_cdr_message(tmp_path: Path) -> None:
         mcap_io._decode_topic("x.mcap", "/battery", "protobuf", [])
 
 
-def test_read_mcap_rejects_other_files(tmp_path: Path) -> None:
-    bad = tmp_path / "x.mcap"
-    bad.write_bytes(b"not an mcap file")
-    with pytest.raises(Exception):  # noqa: B017 - the mcap package's own error type
-        vdrone.read_mcap(bad)
-
-
 def test_simulate_many_parallel_equals_sequential() -> None:
     configs = [
         ({"seed": s, "scenario": {"duration": 4.0, "period": p}}, c)

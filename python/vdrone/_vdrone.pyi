@@ -20,6 +20,7 @@ __all__ = [
     "FLIGHT_ARRAYS",
     "MAX_TIME_STEP",
     "NDO",
+    "PAPER_TABLE_II",
     "SMO",
     "VDO",
     "Allocator",
@@ -34,7 +35,9 @@ __all__ = [
     "VdroneError",
     "__version__",
     "comparison_report",
+    "controller_descriptions",
     "controllers",
+    "improvement",
     "json_to_toml",
     "metrics",
     "normalize_json",
@@ -48,6 +51,7 @@ __version__: str
 MAX_TIME_STEP: float
 #: The record schema: ``(name, per-sample shape, dtype, unit, MCAP topic, MCAP field)`` per field.
 FLIGHT_ARRAYS: tuple[tuple[str, tuple[int, ...], str, str, str, str], ...]
+PAPER_TABLE_II: dict[str, dict[str, float]]
 
 _F64 = npt.NDArray[np.float64]
 _ArrayLike = npt.ArrayLike
@@ -102,6 +106,12 @@ def metrics(
 
 def controllers() -> tuple[str, ...]:
     """Every controller name."""
+
+def controller_descriptions() -> dict[str, str]:
+    """Controller name → what it is (``ControllerKind::description``)."""
+
+def improvement(reference: float, value: float) -> float:
+    """Relative improvement (%) of ``value`` over ``reference`` (``vd_sim::report::improvement``)."""
 
 def comparison_report(
     flights: list[dict[str, Any]], label: str = "paper", with_paper: bool = True

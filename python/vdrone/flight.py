@@ -408,7 +408,7 @@ class Comparison:
                 continue
             z = f.metrics(window)["z"]
             out[name] = {
-                k: (100.0 * (z[k] - ref[k]) / z[k]) if z[k] > 0 else float("nan")
+                k: _vdrone.improvement(z[k], ref[k]) if z[k] > 0 else float("nan")
                 for k in ("rmse", "mae")
             }
         return out

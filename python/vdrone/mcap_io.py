@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 from typing import Any
 
 import numpy as np
 
 from . import _vdrone
+from ._vdrone import LogError
 from .config import Config
 from .flight import FIELDS, Flight
 
@@ -63,7 +65,7 @@ def _decode_topic(path: str, topic: str, encoding: str, msgs: list[bytes]) -> di
             out[key] = arr.reshape((n, *shape))
         return out
     if encoding != "cdr":
-        raise ValueError(f"{path}: topic {topic} has message encoding {encoding!r}")
+        raise LogError(f"{path}: topic {topic} has message encoding {encoding!r}")
     dtype = _cdr_dtype(topic)
     if any(len(m) != dtype.itemsize for m in msgs):
         bad = next(len(m) for m in msgs if len(m) != dtype.itemsize)
@@ -71,16 +73,31 @@ def _decode_topic(path: str, topic: str, encoding: str, msgs: list[bytes]) -> di
             f"{path}: topic {topic}: a {bad}-byte CDR message, expected {dtype.itemsize}")
     rows: np.ndarray[Any, Any] = np.frombuffer(b"".join(msgs), dtype=dtype)
     if n and not np.all(rows["cdr_header"] == np.void(_CDR_HEADER)):
-        raise ValueError(f"{path}: topic {topic}: not little-endian CDR (header != 00 01 00 00)")
+        raise LogError(f"{path}: topic {topic}: not little-endian CDR (header != 00 01 00 00)")
     return {key: np.array(rows[key]) for key in dtype.names or () if key != "cdr_header"}
 
 
 def read_mcap(path: str | os.PathLike[str]) -> Flight:
     """Read a vdrone MCAP log (either encoding) into a :class:`~vdrone.Flight`: the same arrays,
-    bit for bit, metadata and config as the flight that was logged."""
-    from mcap.reader import make_reader
+    bit for bit, metadata and config as the flight that was logged.
+
+    Raises :class:`~vdrone.LogError` (a ``ValueError`` naming the file) for a file that is not a
+    vdrone MCAP log or is malformed; ``OSError`` if it cannot be opened."""
+    from mcap.exceptions import McapError
 
     path = os.fspath(path)
+    try:
+        return _read(path)
+    except LogError:
+        raise
+    except (McapError, KeyError, IndexError, TypeError, ValueError, struct.error, EOFError) as e:
+        raise LogError(f"{path}: not a readable vdrone MCAP log ({type(e).__name__}: {e})") from e
+
+
+def _read(path: str) -> Flight:
+    """:func:`read_mcap` without the error mapping."""
+    from mcap.reader import make_reader
+
     columns: dict[str, list[tuple[int, bytes]]] = {t: [] for t in _FIELDS}
     encodings: dict[str, str] = {}
     meta: dict[str, dict[str, str]] = {}
@@ -94,13 +111,13 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
         for m in reader.iter_metadata():
             meta[m.name] = dict(m.metadata)
     if "vdrone" not in meta or "config" not in meta:
-        raise ValueError(f"{path}: not a vdrone flight log (no `vdrone`/`config` metadata)")
+        raise LogError(f"{path}: not a vdrone flight log (no `vdrone`/`config` metadata)")
     n = len(columns["/state"])
     data: dict[str, Any] = {}
     for topic, fields in _FIELDS.items():
         msgs = [m for _, m in sorted(columns[topic], key=lambda x: x[0])]
         if len(msgs) != n:
-            raise ValueError(f"{path}: topic {topic} has {len(msgs)} messages, /state has {n}")
+            raise LogError(f"{path}: topic {topic} has {len(msgs)} messages, /state has {n}")
         decoded = _decode_topic(path, topic, encodings.get(topic, "cdr"), msgs)
         for key, name, shape, _dtype in fields:
             if name == "t" and topic != "/state":

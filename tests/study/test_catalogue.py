@@ -10,6 +10,21 @@ def test_every_controller_of_the_wheel_is_in_the_study_and_described() -> None:
     assert set(catalogue.CONTROLLERS) == set(vdrone.CONTROLLERS)
     assert set(catalogue.DESCRIPTIONS) == set(catalogue.CONTROLLERS)
     assert set(catalogue.PAPER_TABLE_II) <= set(catalogue.CONTROLLERS)
+    assert all(catalogue.DESCRIPTIONS[c] for c in catalogue.CONTROLLERS)
+
+
+def test_paper_table_ii_is_the_papers_and_gives_its_claimed_improvements() -> None:
+    # the paper's Table II, as printed (e_z, real flight, > 280 s)
+    assert catalogue.PAPER_TABLE_II == {
+        "baseline": {"rmse": 0.7436, "mae": 0.6388},
+        "ndo": {"rmse": 0.0260, "mae": 0.0227},
+        "vdo": {"rmse": 0.0239, "mae": 0.0197},
+    }
+    p = catalogue.PAPER_TABLE_II
+    # the paper's claim: VDO improves e_z RMSE by 8.08 % and MAE by 13.22 % over NDO
+    assert abs(vdrone._vdrone.improvement(p["ndo"]["rmse"], p["vdo"]["rmse"]) - 8.08) < 0.01
+    assert abs(vdrone._vdrone.improvement(p["ndo"]["mae"], p["vdo"]["mae"]) - 13.22) < 0.01
+    assert vdrone._vdrone.improvement(2.0, 1.0) == 50.0
 
 
 def test_monte_carlo_draws_are_a_prefix_of_one_sequence_within_their_ranges() -> None:

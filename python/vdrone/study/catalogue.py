@@ -8,18 +8,16 @@ from typing import Any
 
 import numpy as np
 
+from .. import _vdrone
 from ..config import preset
 
 __all__ = [
     "CONTROLLERS", "DESCRIPTIONS", "FAULTS", "PAPER_TABLE_II", "SENSOR_NOISE", "monte_carlo_draws",
 ]
 
-#: The paper's Table II (e_z, real flight, > 280 s).
-PAPER_TABLE_II: dict[str, dict[str, float]] = {
-    "baseline": {"rmse": 0.7436, "mae": 0.6388},
-    "ndo": {"rmse": 0.0260, "mae": 0.0227},
-    "vdo": {"rmse": 0.0239, "mae": 0.0197},
-}
+#: The paper's Table II (e_z, real flight, > 280 s): controller → ``{"rmse": m, "mae": m}``,
+#: from ``vd_sim::report::PAPER_TABLE_II`` (the numbers ``vd-sim compare`` prints).
+PAPER_TABLE_II: dict[str, dict[str, float]] = _vdrone.PAPER_TABLE_II
 
 #: Every controller of the study, in table order.
 CONTROLLERS: tuple[str, ...] = (
@@ -27,20 +25,8 @@ CONTROLLERS: tuple[str, ...] = (
     "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff", "vdo-torque",
 )
 
-#: What each controller is, for the tables.
-DESCRIPTIONS: dict[str, str] = {
-    "baseline": "paper baseline (PD + feed-forward, no observer)",
-    "pid": "baseline + position integral (K_i = K_p K_v / 10, anti-windup)",
-    "ndo": "NDO + SMO (paper comparator)",
-    "vdo": "VDO + SMO (paper, corrected ζ̇ term)",
-    "vdo-literal": "VDO as printed (no ζ̇ m v term) + SMO",
-    "px4-battery": "baseline + PX4-style battery scaling",
-    "px4-hover": "baseline + PX4-style hover-thrust estimator",
-    "px4": "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
-    "ardupilot-battery": "baseline + ArduPilot-style lift compensation",
-    "vdo-vff": "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
-    "vdo-torque": "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
-}
+#: What each controller is, for the tables (``ControllerKind::description`` in vd-sim).
+DESCRIPTIONS: dict[str, str] = _vdrone.controller_descriptions()
 
 #: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.
 SENSOR_NOISE: dict[str, Any] = {

@@ -5,12 +5,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from .. import _vdrone
 from .catalogue import DESCRIPTIONS, FAULTS, PAPER_TABLE_II
 
 
 def _pct(better: float, worse: float) -> float:
-    """Improvement of ``better`` over ``worse`` in percent (positive = smaller error)."""
-    return 100.0 * (worse - better) / worse if worse else math.nan
+    """Improvement of ``better`` over ``worse`` in percent (positive = smaller error), by
+    ``vd_sim::report::improvement``."""
+    return _vdrone.improvement(worse, better) if worse else math.nan
 
 
 def _mm(x: float) -> str:
