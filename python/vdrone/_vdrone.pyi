@@ -10,7 +10,7 @@ Errors are chosen by the Rust error variant: :class:`ConfigError`, :class:`Confi
 """
 
 from collections.abc import Callable, Iterable
-from typing import Any, Self, final
+from typing import Any, Generic, Self, TypeVar, final
 
 import numpy as np
 import numpy.typing as npt
@@ -111,15 +111,38 @@ def controller_descriptions() -> dict[str, str]:
     """Controller name → what it is (``ControllerKind::description``)."""
 
 def improvement(reference: float, value: float) -> float:
-    """Relative improvement (%) of ``value`` over ``reference`` (``vd_sim::report::improvement``)."""
+    """Relative improvement (%) of ``value`` over ``reference`` (``report::improvement``)."""
 
 def comparison_report(
     flights: list[dict[str, Any]], label: str = "paper", with_paper: bool = True
 ) -> tuple[str, str]:
     """``(table_text, json_text)`` of ``vd-sim compare`` for flight dicts flown on one config."""
 
+_Estimate = TypeVar("_Estimate", float, _F64)
+
+class _ForceObserver(Generic[_Estimate]):
+    """The step methods VDO and NDO share (stub only: the runtime classes have no common base).
+    ``update`` returns the new estimate, ``run`` the estimate after every sample."""
+
+    def update(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: float,
+        dt: float,
+    ) -> _Estimate: ...
+    def run(
+        self,
+        velocity: _ArrayLike,
+        attitude: _ArrayLike,
+        body_rate: _ArrayLike,
+        applied_thrust: _ArrayLike,
+        dt: _ArrayLike,
+    ) -> _F64: ...
+
 @final
-class VDO:
+class VDO(_ForceObserver[float]):
     """Voltage drop observer: lift-loss estimate Δf̂ (N)."""
 
     def __new__(
@@ -136,25 +159,9 @@ class VDO:
     @property
     def gain(self) -> float: ...
     def reset(self) -> None: ...
-    def update(
-        self,
-        velocity: _ArrayLike,
-        attitude: _ArrayLike,
-        body_rate: _ArrayLike,
-        applied_thrust: float,
-        dt: float,
-    ) -> float: ...
-    def run(
-        self,
-        velocity: _ArrayLike,
-        attitude: _ArrayLike,
-        body_rate: _ArrayLike,
-        applied_thrust: _ArrayLike,
-        dt: _ArrayLike,
-    ) -> _F64: ...
 
 @final
-class NDO:
+class NDO(_ForceObserver[_F64]):
     """Nonlinear disturbance observer: force-disturbance estimate ΔF̂ (N, NED)."""
 
     def __new__(
@@ -168,22 +175,6 @@ class NDO:
     @property
     def force(self) -> _F64: ...
     def reset(self) -> None: ...
-    def update(
-        self,
-        velocity: _ArrayLike,
-        attitude: _ArrayLike,
-        body_rate: _ArrayLike,
-        applied_thrust: float,
-        dt: float,
-    ) -> _F64: ...
-    def run(
-        self,
-        velocity: _ArrayLike,
-        attitude: _ArrayLike,
-        body_rate: _ArrayLike,
-        applied_thrust: _ArrayLike,
-        dt: _ArrayLike,
-    ) -> _F64: ...
 
 @final
 class SMO:

@@ -13,16 +13,8 @@ import numpy as np
 
 from .. import plot
 from ..flight import Comparison
-from . import figures, report
-from .sections import (
-    Settings,
-    aggressiveness,
-    faults,
-    feed_forward_loop,
-    monte_carlo,
-    observer_gain,
-    table_ii,
-)
+from . import figures, report, sections
+from .sections import Settings
 
 
 def _commit() -> str:
@@ -40,13 +32,10 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     """Run every section, write ``RESULTS.md``, ``results.json`` and ``figures/`` into ``out``."""
     started = time.perf_counter()
     results: dict[str, Any] = {}
-    t2 = table_ii(settings)
+    t2 = sections.table_ii(settings)
     results["table_ii"] = t2["rows"]
-    results["aggressiveness"] = aggressiveness(settings)
-    results["observer_gain"] = observer_gain(settings)
-    results["monte_carlo"] = monte_carlo(settings)
-    results["faults"] = faults(settings)
-    results["feed_forward_loop"] = feed_forward_loop(settings)
+    for name in ("aggressiveness", "observer_gain", "monte_carlo", "faults", "feed_forward_loop"):
+        results[name] = getattr(sections, name)(settings)
     results["meta"] = {
         "commit": _commit(), "wall_time_s": time.perf_counter() - started,
         "settings": {k: v for k, v in settings.__dict__.items() if k != "extra"},
