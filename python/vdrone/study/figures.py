@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..plot import save
@@ -51,11 +52,16 @@ def observer_gain(results: dict[str, Any]) -> Figure:
     return fig
 
 
+def _wide() -> tuple[Figure, Axes]:
+    """A wide figure with one axes (the per-controller bar and box plots)."""
+    fig = Figure(figsize=(11, 4.5))
+    return fig, fig.add_subplot()
+
+
 def monte_carlo(results: dict[str, Any]) -> Figure:
     """Box plot of the z RMSE (mm) of every Monte Carlo flight, per controller."""
     mc = results["monte_carlo"]["per_flight"]
-    fig = Figure(figsize=(11, 4.5))
-    ax = fig.add_subplot()
+    fig, ax = _wide()
     names = list(mc)
     ax.boxplot([[1000 * x for x in mc[c]["z"]] for c in names], showfliers=True)
     ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
@@ -70,8 +76,7 @@ def monte_carlo(results: dict[str, Any]) -> Figure:
 def faults(results: dict[str, Any]) -> Figure:
     """Peak |e_z| after each fault (mm), per controller."""
     fl = results["faults"]["result"]
-    fig = Figure(figsize=(11, 4.5))
-    ax = fig.add_subplot()
+    fig, ax = _wide()
     names = list(fl)
     ctrls = list(next(iter(fl.values())))
     width = 0.8 / len(ctrls)
