@@ -14,14 +14,24 @@ from ..plot import save
 __all__ = ["write"]
 
 
+def _side_by_side(x: list[float], curves: dict[str, tuple[list[float], list[float]]]
+                  ) -> tuple[Figure, Any]:
+    """Two panels side by side with one ``o-`` line per controller in each:
+    ``curves[controller] = (left values, right values)`` over ``x``."""
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    for c, (left, right) in curves.items():
+        axes[0].plot(x, left, "o-", label=c)
+        axes[1].plot(x, right, "o-", label=c)
+    return fig, axes
+
+
 def aggressiveness(results: dict[str, Any]) -> Figure:
     """z and 3-D RMSE after the transient (mm) against the circle period (s)."""
     agg = results["aggressiveness"]
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    for c, v in agg["rmse"].items():
-        axes[0].plot(agg["periods"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(agg["periods"], [1000 * x for x in v["norm"]], "o-", label=c)
+    fig, axes = _side_by_side(agg["periods"], {
+        c: ([1000 * x for x in v["z"]], [1000 * x for x in v["norm"]])
+        for c, v in agg["rmse"].items()})
     for ax, what in zip(axes, ("z", "3-D"), strict=True):
         ax.set_xlabel("circle period T (s)")
         ax.set_ylabel(f"{what} RMSE after transient (mm)")
@@ -36,11 +46,8 @@ def aggressiveness(results: dict[str, Any]) -> Figure:
 def observer_gain(results: dict[str, Any]) -> Figure:
     """z RMSE (mm) and thrust-command noise (N) against the observer bandwidth λ (1/s)."""
     og = results["observer_gain"]
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    for c, v in og["result"].items():
-        axes[0].plot(og["gains"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(og["gains"], v["thrust_std"], "o-", label=c)
+    fig, axes = _side_by_side(og["gains"], {
+        c: ([1000 * x for x in v["z"]], v["thrust_std"]) for c, v in og["result"].items()})
     axes[0].set_ylabel("z RMSE after transient (mm)")
     axes[1].set_ylabel("std of Δf_cmd per tick (N)")
     for ax in axes:
