@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ..plot import save
@@ -13,14 +14,24 @@ from ..plot import save
 __all__ = ["write"]
 
 
+def _side_by_side(x: list[float], curves: dict[str, tuple[list[float], list[float]]]
+                  ) -> tuple[Figure, Any]:
+    """Two panels side by side with one ``o-`` line per controller in each:
+    ``curves[controller] = (left values, right values)`` over ``x``."""
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    for c, (left, right) in curves.items():
+        axes[0].plot(x, left, "o-", label=c)
+        axes[1].plot(x, right, "o-", label=c)
+    return fig, axes
+
+
 def aggressiveness(results: dict[str, Any]) -> Figure:
     """z and 3-D RMSE after the transient (mm) against the circle period (s)."""
     agg = results["aggressiveness"]
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    for c, v in agg["rmse"].items():
-        axes[0].plot(agg["periods"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(agg["periods"], [1000 * x for x in v["norm"]], "o-", label=c)
+    fig, axes = _side_by_side(agg["periods"], {
+        c: ([1000 * x for x in v["z"]], [1000 * x for x in v["norm"]])
+        for c, v in agg["rmse"].items()})
     for ax, what in zip(axes, ("z", "3-D"), strict=True):
         ax.set_xlabel("circle period T (s)")
         ax.set_ylabel(f"{what} RMSE after transient (mm)")
@@ -35,11 +46,8 @@ def aggressiveness(results: dict[str, Any]) -> Figure:
 def observer_gain(results: dict[str, Any]) -> Figure:
     """z RMSE (mm) and thrust-command noise (N) against the observer bandwidth λ (1/s)."""
     og = results["observer_gain"]
-    fig = Figure(figsize=(11, 4))
-    axes = fig.subplots(1, 2)
-    for c, v in og["result"].items():
-        axes[0].plot(og["gains"], [1000 * x for x in v["z"]], "o-", label=c)
-        axes[1].plot(og["gains"], v["thrust_std"], "o-", label=c)
+    fig, axes = _side_by_side(og["gains"], {
+        c: ([1000 * x for x in v["z"]], v["thrust_std"]) for c, v in og["result"].items()})
     axes[0].set_ylabel("z RMSE after transient (mm)")
     axes[1].set_ylabel("std of Δf_cmd per tick (N)")
     for ax in axes:
@@ -51,11 +59,16 @@ def observer_gain(results: dict[str, Any]) -> Figure:
     return fig
 
 
+def _wide() -> tuple[Figure, Axes]:
+    """A wide figure with one axes (the per-controller bar and box plots)."""
+    fig = Figure(figsize=(11, 4.5))
+    return fig, fig.add_subplot()
+
+
 def monte_carlo(results: dict[str, Any]) -> Figure:
     """Box plot of the z RMSE (mm) of every Monte Carlo flight, per controller."""
     mc = results["monte_carlo"]["per_flight"]
-    fig = Figure(figsize=(11, 4.5))
-    ax = fig.add_subplot()
+    fig, ax = _wide()
     names = list(mc)
     ax.boxplot([[1000 * x for x in mc[c]["z"]] for c in names], showfliers=True)
     ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
@@ -70,8 +83,7 @@ def monte_carlo(results: dict[str, Any]) -> Figure:
 def faults(results: dict[str, Any]) -> Figure:
     """Peak |e_z| after each fault (mm), per controller."""
     fl = results["faults"]["result"]
-    fig = Figure(figsize=(11, 4.5))
-    ax = fig.add_subplot()
+    fig, ax = _wide()
     names = list(fl)
     ctrls = list(next(iter(fl.values())))
     width = 0.8 / len(ctrls)
