@@ -20,55 +20,55 @@ fn fixture<T: Real>() -> Fixture<T> {
     ))
 }
 
+/// One translational tick on the fixture (inlined into each benchmark, so only the tick counts).
+#[inline(always)]
+fn translational<T: Real>(fx: &mut Fixture<T>, dt: T) {
+    let (c, s, r) = &mut **fx;
+    black_box(
+        c.translational_tick(black_box(&*r), black_box(&*s), black_box(dt))
+            .ok(),
+    );
+}
+
+/// One rotational tick on the fixture (inlined into each benchmark, so only the tick counts).
+#[inline(always)]
+fn rotational<T: Real>(fx: &mut Fixture<T>, dt: T) {
+    let (c, s, _) = &mut **fx;
+    black_box(
+        c.rotational_tick(
+            black_box(&s.attitude),
+            black_box(&s.body_rate),
+            black_box(dt),
+        )
+        .ok(),
+    );
+}
+
 #[library_benchmark]
 #[bench::f64(setup = fixture::<f64>)]
 fn translational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
-    let (c, s, r) = &mut *fx;
-    black_box(
-        c.translational_tick(black_box(&*r), black_box(&*s), black_box(0.01))
-            .ok(),
-    );
+    translational(&mut fx, 0.01);
     fx
 }
 
 #[library_benchmark]
 #[bench::f32(setup = fixture::<f32>)]
 fn translational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
-    let (c, s, r) = &mut *fx;
-    black_box(
-        c.translational_tick(black_box(&*r), black_box(&*s), black_box(0.01))
-            .ok(),
-    );
+    translational(&mut fx, 0.01);
     fx
 }
 
 #[library_benchmark]
 #[bench::f64(setup = fixture::<f64>)]
 fn rotational_tick_f64(mut fx: Fixture<f64>) -> Fixture<f64> {
-    let (c, s, _) = &mut *fx;
-    black_box(
-        c.rotational_tick(
-            black_box(&s.attitude),
-            black_box(&s.body_rate),
-            black_box(0.002),
-        )
-        .ok(),
-    );
+    rotational(&mut fx, 0.002);
     fx
 }
 
 #[library_benchmark]
 #[bench::f32(setup = fixture::<f32>)]
 fn rotational_tick_f32(mut fx: Fixture<f32>) -> Fixture<f32> {
-    let (c, s, _) = &mut *fx;
-    black_box(
-        c.rotational_tick(
-            black_box(&s.attitude),
-            black_box(&s.body_rate),
-            black_box(0.002),
-        )
-        .ok(),
-    );
+    rotational(&mut fx, 0.002);
     fx
 }
 

@@ -22,15 +22,7 @@ pub fn flight_state<T: Real>() -> VehicleState<T> {
 
 /// The paper circle's reference at `t` (s), in scalar `T`.
 pub fn reference<T: Real>(t: f64) -> TrajectoryPoint<T> {
-    let r = ScenarioConfig::default().reference(t);
-    TrajectoryPoint {
-        position: r.position.cast(),
-        velocity: r.velocity.cast(),
-        acceleration: r.acceleration.cast(),
-        jerk: r.jerk.cast(),
-        yaw: nalgebra::convert(r.yaw),
-        yaw_rate: nalgebra::convert(r.yaw_rate),
-    }
+    ScenarioConfig::default().reference(t).cast()
 }
 
 /// `s` with its position moved by `k` millimetres along north (a live estimate for tick `k`).

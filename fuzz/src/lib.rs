@@ -27,7 +27,8 @@ use arbitrary::Unstructured;
 use vd_core::nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use vd_core::{
     AllocationParams, Allocator, AttitudeReferenceParams, AuxiliaryMeasurements,
-    BatteryCompensation, CascadeController, CascadeParams, Error, EscVoltage, ForceObserver,
+    BatteryCompensation, CascadeController, CascadeParams, Error, EscVoltage, Estimator,
+    ForceObserver,
     ForceObserverInput, HoverThrust, LiftLossAxis, NdoParams, NonlinearDisturbanceObserver,
     SlidingModeObserver, SmoInput, SmoParams, StaleStateParams, TorqueObserver, TrajectoryPoint,
     VdoParams, VdoVariant, VehicleState, VoltageDropObserver, VoltageFeedForwardParams,
@@ -558,6 +559,30 @@ fn force_input(u: &mut Unstructured<'_>) -> ForceObserverInput<f64> {
     }
 }
 
+/// Up to [`MAX_CALLS`] updates of the estimator `o` (while bytes remain), each input drawn by
+/// `input` and run through [`checked`] as `what`; `after` then checks the invariants on the
+/// estimator and the update's output (`None` after a typed error).
+fn drive<E>(
+    u: &mut Unstructured<'_>,
+    features: &mut Features,
+    what: &str,
+    o: &mut E,
+    mut input: impl FnMut(&mut Unstructured<'_>) -> E::Input,
+    mut after: impl FnMut(&E, Option<E::Output>),
+) where
+    E: Estimator + Clone + Debug,
+    E::Output: Debug,
+{
+    for _ in 0..MAX_CALLS {
+        if u.is_empty() {
+            break;
+        }
+        let x = input(u);
+        let out = checked(what, o, features, |o| o.update(&x));
+        after(o, out);
+    }
+}
+
 fn vdo(u: &mut Unstructured<'_>, features: &mut Features) {
     let params = VdoParams {
         gain: param(u, 1.0),
@@ -567,12 +592,8 @@ fn vdo(u: &mut Unstructured<'_>, features: &mut Features) {
     let r = VoltageDropObserver::new(params, variant, param(u, 2.8), param(u, 9.81));
     features.outcome("new", &r);
     let Ok(mut o) = r else { return };
-    for _ in 0..MAX_CALLS {
-        if u.is_empty() {
-            break;
-        }
-        let input = force_input(u);
-        if let Some(out) = checked("vdo.update", &mut o, features, |o| o.update(&input)) {
+    drive(u, features, "vdo.update", &mut o, force_input, |o, out| {
+        if let Some(out) = out {
             assert!(
                 out.lift_loss.to_bits() == o.lift_loss().to_bits(),
                 "invariant violated: vdo.lift_loss() differs from the update's output"
@@ -582,7 +603,7 @@ fn vdo(u: &mut Unstructured<'_>, features: &mut Features) {
             o.lift_loss().is_finite(),
             "invariant violated: vdo estimate not finite"
         );
-    }
+    });
 }
 
 fn ndo(u: &mut Unstructured<'_>, features: &mut Features) {
@@ -593,14 +614,9 @@ fn ndo(u: &mut Unstructured<'_>, features: &mut Features) {
     let r = NonlinearDisturbanceObserver::new(params, param(u, 2.8), param(u, 9.81));
     features.outcome("new", &r);
     let Ok(mut o) = r else { return };
-    for _ in 0..MAX_CALLS {
-        if u.is_empty() {
-            break;
-        }
-        let input = force_input(u);
-        checked("ndo.update", &mut o, features, |o| o.update(&input));
+    drive(u, features, "ndo.update", &mut o, force_input, |o, _| {
         assert_finite("ndo.force()", &o.force());
-    }
+    });
 }
 
 fn smo(u: &mut Unstructured<'_>, features: &mut Features) {
@@ -617,18 +633,14 @@ fn smo(u: &mut Unstructured<'_>, features: &mut Features) {
     let r = SlidingModeObserver::new(params, inertia);
     features.outcome("new", &r);
     let Ok(mut o) = r else { return };
-    for _ in 0..MAX_CALLS {
-        if u.is_empty() {
-            break;
-        }
-        let input = SmoInput {
-            body_rate: vec3(u, -6.0, 6.0),
-            applied_torque: vec3(u, -2.0, 2.0),
-            dt: dt(u, 0.002),
-        };
-        checked("smo.update", &mut o, features, |o| o.update(&input));
+    let input = |u: &mut Unstructured<'_>| SmoInput {
+        body_rate: vec3(u, -6.0, 6.0),
+        applied_torque: vec3(u, -2.0, 2.0),
+        dt: dt(u, 0.002),
+    };
+    drive(u, features, "smo.update", &mut o, input, |o, _| {
         assert_finite("smo.torque()", &o.torque());
-    }
+    });
 }
 
 fn attitude(u: &mut Unstructured<'_>, features: &mut Features) {

@@ -154,6 +154,20 @@ pub struct TrajectoryPoint<T: Real> {
     pub yaw_rate: T,
 }
 
+impl TrajectoryPoint<f64> {
+    /// The same sample in scalar `T` (exact for `f64`, rounded for `f32`).
+    pub fn cast<T: Real>(&self) -> TrajectoryPoint<T> {
+        TrajectoryPoint {
+            position: self.position.cast(),
+            velocity: self.velocity.cast(),
+            acceleration: self.acceleration.cast(),
+            jerk: self.jerk.cast(),
+            yaw: nalgebra::convert(self.yaw),
+            yaw_rate: nalgebra::convert(self.yaw_rate),
+        }
+    }
+}
+
 impl<T: Real> TrajectoryPoint<T> {
     /// Hold `position` (m) at yaw `yaw` (rad).
     pub fn hold(position: Vector3<T>, yaw: T) -> Self {

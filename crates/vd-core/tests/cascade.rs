@@ -122,15 +122,9 @@ fn fly<T: Real>(
         let t = k as f64 * 1e-3;
         if k % 10 == 0 {
             let r = reference(t);
-            let r_t = TrajectoryPoint {
-                position: r.position.cast(),
-                velocity: r.velocity.cast(),
-                acceleration: r.acceleration.cast(),
-                jerk: r.jerk.cast(),
-                yaw: nalgebra::convert(r.yaw),
-                yaw_rate: nalgebra::convert(r.yaw_rate),
-            };
-            let out = ctrl.translational_tick(&r_t, &body.state(), dt_t).unwrap();
+            let out = ctrl
+                .translational_tick(&r.cast(), &body.state(), dt_t)
+                .unwrap();
             log.t.push(t);
             log.err.push(r.position - body.p);
             log.lift_loss_estimate
@@ -157,6 +151,16 @@ fn params(force: ForceObserver<f64>) -> CascadeParams<f64> {
         force_observer: force,
         ..Default::default()
     }
+}
+
+/// One rate-loop tick of `ctrl` on the body's state: the allocated collective thrust (N) and
+/// torque (N m).
+fn rotational_tick(ctrl: &mut CascadeController<f64>, body: &Body) -> (f64, Vector3<f64>) {
+    let s = body.state::<f64>();
+    let out = ctrl
+        .rotational_tick(&s.attitude, &s.body_rate, 0.002)
+        .unwrap();
+    (out.allocation.collective, out.allocation.torque)
 }
 
 fn settled_max(log: &Log, after: f64, axis: usize) -> f64 {
@@ -507,12 +511,7 @@ fn fly_with_rotor_efficiency(
             }
         }
         if k % 2 == 0 {
-            let s = body.state::<f64>();
-            let out = ctrl
-                .rotational_tick(&s.attitude, &s.body_rate, 0.002)
-                .unwrap();
-            thrust = out.allocation.collective;
-            torque = out.allocation.torque;
+            (thrust, torque) = rotational_tick(&mut ctrl, &body);
         }
         body.step(thrust * efficiency, &(torque * efficiency), 1e-3);
         if !body.p.iter().all(|x| x.is_finite()) || (body.p - start).norm() > 50.0 {
@@ -592,12 +591,7 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
             }
         }
         if k % 2 == 0 {
-            let s = body.state::<f64>();
-            let out = ctrl
-                .rotational_tick(&s.attitude, &s.body_rate, 0.002)
-                .unwrap();
-            thrust = out.allocation.collective;
-            torque = out.allocation.torque;
+            (thrust, torque) = rotational_tick(&mut ctrl, &body);
         }
         v_prev = body.v;
         body.step(thrust, &torque, 1e-3);

@@ -53,6 +53,29 @@ fn vec3_or_scalar(
     }
 }
 
+/// One update per input, committed only if every sample succeeds (the error names the sample);
+/// `pick` keeps what the binding returns of each output.
+fn run_all<E, T>(
+    py: Python<'_>,
+    estimator: &mut E,
+    inputs: impl ExactSizeIterator<Item = E::Input>,
+    pick: impl Fn(&E::Output) -> T,
+) -> PyResult<Vec<T>>
+where
+    E: Estimator + Copy,
+{
+    let mut est = *estimator;
+    let mut out = Vec::with_capacity(inputs.len());
+    for (i, input) in inputs.enumerate() {
+        let o = est
+            .update(&input)
+            .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
+        out.push(pick(&o));
+    }
+    *estimator = est;
+    Ok(out)
+}
+
 fn force_input(
     py: Python<'_>,
     velocity: &Bound<'_, PyAny>,
@@ -184,15 +207,7 @@ impl Vdo {
         dt: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        let mut obs = self.inner;
-        let mut out = Vec::with_capacity(inputs.len());
-        for (i, input) in inputs.iter().enumerate() {
-            let o = obs
-                .update(input)
-                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
-            out.push(o.lift_loss);
-        }
-        self.inner = obs;
+        let out = run_all(py, &mut self.inner, inputs.into_iter(), |o| o.lift_loss)?;
         Ok(py_vec(py, &out))
     }
 
@@ -280,15 +295,7 @@ impl Ndo {
         dt: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        let mut obs = self.inner;
-        let mut out = Vec::with_capacity(inputs.len());
-        for (i, input) in inputs.iter().enumerate() {
-            let o = obs
-                .update(input)
-                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
-            out.push([o.force.x, o.force.y, o.force.z]);
-        }
-        self.inner = obs;
+        let out = run_all(py, &mut self.inner, inputs.into_iter(), |o| o.force.into())?;
         Ok(py_rows(py, &out))
     }
 
@@ -392,20 +399,12 @@ impl Smo {
         let tau = rows::<3>(py, applied_torque, "applied_torque")?;
         same_len(w.len(), "applied_torque", tau.len(), "body_rate")?;
         let dts = time_steps(py, dt, w.len())?;
-        let mut obs = self.inner;
-        let mut out = Vec::with_capacity(w.len());
-        for i in 0..w.len() {
-            let input = SmoInput {
-                body_rate: Vector3::from(w[i]),
-                applied_torque: Vector3::from(tau[i]),
-                dt: dts[i],
-            };
-            let o = obs
-                .update(&input)
-                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
-            out.push([o.torque.x, o.torque.y, o.torque.z]);
-        }
-        self.inner = obs;
+        let inputs = (0..w.len()).map(|i| SmoInput {
+            body_rate: Vector3::from(w[i]),
+            applied_torque: Vector3::from(tau[i]),
+            dt: dts[i],
+        });
+        let out = run_all(py, &mut self.inner, inputs, |o| o.torque.into())?;
         Ok(py_rows(py, &out))
     }
 
@@ -509,29 +508,16 @@ impl HoverThrust {
         let a = series(py, up_acceleration, "up_acceleration")?;
         same_len(f.len(), "up_acceleration", a.len(), "thrust")?;
         let dts = time_steps(py, dt, f.len())?;
-        let mut est = self.inner;
-        let n = f.len();
-        let (mut x, mut std, mut nu, mut ok) = (
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-            Vec::with_capacity(n),
-        );
-        for i in 0..n {
-            let (t, next) = est
-                .evaluate(&HoverThrustInput {
-                    thrust: f[i],
-                    up_acceleration: a[i],
-                    dt: dts[i],
-                })
-                .map_err(|e| with_context(py, core_err(e), &format!("sample {i}")))?;
-            est = next;
-            x.push(t.estimate);
-            std.push(t.std);
-            nu.push(t.innovation);
-            ok.push(t.accepted);
-        }
-        self.inner = est;
+        let inputs = (0..f.len()).map(|i| HoverThrustInput {
+            thrust: f[i],
+            up_acceleration: a[i],
+            dt: dts[i],
+        });
+        let out = run_all(py, &mut self.inner, inputs, |t| *t)?;
+        let x: Vec<f64> = out.iter().map(|t| t.estimate).collect();
+        let std: Vec<f64> = out.iter().map(|t| t.std).collect();
+        let nu: Vec<f64> = out.iter().map(|t| t.innovation).collect();
+        let ok: Vec<bool> = out.iter().map(|t| t.accepted).collect();
         Ok(py_dict!(py, {
             "estimate" => py_vec(py, &x),
             "std" => py_vec(py, &std),

@@ -380,7 +380,7 @@ impl Plant {
         self.rotor_speeds = speeds;
         self.time += dt;
         let end = *self.loads.insert(self.propulsion.loads(&self.rotor_speeds));
-        Ok(self.report_with(
+        Ok(self.report(
             &end,
             dt,
             applied,
@@ -411,7 +411,9 @@ impl Plant {
         self.time += dt;
         let demanded = self.propulsion.electrical_power(rotor_speeds);
         let v = self.battery.emf();
+        let loads = self.propulsion.loads(&self.rotor_speeds);
         Ok(self.report(
+            &loads,
             dt,
             [0.0; ROTORS],
             v,
@@ -422,33 +424,9 @@ impl Plant {
         ))
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn report(
-        &self,
-        dt: f64,
-        commands: PerRotor,
-        bus_voltage: f64,
-        current: f64,
-        demanded_power: f64,
-        cell_voltage: f64,
-        status: PowerStatus,
-    ) -> PlantStep {
-        let loads = self.propulsion.loads(&self.rotor_speeds);
-        self.report_with(
-            &loads,
-            dt,
-            commands,
-            bus_voltage,
-            current,
-            demanded_power,
-            cell_voltage,
-            status,
-        )
-    }
-
     /// The report, with `loads` evaluated at the (new) rotor speeds.
     #[allow(clippy::too_many_arguments)]
-    fn report_with(
+    fn report(
         &self,
         loads: &RotorLoads,
         dt: f64,
