@@ -1,4 +1,5 @@
-//! No tick allocates: a counting global allocator around the translational tick, the rotational tick
+//! No tick allocates: a counting global allocator around the translational tick, the rotational
+//! tick
 //! and a plant step, after warm-up.
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -3,8 +3,10 @@
 //! Every target turns a byte buffer into a call sequence through [`arbitrary::Unstructured`]:
 //! parameters (mostly the defaults, sometimes fuzzed), then up to [`MAX_CALLS`] calls whose inputs
 //! are drawn from special values (NaN, ±∞, ±0, subnormals, `f64::MAX`, values whose square over- or
-//! underflows), raw bit patterns and plausible flight values; attitudes at and around ±90° pitch and
-//! inverted; `dt` of every sign and size. After every call the invariants of docs/DESIGN.md §3 are checked:
+//! underflows), raw bit patterns and plausible flight values; attitudes at and around ±90° pitch
+//! and
+//! inverted; `dt` of every sign and size. After every call the invariants of docs/DESIGN.md §3 are
+//! checked:
 //!
 //! 1. no panic (a panic inside vd-core is a crash of the target);
 //! 2. `Ok` output is finite in every field (no NaN, no ±∞ anywhere in its `Debug` form);

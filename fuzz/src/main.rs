@@ -1,10 +1,13 @@
 //! Stable-Rust fuzz driver of vdrone: the closest alternative to cargo-fuzz that needs no nightly.
 //!
-//! For each target it runs the corpus (`--corpus DIR/<target>/*`), then `--runs` inputs, each either
+//! For each target it runs the corpus (`--corpus DIR/<target>/*`), then `--runs` inputs, each
+//! either
 //! random bytes or a mutation (bit flips, special float bit patterns, insertions, deletions,
-//! duplications, splices) of a corpus entry, seeded (`--seed`), through [`vd_fuzz::run`]. A panic or
+//! duplications, splices) of a corpus entry, seeded (`--seed`), through [`vd_fuzz::run`]. A panic
+//! or
 //! a violated invariant is a crash: the input is written to `--artifacts DIR/<target>/crash-<hash>`
-//! and the run fails. Inputs that reach a new outcome feature are kept; `--corpus-out DIR` writes the
+//! and the run fails. Inputs that reach a new outcome feature are kept; `--corpus-out DIR` writes
+//! the
 //! minimised corpus (the smallest inputs that together reach every feature seen).
 //!
 //! ```text

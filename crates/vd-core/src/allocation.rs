@@ -1,33 +1,49 @@
-//! Control allocation for the coaxial X8 (docs/DESIGN.md §4.8): `[f, τ]` → 8 rotor thrusts → rotor speeds →
+//! Control allocation for the coaxial X8 (docs/DESIGN.md §4.8): `[f, τ]` → 8 rotor thrusts → rotor
+//! speeds →
 //! normalised open-loop ESC commands.
 //!
 //! # Geometry
-//! Four arms at `β = 45°, 135°, 225°, 315°` from the body x axis towards the body y axis (FRD), each of
-//! length `l`; every arm carries an upper and a lower rotor at the same `(x, y) = l (cos β, sin β)`.
-//! Rotors `0..4` are the upper rotors of arms `0..4`, rotors `4..8` the lower rotors of the same arms.
-//! `s_i = ±1` is the sign of the rotor's reaction torque about `z_B`; upper and lower rotors on one arm
-//! spin in opposite directions, and diagonal arms share a direction (`s = [+1, −1, +1, −1, −1, +1, −1, +1]`).
+//! Four arms at `β = 45°, 135°, 225°, 315°` from the body x axis towards the body y axis (FRD),
+//! each of
+//! length `l`; every arm carries an upper and a lower rotor at the same
+//! `(x, y) = l (cos β, sin β)`.
+//! Rotors `0..4` are the upper rotors of arms `0..4`, rotors `4..8` the lower rotors of the same
+//! arms.
+//! `s_i = ±1` is the sign of the rotor's reaction torque about `z_B`; upper and lower rotors on one
+//! arm
+//! spin in opposite directions, and diagonal arms share a direction
+//! (`s = [+1, −1, +1, −1, −1, +1, −1, +1]`).
 //!
 //! # Effectiveness
 //! Thrust acts along `−z_B`, so with rotor thrusts `T_i` (N):
-//! `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i (k_Q/k_T) T_i`, i.e. `[f, τ] = B T` with
-//! `B ∈ ℝ^{4×8}`. The allocator uses the *nominal* model (all rotors equal, no coaxial loss, the ESC map
-//! calibrated at `V_ref`): the lower rotors' loss and the battery sag are the disturbance the observers
+//! `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i (k_Q/k_T) T_i`, i.e.
+//! `[f, τ] = B T` with
+//! `B ∈ ℝ^{4×8}`. The allocator uses the *nominal* model (all rotors equal, no coaxial loss, the
+//! ESC map
+//! calibrated at `V_ref`): the lower rotors' loss and the battery sag are the disturbance the
+//! observers
 //! must find.
 //!
 //! # Saturation priority
-//! With the minimum-norm solution `T = B⁺ [f, τ]` split into its roll/pitch, collective and yaw parts:
-//! 1. **roll/pitch** first: if their differential alone does not fit in `[T_min, T_max]`, it is scaled down;
-//! 2. **collective** next: the common thrust is clamped to what fits beside roll/pitch (it may be raised
+//! With the minimum-norm solution `T = B⁺ [f, τ]` split into its roll/pitch, collective and yaw
+//! parts:
+//! 1. **roll/pitch** first: if their differential alone does not fit in `[T_min, T_max]`, it is
+//!    scaled down;
+//! 2. **collective** next: the common thrust is clamped to what fits beside roll/pitch (it may be
+//!    raised
 //!    above the request to keep roll/pitch authority at low thrust);
-//! 3. **yaw** last: the yaw part is scaled by the largest factor in `[0, 1]` that keeps every rotor in range.
+//! 3. **yaw** last: the yaw part is scaled by the largest factor in `[0, 1]` that keeps every rotor
+//!    in range.
 //!
-//! The wrench actually allocated, `B T`, is reported so the observers can be fed what was really asked of
+//! The wrench actually allocated, `B T`, is reported so the observers can be fed what was really
+//! asked of
 //! the rotors.
 //!
 //! # ESC map
-//! `ω_i = √(T_i / k_T)` (rad/s), `u_i = ω_i / (K_v V)` with `V = V_ref` by default (the voltage the map was
-//! calibrated at), clamped to `[u_min, u_max]`. `T_min, T_max` follow from `u_min, u_max` at `V_ref`.
+//! `ω_i = √(T_i / k_T)` (rad/s), `u_i = ω_i / (K_v V)` with `V = V_ref` by default (the voltage the
+//! map was
+//! calibrated at), clamped to `[u_min, u_max]`. `T_min, T_max` follow from `u_min, u_max` at
+//! `V_ref`.
 
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -55,7 +71,8 @@ pub struct RotorGeometry<T> {
     pub lower: bool,
 }
 
-/// The coaxial X8 rotor layout for arm length `arm_length` (m), in the order documented in the module.
+/// The coaxial X8 rotor layout for arm length `arm_length` (m), in the order documented in the
+/// module.
 pub fn coaxial_x8_geometry<T: Real>(arm_length: T) -> [RotorGeometry<T>; ROTOR_COUNT] {
     let h = arm_length * lit::<T>(core::f64::consts::FRAC_1_SQRT_2);
     let one = T::one();

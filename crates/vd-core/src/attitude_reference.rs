@@ -3,14 +3,20 @@
 //!
 //! # Construction
 //! The desired force `F_d` (NED) is mapped to a z-up frame by the rotation of π about x,
-//! `ξ = P F_d`, `P = diag(1, −1, −1)` (yaw changes sign). With thrust direction `n = (a, b, c) = ξ/‖ξ‖`:
+//! `ξ = P F_d`, `P = diag(1, −1, −1)` (yaw changes sign). With thrust direction
+//! `n = (a, b, c) = ξ/‖ξ‖`:
 //!
-//! `q_abc = [1 + c, −b, a, 0] / √(2(1 + c))` (w, x, y, z) is the minimal rotation taking `e3` to `n`,
-//! and `q = q_abc ⊗ q_γ`, `q_γ = [cos γ/2, 0, 0, sin γ/2]`, rotates about the new thrust axis by the
-//! Hopf angle `γ`. The paper's desired Euler angles need the ZYX yaw of `R_d` to be `ψ_d` exactly, so
-//! `γ` is solved in closed form from `ψ` (the z-up yaw, `−ψ_d`): the body x axis `R_abc [cγ, sγ, 0]ᵀ`
+//! `q_abc = [1 + c, −b, a, 0] / √(2(1 + c))` (w, x, y, z) is the minimal rotation taking `e3` to
+//! `n`,
+//! and `q = q_abc ⊗ q_γ`, `q_γ = [cos γ/2, 0, 0, sin γ/2]`, rotates about the new thrust axis by
+//! the
+//! Hopf angle `γ`. The paper's desired Euler angles need the ZYX yaw of `R_d` to be `ψ_d` exactly,
+//! so
+//! `γ` is solved in closed form from `ψ` (the z-up yaw, `−ψ_d`): the body x axis
+//! `R_abc [cγ, sγ, 0]ᵀ`
 //! must lie in the vertical plane of heading `ψ`, which gives `γ = atan2(A, B)` with
-//! `A = (1 − a²/(1+c)) sψ + ab cψ/(1+c)`, `B = (1 − b²/(1+c)) cψ + ab sψ/(1+c)` (and `γ + π` if that
+//! `A = (1 − a²/(1+c)) sψ + ab cψ/(1+c)`, `B = (1 − b²/(1+c)) cψ + ab sψ/(1+c)` (and `γ + π` if
+//! that
 //! points the nose backwards).
 //!
 //! # Rates
@@ -20,8 +26,10 @@
 //! then back to FRD: `ω_d = (ω1, −ω2, −ω3)`, `q_d = (w, x, −y, −z)`.
 //!
 //! # Force rate
-//! `ξ̇` needs `Ḟ_d`. The cascade uses the reference-jerk feed-forward `Ḟ_d ≈ m p⃛_d` (the derivative of
-//! the feedback and of `ΔF̂` is left to the rotational loop's feedback); callers may pass their own.
+//! `ξ̇` needs `Ḟ_d`. The cascade uses the reference-jerk feed-forward `Ḟ_d ≈ m p⃛_d` (the
+//! derivative of
+//! the feedback and of `ΔF̂` is left to the rotational loop's feedback); callers may pass their
+//! own.
 //!
 //! # Singularities (typed errors, never NaN)
 //! * `‖F_d‖ < min_force`: free fall, the thrust direction is undefined ([`Singularity::FreeFall`]);

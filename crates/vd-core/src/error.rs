@@ -1,13 +1,16 @@
 //! The one error type of the core.
 //!
-//! Every fallible function returns [`Error`]; none of them panics. An error returned from a tick or an
-//! observer update guarantees that the callee's internal state is exactly what it was before the call.
+//! Every fallible function returns [`Error`]; none of them panics. An error returned from a tick or
+//! an
+//! observer update guarantees that the callee's internal state is exactly what it was before the
+//! call.
 
 use core::fmt;
 
 pub use crate::check::Expected;
 
-/// Why an attitude reference cannot be built from a desired force (Hopf fibration, docs/DESIGN.md §4.5).
+/// Why an attitude reference cannot be built from a desired force (Hopf fibration, docs/DESIGN.md
+/// §4.5).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Singularity {
     /// `‖F_d‖` is below the configured minimum: the thrust direction is undefined (free fall).
@@ -15,7 +18,8 @@ pub enum Singularity {
     /// The desired thrust points (almost) straight down in the earth frame: the Hopf chart
     /// `1 + c → 0` is singular (inverted flight).
     Inverted,
-    /// The desired thrust axis is horizontal and perpendicular to the desired heading, so the ZYX yaw
+    /// The desired thrust axis is horizontal and perpendicular to the desired heading, so the ZYX
+    /// yaw
     /// does not determine the attitude.
     YawUndefined,
 }

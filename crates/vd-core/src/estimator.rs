@@ -10,8 +10,10 @@
 //! ```
 //!
 //! [`Estimator::evaluate`] is pure: it reads `&self` and returns the output together with the next
-//! state, or an [`Error`](crate::Error) — then nothing was changed. [`Estimator::commit`] installs a
-//! state returned by `evaluate` and cannot fail. So a caller that combines several estimators in one
+//! state, or an [`Error`](crate::Error) — then nothing was changed. [`Estimator::commit`] installs
+//! a
+//! state returned by `evaluate` and cannot fail. So a caller that combines several estimators in
+//! one
 //! tick (the cascade: force observer, battery compensation, hover-thrust estimator, translational
 //! law, attitude reference) evaluates all of them first and commits all of them only when every
 //! stage succeeded: a tick is all or nothing.

@@ -1,6 +1,7 @@
 //! Frames, attitude parameterisations and the kinematic helpers of the paper.
 //!
-//! * Earth frame `E`: NED (x north, y east, z down). Body frame `B`: FRD (x forward, y right, z down).
+//! * Earth frame `E`: NED (x north, y east, z down). Body frame `B`: FRD (x forward, y right, z
+//!   down).
 //! * `R` maps body to earth. Euler angles `η = [φ, θ, ψ]` (roll, pitch, yaw; rad) are ZYX:
 //!   `R = Rz(ψ) Ry(θ) Rx(φ)` — the same convention as nalgebra's `from_euler_angles`.
 //! * `Θ = R e3` is the body z axis in the earth frame (paper eq. for `ΔF`):
@@ -31,7 +32,8 @@ pub fn thrust_axis_from_euler<T: Real>(euler: &Vector3<T>) -> Vector3<T> {
     )
 }
 
-/// `Θ̇ = R (ω × e3) = R [ω_y, −ω_x, 0]ᵀ` for body rate `ω` (rad/s): the rate of the thrust axis (1/s).
+/// `Θ̇ = R (ω × e3) = R [ω_y, −ω_x, 0]ᵀ` for body rate `ω` (rad/s): the rate of the thrust axis
+/// (1/s).
 #[inline]
 pub fn thrust_axis_rate<T: Real>(
     attitude: &UnitQuaternion<T>,
@@ -49,7 +51,8 @@ pub fn euler_from_quaternion<T: Real>(attitude: &UnitQuaternion<T>) -> Vector3<T
 /// Euler angles `[φ, θ, ψ]` and `C⁻¹(η)` together, from the quaternion's rotation-matrix entries:
 /// `θ = asin(−R₃₁)`, `φ = atan2(R₃₂, R₃₃)`, `ψ = atan2(R₂₁, R₁₁)`, and `sθ = −R₃₁`,
 /// `cθ = √(R₃₂² + R₃₃²)`, `sφ = R₃₂/cθ`, `cφ = R₃₃/cθ` — no trigonometric calls beyond the three
-/// inverse ones. At gimbal lock (`cθ < √ε`) the roll is undefined and `φ = 0` is used (as nalgebra does).
+/// inverse ones. At gimbal lock (`cθ < √ε`) the roll is undefined and `φ = 0` is used (as nalgebra
+/// does).
 #[inline]
 pub fn euler_with_rate_matrix_inverse<T: Real>(
     attitude: &UnitQuaternion<T>,

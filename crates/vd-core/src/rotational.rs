@@ -4,12 +4,15 @@
 //! `α_d = ĝ (K_pp e_q + K_ii ∫_{t0}^{t} e_q)`, `τ_d = J α_d − τ̂_dis + ω×Jω`.
 //!
 //! `ĝ` is the torque-authority gain (1 in the paper's law). A lift loss `Δf` of the collective `f`
-//! (voltage sag, coaxial loss) removes the same fraction of every *differential* thrust, so the rate
+//! (voltage sag, coaxial loss) removes the same fraction of every *differential* thrust, so the
+//! rate
 //! loop's gain is really `K_pp (f − Δf)/f`; the cascade can set `ĝ = f/(f − Δf̂)` from the force
 //! observer ([`crate::TorqueAuthority`], docs/VDO_AXIS_COUPLING.md).
 //!
-//! `C⁻¹` is evaluated in closed form ([`crate::frames::euler_rate_matrix_inverse`]); it is regular at
-//! `θ = ±90°` where `C` is not. `K_η` is not given in the paper: the default `diag(12, 12, 6)` s⁻¹ is
+//! `C⁻¹` is evaluated in closed form ([`crate::frames::euler_rate_matrix_inverse`]); it is regular
+//! at
+//! `θ = ±90°` where `C` is not. `K_η` is not given in the paper: the default `diag(12, 12, 6)` s⁻¹
+//! is
 //! our choice (attitude bandwidth well inside the rate loop's). The integrator is held until `t0`,
 //! the SMO's convergence time, and clamped per axis to `±integral_limit` (anti-windup).
 
@@ -169,7 +172,8 @@ impl<T: Real> RotationalController<T> {
         Ok(out)
     }
 
-    /// Commits the integrator and clock of an output returned by [`RotationalController::evaluate`].
+    /// Commits the integrator and clock of an output returned by
+    /// [`RotationalController::evaluate`].
     pub(crate) fn commit(&mut self, out: &RotationalOutput<T>) {
         self.integral = out.integral;
         self.elapsed = out.elapsed;

@@ -9,7 +9,8 @@
 //! sense in this form.)
 //!
 //! The collective thrust magnitude `f` is chosen by [`ThrustMagnitude`]; the default projects the
-//! desired force on the current thrust axis, `f = −F_dᵀ Θ`, so with the VDO (`ΔF̂ = Δf̂ Θ`) the lift
+//! desired force on the current thrust axis, `f = −F_dᵀ Θ`, so with the VDO (`ΔF̂ = Δf̂ Θ`) the
+//! lift
 //! loss is compensated one-for-one: `f = −m a_dᵀ Θ + Δf̂`.
 
 use nalgebra::Vector3;
@@ -42,7 +43,8 @@ pub struct TranslationalParams<T: Real> {
     pub kv: Vector3<T>,
     /// How `f` is computed from `F_d`.
     pub thrust_magnitude: ThrustMagnitude,
-    /// Integral gain `K_i` on the position error (diagonal, s⁻³); zero (the paper's baseline) disables
+    /// Integral gain `K_i` on the position error (diagonal, s⁻³); zero (the paper's baseline)
+    /// disables
     /// the integrator.
     pub ki: Vector3<T>,
     /// Anti-windup: per-axis bound of the integral's acceleration `|K_i ∫e_p|` (m/s²); the default,
@@ -72,10 +74,14 @@ impl<T: Real> TranslationalParams<T> {
     }
 
     /// The PID comparator's gains: `K_i = K_p K_v / 10`, a tenth of the Routh–Hurwitz limit of
-    /// `s³ + K_v s² + K_p s + K_i` (stable iff `K_i < K_p K_v`). For Table I, `K_i = diag(35.1, 35.1, 4.39)`
-    /// s⁻³. The open loop `(K_v s² + K_p s + K_i)/s³` then crosses over at 5.64 rad/s (vertical; PD: 5.76)
-    /// with 75.7° phase margin (PD: 76.3°): the same bandwidth and margins as the paper's baseline, plus
-    /// integral action. Closed-loop poles (vertical): −3.87 and −0.87 ± 0.62i, so a constant lift loss is
+    /// `s³ + K_v s² + K_p s + K_i` (stable iff `K_i < K_p K_v`). For Table I,
+    /// `K_i = diag(35.1, 35.1, 4.39)`
+    /// s⁻³. The open loop `(K_v s² + K_p s + K_i)/s³` then crosses over at 5.64 rad/s (vertical;
+    /// PD: 5.76)
+    /// with 75.7° phase margin (PD: 76.3°): the same bandwidth and margins as the paper's baseline,
+    /// plus
+    /// integral action. Closed-loop poles (vertical): −3.87 and −0.87 ± 0.62i, so a constant lift
+    /// loss is
     /// integrated out with a ~1.2 s time constant.
     pub fn with_integral(mut self) -> Self {
         self.ki = self.kp.component_mul(&self.kv) / lit::<T>(10.0);
@@ -126,7 +132,8 @@ pub struct TranslationalTerms<T: Real> {
     pub thrust: T,
 }
 
-/// Evaluates the translational law for position `p` (m), velocity `v` (m/s), reference `(p_d, v_d, p̈_d)`,
+/// Evaluates the translational law for position `p` (m), velocity `v` (m/s), reference
+/// `(p_d, v_d, p̈_d)`,
 /// current thrust axis `Θ`, disturbance estimate `ΔF̂` (N), position-error integral `∫e_p` (m s),
 /// mass `m` (kg) and gravity `g` (m/s²).
 ///

@@ -1,7 +1,9 @@
 //! Closed-loop checks of the cascade on a rigid-body model written here, independent of vd-sim.
 //!
-//! The model: `m v̇ = −(f_alloc − Δf) Θ + m g e3`, `J ω̇ = −ω×Jω + τ_alloc + τ_dis`, quaternion kinematics,
-//! integrated with RK4 at 1 kHz; rotors are ideal (they produce the allocated thrusts at once), and the
+//! The model: `m v̇ = −(f_alloc − Δf) Θ + m g e3`, `J ω̇ = −ω×Jω + τ_alloc + τ_dis`, quaternion
+//! kinematics,
+//! integrated with RK4 at 1 kHz; rotors are ideal (they produce the allocated thrusts at once), and
+//! the
 //! lift loss `Δf` is imposed along the thrust axis. Controller at 500 Hz / 100 Hz.
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};

@@ -1,4 +1,5 @@
-//! Regression tests of the crashes the fuzz harness (`fuzz/`, docs/RELIABILITY.md) found: each input
+//! Regression tests of the crashes the fuzz harness (`fuzz/`, docs/RELIABILITY.md) found: each
+//! input
 //! once made a call return `Ok` with a NaN or ±∞ somewhere (or a wrong attitude), and must now give
 //! a finite answer or a typed error that leaves the state unchanged.
 

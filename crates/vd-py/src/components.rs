@@ -253,7 +253,8 @@ impl Allocator {
         py_rows(py, &rows)
     }
 
-    /// Allocates collective thrust `collective` (N) and body torque `torque` (N m, FRD); the ESC map
+    /// Allocates collective thrust `collective` (N) and body torque `torque` (N m, FRD); the ESC
+    /// map
     /// at `voltage` (V, default `V_ref`). Returns a dict: `thrusts`, `rotor_speeds`, `commands`,
     /// `collective`, `torque` (what was actually allocated) and `saturation`
     /// (`roll_pitch`, `collective`, `yaw`).

@@ -148,7 +148,8 @@ pub fn core_class(e: &vd_core::Error) -> ErrorClass {
 }
 
 /// `serde`'s messages are its only discriminator between a wrong type and a wrong value
-/// (`serde_json::Error` has no kind for it): `invalid type: …` / `invalid length …` are type errors.
+/// (`serde_json::Error` has no kind for it): `invalid type: …` / `invalid length …` are type
+/// errors.
 pub fn is_type_mismatch(serde_message: &str) -> bool {
     serde_message.starts_with("invalid type") || serde_message.starts_with("invalid length")
 }

@@ -3,7 +3,8 @@
 //! `vdrone.compare`) and by [`crate::compare`].
 //!
 //! A [`Job`] is a config, a controller and optionally the path of its MCAP log (written while the
-//! flight flies, [`crate::mcap_log::simulate_logged`]). [`run_batch`] returns one result per job, in
+//! flight flies, [`crate::mcap_log::simulate_logged`]). [`run_batch`] returns one result per job,
+//! in
 //! input order: a failed job (an invalid config, a log that cannot be written) does not stop the
 //! others.
 

@@ -2,16 +2,20 @@
 //!
 //! Per cell: open-circuit voltage `OCV(SoC)` (piecewise linear table, clamped outside), an ohmic
 //! resistance `R0(SoC, T)` and one or two RC branches `(R_k, C_k)`. `N` identical cells in series
-//! plus a wiring resistance give the bus voltage at discharge current `I` (A, positive = discharge):
+//! plus a wiring resistance give the bus voltage at discharge current `I` (A, positive =
+//! discharge):
 //!
 //! * `V_bus = N (OCV(SoC) − I R0(SoC, T) − Σ v_k) − I R_wire` (V)
 //! * `v̇_k = −v_k / (R_k C_k) + I / C_k` (V/s), per cell
-//! * `SoĊ = −I / (3600 Q)` with `Q` in A h (coulomb counting; SoC may leave `[0, 1]`, the tables clamp)
-//! * `R0(SoC, T) = R0 (1 + ρ max(0, (s_k − SoC)/s_k)) exp(k (T_ref − T))`: linear rise by `ρ` below the
+//! * `SoĊ = −I / (3600 Q)` with `Q` in A h (coulomb counting; SoC may leave `[0, 1]`, the tables
+//!   clamp)
+//! * `R0(SoC, T) = R0 (1 + ρ max(0, (s_k − SoC)/s_k)) exp(k (T_ref − T))`: linear rise by `ρ` below
+//!   the
 //!   knee `s_k` (+60 % at SoC 0 below 30 % by default), Arrhenius-like temperature factor
 //! * `C_th Ṫ = I² N R0 + N Σ v_k² / R_k − hA (T − T_amb)` (W), temperatures in °C
 //!
-//! The electrical load is a power `P` (W) drawn at the bus, so `I V_bus = P` closes an algebraic loop.
+//! The electrical load is a power `P` (W) drawn at the bus, so `I V_bus = P` closes an algebraic
+//! loop.
 //! With `E = N (OCV − Σ v_k)` and `R = N R0 + R_wire`, `V_bus = E − I R` and `R I² − E I + P = 0`;
 //! the physical (smaller) root is `I = (E − √(E² − 4 R P)) / (2 R) = 2P / (E + √(E² − 4 R P))`
 //! (the second form has no cancellation and also covers `R = 0`). If `E² < 4 R P` the pack cannot
@@ -47,7 +51,8 @@ impl OcvTable {
         &self.points
     }
 
-    /// OCV per cell (V) at state of charge `soc` (dimensionless), clamped to the table's end values.
+    /// OCV per cell (V) at state of charge `soc` (dimensionless), clamped to the table's end
+    /// values.
     pub fn voltage(&self, soc: f64) -> f64 {
         self.voltage_near(soc, usize::MAX).0
     }
@@ -214,7 +219,8 @@ impl PartialEq for StepCache {
 }
 
 impl Battery {
-    /// A fresh pack at `soc0`, relaxed RC branches, temperature `T0`, no current. Validates `config`.
+    /// A fresh pack at `soc0`, relaxed RC branches, temperature `T0`, no current. Validates
+    /// `config`.
     pub fn new(config: &BatteryConfig) -> Result<Self> {
         config.validate()?;
         let mut branches = [RcBranch { r: 1.0, c: 1.0 }; MAX_RC_BRANCHES];
@@ -488,7 +494,8 @@ impl Battery {
         Ok(())
     }
 
-    /// Steps through a current profile (A, one value per step of `dt` s) and samples after each step.
+    /// Steps through a current profile (A, one value per step of `dt` s) and samples after each
+    /// step.
     pub fn discharge(&mut self, currents: &[f64], dt: f64) -> Result<Vec<DischargeSample>> {
         check_time_step(dt)?;
         let mut out = Vec::with_capacity(currents.len());

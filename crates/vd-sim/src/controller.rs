@@ -15,7 +15,8 @@ use crate::names;
 
 /// Which controller flies (the names of `vd-sim --controllers`).
 ///
-/// The paper's schemes (`baseline`, `ndo`, `vdo`) and the paper-literal VDO, plus the comparators of
+/// The paper's schemes (`baseline`, `ndo`, `vdo`) and the paper-literal VDO, plus the comparators
+/// of
 /// the study: what PX4 and ArduPilot ship against battery sag, the PID fix every engineer tries
 /// first, and vdrone's VDO + bus-voltage feed-forward hybrid. The comparators without an observer
 /// keep the paper's PD gains, so each row changes one thing.

@@ -4,8 +4,10 @@
 //! names, so the names are written once, by the variant; the functions here turn them into a
 //! `&'static str`, parse them back and list the valid names in the error.
 //!
-//! Used by [`ControllerKind`](crate::ControllerKind), [`ScenarioKind`](crate::scenario::ScenarioKind),
-//! [`LogEncoding`](crate::config::LogEncoding) and [`SensorFaultKind`](crate::config::SensorFaultKind).
+//! Used by [`ControllerKind`](crate::ControllerKind),
+//! [`ScenarioKind`](crate::scenario::ScenarioKind),
+//! [`LogEncoding`](crate::config::LogEncoding), [`SensorFaultKind`](crate::config::SensorFaultKind)
+//! and [`EndReason`](crate::EndReason).
 
 use std::str::FromStr;
 
@@ -59,5 +61,6 @@ mod tests {
         agree::<ScenarioKind>();
         agree::<LogEncoding>();
         agree::<SensorFaultKind>();
+        agree::<crate::EndReason>();
     }
 }

@@ -2,10 +2,12 @@
 //!
 //! One [`Plant::step`] of `dt` (s) with ESC commands `u` (dimensionless):
 //!
-//! 1. the electrical load of the **current** rotor speeds, `P = Σ Q_i ω_i / η + P_aux` (W), is drawn
+//! 1. the electrical load of the **current** rotor speeds, `P = Σ Q_i ω_i / η + P_aux` (W), is
+//!    drawn
 //!    from the battery: `I V_bus = P` is solved in closed form ([`Battery::solve_load`]);
 //! 2. rigid body and rotor speeds are integrated together in **one** RK4 step, with `u` and `V_bus`
-//!    held: `ω̇_i = (K_v,i u_i V_bus − ω_i)/τ_m`, and the body driven by the rotor wrench of the stage's
+//!    held: `ω̇_i = (K_v,i u_i V_bus − ω_i)/τ_m`, and the body driven by the rotor wrench of the
+//!    stage's
 //!    rotor speeds (plus an optional external wrench);
 //! 3. the battery is advanced over `dt` at the current `I` of step 1.
 //!
@@ -34,12 +36,14 @@ const FULL_LEN: usize = STATE_LEN + ROTORS;
 pub enum PowerStatus {
     /// The pack delivered the demanded power with every cell above the cut-off voltage.
     Nominal,
-    /// The pack delivered the power, but a cell's terminal voltage is below the cut-off: the flight ends.
+    /// The pack delivered the power, but a cell's terminal voltage is below the cut-off: the flight
+    /// ends.
     CutOff {
         /// Cell terminal voltage under the step's load (V).
         cell_voltage: f64,
     },
-    /// The pack cannot deliver the demanded power; the step ran at its maximum-power point. The flight ends.
+    /// The pack cannot deliver the demanded power; the step ran at its maximum-power point. The
+    /// flight ends.
     CannotDeliver(PowerLimit),
 }
 
@@ -57,8 +61,10 @@ impl PowerStatus {
 
 /// Everything the plant did in one step.
 ///
-/// Battery quantities (`bus_voltage`, `current`, `power`, `cell_voltage`) are the values held over the
-/// step (solved at its start); rotor and wrench quantities are at the **end** of the step, consistent
+/// Battery quantities (`bus_voltage`, `current`, `power`, `cell_voltage`) are the values held over
+/// the
+/// step (solved at its start); rotor and wrench quantities are at the **end** of the step,
+/// consistent
 /// with [`Plant::state`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantStep {
@@ -224,7 +230,8 @@ impl Plant {
         Ok(())
     }
 
-    /// Fault: rotor `i` produces the fraction `efficiency[i]` (in (0, 1]) of its thrust from now on,
+    /// Fault: rotor `i` produces the fraction `efficiency[i]` (in (0, 1]) of its thrust from now
+    /// on,
     /// at the same speed and drag torque (a damaged propeller or a weak motor).
     pub fn degrade_rotors(&mut self, efficiency: &PerRotor) -> Result<()> {
         self.propulsion.degrade_thrust(efficiency)?;
@@ -232,7 +239,8 @@ impl Plant {
         Ok(())
     }
 
-    /// Rotor speeds (rad/s) that produce thrust `m g` with zero torque ([`Propulsion::balanced_speeds`]).
+    /// Rotor speeds (rad/s) that produce thrust `m g` with zero torque
+    /// ([`Propulsion::balanced_speeds`]).
     pub fn hover_speeds(&self) -> Result<PerRotor> {
         self.propulsion
             .balanced_speeds(self.config.vehicle.weight())
@@ -251,14 +259,16 @@ impl Plant {
     }
 
     /// The exact per-rotor hover commands: their steady state, at the bus voltage the battery gives
-    /// now under that load, is [`Plant::hover_speeds`] (thrust `m g`, zero torque, despite mismatch).
+    /// now under that load, is [`Plant::hover_speeds`] (thrust `m g`, zero torque, despite
+    /// mismatch).
     pub fn hover_commands(&self) -> Result<PerRotor> {
         let load = self.hover_load()?;
         self.propulsion
             .commands_for_speeds(&self.hover_speeds()?, load.bus_voltage)
     }
 
-    /// The exact single hover command `u` (the same for every rotor): steady thrust `m g` at the bus
+    /// The exact single hover command `u` (the same for every rotor): steady thrust `m g` at the
+    /// bus
     /// voltage the battery gives now under that load. With motor mismatch the torque is not zero.
     pub fn hover_command_uniform(&self) -> Result<f64> {
         // thrust depends on s = u V only: s = √(m g / Σ c_i K_v,i²); the speeds K_v,i s fix the load
@@ -306,7 +316,8 @@ impl Plant {
         self.step_with_external(commands, &RigidBodyInput::default(), dt)
     }
 
-    /// As [`Plant::step`], with an additional external wrench held over the step (added to the rotors').
+    /// As [`Plant::step`], with an additional external wrench held over the step (added to the
+    /// rotors').
     pub fn step_with_external(
         &mut self,
         commands: &PerRotor,
@@ -392,9 +403,12 @@ impl Plant {
         ))
     }
 
-    /// One step of `dt` (s) with the rotor speeds set directly to `rotor_speeds` (rad/s, held over the
-    /// step): bypasses ESCs, motor lag and battery (for comparison with other simulators). The battery
-    /// is not advanced; the report's battery fields describe it at zero current (`bus_voltage` = EMF),
+    /// One step of `dt` (s) with the rotor speeds set directly to `rotor_speeds` (rad/s, held over
+    /// the
+    /// step): bypasses ESCs, motor lag and battery (for comparison with other simulators). The
+    /// battery
+    /// is not advanced; the report's battery fields describe it at zero current (`bus_voltage` =
+    /// EMF),
     /// `demanded_power` is what the rotors would draw.
     pub fn step_rotor_speeds(&mut self, rotor_speeds: &PerRotor, dt: f64) -> Result<PlantStep> {
         check_time_step(dt)?;

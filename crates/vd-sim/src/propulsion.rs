@@ -1,11 +1,13 @@
-//! Propulsion of the coaxial X8: open-loop ESCs, first-order motors, rotor thrust and torque, and the
+//! Propulsion of the coaxial X8: open-loop ESCs, first-order motors, rotor thrust and torque, and
+//! the
 //! electrical power they draw (docs/DESIGN.md §5).
 //!
 //! Rotor layout, order and spin signs are `vd_core::allocation::coaxial_x8_geometry` (rotors `0..4`
 //! upper, `4..8` lower), so plant and controller agree. Per rotor `i` (speeds in rad/s):
 //!
 //! * ESC: `ω_ss,i = K_v,i u_i V_bus` with `u_i` clamped to `[u_min, u_max]` and
-//!   `K_v,i = K_v (1 + δ_i)`, `δ_i ~ U[−mismatch, +mismatch]` drawn from a ChaCha8 RNG seeded by the caller
+//!   `K_v,i = K_v (1 + δ_i)`, `δ_i ~ U[−mismatch, +mismatch]` drawn from a ChaCha8 RNG seeded by
+//!   the caller
 //! * motor: `ω̇_i = (ω_ss,i − ω_i) / τ_m`
 //! * upper rotor: thrust `T_i = k_T ω_i²` (N), drag torque `Q_i = k_Q ω_i²` (N m);
 //!   lower rotor (in the upper rotor's wake): `T_i = κ k_T ω_i²`, `Q_i = κ^1.5 k_Q ω_i²`
@@ -14,7 +16,8 @@
 //! * electrical: shaft power `P_shaft = Σ Q_i ω_i`, bus power `P = P_shaft / η + P_aux` (W),
 //!   current `I = P / V_bus`
 //!
-//! Rotor speeds are non-negative: `T` and `Q` use `ω |ω|` so a negative speed (only reachable through
+//! Rotor speeds are non-negative: `T` and `Q` use `ω |ω|` so a negative speed (only reachable
+//! through
 //! direct speed input) gives a reversed force instead of an unphysical one.
 
 use nalgebra::Vector3;
@@ -78,7 +81,8 @@ pub struct Propulsion {
 }
 
 impl Propulsion {
-    /// Builds the model, drawing the per-motor mismatch `δ_i` from a ChaCha8 RNG seeded with `seed`.
+    /// Builds the model, drawing the per-motor mismatch `δ_i` from a ChaCha8 RNG seeded with
+    /// `seed`.
     pub fn new(rotors: &RotorConfig, electrical: &ElectricalConfig, seed: u64) -> Result<Self> {
         rotors.validate()?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -204,7 +208,8 @@ impl Propulsion {
         self.steady_speeds_clamped(&self.clamp_commands(commands), bus_voltage)
     }
 
-    /// [`Propulsion::steady_speeds`] for commands that are already clamped ([`Propulsion::clamp_commands`]).
+    /// [`Propulsion::steady_speeds`] for commands that are already clamped
+    /// ([`Propulsion::clamp_commands`]).
     pub(crate) fn steady_speeds_clamped(&self, clamped: &PerRotor, bus_voltage: f64) -> PerRotor {
         let v = bus_voltage.max(0.0);
         core::array::from_fn(|i| self.speed_constants[i] * clamped[i] * v)
@@ -221,7 +226,8 @@ impl Propulsion {
         core::array::from_fn(|i| self.thrust_factor[i] * speeds[i] * speeds[i].abs())
     }
 
-    /// Rotor drag torques `Q_i ≥ 0` (N m, magnitude about the spin axis) at speeds `speeds` (rad/s).
+    /// Rotor drag torques `Q_i ≥ 0` (N m, magnitude about the spin axis) at speeds `speeds`
+    /// (rad/s).
     pub fn drag_torques(&self, speeds: &PerRotor) -> PerRotor {
         core::array::from_fn(|i| self.torque_factor[i] * speeds[i] * speeds[i].abs())
     }
@@ -231,7 +237,8 @@ impl Propulsion {
         self.wrench_of(&self.thrusts(speeds), &self.drag_torques(speeds))
     }
 
-    /// Thrusts, drag torques, wrench and shaft power at `speeds` (rad/s) in one evaluation, with the
+    /// Thrusts, drag torques, wrench and shaft power at `speeds` (rad/s) in one evaluation, with
+    /// the
     /// same operations as [`Propulsion::thrusts`], [`Propulsion::drag_torques`],
     /// [`Propulsion::wrench`] and [`Propulsion::shaft_power`].
     pub(crate) fn loads(&self, speeds: &PerRotor) -> RotorLoads {
@@ -250,7 +257,8 @@ impl Propulsion {
         shaft_power / self.electrical.efficiency + self.electrical.aux_power
     }
 
-    /// `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i Q_i`, accumulated in rotor order.
+    /// `f = Σ T_i`, `τx = Σ −y_i T_i`, `τy = Σ x_i T_i`, `τz = Σ s_i Q_i`, accumulated in rotor
+    /// order.
     ///
     /// Written as two pairs of sums over the per-rotor factors `[1, −y_i]` and `[x_i, s_i]` so that
     /// they map onto packed arithmetic; every operation is exactly that of the plain form

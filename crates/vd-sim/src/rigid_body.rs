@@ -1,7 +1,9 @@
 //! 6-DoF rigid body with a quaternion attitude, integrated with classical RK4 (docs/DESIGN.md §5).
 //!
-//! Frames: earth NED (position `p`, velocity `v`), body FRD (body rate `ω`, body force `F_b`, torque
-//! `τ`); the attitude `q` maps body to earth (`R = R(q)`). With mass `m` (kg), inertia `J` (kg m²) and
+//! Frames: earth NED (position `p`, velocity `v`), body FRD (body rate `ω`, body force `F_b`,
+//! torque
+//! `τ`); the attitude `q` maps body to earth (`R = R(q)`). With mass `m` (kg), inertia `J` (kg m²)
+//! and
 //! gravity `g` (m/s²) along earth `+z`:
 //!
 //! * `ṗ = v` (m/s)
@@ -68,7 +70,8 @@ impl RigidBodyState {
         x
     }
 
-    /// Unpacks `[p, v, q, ω]`, normalising the quaternion; fails on a non-finite entry or a zero quaternion.
+    /// Unpacks `[p, v, q, ω]`, normalising the quaternion; fails on a non-finite entry or a zero
+    /// quaternion.
     pub fn from_vector(x: &StateVector) -> Result<Self> {
         let x: &[f64; STATE_LEN] = &x.data.0[0];
         Self::from_array(x)

@@ -9,21 +9,19 @@ pub use crate::record::FlightRecord;
 pub use crate::simulation::{RunHooks, SamplesHook, Simulation, StepOutcome};
 use crate::{ControllerKind, SimConfig};
 
-/// Why a flight ended. Its name (`battery-cutoff`) is the serde / strum kebab-case name: `Display`,
-/// `FromStr`, [`EndReason::name`] and the JSON all use it.
+/// Why a flight ended. Its name (`battery-cutoff`) is the serde / strum kebab-case name, turned
+/// into text and back through [`crate::names`] like every named enum: `Display`,
+/// [`EndReason::name`], [`EndReason::from_name`] and the JSON all use it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
 #[derive(
-    Debug,
-    Clone,
-    Copy,
-    PartialEq,
-    Eq,
-    Serialize,
     strum::Display,
     strum::EnumString,
     strum::IntoStaticStr,
+    strum::VariantNames,
     strum::VariantArray,
+    strum::EnumIter,
 )]
-#[serde(rename_all = "kebab-case")]
 #[strum(serialize_all = "kebab-case")]
 pub enum EndReason {
     /// The whole scenario was flown.
@@ -46,7 +44,12 @@ impl EndReason {
 
     /// The machine-readable name (as in `--json`).
     pub fn name(self) -> &'static str {
-        self.into()
+        crate::names::name(self)
+    }
+
+    /// Parses a name (`"battery-cutoff"`); the error lists the valid names.
+    pub fn from_name(name: &str) -> Result<Self> {
+        crate::names::parse("end_reason", name)
     }
 }
 

@@ -3,7 +3,8 @@
 //! * `paper`: the paper's circle, `p_d = [r sin(wt), r cos(wt), −h − a sin(wt)]`, `w = 2π/T`
 //!   (defaults r = 2 m, h = 2 m, a = 0.5 m, T = 10 s);
 //! * `hover`: hold `[0, 0, −h]`;
-//! * `step`: hover at `[0, 0, −h]`, then at `step_time` jump by `step` (m); the reference derivatives
+//! * `step`: hover at `[0, 0, −h]`, then at `step_time` jump by `step` (m); the reference
+//!   derivatives
 //!   are zero (a true step, as a waypoint change);
 //! * `figure8`: a lemniscate of Gerono in the horizontal plane, `[r sin(2wt)/2, r sin(wt), −h]`.
 

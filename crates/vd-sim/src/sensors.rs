@@ -1,19 +1,24 @@
 //! Sensor model: latency, constant bias and white Gaussian noise on the rigid-body state.
 //!
 //! A measurement requested at time `t` (s) is built from the newest true state recorded at a time
-//! `≤ t − latency` (within [`LATENCY_TOLERANCE`]) (a ring buffer of past states; before enough history exists, the oldest one):
+//! `≤ t − latency` (within [`LATENCY_TOLERANCE`]) (a ring buffer of past states; before enough
+//! history exists, the oldest one):
 //!
 //! * position (m, NED): `p + b_p + n_p`, velocity (m/s, NED): `v + b_v + n_v`
 //! * attitude: `q ⊗ exp(b_q + n_q)` with `b_q, n_q` body-frame rotation vectors (rad)
 //! * body rate (rad/s, FRD): `ω + b_ω + n_ω`
 //!
-//! Each noise component is independent `N(0, σ²)` from a ChaCha8 RNG seeded by the caller (Box–Muller).
-//! With `enabled = false` (the default) [`Sensors::measure`] returns the true state unchanged and draws
+//! Each noise component is independent `N(0, σ²)` from a ChaCha8 RNG seeded by the caller
+//! (Box–Muller).
+//! With `enabled = false` (the default) [`Sensors::measure`] returns the true state unchanged and
+//! draws
 //! nothing.
 //!
 //! Fault injection (`fault_rate`, `fault_windows`, `fault_kind`; off by default, applied whether or
-//! not `enabled`): a faulty measurement is all-NaN, or the previous measurement repeated bit for bit
-//! (frozen). The fault draws come from a second RNG, so turning faults on leaves the noise unchanged.
+//! not `enabled`): a faulty measurement is all-NaN, or the previous measurement repeated bit for
+//! bit
+//! (frozen). The fault draws come from a second RNG, so turning faults on leaves the noise
+//! unchanged.
 
 use std::collections::VecDeque;
 

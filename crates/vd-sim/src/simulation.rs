@@ -13,7 +13,8 @@
 //! collective thrust minus what the rotors produce, N) and `τ_dis = τ_produced − τ_alloc` (N m).
 //!
 //! A flight ends [`EndReason::Completed`], or early — battery cut-off, power limit, divergence,
-//! controller fault (input rejected for longer than `run.fault_hold_time`), or interruption — always
+//! controller fault (input rejected for longer than `run.fault_hold_time`), or interruption —
+//! always
 //! with finite records.
 //!
 //! **Cancellation** ([`RunHooks::cancel`]) is polled by simulated time: before every step whose

@@ -1,4 +1,5 @@
-//! Battery ECM against closed forms: RC step response, coulomb counting, thermal response, load loop.
+//! Battery ECM against closed forms: RC step response, coulomb counting, thermal response, load
+//! loop.
 
 use approx::assert_relative_eq;
 use proptest::prelude::*;

@@ -1,7 +1,9 @@
 //! Long-run soak (issue 6): a hover with the battery capacity scaled ×100 so it never cuts off.
 //!
-//! * through the runner: the sample times are exact (`t = k / plant_hz`, no accumulated time error),
-//!   the true attitude quaternion keeps unit norm, and the tracking and observer errors do not drift;
+//! * through the runner: the sample times are exact (`t = k / plant_hz`, no accumulated time
+//!   error),
+//!   the true attitude quaternion keeps unit norm, and the tracking and observer errors do not
+//!   drift;
 //! * through a loop written here (the runner's integer schedule, the plant, the cascade): the SMO
 //!   state and the rotational integrator stay within their bounds and do not grow.
 //!

@@ -1,4 +1,5 @@
-//! The cascade controller of the paper (Fig. 2): a translational tick (100 Hz) and a rotational tick
+//! The cascade controller of the paper (Fig. 2): a translational tick (100 Hz) and a rotational
+//! tick
 //! (500 Hz), called by the flight stack at its own rates.
 //!
 //! ```text
@@ -10,16 +11,20 @@
 //!                                                                   torque observer (none | SMO) ◄┘
 //! ```
 //!
-//! * The force observer is fed the collective thrust actually allocated by the rotational ticks since
+//! * The force observer is fed the collective thrust actually allocated by the rotational ticks
+//!   since
 //!   the previous translational tick (their mean), so saturation is not mistaken for lift loss.
 //! * The SMO is fed the torque actually allocated at the previous rotational tick.
 //! * Until the first translational tick the rotational loop holds a level attitude, yaw 0, at hover
 //!   thrust `m g`.
-//! * A tick that returns an error changes nothing: the previous set-point stays in force, so a flight
+//! * A tick that returns an error changes nothing: the previous set-point stays in force, so a
+//!   flight
 //!   stack can keep flying on it while it handles the fault.
-//! * A frozen estimator is caught: a translational tick whose state estimate is bit-identical to the
+//! * A frozen estimator is caught: a translational tick whose state estimate is bit-identical to
+//!   the
 //!   previous accepted tick's is rejected with [`Error::StaleState`] once more than
-//!   [`StaleStateParams::tolerated_repeats`] such repeats came in a row (default: the first repeat).
+//!   [`StaleStateParams::tolerated_repeats`] such repeats came in a row (default: the first
+//!   repeat).
 //!   A real vehicle's estimate changes in some bit over a 10 ms tick; a stuck one does not.
 
 //!
@@ -118,7 +123,8 @@ pub struct TranslationalTickOutput<T: Real> {
     pub compensation: Option<CompensationTerms<T>>,
     /// Hover-thrust-estimator terms, if configured.
     pub hover_thrust: Option<HoverThrustTerms<T>>,
-    /// Mass used by the translational law (kg): `m`, or `T̂_h f_max / g` with the hover-thrust estimator.
+    /// Mass used by the translational law (kg): `m`, or `T̂_h f_max / g` with the hover-thrust
+    /// estimator.
     pub effective_mass: T,
     /// Torque-authority gain `ĝ` handed to the rotational ticks (1 without compensation).
     pub authority_gain: T,

@@ -188,7 +188,8 @@ impl<T: Real> Default for TorqueObserver<T> {
 /// Two state estimates are *identical* when every component of position, velocity, attitude
 /// quaternion and body rate has the same bit pattern. After an accepted tick, up to
 /// `tolerated_repeats` identical estimates in a row are accepted; the next one is rejected with
-/// [`Error::StaleState`](crate::Error::StaleState) (and so is every further one until the estimate changes), leaving the
+/// [`Error::StaleState`](crate::Error::StaleState) (and so is every further one until the estimate
+/// changes), leaving the
 /// controller unchanged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -210,7 +211,8 @@ impl Default for StaleStateParams {
     }
 }
 
-/// Every parameter of the cascade. `Default` is the paper's Table I plus the choices of docs/DESIGN.md (the
+/// Every parameter of the cascade. `Default` is the paper's Table I plus the choices of
+/// docs/DESIGN.md (the
 /// corrected VDO and the SMO), with none of the flight-stack comparators.
 ///
 /// Each choice is an enum that carries the chosen component's parameters: [`ForceObserver`],

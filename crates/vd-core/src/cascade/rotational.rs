@@ -25,7 +25,8 @@ impl<T: Real> CascadeController<T> {
         self.rotational_tick_with(attitude, body_rate, &AuxiliaryMeasurements::default(), dt)
     }
 
-    /// As [`CascadeController::rotational_tick`], with the bus voltage the voltage feed-forward needs.
+    /// As [`CascadeController::rotational_tick`], with the bus voltage the voltage feed-forward
+    /// needs.
     pub fn rotational_tick_with(
         &mut self,
         attitude: &UnitQuaternion<T>,

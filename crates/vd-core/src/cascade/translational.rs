@@ -108,7 +108,8 @@ struct TranslationalCommit<T: Real> {
 }
 
 impl<T: Real> CascadeController<T> {
-    /// Translational tick (100 Hz in the paper): observer update, translational law, attitude reference.
+    /// Translational tick (100 Hz in the paper): observer update, translational law, attitude
+    /// reference.
     ///
     /// `dt` is the time since the previous translational tick (s).
     pub fn translational_tick(

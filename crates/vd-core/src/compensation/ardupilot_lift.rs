@@ -1,6 +1,7 @@
 //! ArduPilot-style lift compensation (ArduPilot `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`).
 //!
-//! Resting voltage `V_rest = V + I R̂ n` (the [`ResistanceEstimator`](super::ResistanceEstimator)'s `R̂`, Ω per cell, `n` cells),
+//! Resting voltage `V_rest = V + I R̂ n` (the [`ResistanceEstimator`](super::ResistanceEstimator)'s
+//! `R̂`, Ω per cell, `n` cells),
 //! `v = lowpass(clamp(V_rest / V_max, 0.5, 1))` with cut-off `f_c` (0.5 Hz, ArduPilot's),
 //! `lift_max = v (1 − e) + e v²` with the thrust-curve exponent `e = 0.65`; the cascade multiplies
 //! its thrust and torque set-points by `1 / max(lift_max, 0.25)`.

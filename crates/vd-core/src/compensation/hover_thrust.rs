@@ -2,7 +2,8 @@
 //!
 //! A one-state Kalman filter on the normalised hover thrust `T_h` (dimensionless, thrust over the
 //! collective maximum `f_max`). Measurement model: `a_up = g T / T_h − g`, with `a_up` the measured
-//! upward acceleration (m/s², `−a_z` in NED) and `T` the vertical component of the normalised thrust
+//! upward acceleration (m/s², `−a_z` in NED) and `T` the vertical component of the normalised
+//! thrust
 //! set-point before battery scaling, as PX4 fuses it (the cascade passes `−F_d,z / f_max` of the
 //! previous tick). One update over `dt`:
 //!

@@ -1,6 +1,7 @@
 //! PX4-style battery scaling (PX4 `MC_BAT_SCALE_EN`).
 //!
-//! `V_cell = V/n + R̂ I` (the sag added back with the [`ResistanceEstimator`](super::ResistanceEstimator)'s `R̂`, Ω per cell),
+//! `V_cell = V/n + R̂ I` (the sag added back with the
+//! [`ResistanceEstimator`](super::ResistanceEstimator)'s `R̂`, Ω per cell),
 //! low-passed with time constant `τ` (1 s), `scale = clamp(V_charged / V_cell, 1, s_max)` with
 //! `s_max = 1.3`; the cascade multiplies its thrust and torque set-points by `scale`.
 //! `V_charged` (PX4's `BAT_V_CHARGED`) is the cell voltage at which the scale is 1.

@@ -1,7 +1,8 @@
 //! Bus-voltage feed-forward of the ESC map (vdrone's hybrid with the VDO; not in the paper).
 //!
 //! The measured bus voltage `V` is low-passed with time constant `τ` (0.05 s) and limited to
-//! `[ρ V_ref, V_ref]` (`ρ` = `min_fraction`, 0.7): `V̄ = clamp(lowpass(V), ρ V_ref, V_ref)`. The ESC
+//! `[ρ V_ref, V_ref]` (`ρ` = `min_fraction`, 0.7): `V̄ = clamp(lowpass(V), ρ V_ref, V_ref)`. The
+//! ESC
 //! map then uses `u_i = ω_i / (K_v V̄)` instead of the calibration voltage `V_ref`, so the commands
 //! rise as the pack sags (by at most `1/ρ`).
 

@@ -1,17 +1,23 @@
 //! Disturbance observers: the paper's voltage drop observer ([`VoltageDropObserver`], §III-A-2),
 //! the nonlinear disturbance observer it is compared with ([`NonlinearDisturbanceObserver`], Chen's
-//! DOBC) and the fixed-time sliding mode observer of the rotational loop ([`SlidingModeObserver`], §III-C-2).
+//! DOBC) and the fixed-time sliding mode observer of the rotational loop ([`SlidingModeObserver`],
+//! §III-C-2).
 //!
 //! # Discretisation
-//! An update takes the input that was *applied* over the interval that ends now (the thrust or torque
-//! commanded at the previous tick, only known once the controller has used the previous estimate) and
+//! An update takes the input that was *applied* over the interval that ends now (the thrust or
+//! torque
+//! commanded at the previous tick, only known once the controller has used the previous estimate)
+//! and
 //! the current measurement, and returns the estimate for the current sample. The first update only
 //! initialises the observer.
 //!
 //! * VDO and NDO integrate their auxiliary state with the trapezoidal rule (Crank–Nicolson), the
-//!   implicit term solved in closed form. It is second-order accurate, and the discrete error dynamics
-//!   `Δf̃_k = (1 − λh/2)/(1 + λh/2) Δf̃_{k−1} + O(h²)` are stable for every `λ dt`. Explicit Euler, with
-//!   the same continuous equations, leaves an `O(dt)` bias of a few centinewtons in aggressive flight
+//!   implicit term solved in closed form. It is second-order accurate, and the discrete error
+//!   dynamics
+//!   `Δf̃_k = (1 − λh/2)/(1 + λh/2) Δf̃_{k−1} + O(h²)` are stable for every `λ dt`. Explicit Euler,
+//!   with
+//!   the same continuous equations, leaves an `O(dt)` bias of a few centinewtons in aggressive
+//!   flight
 //!   (the `ζ̇ m v` and `ζ G` terms change within a 10 ms step).
 //! * The SMO uses explicit Euler: its sign term is discontinuous, and the resulting `l3·dt`
 //!   zig-zag is the documented chattering.

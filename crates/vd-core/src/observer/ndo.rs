@@ -1,7 +1,8 @@
 //! Nonlinear disturbance observer (NDO, Chen's DOBC), the paper's comparator (docs/DESIGN.md §4.4).
 //!
 //! `ΔF̂ = z + L m v`, `ż = −L (z + L m v) − L (G + F)`, `L = diag(l) > 0` (s⁻¹),
-//! so `ΔF̃̇ = −L ΔF̃ − ΔḞ` per axis. It estimates a full 3-vector and does not use that the lift loss
+//! so `ΔF̃̇ = −L ΔF̃ − ΔḞ` per axis. It estimates a full 3-vector and does not use that the lift
+//! loss
 //! acts along the thrust axis. The fair comparison with the VDO is `L = λ I`.
 
 use nalgebra::Vector3;

@@ -1,4 +1,5 @@
-//! Fixed-time sliding mode observer (SMO) of the rotational loop (paper §III-C-2, docs/DESIGN.md §4.7).
+//! Fixed-time sliding mode observer (SMO) of the rotational loop (paper §III-C-2, docs/DESIGN.md
+//! §4.7).
 //!
 //! `e1 = μ − ω`,
 //! `ξ1 = −l1 e1/‖e1‖^{1/2} − l2 e1 ‖e1‖ + ξ2`, `ξ̇2 = −l3 e1/‖e1‖`,

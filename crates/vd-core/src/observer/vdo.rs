@@ -1,16 +1,20 @@
 //! Voltage drop observer (VDO), paper eq. (VDO) with the correction of docs/DESIGN.md §4.3.
 //!
-//! The lift lost to the voltage drop acts along the thrust axis, `ΔF = Δf Θ`, so the VDO estimates the
+//! The lift lost to the voltage drop acts along the thrust axis, `ΔF = Δf Θ`, so the VDO estimates
+//! the
 //! scalar `Δf` (N, positive = lift lost) instead of a 3-vector:
 //!
-//! `℘̇ = −ζ(G + F + Θ Δf̂) − ζ̇ m v`, `Δf̂ = ℘ + ζ m v`, `ζ = λ Θᵀ`, `ζ̇ = λ Θ̇ᵀ`, `Θ̇ = R (ω × e3)`,
+//! `℘̇ = −ζ(G + F + Θ Δf̂) − ζ̇ m v`, `Δf̂ = ℘ + ζ m v`, `ζ = λ Θᵀ`, `ζ̇ = λ Θ̇ᵀ`,
+//! `Θ̇ = R (ω × e3)`,
 //!
 //! with `G = m g e3`, `F = −f Θ` the thrust that was commanded, and `λ > 0` (s⁻¹) the observer
-//! bandwidth (the paper's `ζ = Θᵀ` is `λ = 1`). Then `Δf̃ = Δf̂ − Δf` obeys `Δf̃̇ = −λ Δf̃ − Δḟ` exactly,
+//! bandwidth (the paper's `ζ = Θᵀ` is `λ = 1`). Then `Δf̃ = Δf̂ − Δf` obeys `Δf̃̇ = −λ Δf̃ − Δḟ`
+//! exactly,
 //! so `|Δf̃|` converges to within `sup|Δḟ| / λ`.
 //!
 //! The paper differentiates `ζ m v` as if `ζ` were constant; without the `− ζ̇ m v` term
-//! ([`VdoVariant::PaperLiteral`]) the error has the extra drive `ζ̇ m v = λ Θ̇ᵀ m v`, which grows with
+//! ([`VdoVariant::PaperLiteral`]) the error has the extra drive `ζ̇ m v = λ Θ̇ᵀ m v`, which grows
+//! with
 //! speed × attitude rate. The literal form is kept to reproduce and compare.
 
 use nalgebra::Vector3;
@@ -77,11 +81,13 @@ pub struct VdoOutput<T: Real> {
     pub gain_rate: Vector3<T>,
     /// Auxiliary state `℘` (N).
     pub auxiliary: T,
-    /// The correction drive `ζ̇ m v` of this sample (N/s); zero contribution in the literal variant.
+    /// The correction drive `ζ̇ m v` of this sample (N/s); zero contribution in the literal
+    /// variant.
     pub correction: T,
 }
 
-/// The state a VDO update leaves (opaque): `℘`, `Δf̂` and the previous rate, for the trapezoidal step.
+/// The state a VDO update leaves (opaque): `℘`, `Δf̂` and the previous rate, for the trapezoidal
+/// step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VdoState<T: Real> {
     auxiliary: T,

@@ -32,7 +32,8 @@ const TEMPERATURES: Interval = Interval::left_open(-273.15, 1000.0);
 /// Nominal full-charge cell voltage of a LiPo cell, used for the controller's `V_ref` (V).
 pub const FULL_CELL_VOLTAGE: f64 = 4.2;
 
-/// The LiPo open-circuit voltage per cell of docs/DESIGN.md §5 (ArduPilot SITL), `[SoC, V]` pairs ascending.
+/// The LiPo open-circuit voltage per cell of docs/DESIGN.md §5 (ArduPilot SITL), `[SoC, V]` pairs
+/// ascending.
 pub const LIPO_OCV_TABLE: [[f64; 2]; 13] = [
     [0.0385, 3.091],
     [0.077, 3.165],
@@ -70,7 +71,8 @@ pub struct BatteryConfig {
     pub r0_knee_soc: f64,
     /// Relative rise of `R0` at SoC 0: `R0(0) = R0 (1 + r0_rise_at_empty)` (dimensionless, ≥ 0).
     pub r0_rise_at_empty: f64,
-    /// Temperature coefficient `k` of `R0 ∝ exp(k (T_ref − T))` (1/K; positive: resistance rises in the cold).
+    /// Temperature coefficient `k` of `R0 ∝ exp(k (T_ref − T))` (1/K; positive: resistance rises in
+    /// the cold).
     pub r0_temperature_coefficient: f64,
     /// Reference temperature `T_ref` of `R0` (°C).
     pub reference_temperature_c: f64,
@@ -83,7 +85,8 @@ pub struct BatteryConfig {
     /// Initial pack temperature `T0` (°C); absent = `ambient_temperature_c`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub initial_temperature_c: Option<f64>,
-    /// Open-circuit voltage per cell as `[SoC, V]` pairs, strictly increasing in both; piecewise linear,
+    /// Open-circuit voltage per cell as `[SoC, V]` pairs, strictly increasing in both; piecewise
+    /// linear,
     /// clamped outside the table (dimensionless, V).
     pub ocv_table: Vec<[f64; 2]>,
     /// Cell terminal voltage under load below which the pack is cut off and the flight ends (V).
@@ -178,7 +181,8 @@ impl BatteryConfig {
     }
 }
 
-/// Checks an OCV table given at key `path`: at least two `[SoC, V]` points, SoC in `[0, 1]`, voltages
+/// Checks an OCV table given at key `path`: at least two `[SoC, V]` points, SoC in `[0, 1]`,
+/// voltages
 /// positive, both strictly increasing.
 pub(crate) fn validate_ocv_table(path: &str, table: &[[f64; 2]]) -> Result<()> {
     if table.len() < 2 {

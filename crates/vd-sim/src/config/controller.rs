@@ -139,7 +139,8 @@ impl VoltageFeedForwardConfig {
 }
 
 /// Maps a vd-core parameter error of the sub-section `name` to its key path
-/// (`smo.l1` → `controller.smo.l1`, `hover_thrust.gate` → `controller.hover_thrust_estimator.gate`).
+/// (`smo.l1` → `controller.smo.l1`, `hover_thrust.gate` →
+/// `controller.hover_thrust_estimator.gate`).
 fn section(name: &str, r: vd_core::Result<()>) -> Result<()> {
     r.map_err(|e| match e {
         vd_core::Error::InvalidParameter {

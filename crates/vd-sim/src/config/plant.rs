@@ -86,7 +86,8 @@ impl VehicleConfig {
 
 /// Motor, ESC and rotor parameters (section `rotors`).
 ///
-/// The rotor layout (positions, spin directions, upper/lower) is `vd_core::allocation::coaxial_x8_geometry`
+/// The rotor layout (positions, spin directions, upper/lower) is
+/// `vd_core::allocation::coaxial_x8_geometry`
 /// with [`RotorConfig::arm_length`], so plant and controller agree.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,15 +102,18 @@ pub struct RotorConfig {
     pub torque_coefficient: f64,
     /// Arm length `l`, centre of mass to rotor axis (m).
     pub arm_length: f64,
-    /// Coaxial factor `κ` in `(0, 1]`: a lower rotor makes `κ k_T ω²` of thrust and `κ^1.5 k_Q ω²` of
+    /// Coaxial factor `κ` in `(0, 1]`: a lower rotor makes `κ k_T ω²` of thrust and `κ^1.5 k_Q ω²`
+    /// of
     /// torque (dimensionless).
     pub coaxial_factor: f64,
     /// Half-width of the uniform per-motor speed-constant mismatch: `K_v,i = K_v (1 + δ_i)`,
     /// `δ_i ~ U[−mismatch, +mismatch]` (dimensionless, in `[0, 1)`).
     pub mismatch: f64,
-    /// Lowest normalised ESC command accepted; lower commands are clamped (dimensionless, in `[0, 1)`).
+    /// Lowest normalised ESC command accepted; lower commands are clamped (dimensionless, in
+    /// `[0, 1)`).
     pub command_min: f64,
-    /// Highest normalised ESC command accepted; higher commands are clamped (dimensionless, in `(command_min, 1]`).
+    /// Highest normalised ESC command accepted; higher commands are clamped (dimensionless, in
+    /// `(command_min, 1]`).
     pub command_max: f64,
 }
 
@@ -157,7 +161,8 @@ impl RotorConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ElectricalConfig {
-    /// Combined motor + ESC efficiency `η` from electrical to shaft power (dimensionless, in `(0, 1]`).
+    /// Combined motor + ESC efficiency `η` from electrical to shaft power (dimensionless, in
+    /// `(0, 1]`).
     pub efficiency: f64,
     /// Constant auxiliary electrical load `P_aux` (avionics) (W).
     pub aux_power: f64,
@@ -181,7 +186,8 @@ impl ElectricalConfig {
     }
 }
 
-/// The whole plant: one field per TOML section. `Default` is the `paper` preset of docs/DESIGN.md §5.
+/// The whole plant: one field per TOML section. `Default` is the `paper` preset of docs/DESIGN.md
+/// §5.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
@@ -209,8 +215,10 @@ impl PlantConfig {
     }
 
     /// The controller's *nominal* allocation model matching this plant: the same arm length, `k_T`,
-    /// `k_Q` and nominal `K_v`, calibrated at full charge `V_ref = N × 4.2 V` (docs/DESIGN.md §4.8), with
-    /// `vd_core`'s default command range. It knows neither the coaxial loss, the mismatch nor the sag.
+    /// `k_Q` and nominal `K_v`, calibrated at full charge `V_ref = N × 4.2 V` (docs/DESIGN.md
+    /// §4.8), with
+    /// `vd_core`'s default command range. It knows neither the coaxial loss, the mismatch nor the
+    /// sag.
     pub fn nominal_allocation_params(&self) -> vd_core::allocation::AllocationParams<f64> {
         vd_core::allocation::AllocationParams {
             arm_length: self.rotors.arm_length,

@@ -38,7 +38,8 @@ impl SensorFaultKind {
 }
 
 /// Sensor model (section `sensors`): ideal unless `enabled`. Each measured quantity is
-/// `truth(t − latency) + bias + noise`, noise white Gaussian per axis with the given standard deviation.
+/// `truth(t − latency) + bias + noise`, noise white Gaussian per axis with the given standard
+/// deviation.
 ///
 /// Fault injection (off by default, independent of `enabled`): a measurement is faulty with
 /// probability `fault_rate` (seeded, its own random stream) or whenever its time lies in one of

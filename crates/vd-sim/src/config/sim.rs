@@ -5,9 +5,12 @@
 //! `[power_sensor]`; `[faults]`. Unknown keys are errors naming their path; every value is
 //! validated.
 //!
-//! The controller's *model* (mass, inertia, rotor coefficients, arm length, ESC range) is the plant's
-//! nominal one: the controller knows the airframe but not the coaxial loss, the motor mismatch or the
-//! battery state — those are the disturbances. `controller.reference_voltage` is the bus voltage the
+//! The controller's *model* (mass, inertia, rotor coefficients, arm length, ESC range) is the
+//! plant's
+//! nominal one: the controller knows the airframe but not the coaxial loss, the motor mismatch or
+//! the
+//! battery state — those are the disturbances. `controller.reference_voltage` is the bus voltage
+//! the
 //! ESC map was calibrated at.
 
 use serde::{Deserialize, Serialize};

@@ -14,14 +14,21 @@
 //!
 //! | topic | schema (CDR / JSON) | content |
 //! |---|---|---|
-//! | `/tf` | `foxglove_msgs/msg/FrameTransform` / `foxglove.FrameTransform` | true pose, `ned` → `base_link` |
-//! | `/pose` | `foxglove_msgs/msg/PoseInFrame` / `foxglove.PoseInFrame` | true pose in frame `ned` |
+//! | `/tf` | `foxglove_msgs/msg/FrameTransform` / `foxglove.FrameTransform` | true pose, `ned` →
+//! `base_link` |
+//! | `/pose` | `foxglove_msgs/msg/PoseInFrame` / `foxglove.PoseInFrame` | true pose in frame
+//! `ned` |
 //! | `/reference/pose` | (as `/pose`) | reference position, orientation from `euler_ref` |
-//! | `/state` | `vdrone_msgs/msg/State` / `vdrone.State` | `t`, `position`, `velocity`, `attitude` `[w,x,y,z]`, `euler`, `body_rate` |
-//! | `/reference` | `vdrone_msgs/msg/Reference` / `vdrone.Reference` | `t`, `position`, `velocity`, `euler` |
-//! | `/control` | `vdrone_msgs/msg/Control` / `vdrone.Control` | `t`, `thrust`, `torque`, `throttle[8]`, `rotor_speed[8]`, `saturated` |
-//! | `/battery` | `vdrone_msgs/msg/Battery` / `vdrone.Battery` | `t`, `voltage`, `current`, `soc`, `temperature`, `ocv` |
-//! | `/observers` | `vdrone_msgs/msg/Observers` / `vdrone.Observers` | `t`, `lift_loss`, `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
+//! | `/state` | `vdrone_msgs/msg/State` / `vdrone.State` | `t`, `position`, `velocity`, `attitude`
+//! `[w,x,y,z]`, `euler`, `body_rate` |
+//! | `/reference` | `vdrone_msgs/msg/Reference` / `vdrone.Reference` | `t`, `position`, `velocity`,
+//! `euler` |
+//! | `/control` | `vdrone_msgs/msg/Control` / `vdrone.Control` | `t`, `thrust`, `torque`,
+//! `throttle[8]`, `rotor_speed[8]`, `saturated` |
+//! | `/battery` | `vdrone_msgs/msg/Battery` / `vdrone.Battery` | `t`, `voltage`, `current`, `soc`,
+//! `temperature`, `ocv` |
+//! | `/observers` | `vdrone_msgs/msg/Observers` / `vdrone.Observers` | `t`, `lift_loss`,
+//! `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
 //!
 //! The `vdrone_msgs` messages, their schemas and their decoding all come from the record schema
 //! [`crate::record::FIELDS`] (each field names its topic and message field; a message is `t`
