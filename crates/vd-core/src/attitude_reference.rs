@@ -283,26 +283,17 @@ mod tests {
 
     #[test]
     fn singularities_are_typed_errors() {
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 0.0, 0.01),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        // force `f` (N, NED), no force rate, heading ψ = 0
+        let at_rest_heading =
+            |f: Vector3<f64>| attitude_reference(&p(), &f, &Vector3::zeros(), 0.0, 0.0);
+        let e = at_rest_heading(Vector3::new(0.0, 0.0, 0.01));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
                 cause: Singularity::FreeFall
             }
         );
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 0.0, 10.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(0.0, 0.0, 10.0));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
@@ -320,13 +311,7 @@ mod tests {
         .unwrap();
         assert!(r.body_rate.iter().all(|x| x.is_finite()));
         // horizontal thrust perpendicular to heading (ψ = 0 ⇒ thrust along ±y)
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 10.0, 0.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(0.0, 10.0, 0.0));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
@@ -334,26 +319,13 @@ mod tests {
             }
         );
         // horizontal thrust along the heading is fine: pitch −90°
-        let r = attitude_reference(
-            &p(),
-            &Vector3::new(10.0, 0.0, 0.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        )
-        .unwrap();
+        let r = at_rest_heading(Vector3::new(10.0, 0.0, 0.0)).unwrap();
         assert_relative_eq!(
             thrust_axis(&r.attitude),
             Vector3::new(-1.0, 0.0, 0.0),
             epsilon = 1e-9
         );
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(f64::NAN, 0.0, -1.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(f64::NAN, 0.0, -1.0));
         assert_eq!(e.unwrap_err(), Error::NonFinite { field: "force" });
     }
 
