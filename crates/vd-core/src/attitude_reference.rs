@@ -3,14 +3,20 @@
 //!
 //! # Construction
 //! The desired force `F_d` (NED) is mapped to a z-up frame by the rotation of π about x,
-//! `ξ = P F_d`, `P = diag(1, −1, −1)` (yaw changes sign). With thrust direction `n = (a, b, c) = ξ/‖ξ‖`:
+//! `ξ = P F_d`, `P = diag(1, −1, −1)` (yaw changes sign). With thrust direction
+//! `n = (a, b, c) = ξ/‖ξ‖`:
 //!
-//! `q_abc = [1 + c, −b, a, 0] / √(2(1 + c))` (w, x, y, z) is the minimal rotation taking `e3` to `n`,
-//! and `q = q_abc ⊗ q_γ`, `q_γ = [cos γ/2, 0, 0, sin γ/2]`, rotates about the new thrust axis by the
-//! Hopf angle `γ`. The paper's desired Euler angles need the ZYX yaw of `R_d` to be `ψ_d` exactly, so
-//! `γ` is solved in closed form from `ψ` (the z-up yaw, `−ψ_d`): the body x axis `R_abc [cγ, sγ, 0]ᵀ`
+//! `q_abc = [1 + c, −b, a, 0] / √(2(1 + c))` (w, x, y, z) is the minimal rotation taking `e3` to
+//! `n`,
+//! and `q = q_abc ⊗ q_γ`, `q_γ = [cos γ/2, 0, 0, sin γ/2]`, rotates about the new thrust axis by
+//! the
+//! Hopf angle `γ`. The paper's desired Euler angles need the ZYX yaw of `R_d` to be `ψ_d` exactly,
+//! so
+//! `γ` is solved in closed form from `ψ` (the z-up yaw, `−ψ_d`): the body x axis
+//! `R_abc [cγ, sγ, 0]ᵀ`
 //! must lie in the vertical plane of heading `ψ`, which gives `γ = atan2(A, B)` with
-//! `A = (1 − a²/(1+c)) sψ + ab cψ/(1+c)`, `B = (1 − b²/(1+c)) cψ + ab sψ/(1+c)` (and `γ + π` if that
+//! `A = (1 − a²/(1+c)) sψ + ab cψ/(1+c)`, `B = (1 − b²/(1+c)) cψ + ab sψ/(1+c)` (and `γ + π` if
+//! that
 //! points the nose backwards).
 //!
 //! # Rates
@@ -20,8 +26,10 @@
 //! then back to FRD: `ω_d = (ω1, −ω2, −ω3)`, `q_d = (w, x, −y, −z)`.
 //!
 //! # Force rate
-//! `ξ̇` needs `Ḟ_d`. The cascade uses the reference-jerk feed-forward `Ḟ_d ≈ m p⃛_d` (the derivative of
-//! the feedback and of `ΔF̂` is left to the rotational loop's feedback); callers may pass their own.
+//! `ξ̇` needs `Ḟ_d`. The cascade uses the reference-jerk feed-forward `Ḟ_d ≈ m p⃛_d` (the
+//! derivative of
+//! the feedback and of `ΔF̂` is left to the rotational loop's feedback); callers may pass their
+//! own.
 //!
 //! # Singularities (typed errors, never NaN)
 //! * `‖F_d‖ < min_force`: free fall, the thrust direction is undefined ([`Singularity::FreeFall`]);
@@ -275,26 +283,17 @@ mod tests {
 
     #[test]
     fn singularities_are_typed_errors() {
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 0.0, 0.01),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        // force `f` (N, NED), no force rate, heading ψ = 0
+        let at_rest_heading =
+            |f: Vector3<f64>| attitude_reference(&p(), &f, &Vector3::zeros(), 0.0, 0.0);
+        let e = at_rest_heading(Vector3::new(0.0, 0.0, 0.01));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
                 cause: Singularity::FreeFall
             }
         );
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 0.0, 10.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(0.0, 0.0, 10.0));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
@@ -312,13 +311,7 @@ mod tests {
         .unwrap();
         assert!(r.body_rate.iter().all(|x| x.is_finite()));
         // horizontal thrust perpendicular to heading (ψ = 0 ⇒ thrust along ±y)
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(0.0, 10.0, 0.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(0.0, 10.0, 0.0));
         assert_eq!(
             e.unwrap_err(),
             Error::SingularAttitudeReference {
@@ -326,26 +319,13 @@ mod tests {
             }
         );
         // horizontal thrust along the heading is fine: pitch −90°
-        let r = attitude_reference(
-            &p(),
-            &Vector3::new(10.0, 0.0, 0.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        )
-        .unwrap();
+        let r = at_rest_heading(Vector3::new(10.0, 0.0, 0.0)).unwrap();
         assert_relative_eq!(
             thrust_axis(&r.attitude),
             Vector3::new(-1.0, 0.0, 0.0),
             epsilon = 1e-9
         );
-        let e = attitude_reference(
-            &p(),
-            &Vector3::new(f64::NAN, 0.0, -1.0),
-            &Vector3::zeros(),
-            0.0,
-            0.0,
-        );
+        let e = at_rest_heading(Vector3::new(f64::NAN, 0.0, -1.0));
         assert_eq!(e.unwrap_err(), Error::NonFinite { field: "force" });
     }
 
