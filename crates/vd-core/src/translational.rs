@@ -237,37 +237,30 @@ mod tests {
     fn gains_act_on_errors() {
         let p = TranslationalParams::<f64>::default();
         let r = TrajectoryPoint::hold(Vector3::zeros(), 0.0);
-        let out = translational_law(
-            &p,
-            1.0,
-            0.0,
-            &Vector3::new(-1.0, 0.0, 0.5),
-            &Vector3::new(0.0, 0.2, 0.0),
-            &r,
-            &Vector3::z(),
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-        );
+        // position error (1, 0, −0.5) m, velocity error (0, −0.2, 0) m/s, no gravity, m = 1 kg
+        let law = |params: &TranslationalParams<f64>| {
+            translational_law(
+                params,
+                1.0,
+                0.0,
+                &Vector3::new(-1.0, 0.0, 0.5),
+                &Vector3::new(0.0, 0.2, 0.0),
+                &r,
+                &Vector3::z(),
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+            )
+        };
+        let out = law(&p);
         assert_relative_eq!(
             out.acceleration,
             Vector3::new(31.36, -11.2 * 0.2, -7.84 * 0.5),
             epsilon = 1e-12
         );
-        let norm = TranslationalParams {
+        let out2 = law(&TranslationalParams {
             thrust_magnitude: ThrustMagnitude::Norm,
             ..p
-        };
-        let out2 = translational_law(
-            &norm,
-            1.0,
-            0.0,
-            &Vector3::new(-1.0, 0.0, 0.5),
-            &Vector3::new(0.0, 0.2, 0.0),
-            &r,
-            &Vector3::z(),
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-        );
+        });
         assert_relative_eq!(out2.thrust, out2.force.norm(), epsilon = 1e-12);
     }
 
