@@ -208,28 +208,20 @@ mod tests {
         let p = TranslationalParams::<f64>::default();
         let r = TrajectoryPoint::hold(Vector3::zeros(), 0.0);
         let axis = Vector3::new(0.1, -0.2, 0.97).normalize();
-        let base = translational_law(
-            &p,
-            2.8,
-            9.81,
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-            &r,
-            &axis,
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-        );
-        let comp = translational_law(
-            &p,
-            2.8,
-            9.81,
-            &Vector3::zeros(),
-            &Vector3::zeros(),
-            &r,
-            &axis,
-            &(axis * 3.0),
-            &Vector3::zeros(),
-        );
+        let law = |disturbance: &Vector3<f64>| {
+            translational_law(
+                &p,
+                2.8,
+                9.81,
+                &Vector3::zeros(),
+                &Vector3::zeros(),
+                &r,
+                &axis,
+                disturbance,
+                &Vector3::zeros(),
+            )
+        };
+        let (base, comp) = (law(&Vector3::zeros()), law(&(axis * 3.0)));
         assert_relative_eq!(comp.thrust - base.thrust, 3.0, epsilon = 1e-12);
     }
 
