@@ -95,7 +95,7 @@ class Flight:
         ``config`` (a config-like) or ``config_json`` (JSON text)."""
         for name in ARRAYS:
             if name not in data:
-                raise ValueError(f"flight data has no `{name}`")
+                raise _vdrone.LogError(f"flight data has no `{name}`")
             arr: npt.NDArray[Any] = np.ascontiguousarray(
                 np.asarray(data[name], dtype=_DTYPES[name]))
             arr.setflags(write=False)
@@ -152,7 +152,7 @@ class Flight:
             if window == "transient":
                 start = float(self.config["scenario"]["transient"])
                 if start >= end:
-                    raise ValueError(
+                    raise _vdrone.InputError(
                         f'`window` = "transient": the flight ({end:g} s) is not longer than '
                         f"scenario.transient ({start:g} s); use window=None"
                     )
@@ -162,7 +162,7 @@ class Flight:
                 return (start if start < end else 0.0, end)
             if window == "whole":
                 return (0.0, end)
-            raise ValueError(
+            raise _vdrone.InputError(
                 f'`window` = {window!r} (expected None, "whole", "transient" or "auto")'
             )
         if isinstance(window, numbers.Real) and not isinstance(window, bool):
@@ -181,7 +181,7 @@ class Flight:
         start, end = self.window(window)
         for name, v in (("window start", start), ("window end", end)):
             if not math.isfinite(v):
-                raise ValueError(f"`window`: {name} = {v} (expected a finite time in s)")
+                raise _vdrone.InputError(f"`window`: {name} = {v} (expected a finite time in s)")
         result: dict[str, Any] = _vdrone.metrics(
             self.t, self.position, self.position_ref, self.lift_loss,
             self.lift_loss_estimate, start, end,
@@ -221,7 +221,7 @@ def _positive(name: str, value: Any) -> float:
         raise TypeError(f"`{name}` must be a number (s), got {type(value).__name__}")
     v = float(value)
     if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"`{name}` = {v} s (expected finite and > 0)")
+        raise _vdrone.InputError(f"`{name}` = {v} s (expected finite and > 0)")
     return v
 
 
@@ -240,7 +240,7 @@ def _prepare(
         if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
             raise TypeError(f"`seed` must be an int, got {type(seed).__name__}")
         if not 0 <= int(seed) < 2**64:
-            raise ValueError(f"`seed` = {seed} (expected 0 <= seed < 2**64)")
+            raise _vdrone.InputError(f"`seed` = {seed} (expected 0 <= seed < 2**64)")
         cfg["seed"] = int(seed)
     return cfg
 
@@ -250,7 +250,7 @@ def _controller(controller: Any) -> str:
         raise TypeError(f"`controller` must be a string, got {type(controller).__name__}")
     if controller not in CONTROLLERS:
         expected = ", ".join(CONTROLLERS)
-        raise ValueError(f"`controller` = {controller!r} (expected one of {expected})")
+        raise _vdrone.InputError(f"`controller` = {controller!r} (expected one of {expected})")
     return controller
 
 
@@ -272,7 +272,8 @@ def _run(
         if isinstance(workers, bool) or not isinstance(workers, numbers.Integral):
             raise TypeError(f"`workers` must be an int or None, got {type(workers).__name__}")
         if workers < 1:
-            raise ValueError(f"`workers` = {workers} (expected >= 1, or None for one per core)")
+            raise _vdrone.InputError(
+                f"`workers` = {workers} (expected >= 1, or None for one per core)")
     raw = [(c.to_json(), k, m) for c, k, m in jobs]
     callback = None
     bar = None
@@ -441,7 +442,7 @@ class Comparison:
         the paper's Table II and VDO's improvements; ``label`` names the config in the header) and
         the document of ``vd-sim compare --json`` — the same Rust code (``vd_sim::report``)."""
         if not self.flights:
-            raise ValueError("the comparison has no flights")
+            raise _vdrone.InputError("the comparison has no flights")
         dicts = [f.to_dict() for f in self.flights.values()]
         table, doc = _vdrone.comparison_report(dicts, label, with_paper)
         return table, doc
@@ -474,9 +475,9 @@ def compare(
         controllers = (controllers,)
     names = [_controller(c) for c in controllers]
     if not names:
-        raise ValueError("`controllers` is empty (expected at least one controller)")
+        raise _vdrone.InputError("`controllers` is empty (expected at least one controller)")
     if len(set(names)) != len(names):
-        raise ValueError(f"`controllers` has duplicates: {names}")
+        raise _vdrone.InputError(f"`controllers` has duplicates: {names}")
     cfg = _prepare(config, duration, period, seed)
     flights = _run([(cfg, n, None) for n in names], workers, progress, desc="comparing")
     return Comparison(dict(zip(names, flights, strict=True)))

@@ -60,7 +60,7 @@ pub enum Error {
     },
     /// A parameter is outside its valid range.
     InvalidParameter {
-        /// Name of the parameter, e.g. `"smo.l1"` or `"translational.kp[2]"`.
+        /// Name of the parameter, e.g. `"smo.l1"` or `"translational.kp"`.
         field: &'static str,
         /// The rejected value (as `f64`).
         value: f64,

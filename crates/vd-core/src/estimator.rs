@@ -1,4 +1,4 @@
-//! The evaluate/commit pattern of every stateful component of the core, as a trait.
+//! The evaluate/commit pattern of the core's observers and compensations, as a trait.
 //!
 //! An estimator (the paper's observers, VDO, NDO and SMO, and the flight-stack compensations) holds
 //! a state `x_{k−1}` and turns an input `u_k` (a measurement, the input applied over the last

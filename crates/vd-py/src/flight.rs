@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use numpy::IntoPyArray;
 use numpy::ndarray::Array2;
-use pyo3::exceptions::{PyKeyError, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use vd_sim::metrics::TrackingMetrics;
@@ -18,7 +18,7 @@ use vd_sim::{
 };
 
 use crate::config;
-use crate::convert::{rows, same_len, series, sim_err, to_py};
+use crate::convert::{input_err, rows, same_len, series, sim_err, to_py};
 
 fn parse_job(item: &Bound<'_, PyAny>, index: usize) -> PyResult<Job> {
     let (json, controller, mcap): (String, String, Option<String>) = item.extract()?;
@@ -41,7 +41,7 @@ fn run_jobs(
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<Vec<Flight>> {
     if workers == Some(0) {
-        return Err(PyValueError::new_err(
+        return Err(input_err(
             "`workers` = 0 (expected >= 1, or None for one per core)",
         ));
     }
@@ -186,13 +186,7 @@ pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>
 }
 
 fn end_reason_from_name(name: &str) -> PyResult<EndReason> {
-    name.parse().map_err(|_| {
-        let names: Vec<&str> = EndReason::ALL.iter().map(|r| r.name()).collect();
-        PyValueError::new_err(format!(
-            "`end_reason` = {name:?} (expected one of {})",
-            names.join(", ")
-        ))
-    })
+    EndReason::from_name(name).map_err(sim_err)
 }
 
 fn item<'py>(d: &Bound<'py, PyDict>, key: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -308,7 +302,7 @@ pub fn metrics<'py>(
     same_len(t.len(), "lift_loss", ll.len(), "t")?;
     same_len(t.len(), "lift_loss_estimate", lle.len(), "t")?;
     if start.is_nan() || end.is_nan() || end < start {
-        return Err(PyValueError::new_err(format!(
+        return Err(input_err(format!(
             "`window` = ({start}, {end}) (expected start <= end)"
         )));
     }

@@ -109,7 +109,12 @@ impl ControllerKind {
                 vdo(VdoVariant::Corrected, c.lift_loss_axis)
             }
             Self::VdoLiteral => vdo(VdoVariant::PaperLiteral, LiftLossAxis::Current),
-            _ => ForceObserver::None,
+            Self::Baseline
+            | Self::Pid
+            | Self::Px4Battery
+            | Self::Px4Hover
+            | Self::Px4
+            | Self::ArdupilotBattery => ForceObserver::None,
         }
     }
 
@@ -146,7 +151,14 @@ impl ControllerKind {
                 lift: c.ardupilot_lift,
                 resistance,
             },
-            _ => BatteryCompensation::None,
+            Self::Baseline
+            | Self::Ndo
+            | Self::Vdo
+            | Self::VdoLiteral
+            | Self::Pid
+            | Self::Px4Hover
+            | Self::VdoVff
+            | Self::VdoTorque => BatteryCompensation::None,
         }
     }
 
@@ -154,7 +166,15 @@ impl ControllerKind {
     pub fn hover_thrust(self, c: &ControllerConfig) -> HoverThrust<f64> {
         match self {
             Self::Px4Hover | Self::Px4 => HoverThrust::Estimator(c.hover_thrust_estimator),
-            _ => HoverThrust::Nominal,
+            Self::Baseline
+            | Self::Ndo
+            | Self::Vdo
+            | Self::VdoLiteral
+            | Self::Pid
+            | Self::Px4Battery
+            | Self::ArdupilotBattery
+            | Self::VdoVff
+            | Self::VdoTorque => HoverThrust::Nominal,
         }
     }
 
@@ -162,13 +182,17 @@ impl ControllerKind {
     pub fn esc_voltage(self, c: &ControllerConfig) -> EscVoltage<f64> {
         match self {
             Self::VdoVff => EscVoltage::FeedForward(c.voltage_feed_forward.params()),
-            _ => EscVoltage::Reference,
+            Self::Baseline
+            | Self::Ndo
+            | Self::Vdo
+            | Self::VdoLiteral
+            | Self::Pid
+            | Self::Px4Battery
+            | Self::Px4Hover
+            | Self::Px4
+            | Self::ArdupilotBattery
+            | Self::VdoTorque => EscVoltage::Reference,
         }
-    }
-
-    /// Whether the ESC map uses the measured bus voltage.
-    pub fn voltage_feed_forward(self) -> bool {
-        matches!(self, Self::VdoVff)
     }
 
     /// The torque-authority compensation: `lift-loss-ratio` for `vdo-torque`, else `configured`.

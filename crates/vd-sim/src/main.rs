@@ -1,4 +1,4 @@
-//! `vd-sim` — the simulator's command line (issue 3 §5).
+//! `vd-sim` — the simulator's command line.
 //!
 //! * `vd-sim compare` — fly several controllers (default `baseline,ndo,vdo`) on one config in
 //!   parallel, print a table like the paper's Table II, write one MCAP log per run;

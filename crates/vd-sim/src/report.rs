@@ -6,7 +6,6 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use serde::Serialize;
 use serde_json::{Value, json};
 
 use crate::metrics::{ErrorStats, TrackingMetrics};
@@ -43,14 +42,6 @@ fn cell(m: &TrackingMetrics, value: f64) -> String {
         "—".into()
     } else {
         format!("{value:.4}")
-    }
-}
-
-/// The serde name of a unit enum variant (`figure8`).
-fn serde_name<T: Serialize>(v: &T) -> String {
-    match serde_json::to_value(v) {
-        Ok(Value::String(s)) => s,
-        _ => String::new(),
     }
 }
 
@@ -115,7 +106,7 @@ pub fn table(config: &SimConfig, label: &str, runs: &[ReportRun], with_paper: bo
     let _ = writeln!(
         o,
         "vd-sim — {label}: scenario {} (T = {} s), {} s, seed {}; plant {} Hz, rotational {} Hz, translational {} Hz",
-        serde_name(&s.kind),
+        s.kind.name(),
         s.period,
         s.duration,
         config.seed,

@@ -15,6 +15,12 @@ def _pct(better: float, worse: float) -> float:
     return _vdrone.improvement(worse, better) if worse else math.nan
 
 
+def _paper_pct(better: str, worse: str) -> tuple[float, float]:
+    """The paper's RMSE and MAE improvements of ``better`` over ``worse``, from its Table II."""
+    b, w = PAPER_TABLE_II[better], PAPER_TABLE_II[worse]
+    return _pct(b["rmse"], w["rmse"]), _pct(b["mae"], w["mae"])
+
+
 def _mm(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{1000 * x:.1f}"
 
@@ -91,18 +97,20 @@ def markdown(results: dict[str, Any]) -> str:
     if b and v:
         r, m = _pct(v["whole"]["z_rmse"], b["whole"]["z_rmse"]), _pct(
             v["whole"]["z_mae"], b["whole"]["z_mae"])
+        pr, pm = _paper_pct("vdo", "baseline")
         L.append(f"* **VDO ≈ 97 % better than baseline** — simulation: RMSE {r:.2f} %, MAE "
-                 f"{m:.2f} % (paper: 96.79 % and 96.92 %). "
+                 f"{m:.2f} % (paper: {pr:.2f} % and {pm:.2f} %). "
                  + ("**Agrees.**" if r > 90 and m > 90 else "**Does not agree.**"))
     if n and v:
         r, m = _pct(v["whole"]["z_rmse"], n["whole"]["z_rmse"]), _pct(
             v["whole"]["z_mae"], n["whole"]["z_mae"])
         ra, ma = _pct(v["after"]["z_rmse"], n["after"]["z_rmse"]), _pct(
             v["after"]["z_mae"], n["after"]["z_mae"])
+        pr, pm = _paper_pct("vdo", "ndo")
         L.append(
             f"* **VDO 8 % better than NDO** — simulation: RMSE {r:+.2f} %, MAE {m:+.2f} % over "
-            f"the whole flight, {ra:+.2f} % / {ma:+.2f} % after the transient (paper: 8.08 % and "
-            "13.22 %). "
+            f"the whole flight, {ra:+.2f} % / {ma:+.2f} % after the transient (paper: {pr:.2f} % "
+            f"and {pm:.2f} %). "
             + ("**Agrees.**" if r > 5 and m > 5 else
                "**Does not reproduce**: in simulation the two observers are within a few percent "
                "of each other on this circle. See §3 for why and where they part.")

@@ -137,6 +137,8 @@ impl<T: Real> Estimator for HoverThrustEstimator<T> {
             up_acceleration,
             dt,
         } = *input;
+        input::time_step(dt)?;
+        input::finite("thrust", thrust)?;
         input::finite("acceleration", up_acceleration)?;
         let p = &self.params;
         let g = self.gravity;

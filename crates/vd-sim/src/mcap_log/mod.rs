@@ -1,4 +1,4 @@
-//! MCAP logs of a flight, readable by Foxglove (docs/DESIGN.md, "MCAP schema").
+//! MCAP logs of a flight, readable by Foxglove (docs/DESIGN.md §6).
 //!
 //! Layout — one message per [`FlightRecord`] sample on every topic; log time = publish time =
 //! simulation time in nanoseconds (`round(t · 1e9)`); the message sequence number is the sample

@@ -56,9 +56,7 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
     let config = SimConfig::from_toml_str(get("config", "toml")?)?;
     let controller = ControllerKind::from_name(get("vdrone", "controller")?)?;
     let reason = get("vdrone", "end_reason")?;
-    let end_reason: EndReason = reason
-        .parse()
-        .map_err(|_| bad(path, format!("unknown end reason `{reason}`")))?;
+    let end_reason = EndReason::from_name(reason).map_err(|e| bad(path, e))?;
     let faults = get("vdrone", "controller_faults")?;
     let controller_faults = faults.parse().map_err(|_| {
         bad(
