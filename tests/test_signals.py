@@ -52,7 +52,7 @@ def test_signal_during_compare_leaves_finished_logs(vd_sim: pathlib.Path, tmp_pa
     (tmp_path / "long.toml").write_text("[battery]\ncapacity_ah = 10000.0\n[run]\nlog_hz = 10\n")
     out_dir = tmp_path / "out"
     proc = subprocess.Popen(
-        [str(vd_sim), "compare", "--config", "long.toml", "--duration", "100000",
+        [str(vd_sim), "compare", "--config", "long.toml", "--duration", "10000",
          "--out-dir", "out", "--json"],
         cwd=tmp_path, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
     )
@@ -86,7 +86,7 @@ def test_signal_during_compare_leaves_finished_logs(vd_sim: pathlib.Path, tmp_pa
             topics = {channel.topic for _, channel, _ in reader.iter_messages()}
         flight = vdrone.read_mcap(path)
         assert flight.end_reason == "interrupted"
-        assert 0.0 <= flight.duration < 100000.0
+        assert 0.0 <= flight.duration < 10000.0
         assert np.all(np.isfinite(flight.position))
         assert np.all(np.isfinite(flight.lift_loss_estimate))
         # on 2 cores a third flight may not have started: an empty but finished log

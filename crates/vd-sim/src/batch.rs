@@ -48,11 +48,18 @@ impl Job {
 
     /// Flies the job on the calling thread.
     pub fn run(&self, hooks: RunHooks<'_>) -> Result<Flight> {
+        let (flight, logged) = self.run_logged(hooks)?;
+        logged.map(|()| flight)
+    }
+
+    /// Flies the job on the calling thread, keeping the flight when only its log failed
+    /// ([`crate::mcap_log::simulate_and_log`]); the second part is `Ok` for a job without a log.
+    pub fn run_logged(&self, hooks: RunHooks<'_>) -> Result<(Flight, Result<()>)> {
         match &self.log {
             Some(path) => {
-                crate::mcap_log::simulate_logged(&self.config, self.controller, hooks, path)
+                crate::mcap_log::writer::simulate_and_log(&self.config, self.controller, hooks, path)
             }
-            None => simulate(&self.config, self.controller, hooks),
+            None => simulate(&self.config, self.controller, hooks).map(|f| (f, Ok(()))),
         }
     }
 }
@@ -74,7 +81,8 @@ pub type ProgressHook<'a> = &'a (dyn Fn(JobProgress) + Sync);
 /// How a batch runs.
 #[derive(Default, Clone, Copy)]
 pub struct BatchOptions<'a> {
-    /// Worker threads: `None` = rayon's global pool (one per core), `Some(n)` = a pool of `n ≥ 1`.
+    /// Worker threads: `None` = rayon's global pool (one per core), `Some(n)` = a pool of
+    /// `1 ≤ n ≤` [`MAX_WORKERS`] (no more threads than jobs are started).
     pub workers: Option<usize>,
     /// When set to `true`, every running flight ends `interrupted` (within 10 ms of simulated time,
     /// [`crate::simulation::CANCEL_POLL_PERIOD`]) and the jobs not started yet are flown as
@@ -84,10 +92,27 @@ pub struct BatchOptions<'a> {
     pub progress: Option<ProgressHook<'a>>,
 }
 
-/// Runs `jobs`; one result per job, in input order. Fails as a whole only for `workers = Some(0)`
-/// or when the worker threads cannot be started.
+/// Largest number of worker threads a batch accepts (`workers`): far above any core count this
+/// runs on, low enough that starting the pool is cheap (every thread costs a stack and a start).
+pub const MAX_WORKERS: usize = 256;
+
+/// Runs `jobs`; one result per job, in input order. Fails as a whole only for `workers` = `Some(0)`
+/// or above [`MAX_WORKERS`], or when the worker threads cannot be started.
 pub fn run_batch(jobs: &[Job], options: &BatchOptions<'_>) -> Result<Vec<Result<Flight>>> {
-    let fly = || -> Vec<Result<Flight>> {
+    Ok(run_batch_logged(jobs, options)?
+        .into_iter()
+        .map(|r| r.and_then(|(flight, logged)| logged.map(|()| flight)))
+        .collect())
+}
+
+/// [`run_batch`], keeping each flight whose log alone failed ([`Job::run_logged`]): per job, `Err`
+/// if the flight could not be flown (or its log not even created), else the flight and the
+/// result of its log.
+pub fn run_batch_logged(
+    jobs: &[Job],
+    options: &BatchOptions<'_>,
+) -> Result<Vec<Result<(Flight, Result<()>)>>> {
+    let fly = || -> Vec<Result<(Flight, Result<()>)>> {
         jobs.par_iter()
             .enumerate()
             .map(|(index, job)| fly_one(index, job, options))
@@ -95,14 +120,14 @@ pub fn run_batch(jobs: &[Job], options: &BatchOptions<'_>) -> Result<Vec<Result<
     };
     match options.workers {
         None => Ok(fly()),
-        Some(0) => Err(SimError::invalid_input(
+        Some(n) if !(1..=MAX_WORKERS).contains(&n) => Err(SimError::invalid_input(
             "workers",
-            0,
-            ">= 1 (or none for one per core)",
+            n,
+            format!("1 <= workers <= {MAX_WORKERS} (or none for one per core)"),
         )),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
+                .num_threads(n.min(jobs.len()).max(1))
                 .build()
                 .map_err(|e| {
                     SimError::Io(std::io::Error::other(format!(
@@ -114,7 +139,7 @@ pub fn run_batch(jobs: &[Job], options: &BatchOptions<'_>) -> Result<Vec<Result<
     }
 }
 
-fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> Result<Flight> {
+fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> Result<(Flight, Result<()>)> {
     let report = |time: f64, done: bool| {
         if let Some(p) = options.progress {
             p(JobProgress { index, time, done });
@@ -126,8 +151,8 @@ fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> Result<Flight
         cancel: options.cancel,
         samples: None,
     };
-    let result = job.run(hooks);
-    report(result.as_ref().map_or(0.0, |f| f.duration), true);
+    let result = job.run_logged(hooks);
+    report(result.as_ref().map_or(0.0, |(f, _)| f.duration), true);
     result
 }
 

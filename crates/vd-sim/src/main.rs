@@ -19,7 +19,10 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vd_sim::config::parse_toml;
 use vd_sim::report::{self, ReportRun};
 use vd_sim::scenario::ScenarioKind;
-use vd_sim::{BatchOptions, ControllerKind, EndReason, Job, JobProgress, SimConfig, run_batch};
+use vd_sim::mcap_log::check_log_target;
+use vd_sim::{
+    BatchOptions, ControllerKind, EndReason, Job, JobProgress, SimConfig, run_batch_logged,
+};
 
 /// Set by the Ctrl-C / SIGTERM handler; every running flight ends `interrupted`.
 static CANCEL: AtomicBool = AtomicBool::new(false);
@@ -147,8 +150,11 @@ fn main() -> ExitCode {
                     let _ = e.print();
                     ExitCode::SUCCESS
                 }
-                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-                    let _ = e.print();
+                ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+                | ErrorKind::MissingSubcommand => {
+                    eprintln!(
+                        "error: a subcommand is required (compare, run or preset; see `vd-sim --help`)"
+                    );
                     ExitCode::from(2)
                 }
                 _ => {
@@ -185,25 +191,60 @@ fn main() -> ExitCode {
     }
 }
 
-/// Writes `text` to stdout; a closed pipe is not an error worth a panic.
-fn print_out(text: &str) {
+/// Writes `text` to stdout and flushes it; a failed write (a full disk, a closed pipe) is a
+/// run-time failure (exit 1, one line), never a silent success.
+fn print_out(text: &str) -> Result<(), Failure> {
     let mut out = std::io::stdout().lock();
-    let _ = out.write_all(text.as_bytes());
-    let _ = out.flush();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(|e| runtime(format!("cannot write to standard output: {e}")))
 }
 
 fn preset(name: &str) -> Result<ExitCode, Failure> {
     let config = SimConfig::preset(name).map_err(usage)?;
-    print_out(&config.to_toml_string().map_err(runtime)?);
+    print_out(&config.to_toml_string().map_err(runtime)?)?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// Largest `--config` file read (bytes): a config is a few kB; anything bigger is a mistake.
+const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// The text of the `--config` file `path`: a regular file (a FIFO or device would block or never
+/// end) of at most [`MAX_CONFIG_BYTES`], with at least one key (an empty file would otherwise
+/// silently fly the defaults, e.g. after a failed `vd-sim preset paper > file`).
+fn read_config_file(path: &Path) -> Result<String, Failure> {
+    let shown = path.display();
+    let meta = std::fs::metadata(path)
+        .map_err(|e| usage(format!("cannot read config file `{shown}`: {e}")))?;
+    if !meta.is_file() {
+        return Err(usage(format!(
+            "cannot read config file `{shown}`: not a regular file"
+        )));
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        return Err(usage(format!(
+            "config file `{shown}` is {} bytes (expected at most {MAX_CONFIG_BYTES})",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| usage(format!("cannot read config file `{shown}`: {e}")))?;
+    let keys = text
+        .parse::<toml::Table>()
+        .map_or(1, |table| table.len());
+    if keys == 0 {
+        return Err(usage(format!(
+            "config file `{shown}` is empty (no keys); use --preset for a built-in config"
+        )));
+    }
+    Ok(text)
 }
 
 /// The config of the arguments, overrides applied and validated, and its label for file names.
 fn load_config(args: &ConfigArgs) -> Result<(SimConfig, String), Failure> {
     let (mut config, label) = match &args.config {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| usage(format!("cannot read config file `{}`: {e}", path.display())))?;
+            let text = read_config_file(path)?;
             let config: SimConfig =
                 parse_toml(&text).map_err(|e| usage(format!("{}: {e}", path.display())))?;
             let stem = path
@@ -257,7 +298,8 @@ fn parse_controllers(list: &str) -> Result<Vec<ControllerKind>, Failure> {
     Ok(out)
 }
 
-/// Makes sure `dir` exists and accepts new files (creates it if needed; leaves nothing else).
+/// Makes sure `dir` exists and accepts new files (creates it if needed; the probe is an
+/// exclusively created temporary file, removed at once: nothing existing is opened or followed).
 fn prepare_dir(dir: &Path, what: &str) -> Result<(), Failure> {
     let shown = if dir.as_os_str().is_empty() {
         Path::new(".")
@@ -266,15 +308,22 @@ fn prepare_dir(dir: &Path, what: &str) -> Result<(), Failure> {
     };
     std::fs::create_dir_all(shown)
         .map_err(|e| usage(format!("cannot create {what} `{}`: {e}", shown.display())))?;
-    let probe = shown.join(format!(".vd-sim-probe-{}", std::process::id()));
-    std::fs::File::create(&probe).map_err(|e| {
-        usage(format!(
-            "cannot write into {what} `{}`: {e}",
-            shown.display()
-        ))
-    })?;
-    let _ = std::fs::remove_file(&probe);
+    tempfile::Builder::new()
+        .prefix(".vd-sim-probe-")
+        .tempfile_in(shown)
+        .map_err(|e| {
+            usage(format!(
+                "cannot write into {what} `{}`: {e}",
+                shown.display()
+            ))
+        })?;
     Ok(())
+}
+
+/// Refuses (exit 2, before anything is flown or created) a log path where something exists:
+/// vdrone never replaces a file, a symlink, a FIFO or a device ([`check_log_target`]).
+fn check_target(path: &Path) -> Result<(), Failure> {
+    check_log_target(path).map_err(usage)
 }
 
 fn install_interrupt_handler() {
@@ -282,14 +331,21 @@ fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| CANCEL.store(true, Ordering::SeqCst));
 }
 
+/// What a batch of flights gave: the flights flown (with their log path, `None` if not logged or
+/// if the log failed) and one message per failure (a flight that failed, a log not written).
+struct Flown {
+    runs: Vec<ReportRun>,
+    failures: Vec<String>,
+}
+
 /// Flies `controllers` in parallel through the batch runner (one progress bar each), writing
-/// `log_path(c)` while each flies.
+/// `log_path(c)` while each flies. A failed flight or log does not discard the others.
 fn fly_all(
     config: &SimConfig,
     controllers: &[ControllerKind],
     log_path: &dyn Fn(ControllerKind) -> Option<PathBuf>,
     show_progress: bool,
-) -> Result<Vec<ReportRun>, Failure> {
+) -> Result<Flown, Failure> {
     let multi = MultiProgress::with_draw_target(if show_progress {
         ProgressDrawTarget::stderr()
     } else {
@@ -328,66 +384,99 @@ fn fly_all(
         cancel: Some(&CANCEL),
         progress: Some(&progress),
     };
-    let results = run_batch(&jobs, &options).map_err(runtime)?;
-    let mut runs = Vec::with_capacity(jobs.len());
+    let results = run_batch_logged(&jobs, &options).map_err(runtime)?;
+    let mut flown = Flown {
+        runs: Vec::with_capacity(jobs.len()),
+        failures: Vec::new(),
+    };
     for ((job, bar), result) in jobs.into_iter().zip(&bars).zip(results) {
         let c = job.controller;
-        let flight = result.map_err(|e| runtime(format!("{c}: {e}")))?;
+        let (flight, logged) = match result {
+            Ok(done) => done,
+            Err(e) => {
+                bar.abandon_with_message("failed");
+                flown.failures.push(one_line(format!("{c}: {e}")));
+                continue;
+            }
+        };
         if flight.end_reason == EndReason::Completed {
             bar.finish_with_message(flight.end_reason.name());
         } else {
             // keep the bar where the flight ended
             bar.abandon_with_message(flight.end_reason.name());
         }
-        runs.push((flight, job.log));
+        let log = match logged {
+            Ok(()) => job.log,
+            Err(e) => {
+                flown
+                    .failures
+                    .push(one_line(format!("{c}: log not written: {e}")));
+                None
+            }
+        };
+        flown.runs.push((flight, log));
     }
-    Ok(runs)
+    Ok(flown)
 }
 
 fn compare(args: CompareArgs) -> Result<ExitCode, Failure> {
     let (config, label) = load_config(&args.config)?;
     let controllers = parse_controllers(&args.controllers)?;
-    if !args.no_log {
-        prepare_dir(&args.out_dir, "output directory")?;
-    }
-    install_interrupt_handler();
     let out_dir = args.out_dir.clone();
     let seed = config.seed;
     let log_path = |c: ControllerKind| {
         (!args.no_log).then(|| out_dir.join(format!("{label}-{}-seed{seed}.mcap", c.name())))
     };
-    let show = !args.json && std::io::stdout().is_terminal();
-    let flights = fly_all(&config, &controllers, &log_path, show)?;
-    if args.json {
-        print_out(&report::json_document(&flights));
-    } else {
-        print_out(&report::table(&config, &label, &flights, true));
+    if !args.no_log {
+        for path in controllers.iter().filter_map(|&c| log_path(c)) {
+            check_target(&path)?;
+        }
+        prepare_dir(&args.out_dir, "output directory")?;
     }
-    finish(&flights)
+    install_interrupt_handler();
+    let show = !args.json && std::io::stdout().is_terminal();
+    let flown = fly_all(&config, &controllers, &log_path, show)?;
+    report_and_finish(&config, &label, &flown, args.json, true)
 }
 
 fn run(args: RunArgs) -> Result<ExitCode, Failure> {
     let (config, label) = load_config(&args.config)?;
     let controller = ControllerKind::from_name(&args.controller).map_err(usage)?;
     if let Some(path) = &args.mcap {
-        if path.is_dir() || path.file_name().is_none() {
-            return Err(usage(format!(
-                "invalid input: `--mcap` = {} (expected a file path)",
-                path.display()
-            )));
-        }
+        check_target(path)?;
         prepare_dir(path.parent().unwrap_or(Path::new("")), "directory")?;
     }
     install_interrupt_handler();
     let log_path = |_| args.mcap.clone();
     let show = !args.json && std::io::stdout().is_terminal();
-    let flights = fly_all(&config, &[controller], &log_path, show)?;
-    if args.json {
-        print_out(&report::json_document(&flights));
-    } else {
-        print_out(&report::table(&config, &label, &flights, false));
+    let flown = fly_all(&config, &[controller], &log_path, show)?;
+    report_and_finish(&config, &label, &flown, args.json, false)
+}
+
+/// Prints the table (or JSON document) of what was flown, then names every failure on stderr
+/// (exit 1), or reports an interruption (exit 130), or succeeds.
+fn report_and_finish(
+    config: &SimConfig,
+    label: &str,
+    flown: &Flown,
+    json: bool,
+    comparison: bool,
+) -> Result<ExitCode, Failure> {
+    if json {
+        print_out(&report::json_document(&flown.runs))?;
+    } else if !flown.runs.is_empty() {
+        print_out(&report::table(config, label, &flown.runs, comparison))?;
     }
-    finish(&flights)
+    if !flown.failures.is_empty() {
+        for f in &flown.failures {
+            eprintln!("error: {f}");
+        }
+        return Err(runtime(format!(
+            "{} failure(s), named above",
+            flown.failures.len()
+        )));
+    }
+    finish(&flown.runs)
 }
 
 /// Exit 130 with a one-line message when interrupted, else success.

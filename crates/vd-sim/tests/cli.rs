@@ -245,7 +245,7 @@ fn signal_writes_finished_logs_of_partial_flights(signal: &str) {
             "--config",
             "long.toml",
             "--duration",
-            "100000",
+            "10000",
             "--out-dir",
             "out",
             "--json",
@@ -284,6 +284,6 @@ fn signal_writes_finished_logs_of_partial_flights(signal: &str) {
     for n in names {
         let f = read_flight(&logs.join(&n)).unwrap();
         assert_eq!(f.end_reason, EndReason::Interrupted, "{n}");
-        assert!(f.duration < 100000.0);
+        assert!(f.duration < 10000.0);
     }
 }

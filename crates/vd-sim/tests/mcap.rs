@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use mcap::records::Record;
-use vd_sim::mcap_log::{Topic, partial_path, read_flight, write_flight};
+use vd_sim::mcap_log::{Topic, read_flight, write_flight};
 use vd_sim::{ControllerKind, EndReason, Flight, LogEncoding, RunHooks, SimConfig, simulate};
 
 fn short_flight(controller: ControllerKind, duration: f64) -> Flight {
@@ -387,7 +387,8 @@ fn failed_writes_leave_no_file() {
     // target directory missing
     let missing = dir.path().join("nope").join("f.mcap");
     assert!(write_flight(&missing, &flight).is_err());
-    assert!(!missing.exists() && !partial_path(&missing).exists());
+    assert!(!missing.exists());
+    assert!(files_in(dir.path()).is_empty());
 
     // a non-finite value (a broken record; JSON could not carry it): rejected, an existing file
     // is left untouched
@@ -404,13 +405,13 @@ fn failed_writes_leave_no_file() {
     ragged.record.soc.pop();
     assert!(write_flight(&path, &ragged).is_err());
 
-    // the target is a directory: the rename fails and the partial file is removed
+    // the target is a directory: refused before anything is created
     let as_dir = dir.path().join("d.mcap");
     std::fs::create_dir(&as_dir).unwrap();
     std::fs::write(as_dir.join("x"), b"x").unwrap();
     assert!(write_flight(&as_dir, &flight).is_err());
-    assert!(!partial_path(&as_dir).exists());
     assert_eq!(files_in(dir.path()), ["d.mcap", "f.mcap"]);
+    assert_eq!(files_in(&as_dir), ["x"]);
 
     // a file that is not MCAP is not read
     assert!(read_flight(&path).is_err());

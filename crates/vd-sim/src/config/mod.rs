@@ -31,9 +31,9 @@ pub use battery::{BatteryConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, RcBranch};
 pub use controller::{ControllerConfig, VoltageFeedForwardConfig};
 pub use faults::FaultConfig;
 pub use plant::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
-pub use run::{LogEncoding, RunConfig};
+pub use run::{LogEncoding, MAX_PLANT_HZ, RunConfig};
 pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
-pub use sim::SimConfig;
+pub use sim::{MAX_DURATION, MAX_RECORD_BYTES, SimConfig};
 
 use serde::Serialize;
 use vd_core::check::Checked;
@@ -62,9 +62,13 @@ pub(crate) fn finite_vec3(path: &str, v: &[f64; 3]) -> Result<()> {
 
 /// Deserialises any config type from TOML with errors that name the key path
 /// (unknown keys are reported as `section.key`). Does not validate.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
+///
+/// Shapes are exact ([`check_shape`]): an array longer than its field (`step = [1, 0, 0, 9]`
+/// for a 3-vector) or a table given as an array (`battery = [1, 2.0]`) is an error naming the key,
+/// never truncated or filled by position.
+pub fn parse_toml<T: serde::de::DeserializeOwned + Serialize>(text: &str) -> Result<T> {
     let de = toml::Deserializer::parse(text).map_err(|e| toml_error(".", &e))?;
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let value: T = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
         let message = one_line(inner.message());
@@ -73,7 +77,80 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str) -> Result<T> {
             None => message,
         };
         SimError::ParseConfig { path, message }
-    })
+    })?;
+    let document: toml::Table = text.parse().map_err(|e| toml_error(".", &e))?;
+    let document = serde_json::to_value(document).map_err(|e| SimError::ParseConfig {
+        path: ".".into(),
+        message: one_line(&e.to_string()),
+    })?;
+    check_shape(&document, &value)?;
+    Ok(value)
+}
+
+/// Checks that a config document as given (`document`, a TOML or JSON tree) has the shape of the
+/// config it deserialised to (`parsed`, serialised back): every array as long as the field it
+/// fills (serde fills a fixed-size array from the first elements and ignores the rest) and every
+/// table given as a table (serde fills a struct from an array by position). Keys absent from
+/// `parsed` (an unknown key is already an error) and scalars are not compared.
+///
+/// Errors are [`SimError::ParseConfig`] naming the key path (`scenario.step`,
+/// `battery.ocv_table[2]`) and the length or type found.
+pub fn check_shape<T: Serialize>(document: &serde_json::Value, parsed: &T) -> Result<()> {
+    let parsed = serde_json::to_value(parsed).map_err(|e| SimError::SerializeConfig {
+        message: one_line(&e.to_string()),
+    })?;
+    shape_at(document, &parsed, &mut String::new())
+}
+
+fn shape_at(given: &serde_json::Value, parsed: &serde_json::Value, path: &mut String) -> Result<()> {
+    use serde_json::Value;
+    let error = |path: &str, message: String| SimError::ParseConfig {
+        path: if path.is_empty() { ".".into() } else { path.to_string() },
+        message,
+    };
+    match (given, parsed) {
+        (Value::Object(g), Value::Object(p)) => {
+            for (key, value) in g {
+                if let Some(expected) = p.get(key) {
+                    let len = path.len();
+                    if !path.is_empty() {
+                        path.push('.');
+                    }
+                    path.push_str(key);
+                    shape_at(value, expected, path)?;
+                    path.truncate(len);
+                }
+            }
+            Ok(())
+        }
+        (Value::Array(g), Value::Object(_)) => Err(error(
+            path,
+            format!(
+                "expected a table, found an array of {} value(s) (tables are never filled by position)",
+                g.len()
+            ),
+        )),
+        (Value::Array(g), Value::Array(p)) => {
+            if g.len() != p.len() {
+                return Err(error(
+                    path,
+                    format!(
+                        "expected an array of exactly {} value(s), found {}",
+                        p.len(),
+                        g.len()
+                    ),
+                ));
+            }
+            for (i, (value, expected)) in g.iter().zip(p).enumerate() {
+                let len = path.len();
+                path.push_str(&format!("[{i}]"));
+                shape_at(value, expected, path)?;
+                path.truncate(len);
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
 }
 
 /// Serialises any config type as pretty TOML.

@@ -35,11 +35,16 @@ impl LogEncoding {
     }
 }
 
+/// Highest accepted plant integration rate `run.plant_hz` (Hz): a 10 µs step, 10× the paper's
+/// 1 kHz. The cost of a flight is proportional to `plant_hz × duration`; a rate far above this
+/// buys no accuracy (the motor time constant is 30 ms) and makes a short flight take hours.
+pub const MAX_PLANT_HZ: u32 = 100_000;
+
 /// Loop rates, logging and abort limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RunConfig {
-    /// Plant integration rate (Hz).
+    /// Plant integration rate (Hz), at most [`MAX_PLANT_HZ`].
     pub plant_hz: u32,
     /// Rotational tick rate (Hz); must divide `plant_hz`.
     pub rotational_hz: u32,
@@ -71,8 +76,15 @@ impl Default for RunConfig {
 }
 
 impl RunConfig {
-    /// Checks rates (positive, exact integer ratios) and limits.
+    /// Checks rates (positive, at most [`MAX_PLANT_HZ`], exact integer ratios) and limits.
     pub fn validate(&self) -> Result<()> {
+        if self.plant_hz > MAX_PLANT_HZ {
+            return Err(SimError::invalid_config(
+                "run.plant_hz",
+                self.plant_hz,
+                format!("<= {MAX_PLANT_HZ} Hz"),
+            ));
+        }
         for (k, v) in [
             ("plant_hz", self.plant_hz),
             ("rotational_hz", self.rotational_hz),

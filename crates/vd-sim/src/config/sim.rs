@@ -26,6 +26,15 @@ use crate::ControllerKind;
 use crate::error::{Result, SimError};
 use crate::scenario::ScenarioConfig;
 
+/// Longest accepted flight `scenario.duration` (s): 10⁶ s, 11.6 days of simulated time.
+pub const MAX_DURATION: f64 = 1e6;
+
+/// Largest estimated memory of a flight's record (bytes, [`SimConfig::record_bytes_estimate`]):
+/// 2 GiB. A flight keeps every logged sample in memory (its [`FlightRecord`](crate::FlightRecord));
+/// a config whose record would exceed this is refused before flying, naming `scenario.duration`
+/// and `run.log_hz`. The bound applies to the full record.
+pub const MAX_RECORD_BYTES: u64 = 2 << 30;
+
 /// The complete configuration of a flight.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -170,13 +179,53 @@ impl SimConfig {
         }
     }
 
+    /// Estimated peak memory of the flight's record (bytes): `(duration × log_hz + 1)` samples of
+    /// every [`FlightRecord`](crate::FlightRecord) field (8 bytes per float, 1 per flag), twice
+    /// (a growing `Vec` may hold up to twice its length while it reallocates).
+    pub fn record_bytes_estimate(&self) -> f64 {
+        let per_sample: usize = crate::record::FIELDS
+            .iter()
+            .map(|f| match f.kind {
+                crate::record::FieldKind::Bool => f.width,
+                crate::record::FieldKind::Float => 8 * f.width,
+            })
+            .sum();
+        let samples = (self.scenario.duration * f64::from(self.run.log_hz)).floor() + 1.0;
+        2.0 * samples * per_sample as f64
+    }
+
     /// Checks every section once; errors name the key path. Besides the sections, the controller's
     /// nominal model derived from the plant ([`SimConfig::vehicle_params`],
-    /// [`SimConfig::allocation_params`]) must be valid for vd-core.
+    /// [`SimConfig::allocation_params`]) must be valid for vd-core; the flight must be at most
+    /// [`MAX_DURATION`] long and its record at most [`MAX_RECORD_BYTES`]; and the pack must be able
+    /// to power a hover at take-off (else the keys that set the hover power and the pack's limit
+    /// are named).
     pub fn validate(&self) -> Result<()> {
         self.plant().validate()?;
         self.scenario.validate()?;
+        if self.scenario.duration > MAX_DURATION {
+            return Err(SimError::invalid_config(
+                "scenario.duration",
+                self.scenario.duration,
+                format!("<= {MAX_DURATION} s"),
+            ));
+        }
         self.run.validate()?;
+        let bytes = self.record_bytes_estimate();
+        if bytes > MAX_RECORD_BYTES as f64 {
+            return Err(SimError::invalid_config(
+                "scenario.duration",
+                self.scenario.duration,
+                format!(
+                    "a record of at most {} MiB: {} s at run.log_hz = {} Hz needs about {:.0} MiB; \
+                     shorten the flight or lower run.log_hz",
+                    MAX_RECORD_BYTES >> 20,
+                    self.scenario.duration,
+                    self.run.log_hz,
+                    bytes / f64::from(1u32 << 20)
+                ),
+            ));
+        }
         self.power_sensor.validate()?;
         self.faults.validate()?;
         self.controller.validate()?;
@@ -190,9 +239,34 @@ impl SimConfig {
                     expected,
                 } => SimError::invalid_config(model_key(field), value, expected.to_string()),
                 other => SimError::Core(other),
-            })
+            })?;
+        self.check_hover()
+    }
+
+    /// The pack can deliver the electrical power of a hover at take-off (the plant's
+    /// [`Plant::hover_load`](crate::plant::Plant::hover_load)); else an error naming the keys.
+    fn check_hover(&self) -> Result<()> {
+        let plant = crate::plant::Plant::new(&self.plant(), self.seed)?;
+        match plant.hover_load() {
+            Ok(_) => Ok(()),
+            Err(SimError::InvalidInput { value, reason, .. }) => Err(SimError::invalid_config(
+                HOVER_KEYS,
+                format!("a hover power of {value} W"),
+                format!(
+                    "a hover the pack can power, {} at take-off: hover is impossible",
+                    reason.trim_end_matches(" (pack maximum)")
+                ),
+            )),
+            Err(e) => Err(e),
+        }
     }
 }
+
+/// The keys that set the hover power (weight, rotor efficiency, electrical load) and the pack's
+/// power limit at take-off, named when hover is impossible.
+const HOVER_KEYS: &str = "vehicle.mass, vehicle.gravity, rotors.*, electrical.efficiency, \
+                          electrical.aux_power, battery.cells, battery.soc0, battery.r0_per_cell, \
+                          battery.wire_resistance";
 
 /// The TOML key of a field of the nominal model: `vehicle.*` as is, `allocation.reference_voltage`
 /// from `[controller]`, every other `allocation.*` from `[rotors]`.

@@ -47,14 +47,15 @@
 //! [`Flight`](crate::Flight) can be recovered from the file ([`read_flight`]), bit for bit in
 //! either encoding.
 //!
-//! Files are written atomically: to `<name>.partial` beside the target, renamed on success, removed
-//! on any error.
+//! Files are written atomically and never replace anything: to an exclusively created
+//! `.<name>.<random>.partial` beside the target, moved to the target on success only if nothing
+//! exists there, removed on any error ([`FlightLogWriter`]).
 //!
 //! Modules: [`messages`] (the message types and the schema-driven encoder/decoder),
 //! [`ros2_schema`] and [`json_schema`] (the schema texts), [`writer`], [`reader`].
 
 use std::io;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use crate::error::SimError;
 #[cfg(doc)]
@@ -68,7 +69,7 @@ pub mod writer;
 
 pub use crate::LogEncoding;
 pub use reader::read_flight;
-pub use writer::{FlightLogWriter, simulate_logged, write_flight};
+pub use writer::{FlightLogWriter, check_log_target, simulate_logged, write_flight};
 
 /// Name of the fixed earth frame (NED) in the log.
 pub const WORLD_FRAME: &str = "ned";
@@ -200,13 +201,6 @@ impl Topic {
     pub fn index(self) -> usize {
         self as usize
     }
-}
-
-/// The temporary file a log is written to before it is renamed to `path`: `<name>.partial`.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().map(|n| n.to_owned()).unwrap_or_default();
-    name.push(".partial");
-    path.with_file_name(name)
 }
 
 /// An I/O error of the log at `path`.

@@ -15,7 +15,7 @@ use super::messages::{
     FrameTransform, Pose, PoseInFrame, Quat, RecordMessage, RosTime, Time, Vec3, all_message_fields,
 };
 use super::ros2_schema::ros2_schema;
-use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err, partial_path};
+use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err};
 use crate::error::{Result, SimError};
 use crate::record::FlightRecord;
 use crate::runner::{Flight, RunHooks, simulate};
@@ -43,9 +43,11 @@ fn check_record(r: &FlightRecord) -> Result<()> {
 /// Writes `flight` (its whole [`FlightRecord`], config and summary) as an MCAP file at `path`, in
 /// the encoding of `flight.config.run.log_encoding`.
 ///
-/// Atomic: the file is written to [`partial_path`]`(path)` and renamed to `path` when finished; on
-/// any error the temporary file is removed and `path` is left untouched. An existing file at `path`
-/// is replaced. Fails (before creating anything) if the record's fields differ in length or hold a
+/// Atomic and never clobbering: the file is written to a new, exclusively created temporary file
+/// beside `path` (`.<name>.<random>.partial`, see [`FlightLogWriter`]) and moved to `path` when
+/// finished, only if nothing exists there; on any error the temporary file is removed and `path` is
+/// left untouched. Fails (before creating anything) if something already exists at `path` (a file,
+/// a symlink, a directory, a FIFO, ...), or if the record's fields differ in length or hold a
 /// non-finite value (a broken record; JSON could not carry it).
 pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
     check_record(&flight.record)?;
@@ -58,7 +60,7 @@ pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
 /// second thread writes the flight's MCAP log to `path`: samples go to the writer once per
 /// simulated second, so logging overlaps the flight instead of following it. The file is, byte for
 /// byte, the one [`write_flight`] writes for the returned flight. Any error, of the flight or of
-/// the log, leaves no file (and an existing one at `path` untouched).
+/// the log, leaves no file (and anything existing at `path` untouched).
 ///
 /// `hooks.samples` is used for the log; one given by the caller is not called.
 pub fn simulate_logged(
@@ -67,6 +69,19 @@ pub fn simulate_logged(
     hooks: RunHooks<'_>,
     path: &Path,
 ) -> Result<Flight> {
+    let (flight, logged) = simulate_and_log(config, controller, hooks, path)?;
+    logged.map(|()| flight)
+}
+
+/// [`simulate_logged`], keeping the flight when only its log failed: `Err` if the config is
+/// invalid, the log cannot be created or the flight fails; else the flight and the result of its
+/// log (on a log error the flight was still flown to its end, and no file is left).
+pub fn simulate_and_log(
+    config: &SimConfig,
+    controller: ControllerKind,
+    hooks: RunHooks<'_>,
+    path: &Path,
+) -> Result<(Flight, Result<()>)> {
     config.validate()?;
     let mut log = FlightLogWriter::create(path, config)?;
     let (tx, rx) = std::sync::mpsc::sync_channel::<(FlightRecord, usize)>(64);
@@ -89,12 +104,12 @@ pub fn simulate_logged(
             simulate(config, controller, hooks)
         };
         drop(tx);
-        let log = writer
+        let written = writer
             .join()
-            .map_err(|_| mcap_err(path, "the log writer thread panicked"))??;
+            .map_err(|_| mcap_err(path, "the log writer thread panicked"))?;
         let flight = flight?;
-        log.finish(&flight)?;
-        Ok(flight)
+        let logged = written.and_then(|log| log.finish(&flight));
+        Ok((flight, logged))
     })
 }
 
@@ -103,12 +118,15 @@ pub fn simulate_logged(
 /// [`write_samples`](Self::write_samples), [`finish`](Self::finish) it with the flight. The bytes
 /// are those [`write_flight`] writes for the same flight.
 ///
-/// Everything goes to [`partial_path`]`(path)`, renamed to `path` by `finish` after an fsync; a
-/// writer dropped unfinished (an error, a failed flight) removes its partial file, so a log is
-/// either finished or absent.
+/// Everything goes to a temporary file created exclusively (`O_EXCL`, a random name
+/// `.<name>.<random>.partial` in `path`'s directory, so concurrent writers never share one and a
+/// planted file or symlink of that name is never followed), moved to `path` by `finish` after an
+/// fsync *without replacing anything* (`renameat2(RENAME_NOREPLACE)` or link + unlink): if another
+/// writer created `path` meanwhile, `finish` fails naming it. A writer dropped unfinished (an
+/// error, a failed flight) removes its temporary file, so a log is either finished or absent.
 pub struct FlightLogWriter {
     path: PathBuf,
-    tmp: PathBuf,
+    tmp: Option<tempfile::TempPath>,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     encoding: LogEncoding,
     channels: [u16; Topic::ALL.len()],
@@ -118,20 +136,16 @@ pub struct FlightLogWriter {
 }
 
 impl FlightLogWriter {
-    /// Creates the partial file and writes the header, schemas and channels of a flight flown
-    /// with `config`.
+    /// Creates the temporary file and writes the header, schemas and channels of a flight flown
+    /// with `config`. Fails, creating nothing, if `path` has no file name or something already
+    /// exists at `path` ([`check_log_target`]).
     pub fn create(path: &Path, config: &SimConfig) -> Result<Self> {
-        let tmp = partial_path(path);
-        let file = File::create(&tmp).map_err(|e| {
-            SimError::Io(io::Error::new(
-                e.kind(),
-                format!("cannot create `{}`: {e}", tmp.display()),
-            ))
-        })?;
+        check_log_target(path)?;
+        let (file, tmp) = create_temporary(path)?;
         let encoding = config.run.log_encoding;
         let mut log = Self {
             path: path.to_path_buf(),
-            tmp,
+            tmp: Some(tmp),
             writer: None,
             encoding,
             channels: [0; Topic::ALL.len()],
@@ -250,7 +264,8 @@ impl FlightLogWriter {
     }
 
     /// Writes the summary metadata of `flight` (whose samples must all have been written), ends
-    /// the file, syncs it to disk and renames it to its final path.
+    /// the file, syncs it to disk and moves it to its final path, failing (and removing the
+    /// temporary file) if something has appeared there meanwhile.
     pub fn finish(mut self, flight: &Flight) -> Result<()> {
         if flight.record.len() != self.written {
             return Err(SimError::invalid_input(
@@ -294,26 +309,96 @@ impl FlightLogWriter {
             .map_err(|e| mcap_err(&path, e.into_error()))?;
         file.sync_all().map_err(|e| mcap_err(&path, e))?;
         drop(file);
-        std::fs::rename(&self.tmp, &path).map_err(|e| {
+        let Some(tmp) = self.tmp.take() else {
+            return Err(mcap_err(&path, "the log is already finished"));
+        };
+        // on failure the error holds the temporary path, whose drop removes the file
+        tmp.persist_noclobber(&path).map_err(|e| {
+            let reason = if e.error.kind() == io::ErrorKind::AlreadyExists {
+                "it appeared while the log was written (another run writing the same file?); \
+                 vdrone never replaces a file"
+                    .to_string()
+            } else {
+                e.error.to_string()
+            };
             SimError::Io(io::Error::new(
-                e.kind(),
-                format!("cannot rename `{}`: {e}", self.tmp.display()),
+                e.error.kind(),
+                format!("cannot move the finished log to `{}`: {reason}", path.display()),
             ))
         })?;
-        // renamed: nothing left for `drop` to remove
-        self.tmp = PathBuf::new();
         Ok(())
     }
 }
 
 impl Drop for FlightLogWriter {
     fn drop(&mut self) {
-        // unfinished (or finishing failed): close and remove the partial file
+        // unfinished (or finishing failed): close, then remove the temporary file (`TempPath`'s
+        // drop)
         self.writer = None;
-        if !self.tmp.as_os_str().is_empty() {
-            let _ = std::fs::remove_file(&self.tmp);
+        self.tmp = None;
+    }
+}
+
+/// Checks that a log can be created at `path` without destroying anything: `path` has a file name
+/// and nothing exists there — no file (vdrone never replaces one), no symlink (dangling or not),
+/// directory, FIFO, socket or device. The check does not follow symlinks.
+///
+/// Errors are [`SimError::InvalidInput`] naming `mcap` and the path, and saying what is there.
+pub fn check_log_target(path: &Path) -> Result<()> {
+    let bad = |what: String| SimError::invalid_input("mcap", path.display(), what);
+    if path.file_name().is_none() {
+        return Err(bad("a file path (it has no file name)".into()));
+    }
+    match std::fs::symlink_metadata(path) {
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(bad(format!("a path that can be inspected ({e})"))),
+        Ok(m) => {
+            let t = m.file_type();
+            let found = if t.is_file() {
+                "a regular file is there; vdrone never replaces a file"
+            } else if t.is_symlink() {
+                "a symlink is there; vdrone never writes through or replaces one"
+            } else if t.is_dir() {
+                "a directory is there"
+            } else {
+                "a special file (FIFO, socket or device) is there"
+            };
+            Err(bad(format!("a path where nothing exists yet ({found})")))
         }
     }
+}
+
+/// Creates the temporary file of the log at `path`: exclusively (`O_EXCL`, so nothing existing is
+/// opened or followed), with a random name `.<name>.<random>.partial` in `path`'s directory.
+fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".partial");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt as _;
+        // as `File::create`: 0o666 less the umask (tempfile's default is 0o600)
+        builder.permissions(std::fs::Permissions::from_mode(0o666));
+    }
+    let named = builder.tempfile_in(dir).map_err(|e| {
+        SimError::Io(io::Error::new(
+            e.kind(),
+            format!(
+                "cannot create a temporary file for `{}` in `{}`: {e}",
+                path.display(),
+                dir.display()
+            ),
+        ))
+    })?;
+    Ok(named.into_parts())
 }
 
 fn vec3(p: [f64; 3]) -> Vec3 {
