@@ -107,6 +107,9 @@ def metrics(
 def controllers() -> tuple[str, ...]:
     """Every controller name."""
 
+def end_reasons() -> tuple[str, ...]:
+    """Every flight end reason."""
+
 def controller_descriptions() -> dict[str, str]:
     """Controller name → what it is (``ControllerKind::description``)."""
 

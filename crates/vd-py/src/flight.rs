@@ -114,9 +114,14 @@ fn run_jobs(
 pub fn simulate_many<'py>(
     py: Python<'py>,
     jobs: &Bound<'py, PyAny>,
-    workers: Option<usize>,
+    workers: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let workers = workers
+        .filter(|w| !w.is_none())
+        .map(|w| crate::convert::int_in(w, "workers", 1, vd_sim::MAX_WORKERS as u64))
+        .transpose()?
+        .map(|w| w as usize);
     let jobs: Vec<Job> = jobs
         .try_iter()?
         .enumerate()
@@ -314,6 +319,12 @@ pub fn metrics<'py>(
 #[pyfunction]
 pub fn controllers<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
     PyTuple::new(py, ControllerKind::ALL.iter().map(|k| k.name()))
+}
+
+/// The tuple of every flight end reason (`completed`, `interrupted`, ...).
+#[pyfunction]
+pub fn end_reasons<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+    PyTuple::new(py, EndReason::ALL.iter().map(|r| r.name()))
 }
 
 /// The dict controller name → what it is (`ControllerKind::description`), in table order.

@@ -38,6 +38,7 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::write_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(flight::metrics, m)?)?;
     m.add_function(wrap_pyfunction!(flight::controllers, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::end_reasons, m)?)?;
     m.add_function(wrap_pyfunction!(flight::controller_descriptions, m)?)?;
     m.add("PAPER_TABLE_II", report::paper_table_ii(m.py())?)?;
     m.add_function(wrap_pyfunction!(report::comparison_report, m)?)?;

@@ -109,9 +109,11 @@ impl Battery {
         Ok(self.inner.terminal_voltage())
     }
 
-    /// Steps through a current profile (A, one value per step of `dt` s). Returns a dict of
-    /// `(N,)` arrays sampled after each step: `t` (s), `current` (A), `voltage` (bus, V),
-    /// `cell_voltage` (V), `soc`, `temperature` (°C).
+    /// Steps through a current profile (A, one value per step of `dt` s, `|I| <= 1e4`). Returns a
+    /// dict of `(N,)` arrays sampled after each step: `t` (s), `current` (A), `voltage` (bus, V),
+    /// `cell_voltage` (V), `soc`, `temperature` (°C), and `end_reason`: `"completed"`, or why it
+    /// stopped before a step (`"cutoff"`: a cell below the cut-off; `"soc-limit"`: the SoC would
+    /// leave [0, 1]).
     fn discharge<'py>(
         &mut self,
         py: Python<'py>,
@@ -120,12 +122,13 @@ impl Battery {
     ) -> PyResult<Bound<'py, PyDict>> {
         check_dt(dt)?;
         let c = series(py, currents, "currents")?.to_vec();
-        let samples = self.inner.discharge(&c, dt).map_err(sim_err)?;
-        discharge_dict(py, &samples)
+        let d = self.inner.discharge(&c, dt).map_err(sim_err)?;
+        discharge_dict(py, &d)
     }
 
     /// Steps through a bus-power profile (W, one value per step of `dt` s); stops early (shorter
-    /// arrays) when the pack cannot deliver or a cell falls below the cut-off. Same dict as
+    /// arrays) when the pack cannot deliver (`end_reason` `"power-limit"`), a cell is below the
+    /// cut-off (`"cutoff"`) or the SoC would leave [0, 1] (`"soc-limit"`). Same dict as
     /// `discharge`.
     fn discharge_power<'py>(
         &mut self,
@@ -135,8 +138,8 @@ impl Battery {
     ) -> PyResult<Bound<'py, PyDict>> {
         check_dt(dt)?;
         let p = series(py, powers, "powers")?.to_vec();
-        let samples = self.inner.discharge_power(&p, dt).map_err(sim_err)?;
-        discharge_dict(py, &samples)
+        let d = self.inner.discharge_power(&p, dt).map_err(sim_err)?;
+        discharge_dict(py, &d)
     }
 
     fn __repr__(&self) -> String {
@@ -151,8 +154,9 @@ impl Battery {
 
 fn discharge_dict<'py>(
     py: Python<'py>,
-    s: &[vd_sim::battery::DischargeSample],
+    d: &vd_sim::battery::Discharge,
 ) -> PyResult<Bound<'py, PyDict>> {
+    let s = &d.samples;
     let col = |f: fn(&vd_sim::battery::DischargeSample) -> f64| {
         py_vec(py, &s.iter().map(f).collect::<Vec<_>>())
     };
@@ -163,6 +167,7 @@ fn discharge_dict<'py>(
         "cell_voltage" => col(|x| x.cell_voltage),
         "soc" => col(|x| x.soc),
         "temperature" => col(|x| x.temperature),
+        "end_reason" => d.end.name(),
     }))
 }
 
@@ -216,7 +221,11 @@ impl Plant {
 impl Plant {
     #[new]
     #[pyo3(signature = (config_json=None, *, seed=None))]
-    fn new(config_json: Option<&str>, seed: Option<u64>) -> PyResult<Self> {
+    fn new(config_json: Option<&str>, seed: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let seed = seed
+            .filter(|s| !s.is_none())
+            .map(|s| crate::convert::int_in(s, "seed", 0, u64::MAX))
+            .transpose()?;
         let cfg = config::resolve(config_json)?;
         Ok(Self {
             inner: SimPlant::new(&cfg.plant(), seed.unwrap_or(cfg.seed)).map_err(sim_err)?,

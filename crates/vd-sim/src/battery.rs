@@ -31,6 +31,48 @@ use crate::error::{Result, check_finite, check_finite_at, check_time_step};
 /// Largest number of RC branches per cell.
 pub const MAX_RC_BRANCHES: usize = 2;
 
+/// Largest discharge (or charge) current magnitude the model accepts (A): `|I| ≤ 10⁴ A`, far
+/// beyond any pack it describes, low enough that `I² R` and the heat stay finite.
+pub const MAX_CURRENT: f64 = 1e4;
+
+/// Accepted pack temperatures (°C): above absolute zero, at most 1000 °C (as the config's).
+const TEMPERATURE_DOMAIN: (f64, f64) = (-273.15, 1000.0);
+
+/// Why a [`Battery::discharge`] or [`Battery::discharge_power`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DischargeEnd {
+    /// Every step of the profile was taken.
+    Completed,
+    /// The next step would have started with a cell below the cut-off voltage (as the plant's
+    /// `battery-cutoff`).
+    CutOff,
+    /// The next step would have taken the state of charge outside `[0, 1]`.
+    SocLimit,
+    /// The pack cannot deliver the next step's power (`discharge_power` only).
+    PowerLimit,
+}
+
+impl DischargeEnd {
+    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`.
+    pub fn name(self) -> &'static str {
+        match self {
+            DischargeEnd::Completed => "completed",
+            DischargeEnd::CutOff => "cutoff",
+            DischargeEnd::SocLimit => "soc-limit",
+            DischargeEnd::PowerLimit => "power-limit",
+        }
+    }
+}
+
+/// The result of a discharge: the samples taken and why it stopped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Discharge {
+    /// One sample per step taken.
+    pub samples: Vec<DischargeSample>,
+    /// Why the discharge stopped ([`DischargeEnd::Completed`] if every step was taken).
+    pub end: DischargeEnd,
+}
+
 /// Piecewise-linear open-circuit-voltage table, clamped outside its range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OcvTable {
@@ -480,27 +522,67 @@ impl Battery {
         }
     }
 
-    /// Sets the state of charge (dimensionless, finite).
+    /// Sets the state of charge (dimensionless, in `[0, 1]`: the model's domain).
     pub fn set_soc(&mut self, soc: f64) -> Result<()> {
         check_finite("soc", soc)?;
+        if !(0.0..=1.0).contains(&soc) {
+            return Err(crate::error::SimError::invalid_input(
+                "soc",
+                soc,
+                "0 <= soc <= 1",
+            ));
+        }
         self.soc = soc;
         Ok(())
     }
 
-    /// Sets the pack temperature (°C, finite).
+    /// Sets the pack temperature (°C, in `(−273.15, 1000]`: above absolute zero, the config's
+    /// range).
     pub fn set_temperature(&mut self, temperature: f64) -> Result<()> {
         check_finite("temperature", temperature)?;
+        let (lo, hi) = TEMPERATURE_DOMAIN;
+        if !(temperature > lo && temperature <= hi) {
+            return Err(crate::error::SimError::invalid_input(
+                "temperature",
+                temperature,
+                format!("{lo} < temperature <= {hi} °C"),
+            ));
+        }
         self.temperature = temperature;
         Ok(())
     }
 
-    /// Steps through a current profile (A, one value per step of `dt` s) and samples after each
-    /// step.
-    pub fn discharge(&mut self, currents: &[f64], dt: f64) -> Result<Vec<DischargeSample>> {
+    /// Why the next step at `current` (A) over `dt` (s) must not be taken: a cell starting it
+    /// below the cut-off, or a state of charge leaving `[0, 1]`.
+    fn stop_before(&self, cell_voltage: f64, current: f64, dt: f64) -> Option<DischargeEnd> {
+        if cell_voltage < self.config.cutoff_cell_voltage {
+            return Some(DischargeEnd::CutOff);
+        }
+        let soc = self.soc - current * dt / (3600.0 * self.config.capacity_ah);
+        (!(0.0..=1.0).contains(&soc)).then_some(DischargeEnd::SocLimit)
+    }
+
+    /// Steps through a current profile (A, one value per step of `dt` s, each finite with
+    /// `|I| ≤` [`MAX_CURRENT`], else an error naming `currents[i]` before any step) and samples
+    /// after each step. Stops, as the plant does, before a step that would start with a cell
+    /// below the cut-off or take the SoC outside `[0, 1]`; [`Discharge::end`] says why.
+    pub fn discharge(&mut self, currents: &[f64], dt: f64) -> Result<Discharge> {
         check_time_step(dt)?;
-        let mut out = Vec::with_capacity(currents.len());
         for (i, &current) in currents.iter().enumerate() {
             check_finite_at("currents", i, current)?;
+            if current.abs() > MAX_CURRENT {
+                return Err(crate::error::SimError::invalid_input(
+                    format!("currents[{i}]"),
+                    current,
+                    format!("|current| <= {MAX_CURRENT} A"),
+                ));
+            }
+        }
+        let mut out = Vec::with_capacity(currents.len());
+        for (i, &current) in currents.iter().enumerate() {
+            if let Some(end) = self.stop_before(self.cell_voltage_at(current), current, dt) {
+                return Ok(Discharge { samples: out, end });
+            }
             self.step(current, dt)?;
             out.push(DischargeSample {
                 time: (i as f64 + 1.0) * dt,
@@ -511,21 +593,31 @@ impl Battery {
                 temperature: self.temperature,
             });
         }
-        Ok(out)
+        Ok(Discharge {
+            samples: out,
+            end: DischargeEnd::Completed,
+        })
     }
 
-    /// Steps through a bus-power profile (W, one value per step of `dt` s); stops early (shorter
-    /// output) when the pack cannot deliver the power or a cell falls below the cut-off.
-    pub fn discharge_power(&mut self, powers: &[f64], dt: f64) -> Result<Vec<DischargeSample>> {
+    /// Steps through a bus-power profile (W, one value per step of `dt` s, each finite, else an
+    /// error naming `powers[i]` before any step); stops early (fewer samples) when the pack cannot
+    /// deliver the power, a cell would start the step below the cut-off, or the SoC would leave
+    /// `[0, 1]`; [`Discharge::end`] says why.
+    pub fn discharge_power(&mut self, powers: &[f64], dt: f64) -> Result<Discharge> {
         check_time_step(dt)?;
-        let mut out = Vec::with_capacity(powers.len());
         for (i, &power) in powers.iter().enumerate() {
             check_finite_at("powers", i, power)?;
+        }
+        let mut out = Vec::with_capacity(powers.len());
+        for (i, &power) in powers.iter().enumerate() {
             let Ok(load) = self.solve_load(power) else {
-                break;
+                return Ok(Discharge {
+                    samples: out,
+                    end: DischargeEnd::PowerLimit,
+                });
             };
-            if load.cell_voltage < self.config.cutoff_cell_voltage {
-                break;
+            if let Some(end) = self.stop_before(load.cell_voltage, load.current, dt) {
+                return Ok(Discharge { samples: out, end });
             }
             self.step(load.current, dt)?;
             out.push(DischargeSample {
@@ -537,7 +629,10 @@ impl Battery {
                 temperature: self.temperature,
             });
         }
-        Ok(out)
+        Ok(Discharge {
+            samples: out,
+            end: DischargeEnd::Completed,
+        })
     }
 }
 

@@ -64,7 +64,7 @@ fn soc_follows_coulomb_counting() {
         .map(|k| 10.0 + 30.0 * ((k as f64) * 0.01).sin().abs())
         .collect();
     let dt = 0.01;
-    let samples = b.discharge(&profile, dt).unwrap();
+    let samples = b.discharge(&profile, dt).unwrap().samples;
     let charge: f64 = profile.iter().map(|i| i * dt).sum(); // A s
     assert_relative_eq!(b.soc(), 0.95 - charge / (3600.0 * 3.3), epsilon = 1e-12);
     assert_eq!(samples.len(), profile.len());
@@ -124,6 +124,8 @@ fn cut_off_and_power_limit_are_reported_not_nan() {
     })
     .unwrap();
     let out = b.discharge_power(&vec![1500.0; 100_000], 0.01).unwrap();
+    assert_eq!(out.end, vd_sim::battery::DischargeEnd::CutOff);
+    let out = out.samples;
     assert!(out.len() < 100_000);
     assert!(
         out.iter()
