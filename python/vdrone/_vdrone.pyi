@@ -10,7 +10,7 @@ Errors are chosen by the Rust error variant: :class:`ConfigError`, :class:`Confi
 """
 
 from collections.abc import Callable, Iterable
-from typing import Any, Generic, Self, TypeVar, final
+from typing import Any, Generic, Self, TypedDict, TypeVar, final
 
 import numpy as np
 import numpy.typing as npt
@@ -263,6 +263,18 @@ class Allocator:
         self, collective: float, torque: _ArrayLike, *, voltage: float | None = None
     ) -> dict[str, Any]: ...
 
+class _Discharge(TypedDict):
+    """What ``Battery.discharge`` / ``discharge_power`` return: ``(N,)`` arrays, one sample per
+    step taken, and why the discharge stopped."""
+
+    t: _F64
+    current: _F64
+    voltage: _F64
+    cell_voltage: _F64
+    soc: _F64
+    temperature: _F64
+    end_reason: str
+
 @disjoint_base
 class Battery:
     """Thevenin battery pack of a simulation config."""
@@ -291,8 +303,8 @@ class Battery:
     @property
     def cut_off(self) -> bool: ...
     def step(self, current: float, dt: float) -> float: ...
-    def discharge(self, currents: _ArrayLike, dt: float) -> dict[str, _F64]: ...
-    def discharge_power(self, powers: _ArrayLike, dt: float) -> dict[str, _F64]: ...
+    def discharge(self, currents: _ArrayLike, dt: float) -> _Discharge: ...
+    def discharge_power(self, powers: _ArrayLike, dt: float) -> _Discharge: ...
 
 @disjoint_base
 class Plant:

@@ -30,39 +30,61 @@ __all__ = ["PRESETS", "Config", "preset", "resolve", "to_json"]
 PRESETS: tuple[str, ...] = ("paper",)
 
 
-def _check_values(value: Any, path: str) -> None:
-    """Reject non-finite floats and non-string keys, naming the key path."""
+#: Deepest nesting of dicts and lists accepted in a config (the TOML document nests 4 deep).
+MAX_DEPTH = 32
+
+
+def _nested(value: Any, path: str, depth: int, seen: tuple[int, ...]) -> tuple[int, ...]:
+    """Refuse a container nested deeper than :data:`MAX_DEPTH` or containing itself, naming the
+    key path; returns the ids of the containers above ``value``'s children."""
+    if depth > MAX_DEPTH:
+        raise ConfigError(
+            f"invalid config: `{path or '.'}` is nested deeper than {MAX_DEPTH} levels")
+    if id(value) in seen:
+        raise ConfigError(f"invalid config: `{path or '.'}` contains itself (a recursive config)")
+    return (*seen, id(value))
+
+
+def _check_values(value: Any, path: str, depth: int = 0, seen: tuple[int, ...] = ()) -> None:
+    """Reject non-finite floats, non-string keys, and too deep or recursive nesting, naming the
+    key path."""
     if isinstance(value, Mapping):
+        inner = _nested(value, path, depth, seen)
         for k, v in value.items():
             if not isinstance(k, str):
                 raise ConfigTypeError(f"config key {k!r} at `{path or '.'}` must be a string")
-            _check_values(v, f"{path}.{k}" if path else k)
+            _check_values(v, f"{path}.{k}" if path else k, depth + 1, inner)
     elif isinstance(value, list | tuple):
+        inner = _nested(value, path, depth, seen)
         for i, v in enumerate(value):
-            _check_values(v, f"{path}[{i}]")
+            _check_values(v, f"{path}[{i}]", depth + 1, inner)
     elif isinstance(value, float):
         if not math.isfinite(value):
             raise ConfigError(f"invalid config: `{path}` = {value} (expected a finite number)")
     elif value is None or isinstance(value, bool | int | str):
         pass
     elif hasattr(value, "item") and hasattr(value, "dtype"):  # numpy scalar
-        _check_values(value.item(), path)
+        _check_values(value.item(), path, depth, seen)
     elif hasattr(value, "tolist"):  # numpy array
-        _check_values(value.tolist(), path)
+        _check_values(value.tolist(), path, depth, seen)
     else:
         raise ConfigTypeError(
             f"invalid config: `{path}` has unsupported type {type(value).__name__}"
         )
 
 
-def _plain(value: Any) -> Any:
-    """Nested plain-Python copy (numpy scalars/arrays become numbers/lists)."""
+def _plain(value: Any, path: str = "", depth: int = 0, seen: tuple[int, ...] = ()) -> Any:
+    """Nested plain-Python copy (numpy scalars/arrays become numbers/lists); too deep or recursive
+    nesting is a :class:`ConfigError` naming the key path."""
     if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
+        inner = _nested(value, path, depth, seen)
+        return {k: _plain(v, f"{path}.{k}" if path else str(k), depth + 1, inner)
+                for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
+        inner = _nested(value, path, depth, seen)
+        return [_plain(v, f"{path}[{i}]", depth + 1, inner) for i, v in enumerate(value)]
     if hasattr(value, "tolist"):
-        return _plain(value.tolist())
+        return _plain(value.tolist(), path, depth, seen)
     return value
 
 

@@ -219,7 +219,10 @@ class Flight:
 def _positive(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"`{name}` must be a number (s), got {type(value).__name__}")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an int beyond the float range, e.g. 10**400
+        raise _vdrone.InputError(f"`{name}` = {value} s (expected finite and > 0)") from None
     if not (math.isfinite(v) and v > 0):
         raise _vdrone.InputError(f"`{name}` = {v} s (expected finite and > 0)")
     return v

@@ -20,8 +20,9 @@ Two message encodings (config key ``run.log_encoding``), both read here, per cha
 from __future__ import annotations
 
 import json
+import math
 import os
-import struct
+import stat
 from typing import Any
 
 import numpy as np
@@ -81,35 +82,83 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
     """Read a vdrone MCAP log (either encoding) into a :class:`~vdrone.Flight`: the same arrays,
     bit for bit, metadata and config as the flight that was logged.
 
-    Raises :class:`~vdrone.LogError` (a ``ValueError`` naming the file) for a file that is not a
-    vdrone MCAP log or is malformed; ``OSError`` if it cannot be opened."""
-    from mcap.exceptions import McapError
+    Every chunk's and the data section's CRC is checked (a flipped bit is an error, never wrong
+    numbers), and so are the metadata values (``end_reason`` and ``controller`` known names,
+    ``duration_s`` and ``wall_time_s`` finite and >= 0, ``controller_faults`` an int >= 0).
 
+    Raises :class:`~vdrone.LogError` (a ``ValueError`` naming the file) for anything that is not a
+    regular file (a FIFO, a device, a directory: refused before reading, never waited on) or is not
+    a valid vdrone MCAP log, whatever is wrong inside it; ``OSError`` only if the file cannot be
+    opened (missing, no permission); ``TypeError`` if ``path`` is not a path."""
+    if not isinstance(path, str | os.PathLike):
+        raise TypeError(f"`path` must be a path, got {type(path).__name__}")
     path = os.fspath(path)
+    if not isinstance(path, str):
+        raise TypeError(f"`path` must be a str path, got {type(path).__name__}")
+    # O_NONBLOCK: opening a FIFO must not wait for a writer; fstat then refuses it
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
     try:
-        return _read(path)
-    except LogError:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise LogError(f"{path}: not a regular file (a vdrone MCAP log is a file)")
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        f = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
         raise
-    except (McapError, KeyError, IndexError, TypeError, ValueError, struct.error, EOFError) as e:
-        raise LogError(f"{path}: not a readable vdrone MCAP log ({type(e).__name__}: {e})") from e
+    with f:
+        try:
+            return _read(path, f)
+        except LogError:
+            raise
+        except Exception as e:  # noqa: BLE001 -- any failure inside the file is one LogError
+            raise LogError(
+                f"{path}: not a readable vdrone MCAP log ({type(e).__name__}: {e})") from e
 
 
-def _read(path: str) -> Flight:
-    """:func:`read_mcap` without the error mapping."""
-    from mcap.reader import make_reader
+def _meta_number(path: str, v: dict[str, str], key: str, kind: type[float] | type[int]) -> Any:
+    """Metadata value ``key`` as a finite number >= 0 of type ``kind``."""
+    text = v[key]
+    try:
+        x = kind(text)
+    except ValueError as e:
+        raise LogError(f"{path}: metadata `{key}` = {text!r} (expected a number >= 0)") from e
+    if not (math.isfinite(x) and x >= 0):
+        raise LogError(f"{path}: metadata `{key}` = {text!r} (expected a finite number >= 0)")
+    return x
 
+
+def _read(path: str, f: Any) -> Flight:
+    """:func:`read_mcap` of the open file ``f``, without the error mapping: one pass over every
+    record with the CRCs checked."""
+    from mcap.records import Channel, Message, Metadata
+    from mcap.stream_reader import StreamReader
+
+    size = os.fstat(f.fileno()).st_size
     columns: dict[str, list[tuple[int, bytes]]] = {t: [] for t in _FIELDS}
-    encodings: dict[str, str] = {}
+    channels: dict[int, Channel] = {}
+    messages: list[Message] = []
     meta: dict[str, dict[str, str]] = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        for _schema, channel, message in reader.iter_messages(topics=list(_FIELDS)):
+    # no record can be larger than the file: a corrupt length is an error, not a huge read
+    reader = StreamReader(f, validate_crcs=True, record_size_limit=max(size, 1))
+    for record in reader.records:
+        if isinstance(record, Channel):
+            channels[record.id] = record
+        elif isinstance(record, Message):
+            messages.append(record)
+        elif isinstance(record, Metadata):
+            if record.name in meta:
+                raise LogError(f"{path}: metadata `{record.name}` appears twice")
+            meta[record.name] = dict(record.metadata)
+    encodings: dict[str, str] = {}
+    for message in messages:
+        channel = channels.get(message.channel_id)
+        if channel is None:
+            raise LogError(f"{path}: a message on unknown channel {message.channel_id}")
+        if channel.topic in columns:
             columns[channel.topic].append((message.sequence, message.data))
             encodings[channel.topic] = channel.message_encoding
-        f.seek(0)
-        reader = make_reader(f)
-        for m in reader.iter_metadata():
-            meta[m.name] = dict(m.metadata)
     if "vdrone" not in meta or "config" not in meta:
         raise LogError(f"{path}: not a vdrone flight log (no `vdrone`/`config` metadata)")
     n = len(columns["/state"])
@@ -124,12 +173,18 @@ def _read(path: str) -> Flight:
                 continue
             data[name] = decoded[key].reshape((n, *shape))
     v = meta["vdrone"]
+    if v["end_reason"] not in _vdrone.end_reasons():
+        raise LogError(f"{path}: metadata `end_reason` = {v['end_reason']!r} (expected one of "
+                       f"{', '.join(_vdrone.end_reasons())})")
+    if v["controller"] not in _vdrone.controllers():
+        raise LogError(f"{path}: metadata `controller` = {v['controller']!r} (expected one of "
+                       f"{', '.join(_vdrone.controllers())})")
     data.update(
         controller=v["controller"],
         end_reason=v["end_reason"],
-        duration=float(v["duration_s"]),
-        controller_faults=int(v["controller_faults"]),
-        wall_time=float(v["wall_time_s"]),
+        duration=_meta_number(path, v, "duration_s", float),
+        controller_faults=_meta_number(path, v, "controller_faults", int),
+        wall_time=_meta_number(path, v, "wall_time_s", float),
     )
     config = Config(json.loads(_vdrone.toml_to_json(meta["config"]["toml"])))
     data["config"] = config
