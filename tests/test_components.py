@@ -95,11 +95,14 @@ def test_smo_converges_to_a_constant_torque_disturbance() -> None:
 def test_battery_discharge_matches_coulomb_counting() -> None:
     bat = vdrone.Battery()
     soc0, q = bat.soc, bat.capacity_ah
-    dt = 0.1
+    dt = 0.01  # 0.92 A h in all: within the pack (a longer profile stops at the cut-off)
     currents = np.concatenate([np.full(3000, 40.0), np.full(3000, 10.0), np.full(3000, 60.0)])
     out = bat.discharge(currents, dt)
-    assert set(out) == {"t", "current", "voltage", "cell_voltage", "soc", "temperature"}
-    for v in out.values():
+    arrays = {"t", "current", "voltage", "cell_voltage", "soc", "temperature"}
+    assert set(out) == {*arrays, "end_reason"}
+    assert out["end_reason"] == "completed"
+    for k in arrays:
+        v = out[k]  # type: ignore[literal-required]
         assert v.shape == currents.shape and v.dtype == np.float64
     expected = soc0 - np.cumsum(currents) * dt / (3600.0 * q)
     np.testing.assert_allclose(out["soc"], expected, rtol=0, atol=1e-12)
@@ -122,6 +125,7 @@ def test_battery_power_profile_stops_at_cutoff() -> None:
     bat = vdrone.Battery({"battery": {"soc0": 0.2}})
     out = bat.discharge_power(np.full(100_000, 600.0), 0.1)
     assert 0 < out["t"].size < 100_000
+    assert out["end_reason"] == "cutoff"
     # it stopped because the next step would start below the 3.0 V cut-off
     assert out["cell_voltage"][-1] < 3.05
     assert np.all(np.diff(out["soc"]) < 0)

@@ -5,6 +5,7 @@ RecursionError. Everything happens in pytest's ``tmp_path``."""
 from __future__ import annotations
 
 import os
+import re
 import random
 from pathlib import Path
 from typing import Any
@@ -76,7 +77,7 @@ def test_broken_files_raise_one_error_class_naming_the_file(log: tuple[Path, vdr
     for name, data in cases.items():
         bad = tmp_path / f"{name}.mcap"
         bad.write_bytes(data)
-        with pytest.raises(vdrone.LogError, match=str(bad)):
+        with pytest.raises(vdrone.LogError, match=re.escape(str(bad))):
             vdrone.read_mcap(bad)
     # LogError is a ValueError; a missing file stays an OSError
     assert issubclass(vdrone.LogError, ValueError)
@@ -152,7 +153,7 @@ def test_tampered_metadata_is_refused(log: tuple[Path, vdrone.Flight], tmp_path:
 def test_a_table_given_as_a_list_is_a_config_error() -> None:
     with pytest.raises(vdrone.ConfigError, match="`battery`"):
         vdrone.Battery({"battery": [1, 2]})
-    with pytest.raises(vdrone.ConfigError, match="scenario.step"):
+    with pytest.raises(vdrone.ConfigError, match=r"scenario\.step"):
         vdrone.Config({"scenario": {"step": [1.0, 0.0, 0.0, 5.0]}}).validate()
 
 
@@ -197,7 +198,7 @@ def test_discharge_stops_at_the_cut_off_with_a_reason() -> None:
     # coulomb counting up to the stop
     assert out["soc"][-1] == pytest.approx(0.95 - 40.0 * n / (3600 * 3.3), abs=1e-9)
     # charging past full stops at the SoC limit
-    out = vdrone.Battery().discharge(np.full(1000, -20.0), 10.0)
+    out = vdrone.Battery().discharge(np.full(10_000, -20.0), 1.0)
     assert out["end_reason"] == "soc-limit"
     assert np.all(out["soc"] <= 1.0)
     assert vdrone.Battery().discharge([5.0, 5.0], 0.1)["end_reason"] == "completed"

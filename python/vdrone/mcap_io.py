@@ -112,7 +112,7 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
             return _read(path, f)
         except LogError:
             raise
-        except Exception as e:  # noqa: BLE001 -- any failure inside the file is one LogError
+        except Exception as e:  # any failure inside the file is one LogError
             raise LogError(
                 f"{path}: not a readable vdrone MCAP log ({type(e).__name__}: {e})") from e
 

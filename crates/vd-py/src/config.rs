@@ -28,6 +28,10 @@ pub fn from_json(json: &str) -> PyResult<SimConfig> {
         };
         class.err(format!("invalid config at `{path}`: {message}"))
     })?;
+    // exact shapes: no array truncated, no table filled by position from a list
+    let document: serde_json::Value = serde_json::from_str(json)
+        .map_err(|e| ErrorClass::Config.err(format!("invalid config: {e}")))?;
+    vd_sim::config::check_shape(&document, &config).map_err(sim_err)?;
     config.validate().map_err(sim_err)?;
     Ok(config)
 }

@@ -169,8 +169,7 @@ pub fn check_dt(dt: f64) -> PyResult<()> {
 /// An integer argument `name` in `[lo, hi]`, of any Python size: not an `int` (or a `bool`) is a
 /// `TypeError`, out of range is `vdrone.InputError` naming it (never an `OverflowError`).
 pub fn int_in(obj: &Bound<'_, PyAny>, name: &str, lo: u64, hi: u64) -> PyResult<u64> {
-    if obj.is_instance_of::<pyo3::types::PyBool>() || !obj.is_instance_of::<pyo3::types::PyInt>()
-    {
+    if obj.is_instance_of::<pyo3::types::PyBool>() || !obj.is_instance_of::<pyo3::types::PyInt>() {
         return Err(PyTypeError::new_err(format!(
             "`{name}` must be an int, got {}",
             obj.get_type().name()?

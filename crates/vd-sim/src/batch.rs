@@ -54,11 +54,18 @@ impl Job {
 
     /// Flies the job on the calling thread, keeping the flight when only its log failed
     /// ([`crate::mcap_log::simulate_and_log`]); the second part is `Ok` for a job without a log.
+    /// A config whose hover the pack cannot power fails before flying
+    /// ([`SimConfig::check_hover`]).
     pub fn run_logged(&self, hooks: RunHooks<'_>) -> Result<(Flight, Result<()>)> {
+        self.config.validate()?;
+        self.config.check_hover()?;
         match &self.log {
-            Some(path) => {
-                crate::mcap_log::writer::simulate_and_log(&self.config, self.controller, hooks, path)
-            }
+            Some(path) => crate::mcap_log::writer::simulate_and_log(
+                &self.config,
+                self.controller,
+                hooks,
+                path,
+            ),
             None => simulate(&self.config, self.controller, hooks).map(|f| (f, Ok(()))),
         }
     }

@@ -17,9 +17,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use vd_sim::config::parse_toml;
+use vd_sim::mcap_log::check_log_target;
 use vd_sim::report::{self, ReportRun};
 use vd_sim::scenario::ScenarioKind;
-use vd_sim::mcap_log::check_log_target;
 use vd_sim::{
     BatchOptions, ControllerKind, EndReason, Job, JobProgress, SimConfig, run_batch_logged,
 };
@@ -229,9 +229,7 @@ fn read_config_file(path: &Path) -> Result<String, Failure> {
     }
     let text = std::fs::read_to_string(path)
         .map_err(|e| usage(format!("cannot read config file `{shown}`: {e}")))?;
-    let keys = text
-        .parse::<toml::Table>()
-        .map_or(1, |table| table.len());
+    let keys = text.parse::<toml::Table>().map_or(1, |table| table.len());
     if keys == 0 {
         return Err(usage(format!(
             "config file `{shown}` is empty (no keys); use --preset for a built-in config"
@@ -271,6 +269,7 @@ fn load_config(args: &ConfigArgs) -> Result<(SimConfig, String), Failure> {
         config.seed = seed;
     }
     config.validate().map_err(usage)?;
+    config.check_hover().map_err(usage)?;
     let label = label
         .chars()
         .map(|c| {

@@ -149,8 +149,16 @@ fn existing_log_targets_are_refused_and_left_untouched() {
     assert!(d.join("dir.mcap").is_dir());
     // the library refuses the same, creating nothing
     let flight = short_flight(0.2);
-    for name in ["old.mcap", "link.mcap", "dangling.mcap", "fifo.mcap", "dir.mcap"] {
-        let e = write_flight(&d.join(name), &flight).unwrap_err().to_string();
+    for name in [
+        "old.mcap",
+        "link.mcap",
+        "dangling.mcap",
+        "fifo.mcap",
+        "dir.mcap",
+    ] {
+        let e = write_flight(&d.join(name), &flight)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(name), "{e}");
     }
     assert_eq!(files_in(d), before);
@@ -368,7 +376,13 @@ fn an_empty_config_file_is_an_error() {
     for name in ["empty.toml", "comments.toml", "fifo.toml"] {
         let out = vd_sim(
             &[
-                "compare", "--config", name, "--duration", "0.2", "--out-dir", "out",
+                "compare",
+                "--config",
+                name,
+                "--duration",
+                "0.2",
+                "--out-dir",
+                "out",
             ],
             d,
         );
@@ -439,10 +453,16 @@ fn arrays_of_the_wrong_length_are_errors_naming_the_key() {
 fn a_table_given_as_an_array_is_an_error() {
     for (doc, key) in [
         ("battery = [1, 2.0]\n", "`battery`"),
-        ("[battery]\nrc_branches = [[0.005, 2500.0]]\n", "`battery.rc_branches[0]`"),
+        (
+            "[battery]\nrc_branches = [[0.005, 2500.0]]\n",
+            "`battery.rc_branches[0]`",
+        ),
     ] {
         let e = config_err(doc);
-        assert!(e.contains(key) && e.contains("expected a table"), "{doc}: {e}");
+        assert!(
+            e.contains(key) && e.contains("expected a table"),
+            "{doc}: {e}"
+        );
     }
     // also through JSON (the Python path)
     let document: serde_json::Value = serde_json::json!({"battery": [1, 2.0]});
@@ -460,10 +480,7 @@ fn rates_durations_memory_and_workers_are_bounded() {
     let e = config_err("[run]\nplant_hz = 1000000000\nrotational_hz = 500\n");
     assert!(e.contains("`run.plant_hz`") && e.contains("100000"), "{e}");
     // the bound itself is accepted
-    SimConfig::from_toml_str(
-        "[run]\nplant_hz = 100000\n[scenario]\nduration = 0.1\n",
-    )
-    .unwrap();
+    SimConfig::from_toml_str("[run]\nplant_hz = 100000\n[scenario]\nduration = 0.1\n").unwrap();
     let e = config_err("[scenario]\nduration = 2e6\n");
     assert!(e.contains("`scenario.duration`"), "{e}");
     // the memory estimate: (duration × log_hz + 1) samples of every field, twice (hand-counted:
@@ -490,7 +507,10 @@ fn rates_durations_memory_and_workers_are_bounded() {
     c.validate().unwrap();
     // the CLI: exit 2 before anything is flown or created
     let dir = tempfile::tempdir().unwrap();
-    let out = vd_sim(&["compare", "--duration", "1e6", "--out-dir", "out"], dir.path());
+    let out = vd_sim(
+        &["compare", "--duration", "1e6", "--out-dir", "out"],
+        dir.path(),
+    );
     assert_usage_error(&out, &["scenario.duration", "MiB"]);
     assert!(files_in(dir.path()).is_empty());
     // workers
@@ -528,8 +548,15 @@ fn an_impossible_hover_is_a_config_error_naming_the_keys() {
     let ocv = 4.039 + (0.95 - 0.846) / (1.0 - 0.846) * (4.173 - 4.039);
     let r = 0.008 + 0.008; // R0 (above the knee, 25 °C) + wire
     let p_max = ocv * ocv / (4.0 * r);
-    let e = config_err("[battery]\ncells = 1\n");
-    assert!(e.contains("battery.cells") && e.contains("vehicle.mass"), "{e}");
+    let e = SimConfig::from_toml_str("[battery]\ncells = 1\n")
+        .unwrap()
+        .check_hover()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("battery.cells") && e.contains("vehicle.mass"),
+        "{e}"
+    );
     let shown: f64 = e
         .split("<= ")
         .nth(1)
@@ -549,9 +576,32 @@ fn an_impossible_hover_is_a_config_error_naming_the_keys() {
             &["compare", "--config", "c.toml", "--out-dir", "newdir"],
             dir.path(),
         );
-        assert_usage_error(&out, &["hover is impossible", "vehicle.mass", "electrical.aux_power"]);
+        assert_usage_error(
+            &out,
+            &[
+                "hover is impossible",
+                "vehicle.mass",
+                "electrical.aux_power",
+            ],
+        );
         assert!(!dir.path().join("newdir").exists(), "{doc}");
     }
-    // just possible still flies
-    SimConfig::from_toml_str("[vehicle]\nmass = 5.0\n").unwrap();
+    // a heavier but possible vehicle passes
+    SimConfig::from_toml_str("[vehicle]\nmass = 5.0\n")
+        .unwrap()
+        .check_hover()
+        .unwrap();
+    // the batch runner (the Python API's path) refuses it before flying, naming the keys
+    let mut heavy = SimConfig::paper();
+    heavy.vehicle.mass = 28.0;
+    let out = run_batch(
+        &[Job::new(heavy, ControllerKind::Vdo)],
+        &BatchOptions::default(),
+    )
+    .unwrap();
+    let e = out[0].as_ref().unwrap_err().to_string();
+    assert!(
+        e.contains("invalid config") && e.contains("vehicle.mass"),
+        "{e}"
+    );
 }

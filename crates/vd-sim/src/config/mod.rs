@@ -102,10 +102,18 @@ pub fn check_shape<T: Serialize>(document: &serde_json::Value, parsed: &T) -> Re
     shape_at(document, &parsed, &mut String::new())
 }
 
-fn shape_at(given: &serde_json::Value, parsed: &serde_json::Value, path: &mut String) -> Result<()> {
+fn shape_at(
+    given: &serde_json::Value,
+    parsed: &serde_json::Value,
+    path: &mut String,
+) -> Result<()> {
     use serde_json::Value;
     let error = |path: &str, message: String| SimError::ParseConfig {
-        path: if path.is_empty() { ".".into() } else { path.to_string() },
+        path: if path.is_empty() {
+            ".".into()
+        } else {
+            path.to_string()
+        },
         message,
     };
     match (given, parsed) {

@@ -197,9 +197,9 @@ impl SimConfig {
     /// Checks every section once; errors name the key path. Besides the sections, the controller's
     /// nominal model derived from the plant ([`SimConfig::vehicle_params`],
     /// [`SimConfig::allocation_params`]) must be valid for vd-core; the flight must be at most
-    /// [`MAX_DURATION`] long and its record at most [`MAX_RECORD_BYTES`]; and the pack must be able
-    /// to power a hover at take-off (else the keys that set the hover power and the pack's limit
-    /// are named).
+    /// [`MAX_DURATION`] long and its record at most [`MAX_RECORD_BYTES`]. Whether the pack can
+    /// power a hover is a separate check, [`SimConfig::check_hover`] (a component such as a lone
+    /// battery may be studied beyond it).
     pub fn validate(&self) -> Result<()> {
         self.plant().validate()?;
         self.scenario.validate()?;
@@ -239,13 +239,15 @@ impl SimConfig {
                     expected,
                 } => SimError::invalid_config(model_key(field), value, expected.to_string()),
                 other => SimError::Core(other),
-            })?;
-        self.check_hover()
+            })
     }
 
-    /// The pack can deliver the electrical power of a hover at take-off (the plant's
-    /// [`Plant::hover_load`](crate::plant::Plant::hover_load)); else an error naming the keys.
-    fn check_hover(&self) -> Result<()> {
+    /// Checks that the pack can deliver the electrical power of a hover at take-off (the
+    /// plant's [`Plant::hover_load`](crate::plant::Plant::hover_load), closed form `E² / 4R`);
+    /// else a [`SimError::InvalidConfig`] naming the keys that set the hover power and the pack's
+    /// limit, and both powers. Every flight of the batch runner and of `vd-sim` checks it before
+    /// flying. Assumes a valid config ([`SimConfig::validate`]).
+    pub fn check_hover(&self) -> Result<()> {
         let plant = crate::plant::Plant::new(&self.plant(), self.seed)?;
         match plant.hover_load() {
             Ok(_) => Ok(()),

@@ -323,7 +323,10 @@ impl FlightLogWriter {
             };
             SimError::Io(io::Error::new(
                 e.error.kind(),
-                format!("cannot move the finished log to `{}`: {reason}", path.display()),
+                format!(
+                    "cannot move the finished log to `{}`: {reason}",
+                    path.display()
+                ),
             ))
         })?;
         Ok(())
