@@ -56,7 +56,7 @@ impl Job {
     /// ([`crate::mcap_log::simulate_and_log`]); the second part is `Ok` for a job without a log.
     /// A config whose hover the pack cannot power fails before flying
     /// ([`SimConfig::check_hover`]).
-    pub fn run_logged(&self, hooks: RunHooks<'_>) -> Result<(Flight, Result<()>)> {
+    pub fn run_logged(&self, hooks: RunHooks<'_>) -> LoggedFlight {
         self.config.validate()?;
         self.config.check_hover()?;
         match &self.log {
@@ -112,14 +112,15 @@ pub fn run_batch(jobs: &[Job], options: &BatchOptions<'_>) -> Result<Vec<Result<
         .collect())
 }
 
+/// One job's outcome in [`run_batch_logged`]: `Err` if the flight could not be flown (or its log
+/// not even created), else the flight and the result of its log.
+pub type LoggedFlight = Result<(Flight, Result<()>)>;
+
 /// [`run_batch`], keeping each flight whose log alone failed ([`Job::run_logged`]): per job, `Err`
 /// if the flight could not be flown (or its log not even created), else the flight and the
 /// result of its log.
-pub fn run_batch_logged(
-    jobs: &[Job],
-    options: &BatchOptions<'_>,
-) -> Result<Vec<Result<(Flight, Result<()>)>>> {
-    let fly = || -> Vec<Result<(Flight, Result<()>)>> {
+pub fn run_batch_logged(jobs: &[Job], options: &BatchOptions<'_>) -> Result<Vec<LoggedFlight>> {
+    let fly = || -> Vec<LoggedFlight> {
         jobs.par_iter()
             .enumerate()
             .map(|(index, job)| fly_one(index, job, options))
@@ -146,7 +147,7 @@ pub fn run_batch_logged(
     }
 }
 
-fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> Result<(Flight, Result<()>)> {
+fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> LoggedFlight {
     let report = |time: f64, done: bool| {
         if let Some(p) = options.progress {
             p(JobProgress { index, time, done });

@@ -36,7 +36,9 @@ pub mod scenario;
 pub mod sensors;
 pub mod simulation;
 
-pub use batch::{BatchOptions, Job, JobProgress, MAX_WORKERS, run_batch, run_batch_logged};
+pub use batch::{
+    BatchOptions, Job, JobProgress, LoggedFlight, MAX_WORKERS, run_batch, run_batch_logged,
+};
 pub use config::{LogEncoding, RunConfig, SimConfig};
 pub use controller::ControllerKind;
 pub use error::{Result, SimError};
