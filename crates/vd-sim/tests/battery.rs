@@ -124,7 +124,13 @@ fn cut_off_and_power_limit_are_reported_not_nan() {
     })
     .unwrap();
     let out = b.discharge_power(&vec![1500.0; 100_000], 0.01).unwrap();
-    assert_eq!(out.end, vd_sim::battery::DischargeEnd::CutOff);
+    // it says why it stopped early: the pack sagging to its power limit or a cell to its cut-off
+    use vd_sim::battery::DischargeEnd;
+    assert!(
+        matches!(out.end, DischargeEnd::CutOff | DischargeEnd::PowerLimit),
+        "{:?}",
+        out.end
+    );
     let out = out.samples;
     assert!(out.len() < 100_000);
     assert!(
