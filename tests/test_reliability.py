@@ -5,8 +5,8 @@ RecursionError. Everything happens in pytest's ``tmp_path``."""
 from __future__ import annotations
 
 import os
-import re
 import random
+import re
 from pathlib import Path
 from typing import Any
 

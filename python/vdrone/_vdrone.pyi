@@ -37,6 +37,7 @@ __all__ = [
     "comparison_report",
     "controller_descriptions",
     "controllers",
+    "end_reasons",
     "improvement",
     "json_to_toml",
     "metrics",
