@@ -32,6 +32,8 @@ fn paper_flight(c: &mut Criterion) {
     let live = dir.path().join("live.mcap");
     g.bench_function("vdo_mcap_100hz_cdr_while_flying", |b| {
         b.iter(|| {
+            // logs never replace a file: remove the previous iteration's (an unlink, ~µs)
+            let _ = std::fs::remove_file(&live);
             simulate_logged(
                 black_box(&config),
                 ControllerKind::Vdo,
@@ -49,6 +51,7 @@ fn paper_flight(c: &mut Criterion) {
             b.iter(|| {
                 let flight = simulate(black_box(&config), ControllerKind::Vdo, Default::default())
                     .expect("flight");
+                let _ = std::fs::remove_file(&path);
                 write_flight(&path, &flight).expect("log");
             })
         });

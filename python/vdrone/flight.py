@@ -210,7 +210,10 @@ class Flight:
         return pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
 
     def to_mcap(self, path: str | os.PathLike[str]) -> None:
-        """Write the flight as an MCAP log (Foxglove-readable; written by the Rust writer)."""
+        """Write the flight as an MCAP log (Foxglove-readable; written by the Rust writer).
+
+        Never replaces anything: if ``path`` exists (a file, a symlink, a FIFO, a directory) it is
+        an :class:`~vdrone.InputError` naming it, and nothing is written."""
         _vdrone.write_mcap(os.fspath(path), self.to_dict())
 
 
