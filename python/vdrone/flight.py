@@ -319,7 +319,8 @@ def simulate(
     ``"baseline"``, ``"ndo"``, ``"vdo"``, ``"vdo-literal"``, and the comparators). ``duration``
     (s) and ``period`` (s, of the circle) override ``scenario.duration`` / ``scenario.period``;
     ``seed`` overrides ``seed``. ``mcap``: also write the flight to this MCAP file (by a second
-    thread while it flies; encoding ``run.log_encoding``). ``progress``: show a tqdm bar
+    thread while it flies; encoding ``run.log_encoding``; a path that exists is refused with an
+    :class:`~vdrone.InputError`, never replaced). ``progress``: show a tqdm bar
     (simulated seconds). The GIL is
     released while the Rust simulation runs; Ctrl-C interrupts it.
     """
