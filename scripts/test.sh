@@ -26,6 +26,14 @@ RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 step "cargo test --workspace"
 cargo test --workspace
 
+step "vd-sim as a library: builds without its CLI dependencies (--no-default-features)"
+cargo build -p vd-sim --no-default-features --lib
+
+step "packages: the declared rust-version covers every dependency; cargo package --workspace"
+python3 scripts/check_msrv.py
+# --allow-dirty: the test command also runs in a working tree with uncommitted changes
+cargo package --workspace --allow-dirty --quiet
+
 step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
 cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
   --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts

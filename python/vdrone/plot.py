@@ -16,9 +16,13 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from matplotlib.figure import Figure
+from ._optional import require
 
-from .flight import Comparison, Flight
+require("matplotlib", "plot", "vdrone.plot")
+
+from matplotlib.figure import Figure  # noqa: E402
+
+from .flight import Comparison, Flight  # noqa: E402
 
 __all__ = [
     "COLORS",

@@ -44,3 +44,8 @@ pub use mcap_log::{read_flight, simulate_logged, write_flight};
 pub use record::{FIELDS, FieldSpec, FlightRecord};
 pub use runner::{EndReason, Flight, compare, simulate};
 pub use simulation::{RunHooks, Simulation, StepOutcome};
+
+/// The README's example is compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
