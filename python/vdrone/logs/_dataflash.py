@@ -1,0 +1,278 @@
+"""The self-describing FMT layout (``0xA3 0x95 <type>`` messages described by ``FMT`` messages)
+through pymavlink's ``DFReader_binary``: PX4 sdlog2 (``.px4log``) and ArduPilot DataFlash
+(``.bin``).
+
+PX4 sdlog2 (firmware 1.0–1.5, before ULog): one ``TIME`` (``StartTime``, µs since boot) starts each
+logging frame and times the messages after it; ``ATT`` (Roll/Pitch/Yaw rad, rates rad/s; ``qw…qz``
+when filled in), ``ATTC`` (normalised torque and thrust set-points), ``IMU`` (m/s², rad/s),
+``LPOS`` (NED m, m/s), ``LPSP`` (set-point), ``BATT`` (``V`` volts, ``C`` amperes), ``OUT0`` (PWM µs).
+
+ArduPilot (ArduCopter 3.2 → 4.x): every message carries ``TimeUS`` (3.3+) or ``TimeMS`` (3.2).
+``ATT`` Roll/Pitch/Yaw in degrees (centidegree ``c``/``C`` fields are scaled by pymavlink);
+``IMU`` instance 0 (``I`` field in 4.x); ``CTUN`` ``ThO`` (0–1 float, 3.3+) or ``ThrOut``
+(0–1000 integer, 3.2), ``ThH`` hover throttle (4.x); ``BAT`` ``Volt``/``Curr`` (floats, 3.5+;
+instance 0) or ``CURR`` ``Volt``/``Curr`` (centivolts/centiamperes as int16 in 3.2–3.4, floats in
+later ``CURR``); ``XKF1`` (EKF3, 4.x) or ``NKF1`` (EKF2, 3.5–4.0) or ``EKF1`` (EKF1, 3.2–3.4) core 0
+for NED velocity/position, ``POS`` (lat/lon/alt, flat-earth around the first fix) as the position
+fall-back; ``RATE`` ``ROut``/``POut``/``YOut`` (normalised); ``RCOU`` ``C1…`` (4.x) or
+``Chan1…`` (3.x) PWM µs; ``PARM`` parameters; airframe ``FRAME_CLASS`` (4.x) or ``FRAME`` (3.x).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import math
+from typing import Any
+
+import numpy as np
+
+from .._vdrone import LogError
+from ._flightlog import FlightLog, Stream, assemble, euler_to_quat, sorted_stream
+
+DATAFLASH_MAGIC = b"\xa3\x95"
+
+_INSTANCE_FIELDS = ("I", "Inst", "Instance", "C", "Core")
+_EARTH_RADIUS = 6378137.0  # m, WGS-84 equatorial
+
+
+def _instance(m: Any) -> int:
+    for f in _INSTANCE_FIELDS:
+        v = getattr(m, f, None)
+        if isinstance(v, int | float):
+            return int(v)
+    return 0
+
+
+def _fmt_char(reader: Any, msg: str, column: str) -> str:
+    """The FMT format character of ``msg.column`` (``""`` if unknown)."""
+    for f in reader.formats.values():
+        if f.name == msg and column in f.columns:
+            return str(f.format[f.columns.index(column)])
+    return ""
+
+
+def read_dataflash(path: str) -> FlightLog:
+    """Read a PX4 sdlog2 or ArduPilot DataFlash log (see the module doc)."""
+    from pymavlink import DFReader
+
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            reader = DFReader.DFReader_binary(path, zero_time_base=False)
+            names = {f.name for f in reader.formats.values()}
+            if {"ATTC", "LPOS"} & names or "TIME" in names and "StartTime" in _columns(
+                    reader, "TIME"):
+                return _px4(path, reader, out)
+            return _ardupilot(path, reader, out)
+    except LogError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError, AttributeError, UnicodeError,
+            OverflowError, __import__("struct").error) as e:
+        raise LogError(f"{path}: not a readable DataFlash/sdlog2 log (pymavlink: "
+                       f"{type(e).__name__}: {e})") from e
+
+
+def _columns(reader: Any, msg: str) -> list[str]:
+    for f in reader.formats.values():
+        if f.name == msg:
+            return list(f.columns)
+    return []
+
+
+def _read_warnings(reader: Any, out: io.StringIO) -> list[str]:
+    warnings: list[str] = []
+    bad = out.getvalue().count("bad header")
+    if bad:
+        warnings.append(f"corrupt data: pymavlink skipped {bad} bytes with a bad message header")
+    tail = int(reader.data_len) - int(reader.offset)
+    if tail > 0:
+        warnings.append(f"truncated: {tail} bytes after the last complete message were ignored")
+    return warnings
+
+
+def _collect(reader: Any, types: list[str], clock: str) -> dict[str, list[tuple[float, Any]]]:
+    """``type → [(time s, message)]``; ``clock`` ``"px4"`` (times from ``TIME.StartTime``) or
+    ``"ardupilot"`` (``TimeUS``/``TimeMS``)."""
+    rows: dict[str, list[tuple[float, Any]]] = {t: [] for t in types}
+    want = [*types, "TIME"] if clock == "px4" else types
+    now = math.nan
+    while True:
+        m = reader.recv_match(type=want)
+        if m is None:
+            break
+        name = m.get_type()
+        if clock == "px4":
+            if name == "TIME":
+                now = float(m.StartTime) * 1e-6
+                if name not in rows:
+                    continue
+            if math.isfinite(now) and name in rows:
+                rows[name].append((now, m))
+        else:
+            t_us = getattr(m, "TimeUS", None)
+            t = float(t_us) * 1e-6 if t_us is not None else float(getattr(m, "TimeMS", math.nan)) \
+                * 1e-3
+            if math.isfinite(t) and _instance(m) == 0:
+                rows[name].append((t, m))
+    return rows
+
+
+def _stream(rows: list[tuple[float, Any]], fields: list[str], path: str, name: str,
+            scale: float | list[float] = 1.0, flat: bool = False) -> Stream:
+    t = [r[0] for r in rows]
+    v = np.array([[float(getattr(r[1], f)) for f in fields] for r in rows], dtype=np.float64)
+    v = v.reshape(len(rows), len(fields)) * np.asarray(scale)
+    return sorted_stream(t, v[:, 0] if flat else v, name, path)
+
+
+def _throttle(s: Stream, lo: float, hi: float) -> Stream:
+    return Stream(s.t, np.clip((s.values - lo) / (hi - lo), 0.0, 1.0))
+
+
+def _px4(path: str, reader: Any, out: io.StringIO) -> FlightLog:
+    types = ["ATT", "ATTC", "IMU", "LPOS", "LPSP", "BATT", "OUT0"]
+    rows = _collect(reader, types, "px4")
+    params = {str(k): float(v) for k, v in reader.params.items()}
+    warnings = _read_warnings(reader, out)
+    streams: dict[str, Stream | None] = {}
+    sources = {
+        "thrust_command": "`ATTC` Thrust", "torque_command": "`ATTC` Roll, Pitch, Yaw",
+        "attitude": "`ATT` qw…qz (Roll, Pitch, Yaw when the quaternion is zero)",
+        "body_rate": "`ATT` RollRate, PitchRate, YawRate", "specific_force": "`IMU` AccX…",
+        "velocity": "`LPOS` VX, VY, VZ", "position": "`LPOS` X, Y, Z",
+        "position_ref": "`LPSP` X, Y, Z", "battery_voltage": "`BATT` V",
+        "battery_current": "`BATT` C", "actuator_outputs": "`OUT0` Out0…Out7 (PWM µs)",
+        "hover_thrust_estimate": "no sdlog2 message (parameter MPC_THR_HOVER only)",
+    }
+    if rows["ATTC"]:
+        streams["thrust_command"] = _stream(rows["ATTC"], ["Thrust"], path, "thrust", flat=True)
+        streams["torque_command"] = _stream(rows["ATTC"], ["Roll", "Pitch", "Yaw"], path,
+                                            "torque")
+    if rows["ATT"]:
+        att = rows["ATT"]
+        q = _stream(att, ["qw", "qx", "qy", "qz"], path, "attitude")
+        if np.all(np.linalg.norm(q.values, axis=1) < 0.5):
+            e = _stream(att, ["Roll", "Pitch", "Yaw"], path, "euler")
+            q = Stream(e.t, euler_to_quat(e.values[:, 0], e.values[:, 1], e.values[:, 2]))
+        streams["attitude"] = q
+        streams["body_rate"] = _stream(att, ["RollRate", "PitchRate", "YawRate"], path, "rate")
+    if rows["IMU"]:
+        streams["specific_force"] = _stream(rows["IMU"], ["AccX", "AccY", "AccZ"], path, "acc")
+    if rows["LPOS"]:
+        streams["velocity"] = _stream(rows["LPOS"], ["VX", "VY", "VZ"], path, "velocity")
+        streams["position"] = _stream(rows["LPOS"], ["X", "Y", "Z"], path, "position")
+    if rows["LPSP"]:
+        streams["position_ref"] = _stream(rows["LPSP"], ["X", "Y", "Z"], path, "position_ref")
+    if rows["BATT"]:
+        streams["battery_voltage"] = _stream(rows["BATT"], ["V"], path, "voltage", flat=True)
+        streams["battery_current"] = _stream(rows["BATT"], ["C"], path, "current", flat=True)
+    unit = ""
+    if rows["OUT0"]:
+        cols = [c for c in _columns(reader, "OUT0") if c.startswith("Out")]
+        s = _stream(rows["OUT0"], cols, path, "outputs")
+        streams["actuator_outputs"] = s
+        lo, hi = params.get("PWM_MIN", 1000.0), params.get("PWM_MAX", 2000.0)
+        streams["throttle"] = _throttle(s, lo, hi)
+        sources["throttle"] = f"`OUT0` (PWM − {lo:g}) / ({hi:g} − {lo:g}) µs"
+        unit = "µs PWM (OUT0)"
+    airframe = int(params["SYS_AUTOSTART"]) if "SYS_AUTOSTART" in params else None
+    return assemble(path, "PX4 sdlog2", streams, sources, params, airframe, unit, warnings)
+
+
+def _ardupilot(path: str, reader: Any, out: io.StringIO) -> FlightLog:
+    types = ["ATT", "IMU", "CTUN", "BAT", "CURR", "RCOU", "RATE", "XKF1", "NKF1", "EKF1", "POS"]
+    rows = _collect(reader, types, "ardupilot")
+    params = {str(k): float(v) for k, v in reader.params.items()}
+    warnings = _read_warnings(reader, out)
+    streams: dict[str, Stream | None] = {}
+    sources = {
+        "thrust_command": "`CTUN` ThO (or ThrOut/1000)", "attitude": "`ATT` Roll, Pitch, Yaw",
+        "body_rate": "`IMU` GyrX…", "specific_force": "`IMU` AccX…",
+        "velocity": "`XKF1`/`NKF1`/`EKF1` VN, VE, VD", "position": "`XKF1`/`NKF1`/`EKF1` PN, "
+        "PE, PD or `POS`", "battery_voltage": "`BAT` Volt or `CURR` Volt",
+        "battery_current": "`BAT` Curr or `CURR` Curr", "torque_command": "`RATE` ROut…",
+        "actuator_outputs": "`RCOU` C1… or Chan1… (PWM µs)",
+        "hover_thrust_estimate": "`CTUN` ThH", "position_ref": "no DataFlash message read",
+    }
+    ctun = _columns(reader, "CTUN")
+    if rows["CTUN"]:
+        if "ThO" in ctun:
+            streams["thrust_command"] = _stream(rows["CTUN"], ["ThO"], path, "thrust", flat=True)
+            sources["thrust_command"] = "`CTUN` ThO"
+        elif "ThrOut" in ctun:
+            scale = 1.0 if _fmt_char(reader, "CTUN", "ThrOut") == "f" else 1e-3
+            streams["thrust_command"] = _stream(rows["CTUN"], ["ThrOut"], path, "thrust",
+                                                scale, flat=True)
+            sources["thrust_command"] = f"`CTUN` ThrOut × {scale:g}"
+        if "ThH" in ctun:
+            streams["hover_thrust_estimate"] = _stream(rows["CTUN"], ["ThH"], path, "hover",
+                                                       flat=True)
+    if rows["ATT"]:
+        e = _stream(rows["ATT"], ["Roll", "Pitch", "Yaw"], path, "euler", math.pi / 180)
+        streams["attitude"] = Stream(e.t, euler_to_quat(e.values[:, 0], e.values[:, 1],
+                                                        e.values[:, 2]))
+    imu = _columns(reader, "IMU")
+    if rows["IMU"] and "AccX" in imu:
+        streams["specific_force"] = _stream(rows["IMU"], ["AccX", "AccY", "AccZ"], path, "acc")
+        streams["body_rate"] = _stream(rows["IMU"], ["GyrX", "GyrY", "GyrZ"], path, "gyro")
+    for ekf in ("XKF1", "NKF1", "EKF1"):
+        if rows[ekf]:
+            streams["velocity"] = _stream(rows[ekf], ["VN", "VE", "VD"], path, "velocity")
+            streams["position"] = _stream(rows[ekf], ["PN", "PE", "PD"], path, "position")
+            sources["velocity"] = f"`{ekf}` VN, VE, VD (core 0)"
+            sources["position"] = f"`{ekf}` PN, PE, PD (core 0)"
+            break
+    if "position" not in streams and rows["POS"]:
+        p = _stream(rows["POS"], ["Lat", "Lng", "Alt"], path, "pos")
+        lat0, lon0, alt0 = p.values[0]
+        ned = np.stack([
+            np.radians(p.values[:, 0] - lat0) * _EARTH_RADIUS,
+            np.radians(p.values[:, 1] - lon0) * _EARTH_RADIUS * math.cos(math.radians(lat0)),
+            -(p.values[:, 2] - alt0)], axis=1)
+        streams["position"] = Stream(p.t, ned)
+        sources["position"] = "`POS` Lat, Lng, Alt (flat earth around the first fix)"
+    for msg in ("BAT", "CURR"):
+        cols = _columns(reader, msg)
+        if rows[msg] and "Volt" in cols and "Curr" in cols:
+            scales = [1.0 if _fmt_char(reader, msg, c) in ("f", "d", "c", "C", "e", "E") else 0.01
+                      for c in ("Volt", "Curr")]
+            v = _stream(rows[msg], ["Volt", "Curr"], path, "battery", scales)
+            streams["battery_voltage"] = Stream(v.t, v.values[:, 0])
+            streams["battery_current"] = Stream(v.t, v.values[:, 1])
+            sources["battery_voltage"] = f"`{msg}` Volt × {scales[0]:g}"
+            sources["battery_current"] = f"`{msg}` Curr × {scales[1]:g}"
+            break
+    if rows["RATE"] and "ROut" in _columns(reader, "RATE"):
+        streams["torque_command"] = _stream(rows["RATE"], ["ROut", "POut", "YOut"], path,
+                                            "torque")
+    unit = ""
+    if rows["RCOU"]:
+        rc = _columns(reader, "RCOU")
+        cols = [c for c in rc if c.startswith("C") and c[1:].isdigit()] or \
+            [c for c in rc if c.startswith("Chan")]
+        nmot = _motor_count(params, len(cols))
+        s = _stream(rows["RCOU"], cols[:nmot], path, "outputs")
+        streams["actuator_outputs"] = s
+        lo = params.get("MOT_PWM_MIN", 0.0) or params.get("RC3_MIN", 1000.0)
+        hi = params.get("MOT_PWM_MAX", 0.0) or params.get("RC3_MAX", 2000.0)
+        streams["throttle"] = _throttle(s, lo, hi)
+        sources["throttle"] = f"`RCOU` (PWM − {lo:g}) / ({hi:g} − {lo:g}) µs"
+        unit = "µs PWM (RCOU)"
+    airframe = None
+    for name in ("FRAME_CLASS", "FRAME"):
+        if name in params:
+            airframe = int(params[name])
+            break
+    return assemble(path, "ArduPilot DataFlash", streams, sources, params, airframe, unit,
+                    warnings)
+
+
+# ArduCopter FRAME_CLASS → motors: 1 quad, 2 hexa, 3 octa, 4 octaquad (X8), 5 Y6, 7 tri
+_MOTORS = {1: 4, 2: 6, 3: 8, 4: 8, 5: 6, 7: 3, 10: 6, 12: 4, 14: 10}
+
+
+def _motor_count(params: dict[str, float], available: int) -> int:
+    fc = params.get("FRAME_CLASS")
+    n = _MOTORS.get(int(fc), available) if fc is not None else available
+    return max(1, min(n, available))
