@@ -22,6 +22,12 @@ Quick start::
     print(flight.metrics("transient")["z"])
     cmp = vdrone.compare(duration=20.0)
     print(cmp.to_markdown())
+
+Real flights (``pip install vdrone[logs]``)::
+
+    log = vdrone.logs.read_log("flight.ulg")       # PX4 ULog/sdlog2, ArduPilot DataFlash
+    r = vdrone.replay(log)                          # VDO and NDO over the hover
+    fit = vdrone.fit_battery(log)                   # Thevenin pack, [battery] section
 """
 
 from __future__ import annotations
@@ -51,6 +57,9 @@ from .flight import (
     simulate_many,
 )
 from .mcap_io import read_mcap
+from . import logs
+from .battery_fit import BatteryFit, fit_battery
+from .replay import Replay, replay
 
 __all__ = [
     "ARRAYS",
@@ -60,6 +69,7 @@ __all__ = [
     "VDO",
     "Allocator",
     "Battery",
+    "BatteryFit",
     "CascadeController",
     "Comparison",
     "Config",
@@ -70,12 +80,16 @@ __all__ = [
     "InputError",
     "LogError",
     "Plant",
+    "Replay",
     "VdroneError",
     "__version__",
     "compare",
+    "fit_battery",
+    "logs",
     "plot",
     "preset",
     "read_mcap",
+    "replay",
     "simulate",
     "simulate_many",
 ]

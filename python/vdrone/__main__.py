@@ -7,6 +7,9 @@
 * ``python -m vdrone study --out docs/ [--quick]`` regenerates the study (``RESULTS.md``,
   ``results.json``, ``figures/``): every controller, aggressiveness, observer gain, Monte Carlo,
   faults and the feed-forward loop (see :mod:`vdrone.study`).
+* ``python -m vdrone replay LOG [--vehicle FILE] [--out DIR] [--mcap] [--compare S]`` reads a
+  PX4 (ULog, sdlog2) or ArduPilot (DataFlash) log, runs the VDO and the NDO over its hover, fits
+  the battery and writes a Markdown report with PNGs (see :mod:`vdrone.realflight`).
 """
 
 from __future__ import annotations
@@ -36,7 +39,21 @@ def main(argv: list[str] | None = None) -> int:
                     help="Monte Carlo flights per controller (default 200)")
     st.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
     st.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rp = sub.add_parser("replay", help="real flight log: observers, battery fit, report")
+    rp.add_argument("log", type=Path, help="PX4 .ulg / .px4log or ArduPilot .bin log")
+    rp.add_argument("--vehicle", default=None,
+                    help="vehicle TOML (a vdrone config; mass and rotor model): lift loss in N")
+    rp.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
+    rp.add_argument("--report", default="report.md", help="report file name (default report.md)")
+    rp.add_argument("--figures", default="figures",
+                    help="figure directory relative to --out (default figures)")
+    rp.add_argument("--mcap", action="store_true", help="also write the flight as MCAP")
+    rp.add_argument("--compare", type=float, default=None, metavar="SECONDS",
+                    help="fly the paper comparison with the fitted pack for SECONDS")
+    rp.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    if args.command == "replay":
+        return _replay(args, argv)
     if args.command == "study":
         return _study(args)
 
@@ -92,6 +109,41 @@ def _study(args: argparse.Namespace) -> int:
         return 2
     print(f"wrote {args.out / 'RESULTS.md'}, {args.out / 'results.json'} and figures in "
           f"{args.out / 'figures'} ({results['meta']['wall_time_s']:.0f} s)")
+    return 0
+
+
+def _replay(args: argparse.Namespace, argv: list[str] | None) -> int:
+    import shlex
+
+    from vdrone import realflight
+
+    steps = 4 + (args.compare is not None) + args.mcap
+    bar = None
+    if not args.no_progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=steps, desc="replay", unit="step")
+
+    def progress(what: str) -> None:
+        if bar is not None:
+            bar.set_postfix_str(what)
+            bar.update(1 if bar.n < steps else 0)
+
+    words = sys.argv[1:] if argv is None else argv
+    try:
+        realflight.write_report(
+            args.log, args.out, vehicle=args.vehicle, report_name=args.report,
+            figures=args.figures, mcap=args.mcap, compare_duration=args.compare,
+            progress=progress,
+            command="python -m vdrone " + " ".join(shlex.quote(w) for w in words))
+    except (ValueError, TypeError, OSError, ImportError) as e:
+        if bar is not None:
+            bar.close()
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if bar is not None:
+        bar.close()
+    print(f"wrote {args.out / args.report}")
     return 0
 
 
