@@ -6,8 +6,8 @@ Model, per pack (``N`` cells in series), current ``I`` (A, discharge positive), 
 
 * ``V(t) = E₀ − k q(t) − R₀ I(t) − v₁(t)`` (V): open-circuit voltage linear over the flight's SoC
   window (level ``E₀`` V, slope ``k`` V/A h), ohmic ``R₀`` (Ω), one RC branch
-* ``v̇₁ = −v₁ / τ + I / C₁``, ``τ = R₁ C₁`` (s), integrated exactly for a current held between
-  samples, starting at its steady state ``v₁(0) = R₁ I(0)``.
+* ``v̇₁ = −v₁ / τ + I / C₁``, ``τ = R₁ C₁`` (s), integrated exactly for the current of each sample
+  held over the interval that ends at it, starting at its steady state ``v₁(0) = R₁ I(0)``.
 
 The five parameters ``(E₀, k, R₀, R₁, τ)`` are fitted by ``scipy.optimize.least_squares`` (bounded,
 ``R, k ≥ 0``) on the first ``1 − holdout`` of the log's battery samples (in time); the RMS
@@ -44,15 +44,16 @@ F64 = npt.NDArray[np.float64]
 def thevenin_voltage(t: F64, current: F64, e0: float, k: float, r0: float, r1: float,
                      tau: float) -> F64:
     """The model's bus voltage (V) at the sample times ``t`` (s) for ``current`` (A) (see the
-    module doc); the current is held from one sample to the next."""
+    module doc); ``current[i]`` flows from ``t[i-1]`` to ``t[i]`` (the convention of the
+    simulator's ``Battery.discharge``)."""
     dt = np.diff(t, prepend=t[0])
-    q = np.concatenate([[0.0], np.cumsum(current[:-1] * dt[1:])]) / 3600.0
+    q = np.cumsum(current * dt) / 3600.0
     decay = np.exp(-dt / tau)
+    gain = r1 * (1.0 - decay) * current
     v1 = np.empty_like(current)
     v = r1 * current[0]
     for i in range(current.size):
-        if i:
-            v = v * decay[i] + r1 * (1.0 - decay[i]) * current[i - 1]
+        v = v * decay[i] + gain[i]
         v1[i] = v
     return np.asarray(e0 - k * q - r0 * current - v1, dtype=np.float64)
 

@@ -23,6 +23,9 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
+import sys
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -58,13 +61,16 @@ def read_dataflash(path: str) -> FlightLog:
 
     out = io.StringIO()
     try:
-        with contextlib.redirect_stdout(out):
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out), _quiet_stderr():
             reader = DFReader.DFReader_binary(path, zero_time_base=False)
-            names = {f.name for f in reader.formats.values()}
-            if {"ATTC", "LPOS"} & names or "TIME" in names and "StartTime" in _columns(
-                    reader, "TIME"):
-                return _px4(path, reader, out)
-            return _ardupilot(path, reader, out)
+            try:
+                names = {f.name for f in reader.formats.values()}
+                if {"ATTC", "LPOS"} & names or "TIME" in names and "StartTime" in _columns(
+                        reader, "TIME"):
+                    return _px4(path, reader)
+                return _ardupilot(path, reader)
+            finally:
+                reader.close()
     except LogError:
         raise
     except (ValueError, IndexError, KeyError, TypeError, AttributeError, UnicodeError,
@@ -80,15 +86,45 @@ def _columns(reader: Any, msg: str) -> list[str]:
     return []
 
 
-def _read_warnings(reader: Any, out: io.StringIO) -> list[str]:
-    warnings: list[str] = []
-    bad = out.getvalue().count("bad header")
+def _scan(path: str) -> list[str]:
+    """Walk the message framing (``a3 95 <type>``, lengths from the FMT messages) and report
+    the bytes that are not part of a valid message and a truncated last message."""
+    with open(path, "rb") as f:
+        data = f.read()
+    lengths = {0x80: 89}
+    pos, n, bad = 0, len(data), 0
+    while pos + 3 <= n:
+        if data[pos] == 0xA3 and data[pos + 1] == 0x95 and data[pos + 2] in lengths:
+            size = lengths[data[pos + 2]]
+            if pos + size > n:
+                break
+            if data[pos + 2] == 0x80:
+                lengths[data[pos + 3]] = data[pos + 4]
+            pos += size
+        else:
+            bad += 1
+            pos += 1
+    warnings = []
     if bad:
-        warnings.append(f"corrupt data: pymavlink skipped {bad} bytes with a bad message header")
-    tail = int(reader.data_len) - int(reader.offset)
-    if tail > 0:
-        warnings.append(f"truncated: {tail} bytes after the last complete message were ignored")
+        warnings.append(f"corrupt data: {bad} bytes that are not a valid message were skipped")
+    if n - pos:
+        warnings.append(f"truncated: {n - pos} bytes after the last complete message were ignored")
     return warnings
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[None]:
+    """pymavlink's C indexer prints every bad header to file descriptor 2; the reader reports
+    them once as a warning instead (:func:`_scan`)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def _collect(reader: Any, types: list[str], clock: str) -> dict[str, list[tuple[float, Any]]]:
@@ -130,11 +166,11 @@ def _throttle(s: Stream, lo: float, hi: float) -> Stream:
     return Stream(s.t, np.clip((s.values - lo) / (hi - lo), 0.0, 1.0))
 
 
-def _px4(path: str, reader: Any, out: io.StringIO) -> FlightLog:
+def _px4(path: str, reader: Any) -> FlightLog:
     types = ["ATT", "ATTC", "IMU", "LPOS", "LPSP", "BATT", "OUT0"]
     rows = _collect(reader, types, "px4")
     params = {str(k): float(v) for k, v in reader.params.items()}
-    warnings = _read_warnings(reader, out)
+    warnings = _scan(path)
     streams: dict[str, Stream | None] = {}
     sources = {
         "thrust_command": "`ATTC` Thrust", "torque_command": "`ATTC` Roll, Pitch, Yaw",
@@ -180,11 +216,11 @@ def _px4(path: str, reader: Any, out: io.StringIO) -> FlightLog:
     return assemble(path, "PX4 sdlog2", streams, sources, params, airframe, unit, warnings)
 
 
-def _ardupilot(path: str, reader: Any, out: io.StringIO) -> FlightLog:
+def _ardupilot(path: str, reader: Any) -> FlightLog:
     types = ["ATT", "IMU", "CTUN", "BAT", "CURR", "RCOU", "RATE", "XKF1", "NKF1", "EKF1", "POS"]
     rows = _collect(reader, types, "ardupilot")
     params = {str(k): float(v) for k, v in reader.params.items()}
-    warnings = _read_warnings(reader, out)
+    warnings = _scan(path)
     streams: dict[str, Stream | None] = {}
     sources = {
         "thrust_command": "`CTUN` ThO (or ThrOut/1000)", "attitude": "`ATT` Roll, Pitch, Yaw",

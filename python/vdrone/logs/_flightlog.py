@@ -90,6 +90,8 @@ class FlightLog:
     sources: dict[str, str] = field(default_factory=dict)
     streams: dict[str, Stream] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    time_origin: float = 0.0
+    """The flight stack's clock (s since boot) at ``t = 0``."""
 
     def __len__(self) -> int:
         """Number of samples on the time base."""
@@ -243,7 +245,7 @@ def assemble(path: str, fmt: str, streams: Mapping[str, Stream | None],
                                       "thrust_command") if n in shifted}
     log = FlightLog(path=path, format=fmt, t=t, params=params, airframe=airframe,
                     sources=sources, streams=native, warnings=warnings,
-                    actuator_unit=actuator_unit, **values)
+                    actuator_unit=actuator_unit, time_origin=t0, **values)
     _check_units(log)
     return log
 
