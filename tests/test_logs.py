@@ -20,10 +20,10 @@ pytest.importorskip("pyulog")
 pytest.importorskip("pymavlink")
 pytest.importorskip("scipy")
 
-import vdrone  # noqa: E402
-from vdrone import logs  # noqa: E402
-from vdrone.logs import FlightLog, LogWarning, MissingSignalError, TruncatedLogWarning  # noqa: E402
-from vdrone.replay import hover_window  # noqa: E402
+import vdrone
+from vdrone import logs
+from vdrone.logs import FlightLog, LogWarning, MissingSignalError, TruncatedLogWarning
+from vdrone.replay import hover_window
 
 DATA = Path(__file__).parent / "data"
 X8 = DATA / "px4-octo-coaxial-01_07_59.px4log"
@@ -36,7 +36,7 @@ def x8() -> FlightLog:
     return logs.read_log(X8)
 
 
-# --- the provided logs --------------------------------------------------------------------------
+# --- the provided logs ---
 
 def test_x8_units_and_frames(x8: FlightLog) -> None:
     assert x8.format == "PX4 sdlog2"
@@ -51,7 +51,7 @@ def test_x8_units_and_frames(x8: FlightLog) -> None:
     assert -10.3 < f[2] < -9.3 and abs(f[0]) < 1.0 and abs(f[1]) < 1.0  # ≈ g along −z_B
     assert np.nanmedian(x8.position[hover, 2]) < -3.0  # NED: up is −z, ~5 m above take-off
     v = x8.battery_voltage
-    assert v is not None and 17.0 < np.nanmin(v) and np.nanmax(v) < 25.2  # volts, 6S (≤ 4.2 V a cell)
+    assert v is not None and 17.0 < np.nanmin(v) and np.nanmax(v) < 25.2  # V, 6S: ≤ 4.2 V/cell
     i = x8.battery_current
     assert i is not None and 15.0 < np.nanmedian(i[hover]) < 40.0  # amperes
     assert 0.3 < np.median(x8.thrust_command[hover]) < 0.6
@@ -123,7 +123,7 @@ def test_ulog_current_topic_set_matches_pyulog() -> None:
     assert abs(log.attitude[i, 0] - qw) < 1e-3
 
 
-# --- ArduPilot DataFlash written through the FMT layout ----------------------------------------
+# --- ArduPilot DataFlash written through the FMT layout ---
 
 def _fmt(type_id: int, name: str, fmt: str, columns: str) -> bytes:
     length = 3 + struct.calcsize("<" + "".join(_PY[c] for c in fmt))
@@ -248,7 +248,7 @@ def test_ardupilot_missing_velocity(tmp_path: Path) -> None:
         logs.read_log(path)
 
 
-# --- bad files ------------------------------------------------------------------------------------
+# --- bad files ---
 
 def test_unknown_and_empty_files(tmp_path: Path) -> None:
     p = tmp_path / "notes.txt"
@@ -295,7 +295,7 @@ def test_corrupt_bytes_are_skipped_with_a_warning(tmp_path: Path) -> None:
     assert log.duration > 60
 
 
-# --- replay: a synthetic hover with a known loss -------------------------------------------------
+# --- replay: a synthetic hover with a known loss ---
 
 def _synthetic_hover(n: int = 6000, dt: float = 0.01) -> tuple[FlightLog, np.ndarray]:
     """Hover at constant attitude: the effectiveness falls linearly by 6 % over 60 s, the
@@ -335,7 +335,7 @@ def test_replay_recovers_a_known_effectiveness_loss() -> None:
 
 
 def test_replay_in_newtons_with_a_vehicle(tmp_path: Path) -> None:
-    log, eps = _synthetic_hover()
+    log, _ = _synthetic_hover()
     toml = tmp_path / "vehicle.toml"
     toml.write_text("[vehicle]\nmass = 3.5\n")
     r = vdrone.replay(log, vehicle=toml, window=(5.0, 59.0))
@@ -367,7 +367,7 @@ def test_hover_window_needs_a_hover(x8: FlightLog) -> None:
         hover_window(x8, min_duration=200.0)
 
 
-# --- battery fit -----------------------------------------------------------------------------------
+# --- battery fit ---
 
 def test_fit_recovers_the_simulators_pack() -> None:
     """Discharge the simulator's own pack (vd-sim through the wheel) with a stepped current,
@@ -419,7 +419,7 @@ def test_fit_on_the_x8(x8: FlightLog) -> None:
         vdrone.fit_battery(x8, holdout=0.9)
 
 
-# --- MCAP -------------------------------------------------------------------------------------------
+# --- MCAP ---
 
 def _layout(path: Path) -> set[tuple[str, str, str, str]]:
     from mcap.reader import make_reader
@@ -453,7 +453,7 @@ def test_to_mcap_has_the_simulators_layout(tmp_path: Path, x8: FlightLog) -> Non
         logs.to_mcap(x8, link, r)
 
 
-# --- CLI --------------------------------------------------------------------------------------------
+# --- CLI ---
 
 def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from vdrone.__main__ import main

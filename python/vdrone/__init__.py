@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from . import logs
 from ._vdrone import (
     NDO,
     SMO,
@@ -45,6 +46,7 @@ from ._vdrone import (
     VdroneError,
     __version__,
 )
+from .battery_fit import BatteryFit, fit_battery
 from .components import Allocator, Battery, CascadeController, HoverThrustEstimator, Plant
 from .config import Config, preset
 from .flight import (
@@ -57,8 +59,6 @@ from .flight import (
     simulate_many,
 )
 from .mcap_io import read_mcap
-from . import logs
-from .battery_fit import BatteryFit, fit_battery
 from .replay import Replay, replay
 
 __all__ = [

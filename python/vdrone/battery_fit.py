@@ -171,9 +171,10 @@ def fit_battery(log: FlightLog | str | os.PathLike[str], *, holdout: float = 0.2
     current = np.interp(t, i_s.t, i_s.values, left=np.nan, right=np.nan)
     ok = np.isfinite(current) & np.isfinite(v_s.values)
     t, volt, current = t[ok], v_s.values[ok], current[ok]
-    if t.size < 50 or float(np.ptp(current)) < 1.0:
+    if t.size < 50 or np.ptp(current) < 1.0:
+        spread = float(np.ptp(current)) if t.size else 0.0
         raise LogError(f"{log.path}: fit_battery needs a varying measured current (got "
-                       f"{t.size} samples, current range {float(np.ptp(current)) if t.size else 0:.2f} A)")
+                       f"{t.size} samples, current range {spread:.2f} A)")
     split = float(t[0] + (1.0 - holdout) * (t[-1] - t[0]))
     train = t < split if holdout > 0 else np.ones(t.size, dtype=bool)
 
@@ -205,6 +206,6 @@ def fit_battery(log: FlightLog | str | os.PathLike[str], *, holdout: float = 0.2
                      "takes the sag); the [battery] section's capacity is "
                      + (f"the log's BAT_CAPACITY ({cap:g} A h)" if cap else
                         "the base config's (no capacity parameter in the log): an assumption"))
-    return BatteryFit(capacity_param_ah=cap, e0=e0, ocv_slope=k, r0=r0, r1=r1, tau=tau, cells=n, t=t, voltage=volt,
-                      current=current, model=model, split=split, rms_fit=rms_fit,
+    return BatteryFit(capacity_param_ah=cap, e0=e0, ocv_slope=k, r0=r0, r1=r1, tau=tau, cells=n,
+                      t=t, voltage=volt, current=current, model=model, split=split, rms_fit=rms_fit,
                       rms_holdout=rms_hold, charge_ah=charge, notes=notes)

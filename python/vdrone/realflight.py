@@ -1,5 +1,5 @@
-"""The real-flight report of ``python -m vdrone replay``: read a log, find its hover, run the VDO and
-the NDO over it (:func:`vdrone.replay`), fit the pack (:func:`vdrone.fit_battery`), and write a
+"""The real-flight report of ``python -m vdrone replay``: read a log, find its hover, run the VDO
+and the NDO over it (:func:`vdrone.replay`), fit the pack (:func:`vdrone.fit_battery`), and write a
 Markdown report with its figures (PNG), the fitted ``[battery]`` TOML, a JSON summary and, on
 request, the MCAP (:func:`vdrone.logs.to_mcap`) and the paper's comparison flown in the
 simulator with the fitted pack (:func:`vdrone.compare`, the table of ``vd-sim compare``).
@@ -14,8 +14,6 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from .battery_fit import BatteryFit, fit_battery
 from .logs import FlightLog, MissingSignalError, read_log, to_mcap
@@ -231,20 +229,20 @@ def _markdown(log: FlightLog, r: Replay, fit: BatteryFit | None, fit_error: str 
             lines += ["Notes: " + "; ".join(d["notes"]) + ".", ""]
         lines += [f"The `[battery]` section the simulator accepts is in `{toml_name}`.", "",
                   f"![battery fit]({rel['battery_fit']})", ""]
+    mode = "per unit mass (no vehicle given)" if r.thrust_max is None else "with the vehicle"
     lines += ["## Lift loss over the hover", "",
               f"Thrust-effectiveness ratios at the end of the hover (mean over the last "
               f"{r.reference:g} s), relative to the first {r.reference:g} s; observers run "
-              f"{'per unit mass (no vehicle given)' if r.thrust_max is None else 'with the vehicle'}"
-              f", lift loss unit {r.unit}:", "",
+              f"{mode}, lift loss unit {r.unit}:", "",
               "| estimate | effectiveness at end | lift loss at end | correlation with the "
               "voltage prediction | slope vs the voltage prediction |", "|---|---|---|---|---|"]
     for name, label in (("measured", "measured −f_z/T"), ("vdo", "VDO"), ("ndo", "NDO"),
                         ("voltage", "voltage 1 − (V/V₀)²")):
         e = s.get(f"effectiveness_end_{name}")
-        loss = None if e is None else 1 - e
-        lines.append(f"| {label} | {_f(e)} | {_f(None if loss is None else 100 * loss, '.2f')} % | "
-                     f"{_f(s.get(f'correlation_{name}_voltage'), '.3f') if name != 'voltage' else '1'} | "
-                     f"{_f(s.get(f'slope_{name}_voltage'), '.3f') if name != 'voltage' else '1'} |")
+        loss = None if e is None else 100 * (1 - e)
+        corr = _f(s.get(f"correlation_{name}_voltage"), ".3f") if name != "voltage" else "1"
+        slope = _f(s.get(f"slope_{name}_voltage"), ".3f") if name != "voltage" else "1"
+        lines.append(f"| {label} | {_f(e)} | {_f(loss, '.2f')} % | {corr} | {slope} |")
     lines += ["", "Correlation and slope: of the 1-s averaged lift losses after the reference span "
               "against the voltage prediction's (slope 1 = all the loss is what the sag predicts "
               "for an open-loop ESC, 0 = none of it).", "",
@@ -275,8 +273,10 @@ def _reading(log: FlightLog, r: Replay) -> list[str]:
                    "`MOT_BAT_VOLT_MAX` on ArduPilot): this firmware predates PX4's thrust battery "
                    "compensation, so the thrust set-point is sent to the ESCs unscaled.")
     elif scale is not None:
+        state = ("on — the logged set-point is before the scaling, so the measured "
+                 "effectiveness includes it") if scale else "off"
         out.append(f"- `MC_BAT_SCALE_EN` = {scale:g}: PX4's battery scaling of the thrust is "
-                   f"{'on — the logged set-point is before the scaling, so the measured effectiveness includes it' if scale else 'off'}.")
+                   f"{state}.")
     ev, em = s.get("effectiveness_end_voltage"), s.get("effectiveness_end_measured")
     if ev is not None and em is not None:
         out.append(
@@ -298,4 +298,4 @@ def _reading(log: FlightLog, r: Replay) -> list[str]:
                 "window. Rotor heating would lower the effectiveness further, not raise it.")
     else:
         out.append("- The log has no battery voltage: the voltage prediction cannot be made.")
-    return out + [""]
+    return [*out, ""]

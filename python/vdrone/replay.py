@@ -45,7 +45,7 @@ def _smooth(x: F64, t: F64, seconds: float) -> F64:
     if x.size < 3:
         return x.copy()
     dt = float(np.median(np.diff(t)))
-    k = max(1, int(round(seconds / dt)))
+    k = max(1, round(seconds / dt))
     if k >= x.size:
         return np.full_like(x, float(np.nanmean(x)))
     kernel = np.ones(k) / k
@@ -68,8 +68,8 @@ def hover_window(log: FlightLog, *, max_climb: float = 1.0, max_speed: float = 6
     tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2), -1.0, 1.0)))
     ground = float(np.nanmedian(log.position[t <= t[0] + 1.0, 2]))
     height = ground - log.position[:, 2]
-    ok = (climb < max_climb) & (speed < max_speed) & (_smooth(tilt, t, 1.0) < max_tilt_deg) & (height > min_height) \
-        & (log.thrust_command > 0.05) & np.isfinite(log.thrust_command)
+    ok = (climb < max_climb) & (speed < max_speed) & (_smooth(tilt, t, 1.0) < max_tilt_deg) \
+        & (height > min_height) & (log.thrust_command > 0.05) & np.isfinite(log.thrust_command)
     best = (0.0, 0.0)
     start = None
     for i, flag in enumerate(np.append(ok, False)):
@@ -84,8 +84,8 @@ def hover_window(log: FlightLog, *, max_climb: float = 1.0, max_speed: float = 6
     if b - a < min_duration:
         raise LogError(
             f"{log.path}: no hover of at least {min_duration:g} s found (|v_z| < {max_climb:g} "
-            f"m/s, horizontal speed < {max_speed:g} m/s, tilt < {max_tilt_deg:g}°, height > {min_height:g} m; longest "
-            f"{max(0.0, b - a):.1f} s); give `window=(start, end)`")
+            f"m/s, horizontal speed < {max_speed:g} m/s, tilt < {max_tilt_deg:g}°, height > "
+            f"{min_height:g} m; longest {max(0.0, b - a):.1f} s); give `window=(start, end)`")
     return (a, b)
 
 

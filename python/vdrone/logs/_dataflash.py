@@ -5,9 +5,11 @@ through pymavlink's ``DFReader_binary``: PX4 sdlog2 (``.px4log``) and ArduPilot 
 PX4 sdlog2 (firmware 1.0–1.5, before ULog): one ``TIME`` (``StartTime``, µs since boot) starts each
 logging frame and times the messages after it; ``ATT`` (Roll/Pitch/Yaw rad, rates rad/s; ``qw…qz``
 when filled in), ``ATTC`` (normalised torque and thrust set-points), ``IMU`` (m/s², rad/s),
-``LPOS`` (NED m, m/s), ``LPSP`` (set-point), ``BATT`` (``V`` volts, ``C`` amperes), ``OUT0`` (PWM µs).
+``LPOS`` (NED m, m/s), ``LPSP`` (set-point), ``BATT`` (``V`` volts, ``C`` amperes), ``OUT0``
+(PWM µs).
 
-ArduPilot (ArduCopter 3.2 → 4.x): every message carries ``TimeUS`` (3.3+) or ``TimeMS`` (3.2).
+ArduPilot (ArduCopter 3.2 → 4.x): every message carries ``TimeUS`` (3.3+) or ``TimeMS``
+(3.2).
 ``ATT`` Roll/Pitch/Yaw in degrees (centidegree ``c``/``C`` fields are scaled by pymavlink);
 ``IMU`` instance 0 (``I`` field in 4.x); ``CTUN`` ``ThO`` (0–1 float, 3.3+) or ``ThrOut``
 (0–1000 integer, 3.2), ``ThH`` hover throttle (4.x); ``BAT`` ``Volt``/``Curr`` (floats, 3.5+;
@@ -65,8 +67,8 @@ def read_dataflash(path: str) -> FlightLog:
             reader = DFReader.DFReader_binary(path, zero_time_base=False)
             try:
                 names = {f.name for f in reader.formats.values()}
-                if {"ATTC", "LPOS"} & names or "TIME" in names and "StartTime" in _columns(
-                        reader, "TIME"):
+                if {"ATTC", "LPOS"} & names or ("TIME" in names and "StartTime" in _columns(
+                        reader, "TIME")):
                     return _px4(path, reader)
                 return _ardupilot(path, reader)
             finally:

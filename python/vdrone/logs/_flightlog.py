@@ -142,7 +142,7 @@ class FlightLog:
         return quat_to_euler(self.attitude)
 
 
-# --- shared helpers of the readers ---------------------------------------------------------------
+# --- shared helpers of the readers ---
 
 def euler_to_quat(roll: F64, pitch: F64, yaw: F64) -> F64:
     """ZYX Euler angles (rad) → quaternions ``[w, x, y, z]`` (body → NED), shape ``(n, 4)``."""
@@ -187,7 +187,7 @@ def resample_quat(base: F64, stream: Stream) -> F64:
     out = resample(base, Stream(stream.t, q))
     norm = np.linalg.norm(out, axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return out / norm
+        return np.asarray(out / norm, dtype=np.float64)
 
 
 def sorted_stream(t: Any, values: Any, name: str, path: str) -> Stream:
@@ -241,7 +241,7 @@ def assemble(path: str, fmt: str, streams: Mapping[str, Stream | None],
             values[name] = resample_quat(t, s)
         else:
             values[name] = resample(t, s)
-    native = {n: shifted[n] for n in ("battery_voltage", "battery_current", "specific_force",
+    native: dict[str, Stream] = {n: shifted[n] for n in ("battery_voltage", "battery_current", "specific_force",
                                       "thrust_command") if n in shifted}
     log = FlightLog(path=path, format=fmt, t=t, params=params, airframe=airframe,
                     sources=sources, streams=native, warnings=warnings,

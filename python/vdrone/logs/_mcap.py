@@ -138,7 +138,7 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
                     "written: the record is in newtons)"),
             })
             w.add_metadata("config", {"toml": cfg.to_toml()})
-            w.finish()
+            w.finish()  # type: ignore[no-untyped-call]
             out.flush()
             os.fsync(out.fileno())
         os.replace(tmp_out, dest)
