@@ -134,7 +134,7 @@ def _replay(args: argparse.Namespace, argv: list[str] | None) -> int:
         realflight.write_report(
             args.log, args.out, vehicle=args.vehicle, report_name=args.report,
             figures=args.figures, mcap=args.mcap, compare_duration=args.compare,
-            progress=progress,
+            progress=progress, progress_bar=bar is not None,
             command="python -m vdrone " + " ".join(shlex.quote(w) for w in words))
     except (ValueError, TypeError, OSError, ImportError) as e:
         if bar is not None:

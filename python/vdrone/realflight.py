@@ -117,17 +117,18 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
                  figures: str = "figures", mcap: bool = False,
                  compare_duration: float | None = None,
                  progress: Callable[[str], None] | None = None,
-                 command: str | None = None) -> dict[str, Any]:
+                 command: str | None = None, progress_bar: bool = False) -> dict[str, Any]:
     """Write the report of one log into directory ``out`` (see the module doc); returns the
     summary written as ``<report stem>.json``. ``figures``: the figures' directory relative to
     ``out``; ``compare_duration``: fly the paper comparison (s) with the fitted pack;
-    ``command``: the command line quoted in the report."""
+    ``command``: the command line quoted in the report; ``progress_bar``: a bar while the log is
+    read."""
     step = progress or (lambda _s: None)
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = Path(report_name).stem
     step("reading the log")
-    log = read_log(log_path)
+    log = read_log(log_path, progress=progress_bar)
     step("replaying the observers")
     r = replay(log, vehicle=vehicle)
     fit: BatteryFit | None = None

@@ -41,13 +41,14 @@ class TruncatedLogWarning(LogWarning):
     """The log ends mid-message; it was read up to the last complete message."""
 
 
-def read_log(path: str | os.PathLike[str]) -> FlightLog:
+def read_log(path: str | os.PathLike[str], *, progress: bool = False) -> FlightLog:
     """Read a PX4 ULog, PX4 sdlog2 or ArduPilot DataFlash log into a :class:`FlightLog`.
 
     Raises :class:`vdrone.LogError` for a file that is not one of these formats or cannot be
     parsed, :class:`MissingSignalError` (a ``LogError``) when a signal every analysis needs
     (thrust set-point, attitude, body rate, specific force, velocity, position) is absent,
-    ``OSError`` when the file cannot be opened."""
+    ``OSError`` when the file cannot be opened. ``progress``: a progress bar (tqdm) while a
+    DataFlash/sdlog2 log is read (pyulog reads a ULog in one call)."""
     p = os.fspath(path)
     if not isinstance(p, str):
         raise TypeError(f"`path` must be a str or os.PathLike[str], got {type(path).__name__}")
@@ -63,7 +64,7 @@ def read_log(path: str | os.PathLike[str]) -> FlightLog:
         elif head.startswith(b"\xa3\x95"):
             from ._dataflash import read_dataflash
 
-            log = read_dataflash(p)
+            log = read_dataflash(p, progress)
         else:
             raise LogError(
                 f"{p}: unknown log format (first bytes {head[:4].hex(' ')}; expected a PX4 ULog "

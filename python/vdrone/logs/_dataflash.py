@@ -26,6 +26,7 @@ import contextlib
 import io
 import math
 import os
+import struct
 import sys
 from collections.abc import Iterator
 from typing import Any
@@ -57,14 +58,27 @@ def _fmt_char(reader: Any, msg: str, column: str) -> str:
     return ""
 
 
-def read_dataflash(path: str) -> FlightLog:
-    """Read a PX4 sdlog2 or ArduPilot DataFlash log (see the module doc)."""
+def read_dataflash(path: str, progress: bool = False) -> FlightLog:
+    """Read a PX4 sdlog2 or ArduPilot DataFlash log (see the module doc); ``progress``: a tqdm
+    bar over the file (pymavlink's indexing, then the messages read)."""
     from pymavlink import DFReader
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=200, desc=os.path.basename(path), unit="%", leave=False)
+
+    def advance(pct: int) -> None:
+        if bar is not None:
+            bar.update(max(0, pct - bar.n))
 
     out = io.StringIO()
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out), _quiet_stderr():
-            reader = DFReader.DFReader_binary(path, zero_time_base=False)
+            reader = DFReader.DFReader_binary(path, zero_time_base=False,
+                                              progress_callback=advance if bar else None)
+            reader.vdrone_progress = (lambda f: advance(100 + int(100 * f))) if bar else None
             try:
                 names = {f.name for f in reader.formats.values()}
                 if {"ATTC", "LPOS"} & names or ("TIME" in names and "StartTime" in _columns(
@@ -73,10 +87,12 @@ def read_dataflash(path: str) -> FlightLog:
                 return _ardupilot(path, reader)
             finally:
                 reader.close()
+                if bar is not None:
+                    bar.close()
     except LogError:
         raise
     except (ValueError, IndexError, KeyError, TypeError, AttributeError, UnicodeError,
-            OverflowError, __import__("struct").error) as e:
+            OverflowError, struct.error) as e:
         raise LogError(f"{path}: not a readable DataFlash/sdlog2 log (pymavlink: "
                        f"{type(e).__name__}: {e})") from e
 
@@ -135,10 +151,15 @@ def _collect(reader: Any, types: list[str], clock: str) -> dict[str, list[tuple[
     rows: dict[str, list[tuple[float, Any]]] = {t: [] for t in types}
     want = [*types, "TIME"] if clock == "px4" else types
     now = math.nan
+    report = getattr(reader, "vdrone_progress", None)
+    count = 0
     while True:
         m = reader.recv_match(type=want)
         if m is None:
             break
+        count += 1
+        if report is not None and count % 20000 == 0:
+            report(reader.offset / max(1, reader.data_len))
         name = m.get_type()
         if clock == "px4":
             if name == "TIME":

@@ -241,8 +241,8 @@ def assemble(path: str, fmt: str, streams: Mapping[str, Stream | None],
             values[name] = resample_quat(t, s)
         else:
             values[name] = resample(t, s)
-    native: dict[str, Stream] = {n: shifted[n] for n in ("battery_voltage", "battery_current", "specific_force",
-                                      "thrust_command") if n in shifted}
+    kept = ("battery_voltage", "battery_current", "specific_force", "thrust_command")
+    native: dict[str, Stream] = {n: shifted[n] for n in kept if n in shifted}
     log = FlightLog(path=path, format=fmt, t=t, params=params, airframe=airframe,
                     sources=sources, streams=native, warnings=warnings,
                     actuator_unit=actuator_unit, time_origin=t0, **values)
