@@ -466,7 +466,9 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert "## Hover window" in md and "## Fitted pack" in md
     for name in ("battery", "thrust", "lift_loss", "battery_fit"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
-    assert vdrone.Config.from_file(out / "report_battery.toml")["battery"]["cells"] == 6
+    cfg = vdrone.Config.from_file(out / "figures" / "report_battery.toml")
+    assert cfg["battery"]["cells"] == 6
+    assert (out / "figures" / "report.json").is_file()
     assert len(vdrone.read_mcap(out / "report.mcap")) > 1000
     bad = tmp_path / "bad.bin"
     bad.write_bytes(b"\x00" * 100)

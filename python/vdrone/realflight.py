@@ -119,8 +119,8 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
                  progress: Callable[[str], None] | None = None,
                  command: str | None = None, progress_bar: bool = False) -> dict[str, Any]:
     """Write the report of one log into directory ``out`` (see the module doc); returns the
-    summary written as ``<report stem>.json``. ``figures``: the figures' directory relative to
-    ``out``; ``compare_duration``: fly the paper comparison (s) with the fitted pack;
+    summary written as ``<figures>/<report stem>.json``. ``figures``: the directory (relative to
+    ``out``) of the figures, the fitted config ``<report stem>_battery.toml`` and the summary; ``compare_duration``: fly the paper comparison (s) with the fitted pack;
     ``command``: the command line quoted in the report; ``progress_bar``: a bar while the log is
     read."""
     step = progress or (lambda _s: None)
@@ -147,10 +147,12 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
         "replay": r.summary, "battery_fit": fit.to_dict() if fit else None,
         "battery_fit_error": fit_error,
     }
-    toml_name = f"{stem}_battery.toml"
+    assets = out_dir / figures
+    toml_path = assets / f"{stem}_battery.toml"
+    toml_name = os.path.relpath(toml_path, out_dir)
     if fit is not None:
         cfg = fit.config(r.config)
-        (out_dir / toml_name).write_text(cfg.to_toml(), encoding="utf-8")
+        toml_path.write_text(cfg.to_toml(), encoding="utf-8")
     table = None
     if compare_duration is not None and fit is not None:
         step(f"flying the paper comparison with the fitted pack ({compare_duration:g} s)")
@@ -166,7 +168,7 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     md = _markdown(log, r, fit, fit_error, figs, out_dir, toml_name, table, compare_duration,
                    summary, command)
     (out_dir / report_name).write_text(md, encoding="utf-8")
-    (out_dir / f"{stem}.json").write_text(json.dumps(summary, indent=1, default=str) + "\n",
+    (assets / f"{stem}.json").write_text(json.dumps(summary, indent=1, default=str) + "\n",
                                           encoding="utf-8")
     return summary
 
@@ -249,14 +251,26 @@ def _markdown(log: FlightLog, r: Replay, fit: BatteryFit | None, fit_error: str 
               "for an open-loop ESC, 0 = none of it).", "",
               f"![lift loss]({rel['lift_loss']})", ""]
     lines += _reading(log, r)
+    cap_note = ""
+    cap = 0.0
+    if fit is not None and table is not None:
+        cap = float(fit.battery_section(r.config)["capacity_ah"])
+        if any("not identified" in n for n in fit.notes):
+            cap_note = ("the flight does not identify the OCV slope, so this is "
+                        + ("the log's BAT_CAPACITY" if fit.capacity_param_ah else
+                           "the base config's value, an assumption")
+                        + "; the end SoC and voltage of the table depend on it")
     if table is not None:
         lines += [
             "## The paper's Table II with the fitted pack", "",
-            f"`vdrone.compare(<{toml_name}>, duration={compare_duration:g})` — the same Rust "
-            "report as `vd-sim compare --config " + toml_name + f" --duration {compare_duration:g}`"
-            ": the paper's vehicle and scenario, flown with the pack fitted above (the vehicle is "
-            "the paper's, not this log's: the log does not give its mass or rotor model).", "",
-            "```text", table.rstrip(), "```", ""]
+            f"`vdrone.compare(\"{toml_name}\", duration={compare_duration:g})` (path relative to "
+            "this report) — the same Rust report as `vd-sim compare --config <that file> "
+            f"--duration {compare_duration:g}`. This is the simulator, not the real flight: the "
+            "paper's vehicle, rotor model and scenario, flown with the pack fitted above "
+            f"({fit.cells if fit else '?'} cells, R₀ and the RC branch as fitted, soc0 from E₀). "
+            "The vehicle is the paper's because the log gives neither the mass nor the rotor "
+            "model of this X8." + (f" Capacity {cap:g} A h: {cap_note}." if cap_note else ""),
+            "", "```text", table.rstrip(), "```", ""]
     elif compare_duration is not None:
         lines += ["## The paper's Table II with the fitted pack", "",
                   "Not flown: the log has no battery fit.", ""]
