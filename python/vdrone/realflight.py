@@ -120,7 +120,8 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
                  command: str | None = None, progress_bar: bool = False) -> dict[str, Any]:
     """Write the report of one log into directory ``out`` (see the module doc); returns the
     summary written as ``<figures>/<report stem>.json``. ``figures``: the directory (relative to
-    ``out``) of the figures, the fitted config ``<report stem>_battery.toml`` and the summary; ``compare_duration``: fly the paper comparison (s) with the fitted pack;
+    ``out``) of the figures, the fitted config ``<report stem>_battery.toml`` and the summary;
+    ``compare_duration``: fly the paper comparison (s) with the fitted pack;
     ``command``: the command line quoted in the report; ``progress_bar``: a bar while the log is
     read."""
     step = progress or (lambda _s: None)
@@ -285,8 +286,10 @@ def _reading(log: FlightLog, r: Replay) -> list[str]:
     scale = p.get("MC_BAT_SCALE_EN")
     if scale is None and "MOT_BAT_VOLT_MAX" not in p:
         out.append("- The log has no battery-scaling parameter (`MC_BAT_SCALE_EN` on PX4, "
-                   "`MOT_BAT_VOLT_MAX` on ArduPilot): this firmware predates PX4's thrust battery "
-                   "compensation, so the thrust set-point is sent to the ESCs unscaled.")
+                   "`MOT_BAT_VOLT_MAX` on ArduPilot), so no battery compensation of the thrust is "
+                   "configured in this firmware (its parameter set would list it): the logged "
+                   "set-point is what the mixer turns into PWM, and PX4's own scaling is not in "
+                   "the loop.")
     elif scale is not None:
         state = ("on — the logged set-point is before the scaling, so the measured "
                  "effectiveness includes it") if scale else "off"
@@ -310,7 +313,16 @@ def _reading(log: FlightLog, r: Replay) -> list[str]:
                 "log cannot separate: ESCs that regulate speed rather than duty (closed-loop "
                 "ESCs lose no speed with voltage until they saturate), a thrust curve that is "
                 "not ∝ (duty·V)², or thrust changes from horizontal flight (inflow) within the "
-                "window. Rotor heating would lower the effectiveness further, not raise it.")
+                "window. Motor heating (winding resistance rising) would add loss, not remove "
+                "it, so it cannot explain a smaller loss than the sag predicts.")
+        elif 1 - em > 1.5 * (1 - ev):
+            out.append(
+                "- The measured loss exceeds what the sag predicts: something besides the "
+                "voltage costs lift (motor or rotor heating, a changing payload or inflow); the "
+                "log cannot say which.")
+        else:
+            out.append("- The measured loss is of the size the sag predicts for an open-loop "
+                       "ESC (within a factor 1.5).")
     else:
         out.append("- The log has no battery voltage: the voltage prediction cannot be made.")
     return [*out, ""]
