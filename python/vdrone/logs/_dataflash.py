@@ -64,10 +64,14 @@ def read_dataflash(path: str, progress: bool = False) -> FlightLog:
     from pymavlink import DFReader
 
     bar = None
-    if progress:
+    bar_file = None
+    if progress:  # on a duplicate of fd 2, which is silenced while pymavlink runs
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=200, desc=os.path.basename(path), unit="%", leave=False)
+        sys.stderr.flush()
+        bar_file = os.fdopen(os.dup(2), "w")
+        bar = tqdm(total=200, desc=os.path.basename(path), unit="%", leave=False,
+                   file=bar_file)
 
     def advance(pct: int) -> None:
         if bar is not None:
@@ -87,8 +91,9 @@ def read_dataflash(path: str, progress: bool = False) -> FlightLog:
                 return _ardupilot(path, reader)
             finally:
                 reader.close()
-                if bar is not None:
+                if bar is not None and bar_file is not None:
                     bar.close()
+                    bar_file.close()
     except LogError:
         raise
     except (ValueError, IndexError, KeyError, TypeError, AttributeError, UnicodeError,

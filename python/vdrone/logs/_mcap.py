@@ -101,9 +101,10 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
     fd1, tmp_rust = tempfile.mkstemp(prefix=".vdrone-rust-", suffix=".mcap", dir=directory)
     os.close(fd1)
     fd2, tmp_out = tempfile.mkstemp(prefix=".vdrone-out-", suffix=".mcap", dir=directory)
+    out = os.fdopen(fd2, "wb")
     try:
         _vdrone.write_mcap(tmp_rust, rust)
-        with open(tmp_rust, "rb") as src, os.fdopen(fd2, "wb") as out:
+        with open(tmp_rust, "rb") as src, out:
             reader = make_reader(src)
             header = reader.get_header()
             summary = reader.get_summary()
@@ -143,6 +144,7 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
             os.fsync(out.fileno())
         os.replace(tmp_out, dest)
     except BaseException:
+        out.close()
         if os.path.exists(tmp_out):
             os.unlink(tmp_out)
         raise
