@@ -475,3 +475,23 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["replay", str(bad), "--out", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "unknown log format" in err[0]
+
+
+def test_thevenin_voltage_against_the_plain_recursion() -> None:
+    """The block-wise closed form equals the sample-by-sample exact RC update, for time constants
+    from well below to well above the sample step."""
+    from vdrone.battery_fit import thevenin_voltage
+
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.008, 0.016, 3000))
+    current = rng.uniform(0.0, 40.0, t.size)
+    dt = np.diff(t, prepend=t[0])
+    for tau in (0.05, 1.0, 35.0, 300.0):
+        v1, out = 0.03 * current[0], np.empty(t.size)
+        for i in range(t.size):
+            a = math.exp(-dt[i] / tau)
+            v1 = a * v1 + 0.03 * (1 - a) * current[i]
+            out[i] = 24.0 - 1.5 * np.sum(current[: i + 1] * dt[: i + 1]) / 3600 \
+                - 0.05 * current[i] - v1
+        np.testing.assert_allclose(thevenin_voltage(t, current, 24.0, 1.5, 0.05, 0.03, tau),
+                                   out, atol=1e-9)

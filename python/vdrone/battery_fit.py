@@ -48,13 +48,21 @@ def thevenin_voltage(t: F64, current: F64, e0: float, k: float, r0: float, r1: f
     simulator's ``Battery.discharge``)."""
     dt = np.diff(t, prepend=t[0])
     q = np.cumsum(current * dt) / 3600.0
-    decay = np.exp(-dt / tau)
-    gain = r1 * (1.0 - decay) * current
+    log_decay = -dt / tau
+    gain = -r1 * np.expm1(log_decay) * current
+    # v₁[i] = e^{−dt_i/τ} v₁[i−1] + gain[i], solved in blocks as v₁ = P (v₀ + Σ gain/P) with P the
+    # running product of the decays; a block ends before P falls below e^{−50} (no underflow)
     v1 = np.empty_like(current)
     v = r1 * current[0]
-    for i in range(current.size):
-        v = v * decay[i] + gain[i]
-        v1[i] = v
+    start = 0
+    while start < current.size:
+        span = np.cumsum(-log_decay[start:])
+        end = start + max(1, int(np.searchsorted(span, 50.0, side="right")))
+        p = np.exp(np.cumsum(log_decay[start:end]))
+        block = p * (v + np.cumsum(gain[start:end] / p))
+        v1[start:end] = block
+        v = float(block[-1])
+        start = end
     return np.asarray(e0 - k * q - r0 * current - v1, dtype=np.float64)
 
 

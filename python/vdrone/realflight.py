@@ -220,7 +220,9 @@ def _markdown(log: FlightLog, r: Replay, fit: BatteryFit | None, fit_error: str 
             "| quantity | value |", "|---|---|",
             f"| cells N | {fit.cells} |",
             f"| E₀ (V) | {fit.e0:.3f} |",
-            f"| OCV slope k (V/A h) | {fit.ocv_slope:.4g} |",
+            "| OCV slope k (V/A h) | "
+            + (f"{fit.ocv_slope:.4g}" if fit.ocv_slope / fit.cells >= 1e-9 else
+               "≈ 0 (at its bound 0: not identified)") + " |",
             f"| R₀ ohmic (Ω) | {fit.r0:.4f} |",
             f"| R₁ (Ω), τ (s), C₁ (F) | {fit.r1:.4f}, {fit.tau:.2f}, {fit.c1:.0f} |",
             f"| total R₀ + R₁ (Ω) | {fit.resistance:.4f} |",
