@@ -171,6 +171,17 @@ def _ardupilot_log(path: Path, generation: str) -> dict[str, float]:
         for name, value in (("FRAME_CLASS", 1.0), ("MOT_PWM_MIN", 1000.0),
                             ("MOT_PWM_MAX", 2000.0)):
             d.write("PARM", 0, name, value)
+    elif generation == "3.6":  # TimeUS, no instance fields, BAT floats, NKF1 (EKF2), Chan→C
+        d.define("PARM", "QNf", "TimeUS,Name,Value")
+        d.define("ATT", "QccccCCCC", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw")
+        d.define("IMU", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
+        d.define("CTUN", "Qff", "TimeUS,ThI,ThO")
+        d.define("BAT", "Qfff", "TimeUS,Volt,VoltR,Curr")
+        d.define("RCOU", "QHHHH", "TimeUS,C1,C2,C3,C4")
+        d.define("NKF1", "Qccfffffff", "TimeUS,Roll,Pitch,VN,VE,VD,dPD,PN,PE,PD")
+        for name, value in (("FRAME_CLASS", 1.0), ("MOT_PWM_MIN", 1000.0),
+                            ("MOT_PWM_MAX", 2000.0)):
+            d.write("PARM", 0, name, value)
     else:  # ArduCopter 3.2: TimeMS, CURR in centivolts/centiamperes, CTUN ThrOut 0–1000, EKF1
         d.define("PARM", "Nf", "Name,Value")
         d.define("ATT", "IccccCC", "TimeMS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw")
@@ -197,6 +208,14 @@ def _ardupilot_log(path: Path, generation: str) -> dict[str, float]:
             d.write("RCOU", ts, *[int(truth["pwm"])] * 4)
             d.write("XKF1", ts, 0, truth["vn"], 0.0, 0.0, 0.0, 0.0, truth["pd"])
             d.write("XKF1", ts, 1, 5.0, 5.0, 5.0, 5.0, 5.0, 5.0)  # second EKF core: ignored
+        elif generation == "3.6":
+            ts = round(t * 1e6)
+            d.write("ATT", ts, cd[0], cd[0], cd[1], cd[1], cd[2], cd[2], 0, 0)
+            d.write("IMU", ts, *gyr, *acc)
+            d.write("CTUN", ts, 0.45, truth["thr"])
+            d.write("BAT", ts, truth["volt"], truth["volt"] + 0.5, truth["curr"])
+            d.write("RCOU", ts, *[int(truth["pwm"])] * 4)
+            d.write("NKF1", ts, cd[0], cd[1], truth["vn"], 0.0, 0.0, 0.0, 0.0, 0.0, truth["pd"])
         else:
             ts = round(t * 1e3)
             d.write("ATT", ts, cd[0], cd[0], cd[1], cd[1], cd[2], cd[2])
@@ -209,7 +228,7 @@ def _ardupilot_log(path: Path, generation: str) -> dict[str, float]:
     return truth
 
 
-@pytest.mark.parametrize("generation", ["4.x", "3.2"])
+@pytest.mark.parametrize("generation", ["4.x", "3.6", "3.2"])
 def test_ardupilot_dataflash(tmp_path: Path, generation: str) -> None:
     path = tmp_path / f"copter-{generation}.bin"
     truth = _ardupilot_log(path, generation)

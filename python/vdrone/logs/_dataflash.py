@@ -18,6 +18,12 @@ later ``CURR``); ``XKF1`` (EKF3, 4.x) or ``NKF1`` (EKF2, 3.5–4.0) or ``EKF1`` 
 for NED velocity/position, ``POS`` (lat/lon/alt, flat-earth around the first fix) as the position
 fall-back; ``RATE`` ``ROut``/``POut``/``YOut`` (normalised); ``RCOU`` ``C1…`` (4.x) or
 ``Chan1…`` (3.x) PWM µs; ``PARM`` parameters; airframe ``FRAME_CLASS`` (4.x) or ``FRAME`` (3.x).
+
+Generations covered by the tests (logs written there through the FMT layout, since no ArduPilot
+log ships with vdrone): 4.x (instance fields ``I``/``Inst``/``C``, ``XKF1``, ``CTUN`` ``ThH``),
+3.5–4.0 (``TimeUS``, ``BAT`` floats, ``NKF1``, ``RCOU`` ``C1…``) and 3.2 (``TimeMS``, ``CURR``
+centivolts/centiamperes, ``CTUN`` ``ThrOut`` 0–1000, ``EKF1``, ``RCOU`` ``Chan1…``). Not read:
+``POS`` altitude frames other than AMSL, ``BAT`` instances other than 0, EKF cores other than 0.
 """
 
 from __future__ import annotations
