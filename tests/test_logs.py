@@ -281,6 +281,8 @@ def test_unknown_and_empty_files(tmp_path: Path) -> None:
         logs.read_log(empty)
     with pytest.raises(FileNotFoundError):
         logs.read_log(tmp_path / "missing.bin")
+    with pytest.raises(vdrone.LogError, match="not a regular file"):
+        logs.read_log(tmp_path)
 
 
 def test_broken_ulog_header(tmp_path: Path) -> None:
@@ -489,9 +491,14 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert cfg["battery"]["cells"] == 6
     assert (out / "figures" / "report.json").is_file()
     assert len(vdrone.read_mcap(out / "report.mcap")) > 1000
+    (out / "report.md").unlink()
+    (out / "report.md").symlink_to(tmp_path / "elsewhere.md")
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    assert not (tmp_path / "elsewhere.md").exists()
+    assert "not a regular file" in capsys.readouterr().err
     bad = tmp_path / "bad.bin"
     bad.write_bytes(b"\x00" * 100)
-    assert main(["replay", str(bad), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(bad), "--out", str(tmp_path / "out2"), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "unknown log format" in err[0]
 

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ._vdrone import InputError
 from .battery_fit import BatteryFit, fit_battery
 from .logs import FlightLog, MissingSignalError, read_log, to_mcap
 from .replay import Replay, _smooth, replay
@@ -29,7 +30,18 @@ _PARAMS = ("SYS_AUTOSTART", "CA_AIRFRAME", "FRAME_CLASS", "FRAME_TYPE", "BAT_N_C
 
 
 def _fig_paths(figdir: Path) -> dict[str, Path]:
-    return {k: figdir / f"{k}.png" for k in ("battery", "thrust", "lift_loss", "battery_fit")}
+    paths = {k: figdir / f"{k}.png" for k in ("battery", "thrust", "lift_loss", "battery_fit")}
+    for p in paths.values():
+        _writable(p)
+    return paths
+
+
+def _writable(path: Path) -> Path:
+    """``path``, if it is absent or a regular file (never written through a symlink, FIFO or
+    device); else :class:`vdrone.InputError`."""
+    if path.is_symlink() or (path.exists() and not path.is_file()):
+        raise InputError(f"{path}: not a regular file (refusing to write through it)")
+    return path
 
 
 def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) -> dict[str, Path]:
@@ -128,6 +140,13 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     out_dir = Path(out)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = Path(report_name).stem
+    assets = out_dir / figures
+    assets.mkdir(parents=True, exist_ok=True)
+    toml_path = _writable(assets / f"{stem}_battery.toml")
+    json_path = _writable(assets / f"{stem}.json")
+    md_path = _writable(out_dir / report_name)
+    mcap_path = _writable(out_dir / f"{stem}.mcap")
+    _fig_paths(assets)
     step("reading the log")
     log = read_log(log_path, progress=progress_bar)
     step("replaying the observers")
@@ -148,8 +167,7 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
         "replay": r.summary, "battery_fit": fit.to_dict() if fit else None,
         "battery_fit_error": fit_error,
     }
-    assets = out_dir / figures
-    toml_path = assets / f"{stem}_battery.toml"
+
     toml_name = os.path.relpath(toml_path, out_dir)
     if fit is not None:
         cfg = fit.config(r.config)
@@ -165,11 +183,11 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
                               "json": json.loads(doc)}
     if mcap:
         step("writing the MCAP")
-        to_mcap(log, out_dir / f"{stem}.mcap", r)
+        to_mcap(log, mcap_path, r)
     md = _markdown(log, r, fit, fit_error, figs, out_dir, toml_name, table, compare_duration,
                    summary, command)
-    (out_dir / report_name).write_text(md, encoding="utf-8")
-    (assets / f"{stem}.json").write_text(json.dumps(summary, indent=1, default=str) + "\n",
+    md_path.write_text(md, encoding="utf-8")
+    json_path.write_text(json.dumps(summary, indent=1, default=str) + "\n",
                                           encoding="utf-8")
     return summary
 

@@ -27,9 +27,13 @@ from ._flightlog import SIGNALS, FlightLog, MissingSignalError, Stream
 from ._mcap import to_mcap
 
 __all__ = [
-    "SIGNALS", "FlightLog", "LogWarning", "MissingSignalError", "Stream", "TruncatedLogWarning",
-    "read_log", "to_mcap",
+    "MAX_LOG_BYTES", "SIGNALS", "FlightLog", "LogWarning", "MissingSignalError", "Stream",
+    "TruncatedLogWarning", "read_log", "to_mcap",
 ]
+
+
+#: The largest log :func:`read_log` accepts (bytes): the readers hold the file in memory.
+MAX_LOG_BYTES = 2 * 1024**3
 
 
 class LogWarning(UserWarning):
@@ -52,6 +56,12 @@ def read_log(path: str | os.PathLike[str], *, progress: bool = False) -> FlightL
     p = os.fspath(path)
     if not isinstance(p, str):
         raise TypeError(f"`path` must be a str or os.PathLike[str], got {type(path).__name__}")
+    if os.path.exists(p) and not os.path.isfile(p):
+        raise LogError(f"{p}: not a regular file")
+    size = os.path.getsize(p)
+    if size > MAX_LOG_BYTES:
+        raise LogError(f"{p}: {size} bytes, larger than the {MAX_LOG_BYTES} bytes a log may have "
+                       "(it is read into memory)")
     with open(p, "rb") as f:
         head = f.read(16)
     if not head:
