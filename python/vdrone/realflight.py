@@ -270,6 +270,10 @@ def _markdown(log: FlightLog, r: Replay, fit: BatteryFit | None, fit_error: str 
     lines += ["", "Correlation and slope: of the 1-s averaged lift losses after the reference span "
               "against the voltage prediction's (slope 1 = all the loss is what the sag predicts "
               "for an open-loop ESC, 0 = none of it).", "",
+              f"The observers differentiate the velocity estimate ({log.sources.get('velocity')}"
+              f"), which changes {s['velocity_update_hz']:.1f} times a second in the window "
+              f"(samples at {s['rate_hz']:.1f} Hz); the direct measurement uses the "
+              "accelerometer instead, so the two see different noise.", "",
               f"![lift loss]({rel['lift_loss']})", ""]
     lines += _reading(log, r)
     cap_note = ""

@@ -214,6 +214,9 @@ def _summary(r: Replay) -> dict[str, Any]:
         "rate_hz": float(1.0 / np.median(np.diff(r.t))), "unit": r.unit,
         "thrust_start": float(np.mean(r.thrust[r.t <= r.t[0] + r.reference])),
         "thrust_end": float(np.mean(r.thrust[end])),
+        # how often the velocity estimate the observers differentiate actually changes
+        "velocity_update_hz": float(np.count_nonzero(np.any(np.diff(
+            r.log.velocity[r.indices], axis=0) != 0, axis=1)) / (r.t[-1] - r.t[0])),
     }
     for name in ("measured", "vdo", "ndo", "voltage"):
         e = getattr(r, f"effectiveness_{name}")
