@@ -53,9 +53,11 @@ class Stream:
 class FlightLog:
     """A real flight, read by :func:`vdrone.logs.read_log`.
 
-    Time base: ``t`` (s) is the time since the first logged sample of the flight stack's boot
-    clock (PX4 ``timestamp``/``TIME.StartTime``, ArduPilot ``TimeUS``), at the samples of the
-    thrust set-point stream (the attitude controller's rate). Every other signal is linearly
+    Time base: ``t`` (s) is the flight stack's boot clock (PX4 ``timestamp``/``TIME.StartTime``,
+    ArduPilot ``TimeUS``/``TimeMS``) minus :attr:`time_origin`, the time of the first sample of any
+    signal the reader uses; the samples are those of the thrust set-point stream (the attitude
+    controller's rate) while every required signal (thrust, attitude, body rate, specific force,
+    velocity, position) has data. Every other signal is linearly
     interpolated onto it (quaternions component-wise, then normalised); outside a stream's own
     span the value is NaN. Units SI, earth frame NED, body frame FRD, like :class:`vdrone.Flight`
     (see :data:`SIGNALS`). A signal the log lacks is ``None``; :meth:`require` turns that into a
