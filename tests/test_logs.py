@@ -482,15 +482,21 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     log = tmp_path / "x8.px4log"
     shutil.copy(X8, log)
     out = tmp_path / "out"
-    assert main(["replay", str(log), "--out", str(out), "--mcap", "--no-progress"]) == 0
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text("[vehicle]\nmass = 4.0\n")
+    assert main(["replay", str(log), "--out", str(out), "--mcap", "--no-progress",
+                 "--vehicle", str(vehicle), "--compare", "12"]) == 0
     md = (out / "report.md").read_text()
-    assert "## Hover window" in md and "## Fitted pack" in md
+    assert "## Hover window" in md and "## Fitted pack" in md and "lift loss unit N" in md
+    assert "Table II with the fitted pack" in md and "vd-sim — report_battery" in md
     for name in ("battery", "thrust", "lift_loss", "battery_fit"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000
     cfg = vdrone.Config.from_file(out / "figures" / "report_battery.toml")
     assert cfg["battery"]["cells"] == 6
     assert (out / "figures" / "report.json").is_file()
-    assert len(vdrone.read_mcap(out / "report.mcap")) > 1000
+    flown = vdrone.read_mcap(out / "report.mcap")
+    assert len(flown) > 1000 and flown.config["vehicle"]["mass"] == 4.0
+    assert np.count_nonzero(np.isfinite(flown.lift_loss_estimate)) > 1000  # newtons: written
     (out / "report.md").unlink()
     (out / "report.md").symlink_to(tmp_path / "elsewhere.md")
     assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
