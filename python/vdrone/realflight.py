@@ -138,10 +138,8 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     read."""
     step = progress or (lambda _s: None)
     out_dir = Path(out)
-    out_dir.mkdir(parents=True, exist_ok=True)
     stem = Path(report_name).stem
     assets = out_dir / figures
-    assets.mkdir(parents=True, exist_ok=True)
     toml_path = _writable(assets / f"{stem}_battery.toml")
     json_path = _writable(assets / f"{stem}.json")
     md_path = _writable(out_dir / report_name)
@@ -159,6 +157,7 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     except MissingSignalError as e:
         fit_error = str(e)
     step("figures")
+    assets.mkdir(parents=True, exist_ok=True)
     figs = _figures(log, r, fit, out_dir / figures)
     summary: dict[str, Any] = {
         "log": os.path.basename(log.path), "format": log.format, "airframe": log.airframe,
