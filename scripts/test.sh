@@ -26,6 +26,14 @@ RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 step "cargo test --workspace"
 cargo test --workspace
 
+step "vd-sim as a library: builds without its CLI dependencies (--no-default-features)"
+cargo build -p vd-sim --no-default-features --lib
+
+step "packages: the declared rust-version covers every dependency; cargo package --workspace"
+python3 scripts/check_msrv.py
+# --allow-dirty: the test command also runs in a working tree with uncommitted changes
+cargo package --workspace --allow-dirty --quiet
+
 step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
 cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
   --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
@@ -62,7 +70,7 @@ if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
 fi
 VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink
 RUFF=1
 "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
 
