@@ -132,7 +132,6 @@ def _rewrite(src: Path, dst: Path, change: dict[str, str]) -> None:
         ({"controller_faults": "-3"}, "controller_faults"),
         ({"controller_faults": "many"}, "controller_faults"),
         ({"end_reason": "exploded"}, "end_reason"),
-        ({"controller": "lqr"}, "controller"),
     ],
 )
 def test_tampered_metadata_is_refused(log: tuple[Path, vdrone.Flight], tmp_path: Path,

@@ -83,8 +83,9 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
     bit for bit, metadata and config as the flight that was logged.
 
     Every chunk's and the data section's CRC is checked (a flipped bit is an error, never wrong
-    numbers), and so are the metadata values (``end_reason`` and ``controller`` known names,
-    ``duration_s`` and ``wall_time_s`` finite and >= 0, ``controller_faults`` an int >= 0).
+    numbers), and so are the metadata values (``end_reason`` a known name, ``duration_s`` and
+    ``wall_time_s`` finite and >= 0, ``controller_faults`` an int >= 0; ``controller`` is free
+    text: a converted real flight says ``real-flight``).
 
     Raises :class:`~vdrone.LogError` (a ``ValueError`` naming the file) for anything that is not a
     regular file (a FIFO, a device, a directory: refused before reading, never waited on) or is not
@@ -176,9 +177,6 @@ def _read(path: str, f: Any) -> Flight:
     if v["end_reason"] not in _vdrone.end_reasons():
         raise LogError(f"{path}: metadata `end_reason` = {v['end_reason']!r} (expected one of "
                        f"{', '.join(_vdrone.end_reasons())})")
-    if v["controller"] not in _vdrone.controllers():
-        raise LogError(f"{path}: metadata `controller` = {v['controller']!r} (expected one of "
-                       f"{', '.join(_vdrone.controllers())})")
     data.update(
         controller=v["controller"],
         end_reason=v["end_reason"],

@@ -98,8 +98,9 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
     rust.update(controller="baseline", end_reason="completed", duration=log.duration,
                 controller_faults=0, wall_time=0.0, config_json=cfg.to_json())
     directory = os.path.dirname(os.path.abspath(dest))
-    fd1, tmp_rust = tempfile.mkstemp(prefix=".vdrone-rust-", suffix=".mcap", dir=directory)
-    os.close(fd1)
+    # the Rust writer never replaces a file: it gets a new name in a private temporary directory
+    tmp_dir = tempfile.mkdtemp(prefix=".vdrone-rust-", dir=directory)
+    tmp_rust = os.path.join(tmp_dir, "log.mcap")
     fd2, tmp_out = tempfile.mkstemp(prefix=".vdrone-out-", suffix=".mcap", dir=directory)
     out = os.fdopen(fd2, "wb")
     try:
@@ -151,6 +152,7 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
     finally:
         if os.path.exists(tmp_rust):
             os.unlink(tmp_rust)
+        os.rmdir(tmp_dir)
 
 
 def _encode(topic: str, arrays: dict[str, Any], cdr_dtype: Any) -> list[bytes]:
