@@ -53,6 +53,10 @@ fi
 cargo bench -p vd-benches --bench instructions > target/instructions.txt
 python3 scripts/check_instructions.py < target/instructions.txt
 
+step "instruction counts of whole 10 s flights (callgrind, the whole vd-sim process, without and with its MCAP log) against benches/instructions.json"
+cargo build --release -p vd-sim --bin vd-sim
+python3 scripts/check_instructions.py --flights target/release/vd-sim
+
 # ---------------------------------------------------------------------------------------------
 # Python: build the wheel into a venv (.venv) and test it as a user sees it
 # ---------------------------------------------------------------------------------------------
