@@ -112,7 +112,7 @@ def main() -> int:
             if not isinstance(count, int):
                 raise ValueError(f"flights.{name}.instructions: expected an integer, got {count!r}")
             with tempfile.TemporaryDirectory(prefix="vd-flight-") as work:
-                measured[name] = measure_flight(opts.flights, args, pathlib.Path(work))
+                measured[name] = measure_flight(opts.flights.resolve(), args, pathlib.Path(work))
             baseline[name] = count
         out = MEASURED_FLIGHTS
     out.parent.mkdir(exist_ok=True)

@@ -5,10 +5,11 @@
 //! 1. the electrical load of the **current** rotor speeds, `P = Σ Q_i ω_i / η + P_aux` (W), is
 //!    drawn
 //!    from the battery: `I V_bus = P` is solved in closed form ([`Battery::solve_load`]);
-//! 2. rigid body and rotor speeds are integrated together in **one** RK4 step, with `u` and `V_bus`
-//!    held: `ω̇_i = (K_v,i u_i V_bus − ω_i)/τ_m`, and the body driven by the rotor wrench of the
-//!    stage's
-//!    rotor speeds (plus an optional external wrench);
+//! 2. with `u` and `V_bus` held, the rotor lag `ω̇_i = (ω_ss,i − ω_i)/τ_m`,
+//!    `ω_ss,i = K_v,i u_i V_bus`, is linear and is solved exactly,
+//!    `ω_i(t₀ + s) = ω_ss,i + (ω_i(t₀) − ω_ss,i) e^{−s/τ_m}`; the rigid body takes one classical RK4
+//!    step driven by the rotor wrench at each stage's time (`t₀`, `t₀ + dt/2` twice, `t₀ + dt`) from
+//!    those exact speeds (plus an optional external wrench);
 //! 3. the battery is advanced over `dt` at the current `I` of step 1.
 //!
 //! If the pack cannot deliver `P` (`E² < 4 R P`), the step runs at the pack's maximum-power point
@@ -28,8 +29,6 @@ use crate::propulsion::{PerRotor, Propulsion, ROTORS, RotorLoads, Wrench};
 #[cfg(doc)]
 use crate::rigid_body::rk4_step;
 use crate::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, all_finite};
-
-const FULL_LEN: usize = STATE_LEN + ROTORS;
 
 /// What the battery could do during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +111,42 @@ pub struct Plant {
     loads: Option<RotorLoads>,
     /// Fraction of the pack voltage that reaches the ESCs (1 = healthy; a fault lowers it).
     bus_voltage_factor: f64,
+    /// The rotor-lag factors of the last step length ([`LagFactors`]; a fixed-step run computes
+    /// them once).
+    lag: LagFactors,
+}
+
+/// `e^{−dt/(2 τ_m)}` and `e^{−dt/τ_m}` for a step of `dt` (s): the decay of a rotor's distance to
+/// its steady speed over half a step and a whole one. Depends only on `dt` (and `τ_m`, fixed).
+#[derive(Debug, Clone, Copy)]
+struct LagFactors {
+    dt: f64,
+    half: f64,
+    full: f64,
+}
+
+impl LagFactors {
+    const EMPTY: Self = Self {
+        dt: f64::NAN,
+        half: 0.0,
+        full: 0.0,
+    };
+
+    fn new(dt: f64, time_constant: f64) -> Self {
+        Self {
+            dt,
+            half: (-0.5 * dt / time_constant).exp(),
+            full: (-dt / time_constant).exp(),
+        }
+    }
+}
+
+/// Rotor speeds after the exact lag from `start` towards `steady` with decay factor `decay`
+/// (`ω_ss + (ω₀ − ω_ss) e^{−s/τ_m}`; between `start` and `steady`, so never negative when both
+/// are not).
+#[inline]
+fn lag(start: &PerRotor, steady: &PerRotor, decay: f64) -> PerRotor {
+    core::array::from_fn(|i| steady[i] + (start[i] - steady[i]) * decay)
 }
 
 impl Plant {
@@ -129,6 +164,7 @@ impl Plant {
             time: 0.0,
             loads: None,
             bus_voltage_factor: 1.0,
+            lag: LagFactors::EMPTY,
         })
     }
 
@@ -372,25 +408,35 @@ impl Plant {
         };
         let cell_voltage = op.cell_voltage_at(current);
 
-        // 2. one RK4 over body + rotors, commands and V_bus held
+        // 2. rotors: the exact lag, commands and V_bus held; body: one RK4 step driven by the wrench
+        // of those speeds at the stage times
         let steady = self.propulsion.steady_speeds_clamped(&applied, bus_voltage);
-        let mut x1 = [0.0; FULL_LEN];
-        self.rk4(&start.wrench, &steady, external, dt, &mut x1);
-        let (body, rotors) = split(&x1);
-        let new_state = RigidBodyState::from_array(body)?;
-        if !all_finite(rotors) {
-            for (i, s) in rotors.iter().enumerate() {
+        let factors = if self.lag.dt.to_bits() == dt.to_bits() {
+            self.lag
+        } else {
+            LagFactors::new(dt, self.propulsion.rotor_config().time_constant)
+        };
+        let speeds = lag(&self.rotor_speeds, &steady, factors.full);
+        // finite end speeds (from finite start speeds) imply finite steady and mid-step speeds
+        if !all_finite(&speeds) {
+            for (i, s) in speeds.iter().enumerate() {
                 check_finite_at("rotor_speeds", i, *s)?;
             }
         }
-        let speeds = *rotors;
+        let mid = self
+            .propulsion
+            .wrench(&lag(&self.rotor_speeds, &steady, factors.half));
+        let end = self.propulsion.loads(&speeds);
+        let body = self.rk4(&start.wrench, &mid, &end.wrench, external, dt);
+        let new_state = RigidBodyState::from_array(&body)?;
 
         // 3. battery
         self.battery.step_at(&op, current, dt)?;
+        self.lag = factors;
         self.state = new_state;
         self.rotor_speeds = speeds;
         self.time += dt;
-        let end = *self.loads.insert(self.propulsion.loads(&self.rotor_speeds));
+        self.loads = Some(end);
         Ok(self.report(
             &end,
             dt,
@@ -469,96 +515,67 @@ impl Plant {
         }
     }
 
-    /// One classical RK4 step over body + rotors (the operations of [`rk4_step`], on packed arrays
-    /// without intermediate copies); `start` is the rotor wrench at the current speeds.
+    /// One classical RK4 step of the rigid body (the operations of [`rk4_step`], on packed arrays
+    /// without intermediate copies), the rotors producing `start` at the start of the step, `mid`
+    /// at its middle (stages 2 and 3) and `end` at its end.
     fn rk4(
         &self,
         start: &Wrench,
-        steady: &PerRotor,
+        mid: &Wrench,
+        end: &Wrench,
         external: &RigidBodyInput,
         dt: f64,
-        x: &mut FullState,
-    ) {
-        let mut x0 = [0.0; FULL_LEN];
-        {
+    ) -> [f64; STATE_LEN] {
+        let x0 = {
             let q = self.state.attitude.quaternion();
             let (p, v, w) = (
                 &self.state.position,
                 &self.state.velocity,
                 &self.state.body_rate,
             );
-            x0[..STATE_LEN].copy_from_slice(&[
+            [
                 p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
-            ]);
-            x0[STATE_LEN..].copy_from_slice(&self.rotor_speeds);
-        }
+            ]
+        };
         let half = 0.5 * dt;
         let sixth = dt / 6.0;
-        let mut k = [0.0; FULL_LEN];
+        let mid = input(mid, external);
+        let mut x = [0.0; STATE_LEN];
+        let mut k = [0.0; STATE_LEN];
         // k1
-        self.full_derivative(&x0, start, steady, external, &mut k);
+        self.body
+            .derivative_into(&x0, &input(start, external), &mut k);
         let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
-        for i in 0..FULL_LEN {
+        for i in 0..STATE_LEN {
             x[i] = x0[i] + k[i] * half;
         }
         // k2
-        let w = self.propulsion.wrench(split(x).1);
-        self.full_derivative(x, &w, steady, external, &mut k);
-        for i in 0..FULL_LEN {
+        self.body.derivative_into(&x, &mid, &mut k);
+        for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * half;
         }
         // k3
-        let w = self.propulsion.wrench(split(x).1);
-        self.full_derivative(x, &w, steady, external, &mut k);
-        for i in 0..FULL_LEN {
+        self.body.derivative_into(&x, &mid, &mut k);
+        for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * dt;
         }
         // k4
-        let w = self.propulsion.wrench(split(x).1);
-        self.full_derivative(x, &w, steady, external, &mut k);
-        for i in 0..FULL_LEN {
+        self.body.derivative_into(&x, &input(end, external), &mut k);
+        for i in 0..STATE_LEN {
             x[i] = x0[i] + (sum[i] + k[i]) * sixth;
         }
-    }
-
-    /// Derivative of the packed body + rotor state `x`, the rotors producing `wrench`.
-    fn full_derivative(
-        &self,
-        x: &FullState,
-        wrench: &Wrench,
-        steady: &PerRotor,
-        external: &RigidBodyInput,
-        d: &mut FullState,
-    ) {
-        let input = RigidBodyInput {
-            force_body: wrench.force_body() + external.force_body,
-            force_earth: external.force_earth,
-            torque_body: wrench.torque + external.torque_body,
-        };
-        let (body, speeds) = split(x);
-        let (db, ds) = split_mut(d);
-        self.body.derivative_into(body, &input, db);
-        *ds = self.propulsion.speed_derivatives(speeds, steady);
+        x
     }
 }
 
-type FullState = [f64; FULL_LEN];
-
-fn split(x: &FullState) -> (&[f64; STATE_LEN], &PerRotor) {
-    let (b, s) = x.split_at(STATE_LEN);
-    match (b.try_into(), s.try_into()) {
-        (Ok(b), Ok(s)) => (b, s),
-        _ => unreachable!("FULL_LEN = STATE_LEN + ROTORS"),
-    }
-}
-
-fn split_mut(x: &mut FullState) -> (&mut [f64; STATE_LEN], &mut PerRotor) {
-    let (b, s) = x.split_at_mut(STATE_LEN);
-    match (b.try_into(), s.try_into()) {
-        (Ok(b), Ok(s)) => (b, s),
-        _ => unreachable!("FULL_LEN = STATE_LEN + ROTORS"),
+/// The body's input: the rotors producing `wrench`, plus `external`.
+fn input(wrench: &Wrench, external: &RigidBodyInput) -> RigidBodyInput {
+    RigidBodyInput {
+        force_body: wrench.force_body() + external.force_body,
+        force_earth: external.force_earth,
+        torque_body: wrench.torque + external.torque_body,
     }
 }
 
@@ -622,6 +639,114 @@ mod tests {
         assert!(s.torque.norm() < 1e-12);
         assert!(s.status.is_nominal());
         assert_relative_eq!(s.power, s.demanded_power, epsilon = 1e-9);
+    }
+
+    /// Commands that move every rotor and the body: a different sinusoid per rotor, held for
+    /// 2 ms (a 500 Hz controller).
+    fn wobbling_commands(u0: &PerRotor, step: usize) -> PerRotor {
+        let t = (step / 2) as f64 * 2e-3;
+        core::array::from_fn(|i| u0[i] * (1.0 + 0.15 * (7.0 * t + i as f64).sin()))
+    }
+
+    #[test]
+    fn rotor_speeds_follow_the_lag_equation() {
+        // independent reference: ω̇ = (ω_ss − ω)/τ integrated by RK4 in 200 sub-steps
+        let mut p = Plant::new(&PlantConfig::default(), 3).unwrap();
+        let u0 = p.set_hover(Vector3::zeros()).unwrap();
+        let tau = p.config().rotors.time_constant;
+        let kv = *p.speed_constants();
+        for n in 0..40 {
+            let w0 = *p.rotor_speeds();
+            // alternate step lengths: the cached factors must follow dt
+            let dt = if n % 3 == 0 { 2.5e-4 } else { 1e-3 };
+            let s = p.step(&wobbling_commands(&u0, n), dt).unwrap();
+            for i in 0..ROTORS {
+                let ss = kv[i] * s.commands[i] * s.bus_voltage;
+                let f = |w: f64| (ss - w) / tau;
+                let (mut w, h) = (w0[i], dt / 200.0);
+                for _ in 0..200 {
+                    let k1 = f(w);
+                    let k2 = f(w + 0.5 * h * k1);
+                    let k3 = f(w + 0.5 * h * k2);
+                    let k4 = f(w + h * k3);
+                    w += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+                }
+                assert_relative_eq!(s.rotor_speeds[i], w, max_relative = 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn exact_lag_is_at_least_as_accurate_as_the_coupled_rk4_it_replaced() {
+        // Both against a 50 times finer RK4 of the coupled body + rotor equations (the previous
+        // scheme, replayed here on the public model), with each step's V_bus and commands taken
+        // from the plant.
+        use crate::rigid_body::rk4_step;
+        use nalgebra::SVector;
+        type X = SVector<f64, 21>;
+        let mut p = Plant::new(&PlantConfig::default(), 7).unwrap();
+        let u0 = p.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
+        let (body, prop) = (*p.rigid_body(), p.propulsion().clone());
+        let pack = |p: &Plant| {
+            let mut x = X::zeros();
+            x.fixed_rows_mut::<13>(0).copy_from(&p.state().to_vector());
+            x.fixed_rows_mut::<8>(13).copy_from_slice(p.rotor_speeds());
+            x
+        };
+        let f = |x: &X, steady: &PerRotor| {
+            let speeds: PerRotor = core::array::from_fn(|i| x[13 + i]);
+            let w = prop.wrench(&speeds);
+            let input = RigidBodyInput {
+                force_body: w.force_body(),
+                torque_body: w.torque,
+                ..Default::default()
+            };
+            let db = body.derivative(&x.fixed_rows::<13>(0).into_owned(), &input);
+            let ds = prop.speed_derivatives(&speeds, steady);
+            let mut d = X::zeros();
+            d.fixed_rows_mut::<13>(0).copy_from(&db);
+            d.fixed_rows_mut::<8>(13).copy_from_slice(&ds);
+            d
+        };
+        let normalise = |x: &mut X| {
+            let q = x.fixed_rows::<4>(6).normalize();
+            x.fixed_rows_mut::<4>(6).copy_from(&q);
+        };
+        let dt = 1e-3;
+        let (mut fine, mut coupled) = (pack(&p), pack(&p));
+        for n in 0..1000 {
+            let s = p.step(&wobbling_commands(&u0, n), dt).unwrap();
+            let steady = prop.steady_speeds(&s.commands, s.bus_voltage);
+            for _ in 0..50 {
+                fine = rk4_step(&fine, dt / 50.0, |x| f(x, &steady));
+                normalise(&mut fine);
+            }
+            coupled = rk4_step(&coupled, dt, |x| f(x, &steady));
+            normalise(&mut coupled);
+        }
+        let exact = pack(&p);
+        // the flight moved: the comparison is not between resting states
+        assert!(exact.fixed_rows::<3>(10).norm() > 0.05, "{exact}");
+        for (name, rows) in [
+            ("position", 0..3),
+            ("velocity", 3..6),
+            ("attitude", 6..10),
+            ("body rate", 10..13),
+            ("rotor speeds", 13..21),
+        ] {
+            let err = |x: &X| {
+                rows.clone()
+                    .map(|i| (x[i] - fine[i]).abs())
+                    .fold(0.0, f64::max)
+            };
+            let scale = rows.clone().map(|i| fine[i].abs()).fold(0.0, f64::max);
+            let (e_new, e_old) = (err(&exact), err(&coupled));
+            assert!(
+                e_new <= e_old.max(1e-12 * scale),
+                "{name}: exact lag {e_new:e}, coupled RK4 {e_old:e}"
+            );
+            assert!(e_new <= 1e-6 * scale.max(1.0), "{name}: {e_new:e}");
+        }
     }
 
     #[test]
