@@ -162,12 +162,13 @@ pub fn flight_arrays(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
 
 /// A flight as a dict: every record field (`FIELDS`) as a numpy array (float64 `(N,)` or
 /// `(N, width)`; `saturated` bool) plus `controller`, `end_reason`, `duration`,
-/// `controller_faults`, `wall_time`, `config_json`. The float arrays take over the record's
-/// buffers (no copy).
+/// `controller_faults`, `wall_time`, `config_json` and `metrics` (the metrics accumulated while
+/// flying, [`crate::metrics::to_py`]). The float arrays take over the record's buffers (no copy).
 pub fn flight_into_dict(py: Python<'_>, f: Flight) -> PyResult<Bound<'_, PyDict>> {
-    // the summary fields through serde (`Flight` skips config and record)
+    // the summary fields through serde (`Flight` skips config, record and metrics)
     let d = to_py(py, &f)?.cast_into::<PyDict>()?;
     d.set_item("config_json", config::to_json(&f.config)?)?;
+    d.set_item("metrics", crate::metrics::to_py(py, &f.metrics)?)?;
     for (spec, column) in FIELDS.iter().zip(f.record.into_columns()) {
         match column {
             OwnedColumn::Float { flat, width: 1 } => {
@@ -236,7 +237,8 @@ fn float_rows<const C: usize>(
     })
 }
 
-/// The inverse of [`flight_into_dict`] (arrays checked: shapes, dtypes, finiteness, equal lengths).
+/// The inverse of [`flight_into_dict`] (arrays checked: shapes, dtypes, finiteness, equal lengths;
+/// without `metrics`, the metrics are computed from the arrays).
 pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Flight> {
     let mut record = FlightRecord::default();
     let mut lengths = [0usize; FIELD_COUNT];
@@ -259,15 +261,32 @@ pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Fligh
     let controller: String = item(d, "controller")?.extract()?;
     let end_reason: String = item(d, "end_reason")?.extract()?;
     let json: String = item(d, "config_json")?.extract()?;
-    Ok(Flight {
-        controller: ControllerKind::from_name(&controller).map_err(sim_err)?,
-        config: config::from_json(&json)?,
-        end_reason: end_reason_from_name(&end_reason)?,
-        duration: crate::convert::finite(item(d, "duration")?.extract()?, "duration")?,
-        controller_faults: item(d, "controller_faults")?.extract()?,
-        wall_time: crate::convert::finite(item(d, "wall_time")?.extract()?, "wall_time")?,
+    let mut flight = Flight::from_record(
+        ControllerKind::from_name(&controller).map_err(sim_err)?,
+        config::from_json(&json)?,
+        end_reason_from_name(&end_reason)?,
+        crate::convert::finite(item(d, "duration")?.extract()?, "duration")?,
+        item(d, "controller_faults")?.extract()?,
+        crate::convert::finite(item(d, "wall_time")?.extract()?, "wall_time")?,
         record,
-    })
+    );
+    if let Some(m) = d.get_item("metrics")?.filter(|m| !m.is_none()) {
+        flight.metrics = crate::metrics::from_py(&m)?;
+    }
+    Ok(flight)
+}
+
+/// The metrics of a flight dict's arrays (`vd_sim::metrics::FlightMetrics::of_record`; any
+/// `metrics` entry of the dict is ignored), as [`crate::metrics::to_py`].
+#[pyfunction]
+pub fn record_metrics<'py>(
+    py: Python<'py>,
+    flight: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = flight.copy()?;
+    d.del_item("metrics").ok();
+    let f = flight_from_dict(py, &d)?;
+    crate::metrics::to_py(py, &f.metrics)
 }
 
 /// Writes a flight dict (as returned by `simulate_many`) to an MCAP file at `path`.
@@ -279,7 +298,8 @@ pub fn write_mcap(py: Python<'_>, path: &str, flight: &Bound<'_, PyDict>) -> PyR
 }
 
 /// The paper's tracking metrics over `[start, end]` (s): RMSE, MAE and max per axis, of the 3-D
-/// norm and of the lift-loss estimate error, computed by `vd_sim::metrics::TrackingMetrics`.
+/// norm and of the lift-loss estimate error, computed by `vd_sim::metrics::TrackingMetrics` (NaN
+/// for an empty window, `samples` = 0).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]
 pub fn metrics<'py>(
@@ -307,7 +327,7 @@ pub fn metrics<'py>(
         )));
     }
     let m = TrackingMetrics::compute(&t, &p, &pr, &ll, &lle, start, end);
-    to_py(py, &m)
+    Ok(crate::metrics::tracking_to_py(py, &m)?.into_any())
 }
 
 /// The tuple `(name, ...)` of every controller name, in table order.

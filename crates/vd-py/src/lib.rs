@@ -6,7 +6,8 @@
 //! picks the class (`errors.rs`: `ConfigError`, `InputError`, … all `ValueError`s), a wrong Python
 //! type is a `TypeError`. One file per area: `config.rs` (JSON ↔ `SimConfig`), `components.rs`
 //! (cascade controller, allocator), `observers.rs` (VDO, NDO, SMO, hover-thrust estimator),
-//! `plant.rs` (battery, plant), `flight.rs` (flights, MCAP, metrics), `convert.rs` (arrays).
+//! `plant.rs` (battery, plant), `flight.rs` (flights, MCAP, metrics), `metrics.rs` (flight
+//! metrics as dicts), `convert.rs` (arrays).
 //!
 //! The bindings point one way: nothing here imports the Python package `vdrone` (in
 //! `python/vdrone`), which builds the public API on top and converts its arguments (e.g. a
@@ -17,6 +18,7 @@ mod config;
 mod convert;
 mod errors;
 mod flight;
+mod metrics;
 mod observers;
 mod plant;
 mod report;
@@ -37,6 +39,8 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(flight::simulate_many, m)?)?;
     m.add_function(wrap_pyfunction!(flight::write_mcap, m)?)?;
     m.add_function(wrap_pyfunction!(flight::metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(flight::record_metrics, m)?)?;
+    m.add("GIT_COMMIT", env!("VDRONE_GIT_COMMIT"))?;
     m.add_function(wrap_pyfunction!(flight::controllers, m)?)?;
     m.add_function(wrap_pyfunction!(flight::controller_descriptions, m)?)?;
     m.add("PAPER_TABLE_II", report::paper_table_ii(m.py())?)?;

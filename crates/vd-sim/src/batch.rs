@@ -46,9 +46,17 @@ impl Job {
         }
     }
 
-    /// Flies the job on the calling thread.
+    /// Flies the job on the calling thread. A log needs samples: a job with a log and
+    /// `run.record = "metrics"` is an error.
     pub fn run(&self, hooks: RunHooks<'_>) -> Result<Flight> {
         match &self.log {
+            Some(_) if self.config.run.record == crate::RecordMode::Metrics => {
+                Err(SimError::invalid_config(
+                    "run.record",
+                    "metrics",
+                    "\"full\" for a flight with an MCAP log (a metrics-only flight keeps no sample)",
+                ))
+            }
             Some(path) => {
                 crate::mcap_log::simulate_logged(&self.config, self.controller, hooks, path)
             }

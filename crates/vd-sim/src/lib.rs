@@ -37,7 +37,7 @@ pub mod sensors;
 pub mod simulation;
 
 pub use batch::{BatchOptions, Job, JobProgress, run_batch};
-pub use config::{LogEncoding, RunConfig, SimConfig};
+pub use config::{LogEncoding, RecordMode, RunConfig, SimConfig};
 pub use controller::ControllerKind;
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, simulate_logged, write_flight};

@@ -4,7 +4,8 @@
 use serde::Serialize;
 
 use crate::error::{Result, SimError};
-use crate::metrics::TrackingMetrics;
+pub use crate::metrics::BatterySummary;
+use crate::metrics::{FlightMetrics, TrackingMetrics};
 pub use crate::record::FlightRecord;
 pub use crate::simulation::{RunHooks, SamplesHook, Simulation, StepOutcome};
 use crate::{ControllerKind, SimConfig};
@@ -53,21 +54,6 @@ impl EndReason {
     }
 }
 
-/// Battery figures of a flight.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct BatterySummary {
-    /// Bus voltage at the first sample (V).
-    pub v_start: f64,
-    /// Bus voltage at the last sample (V).
-    pub v_end: f64,
-    /// State of charge at the end (0–1).
-    pub soc_end: f64,
-    /// Pack temperature at the end (°C).
-    pub temperature_end: f64,
-    /// Mean current (A).
-    pub mean_current: f64,
-}
-
 /// One finished flight.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Flight {
@@ -85,38 +71,54 @@ pub struct Flight {
     pub controller_faults: u64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
-    /// The samples.
+    /// The samples (at `run.record_hz`, or none for `run.record = "metrics"`).
     #[serde(skip)]
     pub record: FlightRecord,
+    /// The metrics of the flight, accumulated from every sample at `run.log_hz` while it flew
+    /// (bit-identical to [`FlightMetrics::of_record`] of the full record).
+    #[serde(skip)]
+    pub metrics: FlightMetrics,
 }
 
 impl Flight {
-    /// Metrics over the whole flight.
-    pub fn metrics_whole(&self) -> TrackingMetrics {
-        self.record.metrics(0.0, self.duration)
-    }
-
-    /// Metrics after the initial transient (`scenario.transient`).
-    pub fn metrics_after_transient(&self) -> TrackingMetrics {
-        self.record
-            .metrics(self.config.scenario.transient, self.duration)
-    }
-
-    /// Battery summary (zeros for an empty record).
-    pub fn battery(&self) -> BatterySummary {
-        let r = &self.record;
-        let last = |v: &Vec<f64>| v.last().copied().unwrap_or(0.0);
-        BatterySummary {
-            v_start: r.battery_voltage.first().copied().unwrap_or(0.0),
-            v_end: last(&r.battery_voltage),
-            soc_end: last(&r.soc),
-            temperature_end: last(&r.battery_temperature),
-            mean_current: if r.is_empty() {
-                0.0
-            } else {
-                r.battery_current.iter().sum::<f64>() / r.len() as f64
-            },
+    /// A flight whose metrics are those of its (full) `record`: how a flight read back from a
+    /// log or converted from Python is rebuilt ([`FlightMetrics::of_record`]).
+    pub fn from_record(
+        controller: ControllerKind,
+        config: SimConfig,
+        end_reason: EndReason,
+        duration: f64,
+        controller_faults: u64,
+        wall_time: f64,
+        record: FlightRecord,
+    ) -> Self {
+        let metrics = FlightMetrics::of_record(&record, config.scenario.transient, duration);
+        Self {
+            controller,
+            config,
+            end_reason,
+            duration,
+            controller_faults,
+            wall_time,
+            record,
+            metrics,
         }
+    }
+
+    /// Metrics over the whole flight (NaN figures if it has no sample).
+    pub fn metrics_whole(&self) -> TrackingMetrics {
+        self.metrics.whole
+    }
+
+    /// Metrics after the initial transient (`scenario.transient`; NaN figures if the flight
+    /// ended before it).
+    pub fn metrics_after_transient(&self) -> TrackingMetrics {
+        self.metrics.after_transient
+    }
+
+    /// Battery summary (NaN figures for a flight without a sample).
+    pub fn battery(&self) -> BatterySummary {
+        self.metrics.battery
     }
 }
 

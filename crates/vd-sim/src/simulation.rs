@@ -30,7 +30,9 @@ use vd_core::{
     TranslationalTickOutput, VehicleState,
 };
 
+use crate::config::RecordMode;
 use crate::error::Result;
+use crate::metrics::{FlightMetricsAccumulator, MetricsSample};
 use crate::plant::{Plant, PowerStatus};
 use crate::propulsion::ROTORS;
 use crate::record::FlightRecord;
@@ -76,6 +78,8 @@ struct Schedule {
     rot_every: u64,
     trans_every: u64,
     log_every: u64,
+    /// Log samples per stored record sample (0: none is stored, `run.record = "metrics"`).
+    record_every: u64,
     rot_dt: f64,
     trans_dt: f64,
     steps: u64,
@@ -94,6 +98,10 @@ impl Schedule {
             rot_every: (run.plant_hz / run.rotational_hz) as u64,
             trans_every: (run.plant_hz / run.translational_hz) as u64,
             log_every: (run.plant_hz / run.log_hz) as u64,
+            record_every: match run.record {
+                RecordMode::Full => run.record_every(),
+                RecordMode::Metrics => 0,
+            },
             rot_dt: 1.0 / f64::from(run.rotational_hz),
             trans_dt: 1.0 / f64::from(run.translational_hz),
             steps: (config.scenario.duration * plant_hz).round() as u64,
@@ -145,6 +153,10 @@ pub struct Simulation {
     last: LastOutputs,
     faults: FaultTracking,
     record: FlightRecord,
+    /// The metrics of every sample at `log_hz` so far.
+    metrics: FlightMetricsAccumulator,
+    /// Samples taken at `log_hz` so far (stored or not).
+    log_samples: u64,
     /// The next step.
     k: u64,
     /// Steps flown (the plant advanced).
@@ -209,6 +221,8 @@ impl Simulation {
             last,
             faults: FaultTracking::default(),
             record: FlightRecord::default(),
+            metrics: FlightMetricsAccumulator::new(config.scenario.transient),
+            log_samples: 0,
             k: 0,
             flown: 0,
             end: None,
@@ -226,7 +240,8 @@ impl Simulation {
         self.flown as f64 / self.schedule.plant_hz
     }
 
-    /// The record so far.
+    /// The record so far (empty for `run.record = "metrics"`, every `log_hz / record_hz`-th
+    /// sample with `run.record_hz`).
     pub fn record(&self) -> &FlightRecord {
         &self.record
     }
@@ -389,11 +404,10 @@ impl Simulation {
         }
     }
 
-    /// Appends the sample at `t` to the record.
+    /// Takes the sample at `t`: into the metrics, and into the record if it is kept.
     fn push_sample(&mut self, t: f64, truth: &RigidBodyState) {
         let (plant, trans, rot) = (&self.plant, &self.last.trans, &self.last.rot);
         let (bus_voltage, current) = self.last.load;
-        let r = &mut self.record;
         let a = |v: &Vector3<f64>| [v.x, v.y, v.z];
         let q = truth.attitude.quaternion();
         let (roll, pitch, yaw) = truth.attitude.euler_angles();
@@ -416,9 +430,28 @@ impl Simulation {
         };
         let battery = plant.battery();
         let reference = &self.last.reference;
+        let sample = MetricsSample {
+            t,
+            position: a(&truth.position),
+            position_ref: a(&reference.position),
+            lift_loss: f_alloc - wrench.collective,
+            lift_loss_estimate: trans.map_or(0.0, |o| o.lift_loss),
+            battery_voltage: bus_voltage,
+            battery_current: current,
+            soc: battery.soc(),
+            battery_temperature: battery.temperature(),
+        };
+        self.metrics.push(&sample);
+        let every = self.schedule.record_every;
+        let kept = every != 0 && self.log_samples.is_multiple_of(every);
+        self.log_samples += 1;
+        if !kept {
+            return;
+        }
+        let r = &mut self.record;
         r.t.push(t);
-        r.position.push(a(&truth.position));
-        r.position_ref.push(a(&reference.position));
+        r.position.push(sample.position);
+        r.position_ref.push(sample.position_ref);
         r.velocity.push(a(&truth.velocity));
         r.velocity_ref.push(a(&reference.velocity));
         r.attitude.push([q.w, q.i, q.j, q.k]);
@@ -432,14 +465,13 @@ impl Simulation {
         r.throttle
             .push(rot.map_or([0.0; ROTORS], |o| o.allocation.commands.into()));
         r.rotor_speed.push(*plant.rotor_speeds());
-        r.battery_voltage.push(bus_voltage);
-        r.battery_current.push(current);
-        r.soc.push(battery.soc());
-        r.battery_temperature.push(battery.temperature());
+        r.battery_voltage.push(sample.battery_voltage);
+        r.battery_current.push(sample.battery_current);
+        r.soc.push(sample.soc);
+        r.battery_temperature.push(sample.battery_temperature);
         r.battery_ocv.push(battery.ocv() * battery.cells());
-        r.lift_loss.push(f_alloc - wrench.collective);
-        r.lift_loss_estimate
-            .push(trans.map_or(0.0, |o| o.lift_loss));
+        r.lift_loss.push(sample.lift_loss);
+        r.lift_loss_estimate.push(sample.lift_loss_estimate);
         r.force_estimate
             .push(trans.map_or([0.0; 3], |o| a(&o.terms.disturbance)));
         r.torque_disturbance.push(a(&(wrench.torque - tau_alloc)));
@@ -485,10 +517,12 @@ impl Simulation {
         } else {
             EndReason::Interrupted
         });
+        let duration = self.duration();
         Flight {
             controller: self.controller,
             end_reason,
-            duration: self.duration(),
+            duration,
+            metrics: self.metrics.finish(duration),
             controller_faults: self.faults.count,
             wall_time: self.started.elapsed().as_secs_f64(),
             record: self.record,

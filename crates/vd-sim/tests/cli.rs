@@ -71,7 +71,9 @@ fn compare_json_document() {
             assert!(r["battery"][k].as_f64().unwrap() > 0.0, "battery.{k}");
         }
         assert!(r["mcap"].is_null());
-        assert!(r["after_transient"]["rmse_m"]["z"].is_number());
+        // 3 s < scenario.transient = 10 s: an empty window is null, not a perfect 0
+        assert!(r["after_transient"]["rmse_m"]["z"].is_null());
+        assert_eq!(r["after_transient"]["samples"], 0);
     }
     assert!(files_in(dir.path()).is_empty(), "--no-log wrote files");
 }

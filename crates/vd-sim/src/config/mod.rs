@@ -31,7 +31,7 @@ pub use battery::{BatteryConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, RcBranch};
 pub use controller::{ControllerConfig, VoltageFeedForwardConfig};
 pub use faults::FaultConfig;
 pub use plant::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
-pub use run::{LogEncoding, RunConfig};
+pub use run::{LogEncoding, RecordMode, RunConfig};
 pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
 pub use sim::SimConfig;
 

@@ -35,6 +35,34 @@ impl LogEncoding {
     }
 }
 
+/// What a flight keeps of its samples ([`crate::FlightRecord`]).
+///
+/// Names: serde and strum kebab-case ([`crate::names`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
+#[strum(serialize_all = "kebab-case")]
+pub enum RecordMode {
+    /// Every sample at `run.log_hz` (or at `run.record_hz` if set): the full record.
+    #[default]
+    Full,
+    /// No sample: only the flight's metrics ([`crate::metrics::FlightMetrics`]), accumulated
+    /// while flying, in memory independent of the flight's length.
+    Metrics,
+}
+
+impl RecordMode {
+    /// The name (`full`, `metrics`).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a name; the error lists the valid ones.
+    pub fn from_name(name: &str) -> Result<Self> {
+        names::parse("run.record", name)
+    }
+}
+
 /// Loop rates, logging and abort limits.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,6 +77,14 @@ pub struct RunConfig {
     pub log_hz: u32,
     /// Message encoding of the MCAP log (`"cdr"` or `"json"`).
     pub log_encoding: LogEncoding,
+    /// What the flight keeps of its samples: `"full"` (the record) or `"metrics"` (none; the
+    /// metrics are computed while flying, from every sample at `log_hz`, either way).
+    pub record: RecordMode,
+    /// Rate of the stored record (Hz), a divisor of `log_hz`: every `log_hz / record_hz`-th
+    /// sample is kept (the metrics still use every sample at `log_hz`). Absent: `log_hz`. Only
+    /// with `record = "full"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub record_hz: Option<u32>,
     /// Position error beyond which the flight is declared diverged (m).
     pub abort_distance: f64,
     /// How long the runner keeps flying on the last good command while the controller rejects its
@@ -64,6 +100,8 @@ impl Default for RunConfig {
             translational_hz: 100,
             log_hz: 100,
             log_encoding: LogEncoding::Cdr,
+            record: RecordMode::Full,
+            record_hz: None,
             abort_distance: 20.0,
             fault_hold_time: 0.5,
         }
@@ -71,6 +109,13 @@ impl Default for RunConfig {
 }
 
 impl RunConfig {
+    /// Log samples per stored record sample (`log_hz / record_hz`; 1 without `record_hz`).
+    pub fn record_every(&self) -> u64 {
+        self.record_hz
+            .filter(|&hz| hz > 0)
+            .map_or(1, |hz| u64::from(self.log_hz / hz).max(1))
+    }
+
     /// Checks rates (positive, exact integer ratios) and limits.
     pub fn validate(&self) -> Result<()> {
         for (k, v) in [
@@ -107,6 +152,19 @@ impl RunConfig {
             "run.rotational_hz",
         )?;
         ratio("log_hz", self.plant_hz, self.log_hz, "run.plant_hz")?;
+        if let Some(hz) = self.record_hz {
+            if self.record == RecordMode::Metrics {
+                return Err(SimError::invalid_config(
+                    "run.record_hz",
+                    hz,
+                    "absent with run.record = \"metrics\" (no sample is kept)",
+                ));
+            }
+            if hz == 0 {
+                return Err(SimError::invalid_config("run.record_hz", hz, "> 0"));
+            }
+            ratio("record_hz", self.log_hz, hz, "run.log_hz")?;
+        }
         check::positive(self.abort_distance).key("run.abort_distance")?;
         check::non_negative(self.fault_hold_time).key("run.fault_hold_time")?;
         Ok(())

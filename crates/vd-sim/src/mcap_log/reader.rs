@@ -106,13 +106,13 @@ pub fn read_flight(path: &Path) -> Result<Flight> {
         ));
     }
     r.check_lengths().map_err(|e| bad(path, e))?;
-    Ok(Flight {
+    Ok(Flight::from_record(
         controller,
         config,
         end_reason,
         duration,
         controller_faults,
         wall_time,
-        record: r,
-    })
+        r,
+    ))
 }
