@@ -51,6 +51,7 @@ from .flight import (
     simulate_many,
 )
 from .mcap_io import read_mcap
+from .sweep import sweep
 
 __all__ = [
     "ARRAYS",
@@ -78,6 +79,7 @@ __all__ = [
     "read_mcap",
     "simulate",
     "simulate_many",
+    "sweep",
 ]
 
 

@@ -18,6 +18,7 @@ from typing_extensions import disjoint_base
 
 __all__ = [
     "FLIGHT_ARRAYS",
+    "GIT_COMMIT",
     "MAX_TIME_STEP",
     "NDO",
     "PAPER_TABLE_II",
@@ -42,12 +43,15 @@ __all__ = [
     "metrics",
     "normalize_json",
     "preset_json",
+    "record_metrics",
     "simulate_many",
     "toml_to_json",
     "write_mcap",
 ]
 
 __version__: str
+#: The git commit the extension was built from (``"unknown"`` outside a git checkout).
+GIT_COMMIT: str
 MAX_TIME_STEP: float
 #: The record schema: ``(name, per-sample shape, dtype, unit, MCAP topic, MCAP field)`` per field.
 FLIGHT_ARRAYS: tuple[tuple[str, tuple[int, ...], str, str, str, str], ...]
@@ -102,7 +106,10 @@ def metrics(
     start: float,
     end: float,
 ) -> dict[str, Any]:
-    """Paper metrics (RMSE, MAE, max per axis) over ``[start, end]`` s."""
+    """Paper metrics (RMSE, MAE, max per axis) over ``[start, end]`` s (NaN when empty)."""
+
+def record_metrics(flight: dict[str, Any]) -> dict[str, Any]:
+    """``{"whole", "after_transient", "battery"}`` metrics of a flight dict's arrays."""
 
 def controllers() -> tuple[str, ...]:
     """Every controller name."""

@@ -9,6 +9,7 @@ import math
 import numbers
 import os
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -24,6 +25,7 @@ __all__ = [
     "ARRAYS",
     "CONTROLLERS",
     "FIELDS",
+    "RECORD_MODES",
     "Comparison",
     "Flight",
     "compare",
@@ -49,6 +51,43 @@ _DTYPES: dict[str, type[np.generic]] = {
 }
 
 _META = ("controller", "end_reason", "duration", "controller_faults", "wall_time")
+
+#: Values of ``record=`` / ``run.record``: ``"full"`` keeps every sample (at ``run.log_hz``, or
+#: ``run.record_hz``), ``"metrics"`` none (the metrics are computed while flying either way).
+RECORD_MODES: tuple[str, ...] = ("full", "metrics")
+
+
+def copy_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of a (nested) metrics dict."""
+    return {k: copy_metrics(v) if isinstance(v, Mapping) else v for k, v in metrics.items()}
+
+
+def metrics_identical(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """``True`` if two (nested) metrics dicts have the same keys and bit-identical values (NaN
+    equals NaN, ``0.0`` differs from ``-0.0``)."""
+    fa, fb = flatten_metrics(a), flatten_metrics(b)
+    if fa.keys() != fb.keys():
+        return False
+    for k, x in fa.items():
+        y = fb[k]
+        if isinstance(x, float) or isinstance(y, float):
+            if np.float64(x).tobytes() != np.float64(y).tobytes():
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def flatten_metrics(metrics: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"whole": {"z": {"rmse": ...}}}`` → ``{"whole.z.rmse": ...}`` (dotted keys)."""
+    out: dict[str, Any] = {}
+    for k, v in metrics.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten_metrics(v, key + "."))
+        else:
+            out[key] = v
+    return out
 
 
 class Flight:
@@ -89,6 +128,7 @@ class Flight:
     controller_faults: int
     wall_time: float
     config: Config
+    flight_metrics: dict[str, Any]
 
     def __init__(self, data: Mapping[str, Any]) -> None:
         """Build from a mapping with every array of :data:`ARRAYS`, the metadata fields and
@@ -109,6 +149,14 @@ class Flight:
             self.config = Config(json.loads(data["config_json"]))
         else:
             self.config = resolve(data.get("config"))
+        metrics = data.get("metrics")
+        if metrics is None:
+            # a flight read from a log: its metrics are those of its samples
+            d = {name: getattr(self, name) for name in ARRAYS}
+            d.update({k: getattr(self, k) for k in _META})
+            d["config_json"] = self.config.to_json()
+            metrics = _vdrone.record_metrics(d)
+        self.flight_metrics = copy_metrics(metrics)
 
     def __len__(self) -> int:
         """Number of samples N."""
@@ -125,20 +173,50 @@ class Flight:
         return (Flight, (self.to_dict(),))
 
     def to_dict(self) -> dict[str, Any]:
-        """Every array and metadata field as a dict, the config as ``config_json`` (JSON text)."""
+        """Every array and metadata field as a dict, the config as ``config_json`` (JSON text),
+        the flight's metrics as ``metrics``."""
         d: dict[str, Any] = {name: getattr(self, name) for name in ARRAYS}
         for k in _META:
             d[k] = getattr(self, k)
         d["config_json"] = self.config.to_json()
+        d["metrics"] = copy_metrics(self.flight_metrics)
         return d
 
     def equals(self, other: Flight) -> bool:
-        """``True`` if every array is bit-identical and the metadata (except wall time) agrees."""
+        """``True`` if every array is bit-identical and the metadata (except wall time) and the
+        metrics agree (bit for bit; NaN equals NaN)."""
         return (
             all(np.array_equal(getattr(self, n), getattr(other, n)) for n in ARRAYS)
             and all(getattr(self, k) == getattr(other, k) for k in _META if k != "wall_time")
             and self.config == other.config
+            and metrics_identical(self.flight_metrics, other.flight_metrics)
         )
+
+    @property
+    def record_mode(self) -> str:
+        """``run.record`` of the flight: ``"full"`` or ``"metrics"`` (no sample kept)."""
+        return str(self.config["run"].get("record", "full"))
+
+    def summary(self) -> dict[str, Any]:
+        """One flat row: ``controller``, ``end_reason``, ``duration`` (s), ``controller_faults``,
+        ``seed`` and every metric accumulated while flying under a dotted name
+        (``whole.z.rmse`` in m, ``after_transient.samples``, ``battery.v_end`` in V, ...; see
+        :meth:`metrics`). Figures of an empty window are NaN, its ``samples`` 0."""
+        row: dict[str, Any] = {
+            "controller": self.controller,
+            "end_reason": self.end_reason,
+            "duration": self.duration,
+            "controller_faults": self.controller_faults,
+            "seed": int(self.config["seed"]),
+        }
+        row.update(flatten_metrics(self.flight_metrics))
+        return row
+
+    @property
+    def battery(self) -> dict[str, float]:
+        """Battery summary accumulated while flying: ``samples``, ``v_start``, ``v_end`` (V),
+        ``soc_end`` (0–1), ``temperature_end`` (°C), ``mean_current`` (A); NaN without samples."""
+        return dict(self.flight_metrics["battery"])
 
     def window(self, window: Any = None) -> tuple[float, float]:
         """Resolve a metrics window (s): ``None`` (or ``"whole"``) = whole flight,
@@ -177,8 +255,18 @@ class Flight:
     def metrics(self, window: Any = None) -> dict[str, Any]:
         """The paper's tracking metrics over a window (see :meth:`window`), computed by the Rust
         ``vd_sim::metrics`` (as the CLI): ``{"from", "to" (s), "samples", "x", "y", "z", "norm"
-        (position error, m), "lift_loss" (Δf̂ − Δf, N)}``, each ``{"rmse", "mae", "max"}``."""
+        (position error, m), "lift_loss" (Δf̂ − Δf, N)}``, each ``{"rmse", "mae", "max"}``.
+
+        The whole flight and the window after the transient (``None``, ``"whole"``,
+        ``"transient"``, ``"auto"``) are the metrics accumulated while flying from every sample
+        at ``run.log_hz`` (so also for ``record="metrics"`` or a decimated ``record_hz``); other
+        windows are computed from the stored samples. An empty window has NaN figures and
+        ``samples`` 0 (it is not a perfect score)."""
         start, end = self.window(window)
+        fm = self.flight_metrics
+        for key in ("whole", "after_transient"):
+            if (start, end) == (fm[key]["from"], fm[key]["to"]):
+                return copy_metrics(fm[key])
         for name, v in (("window start", start), ("window end", end)):
             if not math.isfinite(v):
                 raise _vdrone.InputError(f"`window`: {name} = {v} (expected a finite time in s)")
@@ -262,12 +350,73 @@ def _mcap_path(mcap: Any) -> str | None:
     return os.fspath(mcap)
 
 
+def _record(cfg: Config, record: Any, record_hz: Any) -> Config:
+    """Apply ``record=`` / ``record_hz=`` to ``cfg`` (in place; returned)."""
+    if record is not None:
+        if not isinstance(record, str):
+            raise TypeError(f"`record` must be a string, got {type(record).__name__}")
+        if record not in RECORD_MODES:
+            raise _vdrone.InputError(
+                f"`record` = {record!r} (expected one of {', '.join(RECORD_MODES)})")
+        cfg["run.record"] = record
+    if record_hz is not None:
+        if isinstance(record_hz, bool) or not isinstance(record_hz, numbers.Integral):
+            raise TypeError(f"`record_hz` must be an int (Hz), got {type(record_hz).__name__}")
+        if record_hz < 1:
+            raise _vdrone.InputError(f"`record_hz` = {record_hz} (expected >= 1 Hz)")
+        cfg["run.record_hz"] = int(record_hz)
+    return cfg
+
+
+def _fly_chunk(raw: list[tuple[str, str, str | None]]) -> list[dict[str, Any]]:
+    """Fly one chunk of jobs ``(config_json, controller, mcap)`` on all the cores of the process
+    it runs in (an executor's task): the flight dicts, as ``_vdrone.simulate_many`` returns them
+    (numpy arrays, plain values: they pickle)."""
+    out: list[dict[str, Any]] = _vdrone.simulate_many(raw, None, None)
+    return out
+
+
+def _chunk_size(chunk_size: Any, n: int) -> int:
+    if chunk_size is None:
+        return max(1, min(64, n))
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, numbers.Integral):
+        raise TypeError(f"`chunk_size` must be an int, got {type(chunk_size).__name__}")
+    if chunk_size < 1:
+        raise _vdrone.InputError(f"`chunk_size` = {chunk_size} (expected >= 1)")
+    return int(chunk_size)
+
+
+def _check_executor(executor: Any) -> None:
+    if not isinstance(executor, Executor):
+        raise TypeError(
+            "`executor` must be a concurrent.futures.Executor (e.g. a ProcessPoolExecutor, or "
+            f"dask's Client.get_executor()), got {type(executor).__name__}")
+
+
+def _run_executor(
+    raw: list[tuple[str, str, str | None]], executor: Executor, chunk_size: int
+) -> list[Flight]:
+    futures = [executor.submit(_fly_chunk, raw[i:i + chunk_size])
+               for i in range(0, len(raw), chunk_size)]
+    try:
+        return [Flight(d) for f in futures for d in f.result()]
+    finally:
+        for f in futures:
+            f.cancel()
+
+
 def _run(
     jobs: list[tuple[Config, str, str | None]],
     workers: int | None,
     progress: bool,
     desc: str = "simulating",
+    executor: Executor | None = None,
+    chunk_size: int | None = None,
 ) -> list[Flight]:
+    if executor is not None:
+        _check_executor(executor)
+        raw = [(c.to_json(), k, m) for c, k, m in jobs]
+        return _run_executor(raw, executor, _chunk_size(chunk_size, len(raw)))
     if workers is not None:
         if isinstance(workers, bool) or not isinstance(workers, numbers.Integral):
             raise TypeError(f"`workers` must be an int or None, got {type(workers).__name__}")
@@ -305,6 +454,8 @@ def simulate(
     seed: int | None = None,
     mcap: str | os.PathLike[str] | None = None,
     progress: bool = False,
+    record: str | None = None,
+    record_hz: int | None = None,
 ) -> Flight:
     """Fly ``controller`` through the config's scenario and return the :class:`Flight`.
 
@@ -314,10 +465,14 @@ def simulate(
     (s) and ``period`` (s, of the circle) override ``scenario.duration`` / ``scenario.period``;
     ``seed`` overrides ``seed``. ``mcap``: also write the flight to this MCAP file (by a second
     thread while it flies; encoding ``run.log_encoding``). ``progress``: show a tqdm bar
-    (simulated seconds). The GIL is
-    released while the Rust simulation runs; Ctrl-C interrupts it.
+    (simulated seconds). ``record``: ``"full"`` or ``"metrics"`` (keep no sample: the flight's
+    :meth:`Flight.metrics` and :meth:`Flight.summary` are accumulated while flying, bit-identical
+    to those of the full record, in memory independent of its length); ``record_hz``: keep every
+    ``run.log_hz / record_hz``-th sample only (the metrics still use every sample). Both default
+    to the config's ``run.record`` / ``run.record_hz``. The GIL is released while the Rust
+    simulation runs; Ctrl-C interrupts it.
     """
-    cfg = _prepare(config, duration, period, seed)
+    cfg = _record(_prepare(config, duration, period, seed), record, record_hz)
     return _run([(cfg, _controller(controller), _mcap_path(mcap))], 1, progress)[0]
 
 
@@ -327,12 +482,23 @@ def simulate_many(
     *,
     controller: str = "vdo",
     progress: bool = False,
+    record: str | None = None,
+    record_hz: int | None = None,
+    executor: Executor | None = None,
+    chunk_size: int | None = None,
 ) -> list[Flight]:
     """Run many flights in parallel in Rust (rayon, GIL released); results in input order.
 
     Each item of ``configs`` is a config-like (see :func:`simulate`, flown with ``controller``)
     or a ``(config, controller)`` pair. ``workers``: number of threads (default one per core).
-    Each flight is bit-identical to the same :func:`simulate` call.
+    ``record`` / ``record_hz``: as :func:`simulate`, for every flight. Each flight is
+    bit-identical to the same :func:`simulate` call.
+
+    ``executor``: any :class:`concurrent.futures.Executor` (a ``ProcessPoolExecutor``, Dask's
+    ``distributed.Client(...).get_executor()``, ...) to run the flights on: each task flies a
+    chunk of ``chunk_size`` configs (default 64) on all the cores of the worker it lands on
+    (``workers`` and ``progress`` then do not apply), and returns picklable flight dicts. The
+    workers need ``vdrone`` installed. The results are bit-identical to a local run.
     """
     if isinstance(configs, str | bytes | Mapping | Config):
         raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
@@ -344,12 +510,12 @@ def simulate_many(
         else:
             cfg_like, kind = item, default
         try:
-            jobs.append((resolve(cfg_like), _controller(kind), None))
+            jobs.append((_record(resolve(cfg_like), record, record_hz), _controller(kind), None))
         except (TypeError, ValueError) as e:
             raise type(e)(f"configs[{i}]: {e}") from None
     if not jobs:
         return []
-    return _run(jobs, workers, progress)
+    return _run(jobs, workers, progress, executor=executor, chunk_size=chunk_size)
 
 
 class Comparison:
@@ -392,8 +558,8 @@ class Comparison:
                 "lift_loss_rmse_n": m["lift_loss"]["rmse"],
                 "end_reason": f.end_reason,
                 "duration_s": f.duration,
-                "battery_v_end": float(f.battery_voltage[-1]) if len(f) else float("nan"),
-                "soc_end": float(f.soc[-1]) if len(f) else float("nan"),
+                "battery_v_end": float(f.battery["v_end"]),
+                "soc_end": float(f.battery["soc_end"]),
             })
         return rows
 
