@@ -16,8 +16,14 @@ use serde::{Deserialize, Serialize};
 
 use crate::record::FlightRecord;
 
-/// RMSE, MAE and maximum of one signal over a window (NaN for an empty window).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Bit identity of two floats (NaN equals NaN; `0.0` differs from `-0.0`): how metrics compare.
+fn same(a: f64, b: f64) -> bool {
+    a.to_bits() == b.to_bits()
+}
+
+/// RMSE, MAE and maximum of one signal over a window (NaN for an empty window). Equality is bit
+/// identity (the NaN of an empty window equals itself).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct ErrorStats {
     /// `‖e‖ / √n` (unit of the signal).
     pub rmse: f64,
@@ -25,6 +31,12 @@ pub struct ErrorStats {
     pub mae: f64,
     /// `max |e|` (unit of the signal).
     pub max: f64,
+}
+
+impl PartialEq for ErrorStats {
+    fn eq(&self, o: &Self) -> bool {
+        same(self.rmse, o.rmse) && same(self.mae, o.mae) && same(self.max, o.max)
+    }
 }
 
 impl Default for ErrorStats {
@@ -94,8 +106,8 @@ impl ErrorAccumulator {
     }
 }
 
-/// Per-axis metrics of one metrics window.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Per-axis metrics of one metrics window. Equality is bit identity of every figure.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct TrackingMetrics {
     /// Window start (s).
     pub from: f64,
@@ -113,6 +125,19 @@ pub struct TrackingMetrics {
     pub norm: ErrorStats,
     /// Lift-loss estimate error `Δf̂ − Δf` (N).
     pub lift_loss: ErrorStats,
+}
+
+impl PartialEq for TrackingMetrics {
+    fn eq(&self, o: &Self) -> bool {
+        same(self.from, o.from)
+            && same(self.to, o.to)
+            && self.samples == o.samples
+            && self.x == o.x
+            && self.y == o.y
+            && self.z == o.z
+            && self.norm == o.norm
+            && self.lift_loss == o.lift_loss
+    }
 }
 
 /// Running sums of the tracking errors of one window (O(1) memory).
@@ -184,8 +209,8 @@ impl TrackingMetrics {
     }
 }
 
-/// Battery figures of a flight (NaN when the flight has no sample).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// Battery figures of a flight (NaN when the flight has no sample). Equality is bit identity.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct BatterySummary {
     /// Number of samples the figures come from (0: every figure is NaN).
     pub samples: usize,
@@ -199,6 +224,17 @@ pub struct BatterySummary {
     pub temperature_end: f64,
     /// Mean battery current over the samples (A).
     pub mean_current: f64,
+}
+
+impl PartialEq for BatterySummary {
+    fn eq(&self, o: &Self) -> bool {
+        self.samples == o.samples
+            && same(self.v_start, o.v_start)
+            && same(self.v_end, o.v_end)
+            && same(self.soc_end, o.soc_end)
+            && same(self.temperature_end, o.temperature_end)
+            && same(self.mean_current, o.mean_current)
+    }
 }
 
 /// Running battery figures (O(1) memory).
@@ -256,7 +292,8 @@ impl BatteryAccumulator {
     }
 }
 
-/// The metrics of one flight: the whole flight, after the transient, and the battery.
+/// The metrics of one flight: the whole flight, after the transient, and the battery (equality:
+/// bit identity).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FlightMetrics {
     /// Over the whole flight, `[0, duration]`.
@@ -390,6 +427,10 @@ mod tests {
         assert!(s.is_empty());
         assert!(!ErrorStats::of([0.0]).is_empty());
         assert_eq!(ErrorStats::of([0.0]).rmse, 0.0);
+        // equality is bit identity: an empty window equals itself, -0 is not 0
+        assert_eq!(ErrorStats::of([]), ErrorStats::EMPTY);
+        let zero = ErrorStats::of([0.0]);
+        assert_ne!(zero, ErrorStats { rmse: -0.0, ..zero });
         let m = TrackingMetrics::compute(
             &[0.0, 1.0],
             &[[0.0; 3]; 2],

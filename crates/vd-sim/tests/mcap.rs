@@ -44,7 +44,7 @@ fn check_summary(
 }
 
 /// The topics of a log, written out independently of the crate's tables.
-const TOPICS: [&str; 8] = [
+const TOPICS: [&str; 9] = [
     "/tf",
     "/pose",
     "/reference/pose",
@@ -53,9 +53,10 @@ const TOPICS: [&str; 8] = [
     "/control",
     "/battery",
     "/observers",
+    "/battery_state",
 ];
 
-const ROS2_SCHEMA_NAMES: [&str; 8] = [
+const ROS2_SCHEMA_NAMES: [&str; 9] = [
     "foxglove_msgs/msg/FrameTransform",
     "foxglove_msgs/msg/PoseInFrame",
     "foxglove_msgs/msg/PoseInFrame",
@@ -64,9 +65,10 @@ const ROS2_SCHEMA_NAMES: [&str; 8] = [
     "vdrone_msgs/msg/Control",
     "vdrone_msgs/msg/Battery",
     "vdrone_msgs/msg/Observers",
+    "sensor_msgs/msg/BatteryState",
 ];
 
-const JSON_SCHEMA_NAMES: [&str; 8] = [
+const JSON_SCHEMA_NAMES: [&str; 9] = [
     "foxglove.FrameTransform",
     "foxglove.PoseInFrame",
     "foxglove.PoseInFrame",
@@ -75,6 +77,7 @@ const JSON_SCHEMA_NAMES: [&str; 8] = [
     "vdrone.Control",
     "vdrone.Battery",
     "vdrone.Observers",
+    "vdrone.BatteryState",
 ];
 
 #[test]
@@ -88,7 +91,7 @@ fn topics_by_name() {
     assert_eq!(Topic::from_name("/nope"), None);
 }
 
-fn expected_topics(names: [&str; 8]) -> BTreeMap<String, String> {
+fn expected_topics(names: [&str; 9]) -> BTreeMap<String, String> {
     TOPICS
         .iter()
         .zip(names)
@@ -122,12 +125,13 @@ fn cdr_layout_matches_the_hand_derived_xcdr1_bytes() {
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     for ch in summary.channels.values() {
         let text = std::str::from_utf8(&ch.schema.as_ref().unwrap().data).unwrap();
-        // every field line of the main message is `<type> <name>`
+        // every field line of the main message is `<type> <name>`, or a constant
+        // `<type> <NAME> = <value>` (sensor_msgs/BatteryState)
         let main = text.split("\n=").next().unwrap();
         for line in main.lines().filter(|l| !l.starts_with('#')) {
-            assert_eq!(
-                line.split('#').next().unwrap().split_whitespace().count(),
-                2,
+            let words: Vec<&str> = line.split('#').next().unwrap().split_whitespace().collect();
+            assert!(
+                words.len() == 2 || (words.len() == 4 && words[2] == "="),
                 "{line}"
             );
         }
@@ -518,6 +522,12 @@ fn every_schema_field_round_trips_bit_exactly_in_both_encodings() {
         };
         assert!(flight.record.set_column(i, column), "{}", spec.name);
     }
+    // the metrics of the made-up record (a log's flight has the metrics of its samples)
+    flight.metrics = vd_sim::metrics::FlightMetrics::of_record(
+        &flight.record,
+        flight.config.scenario.transient,
+        flight.duration,
+    );
     let dir = tempfile::tempdir().unwrap();
     for encoding in [LogEncoding::Cdr, LogEncoding::Json] {
         let f = with_encoding(flight.clone(), encoding);

@@ -99,6 +99,37 @@ pub fn json_schema(topic: Topic) -> Value {
                 "pose": pose_schema(),
             })),
         ),
+        Topic::BatteryState => {
+            let number = |d: &str| json!({"type": "number", "description": d});
+            let integer = |d: &str| json!({"type": "integer", "minimum": 0, "maximum": 255, "description": d});
+            let floats = |d: &str| json!({"type": "array", "items": {"type": ["number", "null"]}, "description": d});
+            object(
+                name,
+                description,
+                properties(json!({
+                    "header": {
+                        "type": "object",
+                        "properties": {"stamp": time_schema(), "frame_id": {"type": "string"}},
+                        "required": ["stamp", "frame_id"],
+                    },
+                    "voltage": number("Bus voltage (V)"),
+                    "temperature": number("Pack temperature (degC)"),
+                    "current": number("Current (A), negative when discharging"),
+                    "charge": number("Remaining charge (Ah)"),
+                    "capacity": number("Capacity (Ah)"),
+                    "design_capacity": number("Design capacity (Ah)"),
+                    "percentage": number("State of charge (0-1)"),
+                    "power_supply_status": integer("sensor_msgs/BatteryState POWER_SUPPLY_STATUS_*"),
+                    "power_supply_health": integer("sensor_msgs/BatteryState POWER_SUPPLY_HEALTH_*"),
+                    "power_supply_technology": integer("sensor_msgs/BatteryState POWER_SUPPLY_TECHNOLOGY_*"),
+                    "present": {"type": "boolean"},
+                    "cell_voltage": floats("Cell voltages (V; null: not simulated per cell)"),
+                    "cell_temperature": floats("Cell temperatures (degC; null: not simulated per cell)"),
+                    "location": {"type": "string"},
+                    "serial_number": {"type": "string"},
+                })),
+            )
+        }
         _ => {
             let mut props = Map::new();
             for i in message_fields(topic) {

@@ -91,6 +91,60 @@ pub struct PoseInFrame<'a, Ts> {
     pub pose: Pose,
 }
 
+/// `std_msgs/Header`.
+#[derive(Serialize)]
+pub struct Header<'a, Ts> {
+    /// Time stamp.
+    pub stamp: &'a Ts,
+    /// Frame of the data.
+    pub frame_id: &'static str,
+}
+
+/// `sensor_msgs/msg/BatteryState` (ROS 2): the pack as generic ROS 2 tools expect it. Figures the
+/// simulator does not have are NaN, as the message definition asks.
+#[derive(Serialize)]
+pub struct BatteryState<'a, Ts> {
+    /// Header (frame `base_link`).
+    pub header: Header<'a, Ts>,
+    /// Bus voltage (V).
+    pub voltage: f32,
+    /// Pack temperature (°C).
+    pub temperature: f32,
+    /// Current (A), negative when discharging (the ROS convention; the record's is positive).
+    pub current: f32,
+    /// Remaining charge, SoC · capacity (A h).
+    pub charge: f32,
+    /// Capacity (A h).
+    pub capacity: f32,
+    /// Design capacity (A h).
+    pub design_capacity: f32,
+    /// State of charge, 0–1.
+    pub percentage: f32,
+    /// `POWER_SUPPLY_STATUS_DISCHARGING` (2).
+    pub power_supply_status: u8,
+    /// `POWER_SUPPLY_HEALTH_UNKNOWN` (0).
+    pub power_supply_health: u8,
+    /// `POWER_SUPPLY_TECHNOLOGY_LIPO` (3).
+    pub power_supply_technology: u8,
+    /// Always `true`.
+    pub present: bool,
+    /// One NaN per cell (the cells are not simulated individually).
+    pub cell_voltage: Vec<f32>,
+    /// One NaN per cell.
+    pub cell_temperature: Vec<f32>,
+    /// Empty.
+    pub location: &'static str,
+    /// Empty.
+    pub serial_number: &'static str,
+}
+
+/// `power_supply_status` of a discharging pack.
+pub const POWER_SUPPLY_STATUS_DISCHARGING: u8 = 2;
+/// `power_supply_health` when unknown.
+pub const POWER_SUPPLY_HEALTH_UNKNOWN: u8 = 0;
+/// `power_supply_technology` of a LiPo pack.
+pub const POWER_SUPPLY_TECHNOLOGY_LIPO: u8 = 3;
+
 /// A fixed-size float array, serialised as a tuple (CDR: no length prefix; JSON: an array).
 struct Fixed<'a>(&'a [f64]);
 
@@ -285,6 +339,6 @@ fn decode_cdr(seed: MessageSeed<'_>, data: &[u8]) -> Result<Vec<Cell>, String> {
 }
 
 /// The fields of every topic, indexed by [`Topic::index`].
-pub fn all_message_fields() -> [Vec<usize>; 8] {
+pub fn all_message_fields() -> [Vec<usize>; Topic::ALL.len()] {
     Topic::ALL.map(message_fields)
 }

@@ -29,6 +29,9 @@
 //! `temperature`, `ocv` |
 //! | `/observers` | `vdrone_msgs/msg/Observers` / `vdrone.Observers` | `t`, `lift_loss`,
 //! `lift_loss_estimate`, `force_estimate`, `torque_disturbance`, `torque_disturbance_estimate` |
+//! | `/battery_state` | `sensor_msgs/msg/BatteryState` / `vdrone.BatteryState` | the pack on the
+//! standard ROS 2 message (so generic ROS 2 tools show it): `voltage`, `current` (negative when
+//! discharging, as ROS defines it), `temperature`, `charge` = SoC · capacity, `percentage` = SoC |
 //!
 //! The `vdrone_msgs` messages, their schemas and their decoding all come from the record schema
 //! [`crate::record::FIELDS`] (each field names its topic and message field; a message is `t`
@@ -97,11 +100,14 @@ pub enum Topic {
     Battery,
     /// `/observers`: true disturbances and their estimates.
     Observers,
+    /// `/battery_state`: the pack as a standard ROS 2 `sensor_msgs/msg/BatteryState` (derived from
+    /// the `/battery` fields; not read back).
+    BatteryState,
 }
 
 impl Topic {
     /// Every topic, in the order they are written per sample.
-    pub const ALL: [Topic; 8] = [
+    pub const ALL: [Topic; 9] = [
         Topic::Tf,
         Topic::Pose,
         Topic::ReferencePose,
@@ -110,6 +116,7 @@ impl Topic {
         Topic::Control,
         Topic::Battery,
         Topic::Observers,
+        Topic::BatteryState,
     ];
 
     /// (topic name, ros2msg schema name, JSON schema name, schema description).
@@ -163,6 +170,12 @@ impl Topic {
                 "vdrone.Observers",
                 "True disturbances and their observer estimates",
             ),
+            Topic::BatteryState => (
+                "/battery_state",
+                "sensor_msgs/msg/BatteryState",
+                "vdrone.BatteryState",
+                "Battery pack state as a ROS 2 sensor_msgs/BatteryState",
+            ),
         }
     }
 
@@ -186,9 +199,13 @@ impl Topic {
         self.names().3
     }
 
-    /// `true` for the topics that carry record fields (`vdrone_msgs`), `false` for Foxglove's.
+    /// `true` for the topics that carry record fields (`vdrone_msgs`), `false` for Foxglove's and
+    /// the standard `/battery_state`.
     pub const fn is_record(self) -> bool {
-        !matches!(self, Topic::Tf | Topic::Pose | Topic::ReferencePose)
+        !matches!(
+            self,
+            Topic::Tf | Topic::Pose | Topic::ReferencePose | Topic::BatteryState
+        )
     }
 
     /// The topic called `name`.

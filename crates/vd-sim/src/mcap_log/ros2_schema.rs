@@ -16,6 +16,49 @@ const ROS2_QUATERNION: &str =
 const ROS2_POSE: &str =
     "MSG: geometry_msgs/Pose\ngeometry_msgs/Point position\ngeometry_msgs/Quaternion orientation\n";
 
+const ROS2_HEADER: &str = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n";
+
+/// `sensor_msgs/msg/BatteryState` as ROS 2 defines it (constants, then the fields).
+const ROS2_BATTERY_STATE: &str = "\
+uint8 POWER_SUPPLY_STATUS_UNKNOWN = 0
+uint8 POWER_SUPPLY_STATUS_CHARGING = 1
+uint8 POWER_SUPPLY_STATUS_DISCHARGING = 2
+uint8 POWER_SUPPLY_STATUS_NOT_CHARGING = 3
+uint8 POWER_SUPPLY_STATUS_FULL = 4
+uint8 POWER_SUPPLY_HEALTH_UNKNOWN = 0
+uint8 POWER_SUPPLY_HEALTH_GOOD = 1
+uint8 POWER_SUPPLY_HEALTH_OVERHEAT = 2
+uint8 POWER_SUPPLY_HEALTH_DEAD = 3
+uint8 POWER_SUPPLY_HEALTH_OVERVOLTAGE = 4
+uint8 POWER_SUPPLY_HEALTH_UNSPEC_FAILURE = 5
+uint8 POWER_SUPPLY_HEALTH_COLD = 6
+uint8 POWER_SUPPLY_HEALTH_WATCHDOG_TIMER_EXPIRE = 7
+uint8 POWER_SUPPLY_HEALTH_SAFETY_TIMER_EXPIRE = 8
+uint8 POWER_SUPPLY_TECHNOLOGY_UNKNOWN = 0
+uint8 POWER_SUPPLY_TECHNOLOGY_NIMH = 1
+uint8 POWER_SUPPLY_TECHNOLOGY_LION = 2
+uint8 POWER_SUPPLY_TECHNOLOGY_LIPO = 3
+uint8 POWER_SUPPLY_TECHNOLOGY_LIFE = 4
+uint8 POWER_SUPPLY_TECHNOLOGY_NICD = 5
+uint8 POWER_SUPPLY_TECHNOLOGY_LIMN = 6
+std_msgs/Header header
+float32 voltage # V
+float32 temperature # degC
+float32 current # A, negative when discharging
+float32 charge # Ah
+float32 capacity # Ah
+float32 design_capacity # Ah
+float32 percentage # 0 to 1
+uint8 power_supply_status
+uint8 power_supply_health
+uint8 power_supply_technology
+bool present
+float32[] cell_voltage
+float32[] cell_temperature
+string location
+string serial_number
+";
+
 /// The ros2msg text of `topic`'s schema ([`Topic::ros2_schema_name`]).
 pub fn ros2_schema(topic: Topic) -> String {
     let with = |main: String, deps: &[&str]| {
@@ -44,6 +87,7 @@ pub fn ros2_schema(topic: Topic) -> String {
                    geometry_msgs/Pose pose\n",
             &[ROS2_TIME, ROS2_POSE, ROS2_POINT, ROS2_QUATERNION],
         ),
+        Topic::BatteryState => with(header + ROS2_BATTERY_STATE, &[ROS2_HEADER, ROS2_TIME]),
         _ => {
             let mut text = header;
             for i in message_fields(topic) {

@@ -12,7 +12,9 @@ use serde::Serialize;
 
 use super::json_schema::json_schema;
 use super::messages::{
-    FrameTransform, Pose, PoseInFrame, Quat, RecordMessage, RosTime, Time, Vec3, all_message_fields,
+    BatteryState, FrameTransform, Header, POWER_SUPPLY_HEALTH_UNKNOWN,
+    POWER_SUPPLY_STATUS_DISCHARGING, POWER_SUPPLY_TECHNOLOGY_LIPO, Pose, PoseInFrame, Quat,
+    RecordMessage, RosTime, Time, Vec3, all_message_fields,
 };
 use super::ros2_schema::ros2_schema;
 use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err, partial_path};
@@ -115,6 +117,8 @@ pub struct FlightLogWriter {
     fields: [Vec<usize>; Topic::ALL.len()],
     written: usize,
     buf: Vec<u8>,
+    /// `battery.capacity_ah` and `battery.cells` (for `/battery_state`).
+    pack: (f64, u32),
 }
 
 impl FlightLogWriter {
@@ -138,6 +142,7 @@ impl FlightLogWriter {
             fields: all_message_fields(),
             written: 0,
             buf: Vec::with_capacity(512),
+            pack: (config.battery.capacity_ah, config.battery.cells),
         };
         // from here on, an error drops `log`, which removes the partial file
         let err = |e: mcap::McapError| mcap_err(path, e);
@@ -198,7 +203,8 @@ impl FlightLogWriter {
         check_record(record)?;
         let path = self.path.as_path();
         let err = |e: mcap::McapError| mcap_err(path, e);
-        let (encoding, channels, fields) = (self.encoding, self.channels, &self.fields);
+        let (encoding, channels, fields, pack) =
+            (self.encoding, self.channels, &self.fields, self.pack);
         let (Some(w), buf) = (self.writer.as_mut(), &mut self.buf) else {
             return Err(mcap_err(path, "the log is already finished"));
         };
@@ -232,8 +238,13 @@ impl FlightLogWriter {
                         nanosec: nsec,
                     };
                     emit_poses(&mut emit, record, i, ns, &stamp)?;
+                    emit_battery_state(&mut emit, record, i, ns, &stamp, pack)?;
                 }
-                LogEncoding::Json => emit_poses(&mut emit, record, i, ns, &Time { sec, nsec })?,
+                LogEncoding::Json => {
+                    let stamp = Time { sec, nsec };
+                    emit_poses(&mut emit, record, i, ns, &stamp)?;
+                    emit_battery_state(&mut emit, record, i, ns, &stamp, pack)?;
+                }
             }
             for topic in Topic::ALL.into_iter().filter(|t| t.is_record()) {
                 let message = RecordMessage {
@@ -383,6 +394,45 @@ fn emit_poses<Ts: Serialize>(
                     w: qr.w,
                 },
             },
+        },
+    )
+}
+
+/// `/battery_state` of sample `i`: `sensor_msgs/msg/BatteryState` from the record's battery
+/// fields and the pack's (capacity A h, cells).
+fn emit_battery_state<Ts: Serialize>(
+    emit: &mut impl FnMut(Topic, usize, u64, &dyn erased::Ser) -> Result<()>,
+    r: &FlightRecord,
+    i: usize,
+    ns: u64,
+    stamp: &Ts,
+    (capacity, cells): (f64, u32),
+) -> Result<()> {
+    let soc = r.soc[i];
+    emit(
+        Topic::BatteryState,
+        i,
+        ns,
+        &BatteryState {
+            header: Header {
+                stamp,
+                frame_id: BODY_FRAME,
+            },
+            voltage: r.battery_voltage[i] as f32,
+            temperature: r.battery_temperature[i] as f32,
+            current: -r.battery_current[i] as f32,
+            charge: (soc * capacity) as f32,
+            capacity: capacity as f32,
+            design_capacity: capacity as f32,
+            percentage: soc as f32,
+            power_supply_status: POWER_SUPPLY_STATUS_DISCHARGING,
+            power_supply_health: POWER_SUPPLY_HEALTH_UNKNOWN,
+            power_supply_technology: POWER_SUPPLY_TECHNOLOGY_LIPO,
+            present: true,
+            cell_voltage: vec![f32::NAN; cells as usize],
+            cell_temperature: vec![f32::NAN; cells as usize],
+            location: "",
+            serial_number: "",
         },
     )
 }
