@@ -63,7 +63,7 @@ def test_decimated_record_keeps_every_nth_sample_and_full_metrics() -> None:
     np.testing.assert_array_equal(dec.t, full.t[::5])
     np.testing.assert_array_equal(dec.position, full.position[::5])
     assert metrics_identical(dec.flight_metrics, full.flight_metrics)
-    with pytest.raises(vdrone.ConfigError, match="run.record_hz"):
+    with pytest.raises(vdrone.ConfigError, match=r"run\.record_hz"):
         vdrone.simulate(_cfg(), record_hz=30)
     with pytest.raises(vdrone.InputError, match="record"):
         vdrone.simulate(_cfg(), record="none")

@@ -32,7 +32,7 @@ import numbers
 import os
 import tempfile
 import uuid
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Generator, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from pathlib import Path
 from typing import Any
@@ -211,7 +211,7 @@ def sweep(
     chunk_size: int | None = None,
     max_pending: int | None = None,
     columns: list[str] | None = None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     """Fly every config and yield one flat row per flight as the chunks finish (see the module
     doc for the row and the table).
 
@@ -254,7 +254,7 @@ def _stream(
     pending_max: int,
     executor: Executor | None,
     directory: Path | None,
-) -> Iterator[dict[str, Any]]:
+) -> Generator[dict[str, Any], None, None]:
     done = read_keys(directory) if directory is not None else set()
     todo = [j for j in jobs if j[1] not in done]
     chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
@@ -287,10 +287,10 @@ def _stream(
     try:
         while True:
             while len(pending) < pending_max:
-                chunk = next(it, None)
-                if chunk is None:
+                todo_chunk: list[_Job] | None = next(it, None)
+                if todo_chunk is None:
                     break
-                pending[executor.submit(_sweep_chunk, raw(chunk))] = chunk
+                pending[executor.submit(_sweep_chunk, raw(todo_chunk))] = todo_chunk
             if not pending:
                 return
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
