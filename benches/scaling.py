@@ -20,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,15 @@ def configs(n: int, duration: float) -> list[vdrone.Config]:
     return out
 
 
+def configs_iter(n: int, duration: float) -> Iterator[vdrone.Config]:
+    """The same configs as :func:`configs`, made one at a time (the caller holds none)."""
+    for i in range(n):
+        c = vdrone.preset("paper")
+        c["scenario.duration"] = duration
+        c["seed"] = i
+        yield c
+
+
 def timed(f: Any) -> float:
     t0 = time.perf_counter()
     f()
@@ -49,7 +59,7 @@ def rss_child(n: int, duration: float) -> None:
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         rows = 0
-        for _ in vdrone.sweep(configs(n, duration), parquet=Path(d) / "t", chunk_size=64):
+        for _ in vdrone.sweep(configs_iter(n, duration), parquet=Path(d) / "t", chunk_size=64):
             rows += 1
         wall = time.perf_counter() - t0
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss

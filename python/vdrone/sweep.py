@@ -20,8 +20,10 @@ the table already are skipped (not flown, not yielded). Each part file is writte
 temporary name and linked to its final name only when complete, so an interrupted sweep leaves a
 readable table of the chunks that finished.
 
-Memory: the sweep holds the configs as JSON text (a few kB each), the keys of the table and at
-most ``max_pending`` chunks of rows; flights keep no samples. Peak RSS: docs/SCALING.md.
+Memory: the sweep keeps each config only as its differences from the first one (the varied
+keys), the keys of the table and at most ``max_pending`` chunks of rows; flights keep no samples.
+Pass ``configs`` as a generator so that the caller does not hold them all either. Peak RSS:
+docs/SCALING.md.
 """
 
 from __future__ import annotations
@@ -53,7 +55,10 @@ __all__ = ["PART_PREFIX", "read_keys", "sweep"]
 #: Name prefix of the Parquet files of a sweep table.
 PART_PREFIX = "part-"
 
-_Job = tuple[int, str, str, str]  # (job index, key, config JSON, controller)
+# (job index, key, the config as its differences from the sweep's first config, controller)
+_Job = tuple[int, str, dict[str, Any], str]
+
+_MISSING = "\0missing"  # a key of the first config that this one does not have
 
 
 def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
@@ -158,13 +163,14 @@ def _check_columns(directory: Path, names: list[str]) -> None:
 
 def _prepare_jobs(
     configs: Iterable[Any], controller: str, record: Any, record_hz: Any, columns: Any
-) -> tuple[list[_Job], list[str]]:
+) -> tuple[list[_Job], list[str], dict[str, Any], dict[str, Any]]:
     if isinstance(configs, str | bytes | Mapping | Config):
         raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
     default = _controller(controller)
     jobs: list[_Job] = []
     seen: dict[str, int] = {}
     base: dict[str, Any] | None = None
+    base_tree: dict[str, Any] = {}
     varied: set[str] = set()
     for i, item in enumerate(configs):
         if isinstance(item, tuple) and len(item) == 2:
@@ -176,17 +182,20 @@ def _prepare_jobs(
             name = _controller(kind)
         except (TypeError, ValueError) as e:
             raise type(e)(f"configs[{i}]: {e}") from None
-        text = cfg.to_json()
-        flat = _flatten(cfg.to_dict())
+        tree = cfg.to_dict()
+        flat = _flatten(tree)
         if base is None:
-            base = flat
-        elif columns is None:
-            varied.update(k for k in flat.keys() | base.keys() if flat.get(k) != base.get(k))
+            base, base_tree = flat, tree
+        diff = {k: v for k, v in flat.items() if base.get(k, _MISSING) != v}
+        diff.update({k: _MISSING for k in base.keys() - flat.keys()})
+        if columns is None:
+            varied.update(diff)
         digest = hashlib.sha256(
-            (json.dumps(cfg.to_dict(), sort_keys=True) + "\0" + name).encode()).hexdigest()[:20]
+            (json.dumps(tree, sort_keys=True) + "\0" + name).encode()).hexdigest()[:20]
         n = seen.get(digest, 0)
         seen[digest] = n + 1
-        jobs.append((i, f"{digest}#{n}", text, name))
+        # only the differences are kept: memory per job is that of the varied keys
+        jobs.append((i, f"{digest}#{n}", diff, name))
     if columns is not None:
         if isinstance(columns, str) or not all(isinstance(c, str) for c in columns):
             raise TypeError("`columns` must be a list of dotted config keys")
@@ -197,7 +206,7 @@ def _prepare_jobs(
         keys = list(columns)
     else:
         keys = sorted(varied - {"seed"})
-    return jobs, keys
+    return jobs, keys, base or {}, base_tree
 
 
 def sweep(
@@ -237,10 +246,21 @@ def sweep(
         raise _vdrone.InputError(f"`max_pending` = {max_pending} (expected >= 1)")
     else:
         pending_max = int(max_pending)
-    jobs, keys = _prepare_jobs(configs, controller, record, record_hz, columns)
+    jobs, keys, base, base_tree = _prepare_jobs(configs, controller, record, record_hz, columns)
     size = _chunk_size(chunk_size, len(jobs))
     directory = _table_dir(parquet) if parquet is not None else None
-    return _stream(jobs, keys, size, pending_max, executor, directory)
+    return _stream(jobs, keys, base, base_tree, size, pending_max, executor, directory)
+
+
+def _config_json(base_tree: dict[str, Any], diff: Mapping[str, Any]) -> str:
+    """The JSON text of the config that differs from ``base_tree`` by ``diff`` (dotted keys)."""
+    c = Config(base_tree)
+    for k, v in diff.items():
+        if v == _MISSING:
+            del c[k]
+        else:
+            c[k] = v
+    return c.to_json()
 
 
 def _row_names(keys: list[str], summary: Mapping[str, Any]) -> list[str]:
@@ -250,6 +270,8 @@ def _row_names(keys: list[str], summary: Mapping[str, Any]) -> list[str]:
 def _stream(
     jobs: list[_Job],
     keys: list[str],
+    base: dict[str, Any],
+    base_tree: dict[str, Any],
     size: int,
     pending_max: int,
     executor: Executor | None,
@@ -261,10 +283,11 @@ def _stream(
 
     def rows_of(chunk: list[_Job], summaries: list[dict[str, Any]]) -> list[dict[str, Any]]:
         rows = []
-        for (index, key, text, _), s in zip(chunk, summaries, strict=True):
-            flat = _flatten(json.loads(text))
+        for (index, key, diff, _), s in zip(chunk, summaries, strict=True):
             row: dict[str, Any] = {"key": key, "job": index}
-            row.update({f"config.{k}": _column_value(flat.get(k)) for k in keys})
+            for k in keys:
+                v = diff.get(k, base.get(k))
+                row[f"config.{k}"] = None if v == _MISSING else _column_value(v)
             row.update(s)
             row["commit"] = _vdrone.GIT_COMMIT
             row["version"] = _vdrone.__version__
@@ -276,7 +299,7 @@ def _stream(
         return rows
 
     def raw(chunk: list[_Job]) -> list[tuple[str, str, str | None]]:
-        return [(text, name, None) for _, _, text, name in chunk]
+        return [(_config_json(base_tree, diff), name, None) for _, _, diff, name in chunk]
 
     if executor is None:
         for chunk in chunks:
