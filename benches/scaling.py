@@ -85,7 +85,9 @@ def main() -> None:
         for label, workers in (("1 core (workers=1)", 1), ("2 cores (workers=None)", None)):
             w = timed(lambda: vdrone.simulate_many(cfg, workers, record="metrics"))  # noqa: B023
             print(f"{label}: {n} x {dur:g} s flights in {w:.2f} s = {n / w:.3f} flights/s")
-        import distributed
+        import importlib
+
+        distributed: Any = importlib.import_module("distributed")
 
         with tempfile.TemporaryDirectory() as d, distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
