@@ -60,6 +60,7 @@ from .flight import (
 )
 from .mcap_io import read_mcap
 from .replay import Replay, replay
+from .sweep import sweep
 
 __all__ = [
     "ARRAYS",
@@ -92,6 +93,7 @@ __all__ = [
     "replay",
     "simulate",
     "simulate_many",
+    "sweep",
 ]
 
 
