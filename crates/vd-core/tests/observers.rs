@@ -226,6 +226,39 @@ fn literal_vdo_violates_the_bound_when_the_axis_rotates_while_moving() {
 }
 
 #[test]
+fn vdo_normalises_an_attitude_within_the_unit_norm_tolerance() {
+    // the same flight fed once with unit quaternions and once with each scaled to norm 1 + 0.9e-3
+    // (accepted: inside the 1e-3 tolerance). Unnormalised, Θ = R e3 has ‖Θ‖² = (1 + 0.9e-3)⁴ ≈
+    // 1.0036 where the law takes ΘᵀΘ = 1, which moves Δf̂ by ≈ 0.0036 f ≈ 0.1 N at hover.
+    let dt = 0.01;
+    let samples = fly(
+        Motion::lively(),
+        |_| 5.0,
+        hover_thrust,
+        Vector3::zeros(),
+        dt,
+        6.0,
+    );
+    let new =
+        || VoltageDropObserver::new(VdoParams::default(), VdoVariant::Corrected, M, G).unwrap();
+    let (mut unit, mut scaled) = (new(), new());
+    let mut worst: f64 = 0.0;
+    for s in &samples {
+        let a = unit.update(&input(s, dt)).unwrap();
+        let q = UnitQuaternion::new_unchecked(s.attitude.into_inner() * (1.0 + 0.9e-3));
+        let b = scaled
+            .update(&ForceObserverInput {
+                attitude: q,
+                ..input(s, dt)
+            })
+            .unwrap();
+        assert_relative_eq!(b.thrust_axis.norm(), 1.0, epsilon = 1e-12);
+        worst = worst.max((a.lift_loss - b.lift_loss).abs());
+    }
+    assert!(worst < 1e-9, "{worst}");
+}
+
+#[test]
 fn ndo_and_vdo_agree_at_constant_attitude() {
     let (d, lambda, dt) = (2.5, 1.5, 0.01);
     let samples = fly(

@@ -17,7 +17,7 @@
 //! with
 //! speed × attitude rate. The literal form is kept to reproduce and compare.
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
 use super::ForceObserverInput;
 use crate::check::{self, Named};
@@ -163,8 +163,12 @@ impl<T: Real> Estimator for VoltageDropObserver<T> {
         input.validate()?;
         let lambda = self.params.gain;
         let m = self.mass;
-        let axis = thrust_axis(&input.attitude);
-        let axis_rate = thrust_axis_rate(&input.attitude, &input.body_rate);
+        // the input is of unit norm only within `UNIT_NORM_TOLERANCE` (1e-3), and `Θ = R e3` of a
+        // quaternion of norm 1 + ε has ‖Θ‖² ≈ 1 + 4ε where the law assumes ΘᵀΘ = 1: normalise
+        // first (the norm is within 1e-3 of 1 after validation, so the division is safe)
+        let attitude = UnitQuaternion::new_normalize(*input.attitude.as_ref());
+        let axis = thrust_axis(&attitude);
+        let axis_rate = thrust_axis_rate(&attitude, &input.body_rate);
         let momentum = input.velocity * m;
         let correction = match self.variant {
             VdoVariant::Corrected => lambda * axis_rate.dot(&momentum),
@@ -187,7 +191,7 @@ impl<T: Real> Estimator for VoltageDropObserver<T> {
         let estimate = auxiliary + lambda * axis.dot(&momentum);
         let rate_without_thrust = -gravity_term - lambda * estimate - correction;
         let gain_rate = axis_rate * lambda;
-        // ‖Θ‖ may exceed 1 by the quaternion's unit-norm tolerance, so even λ Θ can overflow
+        // a huge λ can still overflow λ Θ
         let gain = axis * lambda;
         let force = axis * estimate;
         // every stored and returned term (an overflow here would poison the next update)
