@@ -240,7 +240,7 @@ def test_hover_thrust_estimate_sets_the_effective_mass() -> None:
         out = ctrl.translational_tick(**{**HOVER, "position": [0.0, 0.0, -2.0 + 1e-3 * i]},
                                       **MEASURED)
     h = out["hover_thrust"]
-    assert 0.05 <= h["estimate"] <= 0.9 and isinstance(h["accepted"], bool)
+    assert 0.1 <= h["estimate"] <= 0.9 and isinstance(h["accepted"], bool)
     assert out["effective_mass"] == pytest.approx(
         h["estimate"] * hte.thrust_max / cfg["vehicle.gravity"], rel=1e-12)
 
@@ -248,26 +248,36 @@ def test_hover_thrust_estimate_sets_the_effective_mass() -> None:
 def hover_thrust_reference(
     cfg: vdrone.Config, thrust_max: float, thrust: np.ndarray, a_up: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The estimator's equations written out (PX4 mc_hover_thrust_estimator, one state)."""
+    """PX4's ZeroOrderHoverThrustEkf written out (zero_order_hover_thrust_ekf.cpp; the binding
+    passes zero speeds, so the measurement-noise scale is 1)."""
     hp = cfg["controller.hover_thrust_estimator"]
     g = cfg["vehicle.gravity"]
     x = min(max(cfg["vehicle.mass"] * g / thrust_max, hp["min"]), hp["max"])
     p, r = hp["initial_std"] ** 2, hp["acceleration_noise"] ** 2
+    q = hp["process_noise"] ** 2
+    res_lpf = ratio_lpf = 0.0
     est, acc = np.empty(thrust.size), np.zeros(thrust.size, bool)
     for i, (f, a) in enumerate(zip(thrust, a_up, strict=True)):
-        prior = p + hp["process_noise"] ** 2 * dt
+        p += q * dt * dt
         h = -g * f / x**2
+        s = max(h * p * h + r, r)
         nu = a - (g * f / x - g)
-        s = h * h * prior + r
-        if nu * nu <= hp["gate"] ** 2 * s:
-            k = prior * h / s
+        k = p * h / s
+        ratio = nu * nu / (hp["gate"] ** 2 * s)
+        residual = nu
+        if ratio < 1.0:
             x = min(max(x + k * nu, hp["min"]), hp["max"])
-            p = (1 - k * h) * prior
+            p = min(max((1 - k * h) * p, 1e-10), 1.0)
+            residual = a - (g * f / x - g)
             acc[i] = True
-        else:
-            p = prior
-        beta = hp["noise_adaptation"]
-        r = beta * r + (1 - beta) * max(nu * nu - h * h * prior, 1e-4)
+        elif abs(ratio_lpf) > hp["offset_ratio"]:
+            p += 1e3 * q * dt
+        alpha = dt / (hp["bias_time_constant"] + dt)
+        res_lpf = (1 - alpha) * res_lpf + alpha * residual
+        ratio_lpf = (1 - alpha) * ratio_lpf + alpha * min(max(np.sign(nu) * ratio, -1.0), 1.0)
+        alpha = dt / (hp["noise_time_constant"] + dt)
+        r = min(max((1 - alpha) * r + alpha * ((residual - res_lpf) ** 2 + h * p * h),
+                    hp["noise_variance_min"]), hp["noise_variance_max"])
         est[i] = x
     return est, acc
 

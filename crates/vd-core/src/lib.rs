@@ -27,8 +27,8 @@ pub use allocation::{AllocationOutput, AllocationParams, Allocator, ROTOR_COUNT,
 pub use attitude_reference::{AttitudeReference, AttitudeReferenceParams, attitude_reference};
 pub use cascade::{
     AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, CascadeParams, ForceObserver,
-    LiftLossAxis, RotationalTickOutput, StaleStateParams, TorqueAuthority, TorqueAuthorityParams,
-    TorqueObserver, TranslationalTickOutput,
+    LiftLossAxis, PositionCascadeGains, RotationalTickOutput, StaleStateParams, TorqueAuthority,
+    TorqueAuthorityParams, TorqueObserver, TranslationalTickOutput,
 };
 pub use compensation::{
     ArduPilotLift, BatteryCompensation, BatteryCompensator, BatteryScalingParams, BusVoltageInput,

@@ -433,7 +433,20 @@ fn comparators_demand_their_measurements_and_fail_atomically() {
         .rotational_tick_with(&s.attitude, &s.body_rate, &aux, 0.002)
         .unwrap();
     assert_eq!(out.esc_voltage, 22.0);
-    assert!((out.thrust_command - t.terms.thrust * scale).abs() < 1e-12);
+    assert_eq!(out.thrust_command, t.terms.thrust);
+    assert_eq!(out.thrust_scale, scale);
+    // PX4's default THR_MDL_FAC = 0: the scale multiplies each rotor's command (clamped to
+    // [u_min, u_max]); the nominal commands are those of the unscaled wrench at V_ref = 22 V here
+    let nominal = c
+        .allocator()
+        .allocate_at_voltage(out.thrust_command, &out.control.torque, 22.0)
+        .unwrap();
+    for (u, u0) in out.allocation.commands.iter().zip(nominal.commands.iter()) {
+        assert!(
+            (u - (scale * u0).clamp(0.05, 1.0)).abs() < 1e-12,
+            "{u} {u0}"
+        );
+    }
 }
 
 #[test]

@@ -298,9 +298,12 @@ fn a_huge_yaw_request_on_a_tiny_torque_ratio_saturates() {
 }
 
 #[test]
-fn a_huge_torque_times_the_battery_scale_is_a_typed_error() {
+fn a_huge_torque_under_the_battery_compensation_stays_finite() {
     // found by cargo-fuzz: τ_d ≈ −6e307 N m (the gyroscopic term of an absurd body rate) is
-    // finite, but the ArduPilot lift-compensation scale 2.96 made it −∞ inside the allocation
+    // finite, but the ArduPilot lift-compensation scale 2.96 once multiplied it to −∞ inside the
+    // allocation. The compensation now acts on the allocated ESC commands (bounded), so the
+    // torque is allocated unscaled (scaled down to what the rotors can produce) and every output
+    // stays finite
     let p = CascadeParams::<f64> {
         force_observer: ForceObserver::None,
         torque_observer: vd_core::TorqueObserver::None,
@@ -320,15 +323,12 @@ fn a_huge_torque_times_the_battery_scale_is_a_typed_error() {
     let t = c
         .translational_tick_with(&r, &level(-2.0), &aux, 0.01)
         .unwrap();
-    assert!(t.compensation.unwrap().scale > 2.9);
-    let before = c.clone();
+    // the resting-voltage ratio is floored at 0.6: 1 / (0.6 · 0.35 + 0.65 · 0.36)
+    assert!((t.compensation.unwrap().scale - 1.0 / 0.444).abs() < 1e-9);
     let w = Vector3::new(4.7e154, 0.0, 4.7e154); // ω×Jω ≈ (0, −7.8e307, 0): finite
-    assert_eq!(
-        c.rotational_tick(&UnitQuaternion::identity(), &w, 0.002)
-            .unwrap_err(),
-        Error::NonFinite {
-            field: "rotational.torque"
-        }
-    );
-    assert_eq!(c, before);
+    let out = c
+        .rotational_tick(&UnitQuaternion::identity(), &w, 0.002)
+        .unwrap();
+    assert!(all_finite(&out), "{out:?}");
+    assert!(out.allocation.saturation.roll_pitch);
 }

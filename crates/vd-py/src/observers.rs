@@ -482,6 +482,8 @@ impl HoverThrust {
             .evaluate(&HoverThrustInput {
                 thrust,
                 up_acceleration,
+                horizontal_speed: 0.0,
+                vertical_speed: 0.0,
                 dt,
             })
             .map_err(core_err)?;
@@ -511,6 +513,8 @@ impl HoverThrust {
         let inputs = (0..f.len()).map(|i| HoverThrustInput {
             thrust: f[i],
             up_acceleration: a[i],
+            horizontal_speed: 0.0,
+            vertical_speed: 0.0,
             dt: dts[i],
         });
         let out = run_all(py, &mut self.inner, inputs, |t| *t)?;

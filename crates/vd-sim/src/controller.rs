@@ -41,10 +41,15 @@ pub enum ControllerKind {
     Px4Battery,
     /// Baseline + PX4-style hover-thrust estimator.
     Px4Hover,
-    /// PID + hover-thrust estimator + battery scaling: the PX4 stack as users fly it.
+    /// The PX4 stack as users fly it: position P → velocity PI (PX4's default gains, time-scaled;
+    /// [`vd_core::PositionCascadeGains::px4`]), hover-thrust estimator and battery scaling.
     Px4,
     /// Baseline + ArduPilot-style lift compensation.
     ArdupilotBattery,
+    /// The ArduCopter stack: position P → velocity PI (ArduCopter's default `PSC_*` gains,
+    /// time-scaled; [`vd_core::PositionCascadeGains::ardupilot`]) and ArduPilot's lift
+    /// compensation.
+    Ardupilot,
     /// Corrected VDO + SMO + measured-bus-voltage feed-forward in the ESC map.
     VdoVff,
     /// Corrected VDO + SMO + torque-authority compensation `ĝ = f/(f − Δf̂)` of the rate loop
@@ -88,8 +93,9 @@ impl ControllerKind {
             Self::Pid => "baseline + position integral (K_i = K_p K_v / 10, anti-windup)",
             Self::Px4Battery => "baseline + PX4-style battery scaling",
             Self::Px4Hover => "baseline + PX4-style hover-thrust estimator",
-            Self::Px4 => "PID + hover-thrust estimator + battery scaling (PX4-like stack)",
+            Self::Px4 => "PX4 stack: pos P → vel PI, hover-thrust estimator, battery scaling",
             Self::ArdupilotBattery => "baseline + ArduPilot-style lift compensation",
+            Self::Ardupilot => "ArduCopter stack: pos P → vel PI, lift compensation",
             Self::VdoVff => "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
             Self::VdoTorque => "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
         }
@@ -114,7 +120,8 @@ impl ControllerKind {
             | Self::Px4Battery
             | Self::Px4Hover
             | Self::Px4
-            | Self::ArdupilotBattery => ForceObserver::None,
+            | Self::ArdupilotBattery
+            | Self::Ardupilot => ForceObserver::None,
         }
     }
 
@@ -128,7 +135,30 @@ impl ControllerKind {
 
     /// Whether the position loop integrates its error.
     pub fn integral(self) -> bool {
-        matches!(self, Self::Pid | Self::Px4)
+        matches!(self, Self::Pid | Self::Px4 | Self::Ardupilot)
+    }
+
+    /// The translational gains this controller flies: `[controller.translational]`, with
+    /// `controller.integral_gain` for `pid`, and the stack's position cascade for `px4`
+    /// (`controller.px4_gains`) and `ardupilot` (`controller.ardupilot_gains`).
+    pub fn translational(self, c: &ControllerConfig) -> vd_core::TranslationalParams<f64> {
+        match self {
+            Self::Px4 => c.px4_gains.translational(c.translational),
+            Self::Ardupilot => c.ardupilot_gains.translational(c.translational),
+            Self::Pid => vd_core::TranslationalParams {
+                ki: c.integral_gain,
+                ..c.translational
+            },
+            Self::Baseline
+            | Self::Ndo
+            | Self::Vdo
+            | Self::VdoLiteral
+            | Self::Px4Battery
+            | Self::Px4Hover
+            | Self::ArdupilotBattery
+            | Self::VdoVff
+            | Self::VdoTorque => c.translational,
+        }
     }
 
     /// The battery compensation of the set-points, with its parameters from `[controller]`
@@ -147,7 +177,7 @@ impl ControllerKind {
                 scaling: c.px4_scaling,
                 resistance,
             },
-            Self::ArdupilotBattery => BatteryCompensation::ArduPilotLift {
+            Self::ArdupilotBattery | Self::Ardupilot => BatteryCompensation::ArduPilotLift {
                 lift: c.ardupilot_lift,
                 resistance,
             },
@@ -173,6 +203,7 @@ impl ControllerKind {
             | Self::Pid
             | Self::Px4Battery
             | Self::ArdupilotBattery
+            | Self::Ardupilot
             | Self::VdoVff
             | Self::VdoTorque => HoverThrust::Nominal,
         }
@@ -191,6 +222,7 @@ impl ControllerKind {
             | Self::Px4Hover
             | Self::Px4
             | Self::ArdupilotBattery
+            | Self::Ardupilot
             | Self::VdoTorque => EscVoltage::Reference,
         }
     }
@@ -219,9 +251,9 @@ mod tests {
         for k in ControllerKind::ALL {
             assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
         }
-        assert_eq!(ControllerKind::ALL.len(), 11);
+        assert_eq!(ControllerKind::ALL.len(), 12);
         assert_eq!(ControllerKind::ALL[0], ControllerKind::Baseline);
-        assert_eq!(ControllerKind::ALL[10], ControllerKind::VdoTorque);
+        assert_eq!(ControllerKind::ALL[11], ControllerKind::VdoTorque);
         // the names as the CLI, the wheel and the logs know them
         let names: Vec<_> = ControllerKind::ALL.iter().map(|k| k.name()).collect();
         assert_eq!(
@@ -236,6 +268,7 @@ mod tests {
                 "px4-hover",
                 "px4",
                 "ardupilot-battery",
+                "ardupilot",
                 "vdo-vff",
                 "vdo-torque"
             ]
@@ -276,5 +309,29 @@ mod tests {
         );
         assert!(v["hover_thrust"]["estimator"].is_object(), "{v}");
         assert_eq!(v["force_observer"], "none");
+    }
+
+    #[test]
+    fn the_stacks_fly_their_position_cascades() {
+        let c = crate::SimConfig::paper();
+        let px4 = c.cascade_params(ControllerKind::Px4).translational;
+        let ap = c.cascade_params(ControllerKind::Ardupilot).translational;
+        // hand values: PX4 horizontal k = 11.2/1.8, K_p = k² (1.8·0.95 + 0.4), K_i = k³ 0.4·0.95
+        let k: f64 = 11.2 / 1.8;
+        assert!((px4.kp.x - k * k * (1.8 * 0.95 + 0.4)).abs() < 1e-9);
+        assert!((px4.ki.x - k.powi(3) * 0.4 * 0.95).abs() < 1e-9);
+        // ArduCopter vertical k = 5.6/5, K_p = k² (5 + 1), K_i = k³
+        let k: f64 = 5.6 / 5.0;
+        assert!((ap.kp.z - k * k * 6.0).abs() < 1e-9);
+        assert!((ap.ki.z - k.powi(3)).abs() < 1e-9);
+        assert_eq!(px4.kv, c.controller.translational.kv);
+        assert!(matches!(
+            c.cascade_params(ControllerKind::Ardupilot)
+                .battery_compensation,
+            BatteryCompensation::ArduPilotLift { .. }
+        ));
+        // the baseline keeps the paper's gains and no integral
+        let base = c.cascade_params(ControllerKind::Baseline).translational;
+        assert_eq!(base, c.controller.translational);
     }
 }

@@ -219,8 +219,8 @@ fn both_crates_word_a_violation_alike() {
         "invalid config: `rotors.mismatch` = 1 (expected in [0, 1))"
     );
     assert_eq!(
-        sim_err("[controller.hover_thrust_estimator]\nnoise_adaptation = 1.0\n"),
-        "invalid config: `controller.hover_thrust_estimator.noise_adaptation` = 1 (expected in (0, 1))"
+        sim_err("[controller.hover_thrust_estimator]\nnoise_variance_max = 0.5\n"),
+        "invalid config: `controller.hover_thrust_estimator.noise_variance_max` = 0.5 (expected >= hover_thrust.noise_variance_min)"
     );
     assert_eq!(
         sim_err("[faults]\nmotor_efficiency = [1.0, 1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0]\n"),

@@ -111,9 +111,8 @@ VARIANTS: dict[str, dict[str, Any] | str] = {
     "gate 1.5": {f"{HTE}.gate": 1.5},
     "max 1.0": {f"{HTE}.max": 1.0},
     "process_noise ×10": {f"{HTE}.process_noise": 0.036},
-    # ÷10 in q = ÷100 in q²: PX4 grows the variance by q² dt², the port by q² dt (100 Hz)
     "process_noise ÷10": {f"{HTE}.process_noise": 0.00036},
-    "noise_adaptation 0.999": {f"{HTE}.noise_adaptation": 0.999},
+    "noise_time_constant ×10": {f"{HTE}.noise_time_constant": 20.0},
     "K_pp, K_ii × 1.4": "rate×1.4",
     "K_pp, K_ii × 1.8": "rate×1.8",
     "torque authority ĝ = m̂/m": {"controller.torque_authority.compensation": "lift-loss-ratio"},

@@ -42,8 +42,8 @@ mod rotational;
 mod translational;
 
 pub use params::{
-    CascadeParams, ForceObserver, LiftLossAxis, StaleStateParams, TorqueAuthority,
-    TorqueAuthorityParams, TorqueObserver,
+    CascadeParams, ForceObserver, LiftLossAxis, PositionCascadeGains, StaleStateParams,
+    TorqueAuthority, TorqueAuthorityParams, TorqueObserver,
 };
 
 use nalgebra::Vector3;
@@ -98,7 +98,8 @@ pub struct AttitudeSetpoint<T: Real> {
     pub body_rate: Vector3<T>,
     /// Collective thrust command `f` (N).
     pub thrust: T,
-    /// Multiplier of thrust and torque set-points from the battery compensation (1 without).
+    /// The battery compensation's scale of the normalised thrust and torque (1 without): PX4's
+    /// `s`, ArduPilot's `1/lift_max`; applied through the stack's output map after allocation.
     pub scale: T,
     /// Torque-authority gain `ĝ` on `α_d` ([`TorqueAuthority`]; 1 without).
     pub authority_gain: T,
@@ -137,9 +138,10 @@ pub struct RotationalTickOutput<T: Real> {
     pub control: RotationalOutput<T>,
     /// SMO terms, if the SMO runs.
     pub observer: Option<SmoOutput<T>>,
-    /// Collective thrust requested from allocation (N), after the battery-compensation scale.
+    /// Collective thrust requested from allocation (N), bounded at `16 T_max`.
     pub thrust_command: T,
-    /// Battery-compensation scale applied to thrust and torque (1 without).
+    /// The battery compensation's scale of the normalised thrust and torque (1 without), applied
+    /// through its output map ([`BatteryCompensator::command`]) after allocation.
     pub thrust_scale: T,
     /// Voltage the ESC map used (V): `V_ref`, or the filtered measured voltage with feed-forward.
     pub esc_voltage: T,

@@ -7,7 +7,7 @@ use crate::compensation::{BatteryCompensation, EscVoltage, HoverThrust};
 use crate::error::Result;
 use crate::observer::{NdoParams, SmoParams, VdoParams, VdoVariant};
 use crate::rotational::RotationalParams;
-use crate::scalar::Real;
+use crate::scalar::{Real, lit};
 use crate::translational::TranslationalParams;
 use crate::vehicle::VehicleParams;
 
@@ -150,6 +150,89 @@ impl<T: Real> TorqueAuthorityParams<T> {
         } else {
             // produced > demanded / max_gain > 0, so the ratio is finite and below max_gain
             (demanded / produced).max(one)
+        }
+    }
+}
+
+/// A flight stack's position loop, position P → velocity PI, as the PD + position-integral law of
+/// [`TranslationalParams`] (not in the paper; the whole-stack comparators `px4` and `ardupilot`).
+///
+/// The stack computes `v_sp = K_pos e_p + v_d` and `a = K_vel (v_sp − v) + K_vi ∫(v_sp − v) + p̈_d`.
+/// With `∫e_v = e_p` (up to a constant taken by the integrator) this is exactly
+/// `a = (K_vel K_pos + K_vi) e_p + K_vel e_v + K_vi K_pos ∫e_p + p̈_d`. The stock gains are
+/// time-scaled to this airframe by `k` per axis (`K_pos k`, `K_vel k`, `K_vi k²`), which keeps the
+/// stack's loop shape (damping, pole ratios) and moves its bandwidth; `k` is chosen so that
+/// `K_vel k` is the paper's `K_v` (Table I: 11.2 s⁻¹ horizontal, 5.6 s⁻¹ vertical).
+///
+/// Not modelled: the velocity-derivative term (PX4 `MPC_XY_VEL_D_ACC` = 0.2, ArduPilot
+/// `PSC_VELXY_D` = 0.5), the velocity and acceleration limits, the integrators' own limits
+/// (the law's `integral_limit` applies), and ArduCopter's vertical acceleration PID on the
+/// *measured* acceleration (its `PSC_ACCZ_I` is taken as the velocity-error integral gain).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct PositionCascadeGains<T: Real> {
+    /// Position gain `K_pos` per axis (s⁻¹; PX4 `MPC_XY_P`/`MPC_Z_P`, ArduPilot `PSC_POSXY_P`/
+    /// `PSC_POSZ_P`).
+    pub position_p: nalgebra::Vector3<T>,
+    /// Velocity gain `K_vel` per axis (s⁻¹; PX4 `MPC_XY_VEL_P_ACC`/`MPC_Z_VEL_P_ACC`, ArduPilot
+    /// `PSC_VELXY_P`/`PSC_VELZ_P`).
+    pub velocity_p: nalgebra::Vector3<T>,
+    /// Velocity-error integral gain `K_vi` per axis (s⁻²; PX4 `MPC_XY_VEL_I_ACC`/
+    /// `MPC_Z_VEL_I_ACC`, ArduPilot `PSC_VELXY_I`/`PSC_ACCZ_I`).
+    pub velocity_i: nalgebra::Vector3<T>,
+    /// Time scale `k` per axis (dimensionless, > 0) applied to the stock gains.
+    pub time_scale: nalgebra::Vector3<T>,
+}
+
+impl<T: Real> PositionCascadeGains<T> {
+    /// PX4's defaults (`mc_pos_control_params.c`): `MPC_XY_P` 0.95, `MPC_Z_P` 1.0,
+    /// `MPC_XY_VEL_P_ACC` 1.8, `MPC_Z_VEL_P_ACC` 4.0, `MPC_XY_VEL_I_ACC` 0.4, `MPC_Z_VEL_I_ACC`
+    /// 2.0; `k = (11.2/1.8, 11.2/1.8, 5.6/4.0)`.
+    pub fn px4() -> Self {
+        let v = |x: f64, z: f64| nalgebra::Vector3::new(lit(x), lit(x), lit(z));
+        Self {
+            position_p: v(0.95, 1.0),
+            velocity_p: v(1.8, 4.0),
+            velocity_i: v(0.4, 2.0),
+            time_scale: v(11.2 / 1.8, 5.6 / 4.0),
+        }
+    }
+
+    /// ArduCopter's defaults (`AC_PosControl.cpp`): `PSC_POSXY_P` 1.0, `PSC_POSZ_P` 1.0,
+    /// `PSC_VELXY_P` 2.0, `PSC_VELZ_P` 5.0, `PSC_VELXY_I` 1.0, `PSC_ACCZ_I` 1.0;
+    /// `k = (11.2/2.0, 11.2/2.0, 5.6/5.0)`.
+    pub fn ardupilot() -> Self {
+        let v = |x: f64, z: f64| nalgebra::Vector3::new(lit(x), lit(x), lit(z));
+        Self {
+            position_p: v(1.0, 1.0),
+            velocity_p: v(2.0, 5.0),
+            velocity_i: v(1.0, 1.0),
+            time_scale: v(11.2 / 2.0, 5.6 / 5.0),
+        }
+    }
+
+    /// Checks every field (position and velocity gains and the time scale > 0, the integral
+    /// gain ≥ 0).
+    pub fn validate(&self) -> Result<()> {
+        check::each(&self.position_p, check::positive).named("stack_gains.position_p")?;
+        check::each(&self.velocity_p, check::positive).named("stack_gains.velocity_p")?;
+        check::each(&self.velocity_i, check::non_negative).named("stack_gains.velocity_i")?;
+        check::each(&self.time_scale, check::positive).named("stack_gains.time_scale")
+    }
+
+    /// The law's gains for this cascade: `K_p = k²(K_vel K_pos + K_vi)`, `K_v = k K_vel`,
+    /// `K_i = k³ K_vi K_pos`, the rest of `base` kept.
+    pub fn translational(&self, base: TranslationalParams<T>) -> TranslationalParams<T> {
+        let k = &self.time_scale;
+        let kp = self.time_scale.component_mul(&self.position_p);
+        let kv = k.component_mul(&self.velocity_p);
+        let ki = k.component_mul(k).component_mul(&self.velocity_i);
+        TranslationalParams {
+            kp: kv.component_mul(&kp) + ki,
+            kv,
+            ki: ki.component_mul(&kp),
+            ..base
         }
     }
 }
@@ -319,6 +402,45 @@ mod tests {
         let nominal = TorqueAuthorityParams::<f64>::default();
         assert_eq!(nominal.compensation, TorqueAuthority::Nominal);
         assert_eq!(nominal.gain(30.0, 10.0, 1.4), 1.0);
+    }
+
+    #[test]
+    fn stack_gains_are_the_position_p_velocity_pi_cascade() {
+        // the stack's cascade written out, against the law with the mapped gains, for arbitrary
+        // errors: v_sp = K_pos e_p + v_d, a = K_vel (v_sp − v) + K_vi ∫(v_sp − v), with
+        // ∫(v_sp − v) = K_pos ∫e_p + e_p (v_d = ṗ_d, integrator started at zero)
+        for g in [
+            PositionCascadeGains::<f64>::px4(),
+            PositionCascadeGains::ardupilot(),
+        ] {
+            let t = g.translational(TranslationalParams::default());
+            let (e_p, e_v, int_e_p) = (
+                nalgebra::Vector3::new(0.3, -0.2, 0.1),
+                nalgebra::Vector3::new(-0.05, 0.4, 0.2),
+                nalgebra::Vector3::new(0.7, 0.1, -0.3),
+            );
+            for i in 0..3 {
+                let k = g.time_scale[i];
+                let (kpos, kvel, kvi) = (
+                    k * g.position_p[i],
+                    k * g.velocity_p[i],
+                    k * k * g.velocity_i[i],
+                );
+                let velocity_error = kpos * e_p[i] + e_v[i];
+                let integral = kpos * int_e_p[i] + e_p[i];
+                let stack = kvel * velocity_error + kvi * integral;
+                let law = t.kp[i] * e_p[i] + t.kv[i] * e_v[i] + t.ki[i] * int_e_p[i];
+                assert!((stack - law).abs() < 1e-12, "{i}: {stack} vs {law}");
+            }
+            // the velocity gain is the paper's K_v
+            assert!((t.kv - TranslationalParams::default().kv).norm() < 1e-12);
+            assert!(g.validate().is_ok());
+        }
+        let bad = PositionCascadeGains {
+            time_scale: nalgebra::Vector3::new(1.0, 0.0, 1.0),
+            ..PositionCascadeGains::<f64>::px4()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]

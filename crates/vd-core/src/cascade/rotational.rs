@@ -91,19 +91,27 @@ impl<T: Real> CascadeController<T> {
         // bounded by twice what the rotors can produce, so a huge (finite) set-point cannot
         // overflow; allocation saturates far below the bound anyway (both finite: plain min)
         let thrust_bound = self.allocator.thrust_limits().1 * lit(2.0 * ROTOR_COUNT as f64);
-        let thrust = self.setpoint.thrust * scale;
+        let thrust = self.setpoint.thrust;
         let thrust_command = if thrust < thrust_bound {
             thrust
         } else {
             thrust_bound
         };
-        // a non-finite torque of the law, or a huge finite one times the battery scale (found by
-        // cargo-fuzz), makes this non-finite: the one check of the torque
-        let torque_command = control.torque * scale;
+        // a non-finite torque of the law is the one check of the torque
+        let torque_command = control.torque;
         input::finite_vecs("rotational.torque", [&torque_command])?;
-        let allocation =
+        let nominal =
             self.allocator
                 .allocate_unchecked(thrust_command, &torque_command, esc_voltage);
+        // the flight stacks' battery compensation acts on the normalised per-rotor outputs
+        // (PX4: the scale before the THR_MDL_FAC inverse; ArduPilot: 1/lift_max in, lift_max and
+        // 1/v in the thrust curve), i.e. after the allocation of the unscaled wrench
+        let allocation = match &self.battery_compensation {
+            Some(c) => self
+                .allocator
+                .remap_commands(&nominal, esc_voltage, |u| c.command(u)),
+            None => nominal,
+        };
         // commit
         if let (Some(o), Some(s)) = (&mut self.torque_observer, smo_state) {
             o.commit(s);

@@ -135,7 +135,7 @@ impl<T: Real> CascadeController<T> {
         let applied_thrust = self.applied_thrust();
         let (force, force_observer) = self.force_observer_stage(state, applied_thrust, dt)?;
         let battery = self.battery_compensation_stage(aux, dt)?;
-        let hover = self.hover_thrust_stage(aux, dt)?;
+        let hover = self.hover_thrust_stage(state, aux, dt)?;
         let effective_mass = self.effective_mass(hover.as_ref().map(|(terms, _)| terms));
         let compensation = battery.map(|(terms, _)| terms);
         let position_integral = self.params.translational.integrate(
@@ -264,6 +264,7 @@ impl<T: Real> CascadeController<T> {
     #[inline]
     fn hover_thrust_stage(
         &self,
+        state: &VehicleState<T>,
         aux: &AuxiliaryMeasurements<T>,
         dt: T,
     ) -> Result<Option<(HoverThrustTerms<T>, HoverThrustEstimator<T>)>> {
@@ -278,6 +279,8 @@ impl<T: Real> CascadeController<T> {
         h.evaluate(&HoverThrustInput {
             thrust: self.vertical_thrust_setpoint / thrust_max,
             up_acceleration: -a.z,
+            horizontal_speed: state.velocity.xy().norm(),
+            vertical_speed: state.velocity.z,
             dt,
         })
         .map(Some)

@@ -1,10 +1,24 @@
-//! ArduPilot-style lift compensation (ArduPilot `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`).
+//! ArduPilot lift compensation (ArduPilot `libraries/AP_Motors/AP_MotorsMulticopter.cpp`).
 //!
-//! Resting voltage `V_rest = V + I R̂ n` (the [`ResistanceEstimator`](super::ResistanceEstimator)'s
-//! `R̂`, Ω per cell, `n` cells),
-//! `v = lowpass(clamp(V_rest / V_max, 0.5, 1))` with cut-off `f_c` (0.5 Hz, ArduPilot's),
-//! `lift_max = v (1 − e) + e v²` with the thrust-curve exponent `e = 0.65`; the cascade multiplies
-//! its thrust and torque set-points by `1 / max(lift_max, 0.25)`.
+//! * `update_lift_max_from_batt_voltage`: resting voltage `V_rest = V + I R̂ n` (the
+//!   [`ResistanceEstimator`](super::ResistanceEstimator)'s `R̂`, Ω per cell, `n` cells; upstream's
+//!   `voltage_resting_estimate`), constrained to `[V_min, V_max]` with
+//!   `V_min = max(MOT_BAT_VOLT_MIN, 0.6 V_max)`, `v = lowpass(V_rest / V_max)` with cut-off `f_c`
+//!   (0.5 Hz; `LowPassFilterFloat`, `v ← v + α (x − v)`, `α = dt / (dt + 1/(2π f_c))`), `lift_max = v (1 − e) + e v²` with the thrust-curve exponent `e`
+//!   (`MOT_THST_EXPO`, default 0.65).
+//! * `get_compensation_gain`: `1 / lift_max`, which multiplies the throttle, roll and pitch
+//!   inputs (`AP_MotorsMatrix::output_armed_stabilizing`), so every rotor's thrust `t` becomes
+//!   `t / lift_max`.
+//! * `apply_thrust_curve_and_volt_scaling` (via `thr_lin.thrust_to_actuator`): the output is
+//!   `clamp(curve⁻¹(lift_max · t_in) / v, 0, 1)` with `curve(x) = (1 − e) x + e x²`, i.e.
+//!   `curve⁻¹(t) / v` net, which holds the rotor speed `∝ x V` across a resting-voltage drop for
+//!   any `e`.
+//!
+//! The rotor's thrust `t` before compensation is ArduPilot's thrust of the nominal command `u`
+//! (the allocation's, at `V_ref`): `t = curve(u)`, so the stack's thrust model is used only for
+//! the compensation, as if `MOT_THST_EXPO` had been identified for the unscaled path. The
+//! `MOT_SPIN_MIN`/`MOT_SPIN_MAX` range is taken as `[0, 1]` (the cascade clamps to
+//! `[u_min, u_max]`), and the air-density factor of `get_compensation_gain` is 1.
 
 use crate::check::{self, Interval, Named};
 use crate::error::Result;
@@ -12,16 +26,20 @@ use crate::scalar::{Real, lit};
 
 use super::{SagCompensation, SagLaw};
 
-/// ArduPilot-style lift compensation parameters.
+/// ArduPilot lift-compensation parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LiftCompensationParams<T: Real> {
     /// `V_max`, `MOT_BAT_VOLT_MAX` (V, whole pack).
     pub max_voltage: T,
-    /// Thrust-curve exponent `e`, `MOT_THST_EXPO` (dimensionless, in [0, 1]).
+    /// `MOT_BAT_VOLT_MIN` (V, whole pack; default 0): the resting voltage is constrained to at
+    /// least `max(min_voltage, 0.6 V_max)`.
+    pub min_voltage: T,
+    /// Thrust-curve exponent `e`, `MOT_THST_EXPO` (dimensionless, in [0, 1]; default 0.65).
     pub thrust_expo: T,
-    /// Low-pass cut-off `f_c` of `V_rest / V_max` (Hz; ArduPilot uses 0.5 Hz).
+    /// Low-pass cut-off `f_c` of `V_rest / V_max` (Hz; ArduPilot `AP_MOTORS_BATT_VOLT_FILT_HZ`
+    /// 0.5 Hz).
     pub filter_hz: T,
 }
 
@@ -29,6 +47,7 @@ impl<T: Real> Default for LiftCompensationParams<T> {
     fn default() -> Self {
         Self {
             max_voltage: lit(25.2),
+            min_voltage: T::zero(),
             thrust_expo: lit(0.65),
             filter_hz: lit(0.5),
         }
@@ -39,14 +58,53 @@ impl<T: Real> LiftCompensationParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
         check::positive(self.max_voltage).named("ardupilot_lift.max_voltage")?;
+        check::non_negative(self.min_voltage).named("ardupilot_lift.min_voltage")?;
+        check::that(
+            self.min_voltage,
+            self.min_voltage < self.max_voltage,
+            "< ardupilot_lift.max_voltage",
+        )
+        .named("ardupilot_lift.min_voltage")?;
         check::in_range(self.thrust_expo, Interval::closed(0.0, 1.0))
             .named("ardupilot_lift.thrust_expo")?;
         check::positive(self.filter_hz).named("ardupilot_lift.filter_hz")
     }
+
+    /// `lift_max = v (1 − e) + e v²` for the filtered ratio `v`.
+    pub fn lift_max(&self, v: T) -> T {
+        let e = self.thrust_expo;
+        v * (T::one() - e) + e * v * v
+    }
+
+    /// ArduPilot's thrust curve `curve(x) = (1 − e) x + e x²` of actuator `x` (at `V_max`).
+    pub fn thrust_curve(&self, x: T) -> T {
+        let e = self.thrust_expo;
+        (T::one() - e) * x + e * x * x
+    }
+
+    /// `apply_thrust_curve_and_volt_scaling(t)` at ratio `v`:
+    /// `clamp(curve⁻¹(lift_max t) / v, 0, 1)` (`lift_max t / v` for `e = 0`).
+    pub fn thrust_to_actuator(&self, v: T, thrust: T) -> T {
+        let e = self.thrust_expo;
+        let lift_max = self.lift_max(v);
+        let battery_scale = if v > T::zero() {
+            T::one() / v
+        } else {
+            T::one()
+        };
+        let ratio = if e <= T::zero() {
+            lift_max * thrust
+        } else {
+            let b = e - T::one();
+            let disc = (b * b + lit::<T>(4.0) * e * lift_max * thrust).max(T::zero());
+            (b + disc.sqrt()) / (lit::<T>(2.0) * e)
+        };
+        (ratio * battery_scale).max(T::zero()).min(T::one())
+    }
 }
 
-/// ArduPilot-style lift compensation with its state: the resistance estimate and the filtered
-/// voltage ratio.
+/// ArduPilot lift compensation with its state: the resistance estimate and the filtered voltage
+/// ratio.
 pub type ArduPilotLift<T> = SagCompensation<T, LiftCompensationParams<T>>;
 
 impl<T: Real> SagLaw<T> for LiftCompensationParams<T> {
@@ -59,19 +117,34 @@ impl<T: Real> SagLaw<T> for LiftCompensationParams<T> {
         T::one() / (T::two_pi() * self.filter_hz)
     }
 
-    /// `clamp(V_rest / V_max, 0.5, 1)` with `V_rest = V + I R̂ n` (dimensionless).
-    fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T {
-        ((voltage + current * resistance * cells) / self.max_voltage)
-            .max(lit(0.5))
-            .min(T::one())
+    /// ArduPilot's `LowPassFilterFloat::apply`: `α = dt / (dt + 1/(2π f_c))`.
+    fn filter_gain(&self, dt: T) -> T {
+        dt / (dt + SagLaw::time_constant(self))
     }
 
-    /// `1 / max(v (1 − e) + e v², 0.25)`.
+    /// `clamp(V_rest, V_min, V_max) / V_max` with `V_rest = V + I R̂ n` (dimensionless).
+    fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T {
+        let floor = self.min_voltage.max(self.max_voltage * lit(0.6));
+        (voltage + current * resistance * cells)
+            .max(floor)
+            .min(self.max_voltage)
+            / self.max_voltage
+    }
+
+    /// The compensation gain `1 / lift_max` (`get_compensation_gain`).
     fn scale(&self, v: T) -> T {
-        let e = self.thrust_expo;
-        let lift_max = v * (T::one() - e) + e * v * v;
-        // ArduPilot bounds the filtered ratio to its valid range before this; so do we
-        T::one() / lift_max.max(lit(0.25))
+        let lift_max = self.lift_max(v);
+        if lift_max > T::zero() {
+            T::one() / lift_max
+        } else {
+            T::one()
+        }
+    }
+
+    /// `thrust_to_actuator(curve(u) / lift_max)`.
+    fn command(&self, v: T, nominal: T) -> T {
+        let gain = SagLaw::scale(self, v);
+        self.thrust_to_actuator(v, self.thrust_curve(nominal) * gain)
     }
 }
 
@@ -105,6 +178,8 @@ mod tests {
         let lift = 0.9 * 0.35 + 0.65 * 0.81;
         assert!((t.scale - 1.0 / lift).abs() < 1e-12);
         assert_eq!(next.scale(), t.scale);
+        // net command curve⁻¹(curve(u)) / v = u / v
+        assert!((next.command(0.45) - 0.45 / 0.9).abs() < 1e-12);
     }
 
     #[test]

@@ -9,15 +9,17 @@
 //!   `V/n = V_oc − R I`, forgetting factor `λ_f` (0.95), giving `R̂` (Ω per cell) and `V̂_oc` (V).
 //! * [`px4_battery`]: PX4 battery scaling ([`Px4BatteryScaling`], PX4 `MC_BAT_SCALE_EN`):
 //!   `V_cell = V/n + R̂ I` (the sag added back), low-passed with time constant `τ` (1 s),
-//!   `scale = clamp(V_charged / V_cell, 1, 1.3)`; thrust and torque set-points are multiplied by
-//!   `scale`.
+//!   `s = clamp(V_charged / max(V̄_cell, V_empty), 1, 1.3)`; the scale multiplies the normalised
+//!   per-rotor thrust before PX4's thrust model `THR_MDL_FAC` is inverted.
 //! * [`ardupilot_lift`]: ArduPilot lift compensation ([`ArduPilotLift`], ArduPilot
-//!   `MOT_THST_EXPO` / `MOT_BAT_VOLT_MAX`): resting voltage `V_rest = V + I R̂ n`,
-//!   `v = lowpass(V_rest / V_max)`, `lift_max = v (1 − e) + e v²` (`e = 0.65`); set-points are
-//!   multiplied by `1 / lift_max`.
+//!   `AP_MotorsMulticopter`): resting voltage `V_rest = V + I R̂ n`,
+//!   `v = lowpass(V_rest / V_max)`, `lift_max = v (1 − e) + e v²` (`e = MOT_THST_EXPO = 0.65`);
+//!   the inputs are multiplied by `1 / lift_max`, and the output is `curve⁻¹(lift_max t) / v`.
 //!
 //!   Both are a [`SagCompensation`] under their [`SagLaw`] (implemented by the parameter struct):
-//!   the resistance estimate, one low-passed quantity and its scale.
+//!   the resistance estimate, one low-passed quantity, its scale and the map from the nominal ESC
+//!   command to the stack's command ([`SagLaw::command`]), which the cascade applies to every
+//!   rotor after allocation.
 //! * [`hover_thrust`]: [`HoverThrustEstimator`] (PX4 `mc_hover_thrust_estimator`), a one-state
 //!   Kalman filter on the normalised hover thrust `T_h`; the position controller uses `T̂_h` as its
 //!   hover thrust.
@@ -73,7 +75,9 @@ impl<T: Real> PowerInput<T> {
 /// Terms of one battery-compensation update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompensationTerms<T: Real> {
-    /// Multiplier applied to thrust and torque set-points (dimensionless, ≥ 1 when boosting).
+    /// The compensation's scale of the normalised thrust and torque (dimensionless, ≥ 1 when
+    /// boosting): PX4's battery scale `s`, ArduPilot's compensation gain `1 / lift_max`. Applied
+    /// through the stack's output map ([`SagLaw::command`]), not to the set-points in newtons.
     pub scale: T,
     /// Estimated resistance per cell `R̂` (Ω).
     pub resistance: T,
@@ -195,6 +199,16 @@ impl<T: Real> BatteryCompensator<T> {
             }
         })
     }
+
+    /// The ESC command the stack sends for the nominal command `nominal` (dimensionless, what
+    /// the allocation asks of a rotor at `V_ref`), before the `[u_min, u_max]` clamp.
+    #[inline]
+    pub fn command(&self, nominal: T) -> T {
+        match self {
+            Self::Px4Scaling(c) => c.command(nominal),
+            Self::ArduPilotLift(c) => c.command(nominal),
+        }
+    }
 }
 
 impl<T: Real> Estimator for BatteryCompensator<T> {
@@ -230,10 +244,18 @@ pub trait SagLaw<T: Real>: Copy {
     fn validate(&self) -> Result<()>;
     /// Time constant `τ` of the low-pass (s).
     fn time_constant(&self) -> T;
+    /// The low-pass gain of one step of `dt` (s): `1 − e^{−dt/τ}` unless the stack's filter is
+    /// another first-order discretisation.
+    fn filter_gain(&self, dt: T) -> T {
+        T::one() - (-dt / self.time_constant()).exp()
+    }
     /// The quantity to low-pass.
     fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T;
-    /// The scale of thrust and torque set-points for the filtered quantity (dimensionless).
+    /// The scale of the normalised thrust and torque for the filtered quantity (dimensionless).
     fn scale(&self, filtered: T) -> T;
+    /// The ESC command for the nominal command `nominal` (dimensionless, what the allocation
+    /// asks of the rotor at `V_ref`) at the filtered quantity: the stack's output path.
+    fn command(&self, filtered: T, nominal: T) -> T;
 }
 
 /// A battery compensation with its state: the resistance estimate `R̂` and one low-passed
@@ -263,6 +285,13 @@ impl<T: Real, L: SagLaw<T>> SagCompensation<T, L> {
     pub fn scale(&self) -> T {
         self.filtered.map_or(T::one(), |x| self.law.scale(x))
     }
+
+    /// The ESC command for the nominal command `nominal` at the last filtered quantity
+    /// ([`SagLaw::command`]; `nominal` itself before the first update).
+    pub fn command(&self, nominal: T) -> T {
+        self.filtered
+            .map_or(nominal, |x| self.law.command(x, nominal))
+    }
 }
 
 impl<T: Real, L: SagLaw<T>> Estimator for SagCompensation<T, L> {
@@ -279,7 +308,10 @@ impl<T: Real, L: SagLaw<T>> Estimator for SagCompensation<T, L> {
         next.estimator = self.estimator.step(voltage, current);
         let r = next.estimator.resistance();
         let x = self.law.measured(voltage, current, r, self.cells);
-        let filtered = low_pass(self.filtered, x, input.dt, self.law.time_constant());
+        let filtered = match self.filtered {
+            None => x,
+            Some(y) => y + (x - y) * self.law.filter_gain(input.dt),
+        };
         let scale = self.law.scale(filtered);
         next.filtered = Some(filtered);
         if !(next.estimator.is_finite() && filtered.is_finite() && scale.is_finite()) {

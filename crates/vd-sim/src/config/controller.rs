@@ -4,8 +4,8 @@ use serde::{Deserialize, Serialize};
 use vd_core::check;
 use vd_core::{
     AttitudeReferenceParams, BatteryScalingParams, HoverThrustParams, LiftCompensationParams,
-    NdoParams, ResistanceParams, RotationalParams, SmoParams, StaleStateParams,
-    TranslationalParams, VdoParams, VoltageFeedForwardParams,
+    NdoParams, PositionCascadeGains, ResistanceParams, RotationalParams, SmoParams,
+    StaleStateParams, TranslationalParams, VdoParams, VoltageFeedForwardParams,
 };
 
 use super::Key;
@@ -40,6 +40,10 @@ pub struct ControllerConfig {
     /// Integral gain `K_i` of the PID comparators (s⁻³); default `K_p K_v / 10` (see
     /// `TranslationalParams::with_integral`).
     pub integral_gain: nalgebra::Vector3<f64>,
+    /// Position cascade of the `px4` stack (PX4's default gains, time-scaled).
+    pub px4_gains: PositionCascadeGains<f64>,
+    /// Position cascade of the `ardupilot` stack (ArduCopter's default gains, time-scaled).
+    pub ardupilot_gains: PositionCascadeGains<f64>,
     /// PX4-style battery scaling.
     pub px4_scaling: BatteryScalingParams<f64>,
     /// ArduPilot-style lift compensation.
@@ -67,6 +71,8 @@ impl Default for ControllerConfig {
             torque_authority: vd_core::TorqueAuthorityParams::default(),
             reference_voltage: 25.2,
             integral_gain: TranslationalParams::<f64>::default().with_integral().ki,
+            px4_gains: PositionCascadeGains::px4(),
+            ardupilot_gains: PositionCascadeGains::ardupilot(),
             px4_scaling: BatteryScalingParams::default(),
             ardupilot_lift: LiftCompensationParams::default(),
             resistance: ResistanceParams::default(),
@@ -89,6 +95,8 @@ impl ControllerConfig {
         section("smo", self.smo.validate())?;
         section("torque_authority", self.torque_authority.validate())?;
         check::positive(self.reference_voltage).key("controller.reference_voltage")?;
+        section("px4_gains", self.px4_gains.validate())?;
+        section("ardupilot_gains", self.ardupilot_gains.validate())?;
         section("px4_scaling", self.px4_scaling.validate())?;
         section("ardupilot_lift", self.ardupilot_lift.validate())?;
         // `cells` is replaced by `battery.cells` when flown, but a NaN written here must not pass
@@ -185,6 +193,18 @@ mod tests {
             (
                 "[controller.ardupilot_lift]\nthrust_expo = 1.5\n",
                 "`controller.ardupilot_lift.thrust_expo` = 1.5 (expected in [0, 1])",
+            ),
+            (
+                "[controller.px4_gains]\nposition_p = [1.0, 1.0, 1.0]\nvelocity_p = [1.8, 1.8, 4.0]\nvelocity_i = [0.4, 0.4, 2.0]\ntime_scale = [1.0, 0.0, 1.0]\n",
+                "`controller.px4_gains.time_scale` = 0",
+            ),
+            (
+                "[controller.ardupilot_lift]\nmin_voltage = 30.0\n",
+                "`controller.ardupilot_lift.min_voltage` = 30",
+            ),
+            (
+                "[controller.px4_scaling]\nthrust_model_factor = 1.5\n",
+                "`controller.px4_scaling.thrust_model_factor` = 1.5 (expected in [0, 1])",
             ),
             (
                 "[controller.hover_thrust_estimator]\ngate = -1.0\n",

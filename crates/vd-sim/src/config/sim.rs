@@ -14,9 +14,7 @@
 //! ESC map was calibrated at.
 
 use serde::{Deserialize, Serialize};
-use vd_core::{
-    AllocationParams, CascadeParams, TorqueAuthorityParams, TranslationalParams, VehicleParams,
-};
+use vd_core::{AllocationParams, CascadeParams, TorqueAuthorityParams, VehicleParams};
 
 use super::{
     BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, PowerSensorConfig,
@@ -146,14 +144,7 @@ impl SimConfig {
         let c = &self.controller;
         CascadeParams {
             vehicle: self.vehicle_params(),
-            translational: TranslationalParams {
-                ki: if controller.integral() {
-                    c.integral_gain
-                } else {
-                    c.translational.ki
-                },
-                ..c.translational
-            },
+            translational: controller.translational(c),
             force_observer: controller.force_observer(c),
             attitude_reference: c.attitude_reference,
             rotational: c.rotational,
