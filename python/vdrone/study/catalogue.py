@@ -22,7 +22,7 @@ PAPER_TABLE_II: dict[str, dict[str, float]] = _vdrone.PAPER_TABLE_II
 #: Every controller of the study, in table order.
 CONTROLLERS: tuple[str, ...] = (
     "baseline", "pid", "ndo", "vdo", "vdo-literal",
-    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "vdo-vff", "vdo-torque",
+    "px4-battery", "px4-hover", "px4", "ardupilot-battery", "ardupilot", "vdo-vff", "vdo-torque",
 )
 
 #: What each controller is, for the tables (``ControllerKind::description`` in vd-sim).

@@ -105,7 +105,8 @@ def table_ii(settings: Settings) -> dict[str, Any]:
 
 def aggressiveness(settings: Settings) -> dict[str, Any]:
     """z and 3-D RMSE after the transient against the circle period."""
-    wanted = ("baseline", "pid", "ndo", "vdo", "vdo-literal", "px4", "vdo-vff", "vdo-torque")
+    wanted = ("baseline", "pid", "ndo", "vdo", "vdo-literal", "px4", "ardupilot", "vdo-vff",
+              "vdo-torque")
     ctrls: list[str] = [c for c in wanted if c in settings.controllers or c == "vdo-literal"]
     jobs = [(_config(settings.duration, scenario__period=T), c)
             for T in settings.periods for c in ctrls]
