@@ -26,3 +26,12 @@ def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
     for row in results["feed_forward_loop"]["rows"]:
         assert 0 < row["loop_gain"] < 1
         assert math.isclose(row["loop_gain"], 3 * row["rho"] / (1 + 2 * row["rho"]))
+    # paired Monte Carlo statistics: every controller over the same common draws
+    mc = data["monte_carlo"]
+    common = mc["common_draws"]
+    for c in study.Settings.quick().controllers:
+        s = mc["summary"][c]
+        assert s["paired"]["n"] == len(common)
+        assert s["paired"]["p95_z_rmse"] is None  # 3 draws < 30
+        assert s["self_caused"]["count"] == sum(s["self_caused"]["kinds"].values())
+        assert all(mc["per_flight"][c]["end"][i] == "completed" for i in common)

@@ -415,7 +415,8 @@ impl Smo {
 }
 
 /// The PX4-style hover-thrust estimator of vd-core (`mc_hover_thrust_estimator`): a one-state
-/// Kalman filter on the normalised hover thrust `T̂_h`, with the parameters
+/// Kalman filter on the normalised hover thrust `T̂_h` (fed zero speeds here, so PX4's
+/// speed-dependent noise scale is 1), with the parameters
 /// (`controller.hover_thrust_estimator`), the vehicle and the rotor model of a simulation config,
 /// started where the cascade starts it (`m g / T_max`).
 #[pyclass(module = "vdrone._vdrone", name = "HoverThrustEstimator", subclass)]

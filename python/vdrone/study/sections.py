@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _vdrone
 from ..config import Config, preset
 from ..flight import Flight, simulate_many
 from .catalogue import CONTROLLERS, FAULTS, SENSOR_NOISE, monte_carlo_draws
@@ -38,7 +39,7 @@ class Settings:
         return cls(
             duration=14.0, periods=(10.0, 5.0), gains=(1.0, 5.0), monte_carlo=3,
             monte_carlo_duration=12.0, fault_time=11.0, fault_duration=13.0, progress=False,
-            controllers=("baseline", "ndo", "vdo", "px4", "vdo-vff"),
+            controllers=("baseline", "ndo", "vdo", "px4", "ardupilot", "vdo-vff"),
         )
 
 
@@ -163,6 +164,7 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
         per[c]["norm"].append(s["norm_rmse"])
         per[c]["end"].append(end)
     summary = {}
+    paired = paired_statistics(per)
     for c, runs in per.items():
         done = [i for i, e in enumerate(runs["end"]) if e == "completed"]
         z = np.asarray([runs["z"][i] for i in done]) if done else np.asarray([math.nan])
@@ -178,8 +180,58 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
             "p95_norm_rmse": float(np.percentile(norm, 95)),
             "completed": len(done), "end_reasons": ends,
             "flights": len(runs["end"]),
+            "paired": paired["paired"][c], "self_caused": paired["self_caused"][c],
         }
-    return {"draws": draws, "summary": summary, "per_flight": per}
+    return {"draws": draws, "summary": summary, "per_flight": per,
+            "common_draws": paired["common"]}
+
+
+#: Fewest flights a 95th percentile is reported over (below it, ``None``).
+MIN_FLIGHTS_FOR_P95 = 30
+
+#: End reasons that only the pack causes: a cut-off or power limit is the controller's own doing
+#: only if another compared controller completed the same draw.
+_PACK_ENDS = ("battery-cutoff", "power-limit")
+
+
+def paired_statistics(per: dict[str, dict[str, list[Any]]]) -> dict[str, Any]:
+    """Statistics that compare like with like over one Monte Carlo's flights.
+
+    ``per[c]`` holds, per draw in draw order, controller ``c``'s ``"z"`` and ``"norm"`` RMSE (m)
+    and ``"end"`` reason. Returns ``common``, the draws that *every* controller completed;
+    ``paired[c]``, ``c``'s mean and p95 of both RMSEs over exactly those draws with their count
+    ``n`` (p95 ``None`` for ``n < 30``, means ``None`` for ``n = 0``); and ``self_caused[c]``,
+    the flights ``c`` failed to complete because of itself, with ``count`` and ``kinds`` (end
+    reason → count): every divergence or controller fault, and a battery cut-off or power limit
+    on a draw that some other controller completed (the pack was enough for it). An interrupted
+    flight is nobody's fault.
+    """
+    controllers = list(per)
+    draws = len(per[controllers[0]]["end"]) if controllers else 0
+    lengths = {c: len(per[c]["end"]) for c in controllers}
+    if any(n != draws for n in lengths.values()):
+        raise _vdrone.InputError(f"per: every controller must fly the same draws, got {lengths}")
+    common = [i for i in range(draws)
+              if all(per[c]["end"][i] == "completed" for c in controllers)]
+    paired: dict[str, dict[str, Any]] = {}
+    self_caused: dict[str, dict[str, Any]] = {}
+    for c in controllers:
+        stats: dict[str, Any] = {"n": len(common)}
+        for key in ("z", "norm"):
+            x = np.asarray([per[c][key][i] for i in common], dtype=float)
+            stats[f"mean_{key}_rmse"] = float(np.mean(x)) if x.size else None
+            stats[f"p95_{key}_rmse"] = (float(np.percentile(x, 95))
+                                        if x.size >= MIN_FLIGHTS_FOR_P95 else None)
+        paired[c] = stats
+        kinds: dict[str, int] = {}
+        for i, end in enumerate(per[c]["end"]):
+            if end in ("completed", "interrupted"):
+                continue
+            others_completed = any(per[o]["end"][i] == "completed" for o in controllers if o != c)
+            if end not in _PACK_ENDS or others_completed:
+                kinds[end] = kinds.get(end, 0) + 1
+        self_caused[c] = {"count": sum(kinds.values()), "kinds": kinds}
+    return {"common": common, "paired": paired, "self_caused": self_caused}
 
 
 def _recovery(f: Flight, t_fault: float, band: float = 0.02) -> dict[str, float]:
