@@ -13,7 +13,8 @@ def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
     results = study.run(tmp_path, study.Settings.quick())
     text = (tmp_path / "RESULTS.md").read_text(encoding="utf-8")
     for heading in ("Table II analogue", "The paper's claims, checked", "Aggressiveness",
-                    "Observer gain", "Monte Carlo", "Faults", "feed-forward"):
+                    "Observer gain", "Monte Carlo", "**Paired** over the draws", "Faults",
+                    "feed-forward"):
         assert heading in text, heading
     data = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert [r["controller"] for r in data["table_ii"]] == list(study.Settings.quick().controllers)

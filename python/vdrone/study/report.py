@@ -240,7 +240,26 @@ def _monte_carlo(results: dict[str, Any]) -> list[str]:
                  f"{_mm(s['mean_z_rmse'])} | {_mm(s['p95_z_rmse'])} | "
                  f"{_mm(s['mean_norm_rmse'])} | {_mm(s['p95_norm_rmse'])} |")
     L += [""]
+    if all("paired" in s for s in mc.values()):
+        n = next(iter(mc.values()))["paired"]["n"] if mc else 0
+        L += ["**Paired** over the draws that every controller completed "
+              f"(n = {n}; no p95 over fewer than 30 flights), and the flights each controller "
+              "failed to complete because of itself (divergence, controller fault, or a cut-off "
+              "on a draw that another controller completed):", "",
+              "| controller | n | mean z | p95 z | mean 3-D | p95 3-D | self-caused |",
+              "|---|---|---|---|---|---|---|"]
+        for c in order:
+            p, sc = mc[c]["paired"], mc[c]["self_caused"]
+            kinds = ", ".join(f"{k} {v}" for k, v in sorted(sc["kinds"].items())) or "—"
+            L.append(f"| {c} | {p['n']} | {_mm_opt(p['mean_z_rmse'])} | "
+                     f"{_mm_opt(p['p95_z_rmse'])} | {_mm_opt(p['mean_norm_rmse'])} | "
+                     f"{_mm_opt(p['p95_norm_rmse'])} | {sc['count']} ({kinds}) |")
+        L += [""]
     return L
+
+
+def _mm_opt(x: float | None) -> str:
+    return "—" if x is None else _mm(x)
 
 
 def _faults(results: dict[str, Any]) -> list[str]:
