@@ -178,7 +178,7 @@ MEASURED = {"acceleration": [0.0, 0.0, 0.0], "bus_voltage": 21.0, "current": 20.
 @pytest.mark.parametrize(
     ("controller", "needs"),
     [("px4-hover", "acceleration"), ("px4-battery", "bus_voltage"), ("px4", "bus_voltage"),
-     ("ardupilot-battery", "bus_voltage")],
+     ("ardupilot-battery", "bus_voltage"), ("ardupilot", "bus_voltage")],
 )
 def test_comparators_tick_with_their_measurements(controller: str, needs: str) -> None:
     ctrl = vdrone.CascadeController(controller=controller)
@@ -198,7 +198,7 @@ def test_comparators_tick_with_their_measurements(controller: str, needs: str) -
 
 def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
     """First sample: R̂ is the configured R, V_cell = V/n + R I unfiltered, scale =
-    clamp(V_charged / V_cell, 1, max_scale) — at a sagged 3.5 V per cell the set-points grow."""
+    clamp(V_charged / max(V_cell, V_empty), 1, max_scale) — at a sagged pack the scale grows."""
     cfg = vdrone.preset()
     r = cfg["controller.resistance.resistance"]
     n = cfg["controller.resistance.cells"]
@@ -206,7 +206,8 @@ def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
     ctrl = vdrone.CascadeController(cfg, controller="px4-battery")
     out = ctrl.translational_tick(**HOVER, **MEASURED)["compensation"]
     cell = MEASURED["bus_voltage"] / n + r * MEASURED["current"]
-    expected = min(max(px4["charged_cell_voltage"] / cell, 1.0), px4["max_scale"])
+    expected = min(max(px4["charged_cell_voltage"] / max(cell, px4["empty_cell_voltage"]), 1.0),
+                   px4["max_scale"])
     assert out["filtered"] == pytest.approx(cell, rel=1e-12)
     assert out["scale"] == pytest.approx(expected, rel=1e-12)
     assert out["scale"] > 1.1
@@ -217,15 +218,17 @@ def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
 
 
 def test_ardupilot_lift_compensation_follows_the_thrust_curve() -> None:
-    """First sample: v = clamp((V + I R n)/V_max, 0.5, 1), scale = 1/(v (1 − e) + e v²)."""
+    """First sample: v = clamp(V + I R n, max(V_min, 0.6 V_max), V_max)/V_max,
+    scale = 1/(v (1 − e) + e v²)."""
     cfg = vdrone.preset()
     r = cfg["controller.resistance.resistance"]
     n = cfg["controller.resistance.cells"]
     ap = cfg["controller.ardupilot_lift"]
     out = vdrone.CascadeController(cfg, controller="ardupilot-battery").translational_tick(
         **HOVER, **MEASURED)["compensation"]
-    v = min(max((MEASURED["bus_voltage"] + MEASURED["current"] * r * n) / ap["max_voltage"],
-                0.5), 1.0)
+    floor = max(ap["min_voltage"], 0.6 * ap["max_voltage"])
+    v = min(max(MEASURED["bus_voltage"] + MEASURED["current"] * r * n, floor),
+            ap["max_voltage"]) / ap["max_voltage"]
     e = ap["thrust_expo"]
     assert out["filtered"] == pytest.approx(v, rel=1e-12)
     assert out["scale"] == pytest.approx(1 / (v * (1 - e) + e * v * v), rel=1e-12)
