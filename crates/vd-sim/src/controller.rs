@@ -316,15 +316,17 @@ mod tests {
         let c = crate::SimConfig::paper();
         let px4 = c.cascade_params(ControllerKind::Px4).translational;
         let ap = c.cascade_params(ControllerKind::Ardupilot).translational;
-        // hand values: PX4 horizontal k = 11.2/1.8, K_p = k² (1.8·0.95 + 0.4), K_i = k³ 0.4·0.95
-        let k: f64 = 11.2 / 1.8;
-        assert!((px4.kp.x - k * k * (1.8 * 0.95 + 0.4)).abs() < 1e-9);
+        // hand values: PX4 horizontal k = 5.6/√2.11, K_p = k² 2.11 = 31.36, K_v = 1.8 k,
+        // K_i = k³ 0.4·0.95
+        let k: f64 = 5.6 / 2.11f64.sqrt();
+        assert!((px4.kp.x - 31.36).abs() < 1e-9);
+        assert!((px4.kv.x - 1.8 * k).abs() < 1e-9);
         assert!((px4.ki.x - k.powi(3) * 0.4 * 0.95).abs() < 1e-9);
-        // ArduCopter vertical k = 5.6/5, K_p = k² (5 + 1), K_i = k³
-        let k: f64 = 5.6 / 5.0;
-        assert!((ap.kp.z - k * k * 6.0).abs() < 1e-9);
+        // ArduCopter vertical k = 2.8/√6, K_p = 7.84, K_v = 5 k, K_i = k³
+        let k: f64 = 2.8 / 6f64.sqrt();
+        assert!((ap.kp.z - 7.84).abs() < 1e-9);
+        assert!((ap.kv.z - 5.0 * k).abs() < 1e-9);
         assert!((ap.ki.z - k.powi(3)).abs() < 1e-9);
-        assert_eq!(px4.kv, c.controller.translational.kv);
         assert!(matches!(
             c.cascade_params(ControllerKind::Ardupilot)
                 .battery_compensation,

@@ -225,22 +225,25 @@ fn torque_authority_compensation_removes_the_vdo_limit_cycle_at_a_large_lift_los
 }
 
 #[test]
-fn torque_authority_compensation_also_rescues_the_px4_hover_thrust_estimator() {
-    // The hover-thrust estimator restores the position loop's gain (m̂ = m/η) the same way the VDO
-    // does, so it meets the same weakened rate loop (docs/PX4_HOVER_THRUST.md); ĝ = m̂/m mends it.
+fn torque_authority_compensation_with_the_px4_hover_thrust_estimator() {
+    // The hover-thrust estimator restores the position loop's gain (m̂ = m/η) the way the VDO does,
+    // so it meets the same weakened rate loop (docs/PX4_HOVER_THRUST.md); ĝ = m̂/m mends it. With
+    // the old port (10× faster than PX4's filter) `px4-hover` diverged on this 4 s circle; PX4's
+    // filter takes ≈ 11 s for 63 % of a hover-thrust change (vd-core/tests/upstream_replays.rs),
+    // restores the gain that much later, and completes it alone. ĝ must still not make it worse.
     let mut c = SimConfig::paper();
     c.scenario.period = 4.0;
     let plain = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
     c.controller.torque_authority.compensation = vd_core::TorqueAuthority::LiftLossRatio;
     let fixed = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
     assert_eq!(fixed.end_reason, EndReason::Completed);
+    assert_eq!(plain.end_reason, EndReason::Completed);
     let z = fixed.metrics_after_transient().z.rmse;
-    assert!(z < 0.005, "px4-hover + ĝ: z RMSE* {z} m");
     let z_plain = plain.metrics_after_transient().z.rmse;
+    // measured: 15.4 mm with ĝ, 18.3 mm without
     assert!(
-        plain.end_reason != EndReason::Completed || z_plain > 10.0 * z,
-        "px4-hover alone: {} with z RMSE* {z_plain} m",
-        plain.end_reason.name()
+        z <= z_plain && z < 0.03,
+        "z RMSE* {z} m with ĝ, {z_plain} m without"
     );
 }
 

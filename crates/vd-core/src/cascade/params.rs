@@ -161,8 +161,9 @@ impl<T: Real> TorqueAuthorityParams<T> {
 /// With `∫e_v = e_p` (up to a constant taken by the integrator) this is exactly
 /// `a = (K_vel K_pos + K_vi) e_p + K_vel e_v + K_vi K_pos ∫e_p + p̈_d`. The stock gains are
 /// time-scaled to this airframe by `k` per axis (`K_pos k`, `K_vel k`, `K_vi k²`), which keeps the
-/// stack's loop shape (damping, pole ratios) and moves its bandwidth; `k` is chosen so that
-/// `K_vel k` is the paper's `K_v` (Table I: 11.2 s⁻¹ horizontal, 5.6 s⁻¹ vertical).
+/// stack's loop shape (damping, pole ratios) and moves its bandwidth; `k` is chosen so that the
+/// natural frequency of the stack's proportional part, `k √(K_vel K_pos + K_vi)`, is the paper's
+/// `√K_p` (Table I: 5.6 rad/s horizontal, 2.8 rad/s vertical).
 ///
 /// Not modelled: the velocity-derivative term (PX4 `MPC_XY_VEL_D_ACC` = 0.2, ArduPilot
 /// `PSC_VELXY_D` = 0.5), the velocity and acceleration limits, the integrators' own limits
@@ -185,30 +186,38 @@ pub struct PositionCascadeGains<T: Real> {
     pub time_scale: nalgebra::Vector3<T>,
 }
 
+/// The time scale `k = ω_paper / √(K_vel K_pos + K_vi)` per axis for the stock proportional
+/// stiffness `xy` and `z` (s⁻²), with `ω_paper = √K_p` of Table I (5.6 rad/s horizontal, 2.8 rad/s
+/// vertical).
+fn paper_frequency_scale<T: Real>(xy: T, z: T) -> nalgebra::Vector3<T> {
+    let kxy = lit::<T>(5.6) / xy.sqrt();
+    nalgebra::Vector3::new(kxy, kxy, lit::<T>(2.8) / z.sqrt())
+}
+
 impl<T: Real> PositionCascadeGains<T> {
     /// PX4's defaults (`mc_pos_control_params.c`): `MPC_XY_P` 0.95, `MPC_Z_P` 1.0,
     /// `MPC_XY_VEL_P_ACC` 1.8, `MPC_Z_VEL_P_ACC` 4.0, `MPC_XY_VEL_I_ACC` 0.4, `MPC_Z_VEL_I_ACC`
-    /// 2.0; `k = (11.2/1.8, 11.2/1.8, 5.6/4.0)`.
+    /// 2.0; `k = (5.6/√2.11, 5.6/√2.11, 2.8/√6) = (3.855, 3.855, 1.143)`.
     pub fn px4() -> Self {
         let v = |x: f64, z: f64| nalgebra::Vector3::new(lit(x), lit(x), lit(z));
         Self {
             position_p: v(0.95, 1.0),
             velocity_p: v(1.8, 4.0),
             velocity_i: v(0.4, 2.0),
-            time_scale: v(11.2 / 1.8, 5.6 / 4.0),
+            time_scale: paper_frequency_scale(lit(1.8 * 0.95 + 0.4), lit(4.0 + 2.0)),
         }
     }
 
     /// ArduCopter's defaults (`AC_PosControl.cpp`): `PSC_POSXY_P` 1.0, `PSC_POSZ_P` 1.0,
     /// `PSC_VELXY_P` 2.0, `PSC_VELZ_P` 5.0, `PSC_VELXY_I` 1.0, `PSC_ACCZ_I` 1.0;
-    /// `k = (11.2/2.0, 11.2/2.0, 5.6/5.0)`.
+    /// `k = (5.6/√3, 5.6/√3, 2.8/√6) = (3.233, 3.233, 1.143)`.
     pub fn ardupilot() -> Self {
         let v = |x: f64, z: f64| nalgebra::Vector3::new(lit(x), lit(x), lit(z));
         Self {
             position_p: v(1.0, 1.0),
             velocity_p: v(2.0, 5.0),
             velocity_i: v(1.0, 1.0),
-            time_scale: v(11.2 / 2.0, 5.6 / 5.0),
+            time_scale: paper_frequency_scale(lit(2.0 + 1.0), lit(5.0 + 1.0)),
         }
     }
 
@@ -432,8 +441,15 @@ mod tests {
                 let law = t.kp[i] * e_p[i] + t.kv[i] * e_v[i] + t.ki[i] * int_e_p[i];
                 assert!((stack - law).abs() < 1e-12, "{i}: {stack} vs {law}");
             }
-            // the velocity gain is the paper's K_v
-            assert!((t.kv - TranslationalParams::default().kv).norm() < 1e-12);
+            // the proportional stiffness K_vel K_pos + K_vi is the paper's K_p (same natural
+            // frequency), the velocity gain is the stack's own ratio
+            let paper = TranslationalParams::<f64>::default();
+            let stiffness =
+                t.kv.component_mul(&(g.time_scale.component_mul(&g.position_p)))
+                    + g.time_scale
+                        .component_mul(&g.time_scale)
+                        .component_mul(&g.velocity_i);
+            assert!((stiffness - paper.kp).norm() < 1e-9, "{stiffness}");
             assert!(g.validate().is_ok());
         }
         let bad = PositionCascadeGains {
