@@ -178,7 +178,7 @@ MEASURED = {"acceleration": [0.0, 0.0, 0.0], "bus_voltage": 21.0, "current": 20.
 @pytest.mark.parametrize(
     ("controller", "needs"),
     [("px4-hover", "acceleration"), ("px4-battery", "bus_voltage"), ("px4", "bus_voltage"),
-     ("ardupilot-battery", "bus_voltage")],
+     ("ardupilot-battery", "bus_voltage"), ("ardupilot", "bus_voltage")],
 )
 def test_comparators_tick_with_their_measurements(controller: str, needs: str) -> None:
     ctrl = vdrone.CascadeController(controller=controller)
@@ -198,7 +198,7 @@ def test_comparators_tick_with_their_measurements(controller: str, needs: str) -
 
 def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
     """First sample: R̂ is the configured R, V_cell = V/n + R I unfiltered, scale =
-    clamp(V_charged / V_cell, 1, max_scale) — at a sagged 3.5 V per cell the set-points grow."""
+    clamp(V_charged / max(V_cell, V_empty), 1, max_scale) — at a sagged pack the scale grows."""
     cfg = vdrone.preset()
     r = cfg["controller.resistance.resistance"]
     n = cfg["controller.resistance.cells"]
@@ -206,7 +206,8 @@ def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
     ctrl = vdrone.CascadeController(cfg, controller="px4-battery")
     out = ctrl.translational_tick(**HOVER, **MEASURED)["compensation"]
     cell = MEASURED["bus_voltage"] / n + r * MEASURED["current"]
-    expected = min(max(px4["charged_cell_voltage"] / cell, 1.0), px4["max_scale"])
+    expected = min(max(px4["charged_cell_voltage"] / max(cell, px4["empty_cell_voltage"]), 1.0),
+                   px4["max_scale"])
     assert out["filtered"] == pytest.approx(cell, rel=1e-12)
     assert out["scale"] == pytest.approx(expected, rel=1e-12)
     assert out["scale"] > 1.1
@@ -217,15 +218,17 @@ def test_px4_battery_scale_follows_the_compensated_cell_voltage() -> None:
 
 
 def test_ardupilot_lift_compensation_follows_the_thrust_curve() -> None:
-    """First sample: v = clamp((V + I R n)/V_max, 0.5, 1), scale = 1/(v (1 − e) + e v²)."""
+    """First sample: v = clamp(V + I R n, max(V_min, 0.6 V_max), V_max)/V_max,
+    scale = 1/(v (1 − e) + e v²)."""
     cfg = vdrone.preset()
     r = cfg["controller.resistance.resistance"]
     n = cfg["controller.resistance.cells"]
     ap = cfg["controller.ardupilot_lift"]
     out = vdrone.CascadeController(cfg, controller="ardupilot-battery").translational_tick(
         **HOVER, **MEASURED)["compensation"]
-    v = min(max((MEASURED["bus_voltage"] + MEASURED["current"] * r * n) / ap["max_voltage"],
-                0.5), 1.0)
+    floor = max(ap["min_voltage"], 0.6 * ap["max_voltage"])
+    v = min(max(MEASURED["bus_voltage"] + MEASURED["current"] * r * n, floor),
+            ap["max_voltage"]) / ap["max_voltage"]
     e = ap["thrust_expo"]
     assert out["filtered"] == pytest.approx(v, rel=1e-12)
     assert out["scale"] == pytest.approx(1 / (v * (1 - e) + e * v * v), rel=1e-12)
@@ -240,7 +243,7 @@ def test_hover_thrust_estimate_sets_the_effective_mass() -> None:
         out = ctrl.translational_tick(**{**HOVER, "position": [0.0, 0.0, -2.0 + 1e-3 * i]},
                                       **MEASURED)
     h = out["hover_thrust"]
-    assert 0.05 <= h["estimate"] <= 0.9 and isinstance(h["accepted"], bool)
+    assert 0.1 <= h["estimate"] <= 0.9 and isinstance(h["accepted"], bool)
     assert out["effective_mass"] == pytest.approx(
         h["estimate"] * hte.thrust_max / cfg["vehicle.gravity"], rel=1e-12)
 
@@ -248,26 +251,36 @@ def test_hover_thrust_estimate_sets_the_effective_mass() -> None:
 def hover_thrust_reference(
     cfg: vdrone.Config, thrust_max: float, thrust: np.ndarray, a_up: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The estimator's equations written out (PX4 mc_hover_thrust_estimator, one state)."""
+    """PX4's ZeroOrderHoverThrustEkf written out (zero_order_hover_thrust_ekf.cpp; the binding
+    passes zero speeds, so the measurement-noise scale is 1)."""
     hp = cfg["controller.hover_thrust_estimator"]
     g = cfg["vehicle.gravity"]
     x = min(max(cfg["vehicle.mass"] * g / thrust_max, hp["min"]), hp["max"])
     p, r = hp["initial_std"] ** 2, hp["acceleration_noise"] ** 2
+    q = hp["process_noise"] ** 2
+    res_lpf = ratio_lpf = 0.0
     est, acc = np.empty(thrust.size), np.zeros(thrust.size, bool)
     for i, (f, a) in enumerate(zip(thrust, a_up, strict=True)):
-        prior = p + hp["process_noise"] ** 2 * dt
+        p += q * dt * dt
         h = -g * f / x**2
+        s = max(h * p * h + r, r)
         nu = a - (g * f / x - g)
-        s = h * h * prior + r
-        if nu * nu <= hp["gate"] ** 2 * s:
-            k = prior * h / s
+        k = p * h / s
+        ratio = nu * nu / (hp["gate"] ** 2 * s)
+        residual = nu
+        if ratio < 1.0:
             x = min(max(x + k * nu, hp["min"]), hp["max"])
-            p = (1 - k * h) * prior
+            p = min(max((1 - k * h) * p, 1e-10), 1.0)
+            residual = a - (g * f / x - g)
             acc[i] = True
-        else:
-            p = prior
-        beta = hp["noise_adaptation"]
-        r = beta * r + (1 - beta) * max(nu * nu - h * h * prior, 1e-4)
+        elif abs(ratio_lpf) > hp["offset_ratio"]:
+            p += 1e3 * q * dt
+        alpha = dt / (hp["bias_time_constant"] + dt)
+        res_lpf = (1 - alpha) * res_lpf + alpha * residual
+        ratio_lpf = (1 - alpha) * ratio_lpf + alpha * min(max(np.sign(nu) * ratio, -1.0), 1.0)
+        alpha = dt / (hp["noise_time_constant"] + dt)
+        r = min(max((1 - alpha) * r + alpha * ((residual - res_lpf) ** 2 + h * p * h),
+                    hp["noise_variance_min"]), hp["noise_variance_max"])
         est[i] = x
     return est, acc
 
