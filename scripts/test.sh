@@ -61,6 +61,10 @@ fi
 cargo bench -p vd-benches --bench instructions > target/instructions.txt
 python3 scripts/check_instructions.py < target/instructions.txt
 
+step "instruction counts of whole 10 s flights (callgrind, the whole vd-sim process, without and with its MCAP log) against benches/instructions.json"
+cargo build --release -p vd-sim --bin vd-sim
+python3 scripts/check_instructions.py --flights target/release/vd-sim
+
 # ---------------------------------------------------------------------------------------------
 # Python: build the wheel into a venv (.venv) and test it as a user sees it
 # ---------------------------------------------------------------------------------------------
@@ -70,7 +74,7 @@ if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
 fi
 VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow distributed
 RUFF=1
 "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
 

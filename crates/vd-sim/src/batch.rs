@@ -46,7 +46,8 @@ impl Job {
         }
     }
 
-    /// Flies the job on the calling thread.
+    /// Flies the job on the calling thread. A log needs samples: a job with a log and
+    /// `run.record = "metrics"` is an error.
     pub fn run(&self, hooks: RunHooks<'_>) -> Result<Flight> {
         let (flight, logged) = self.run_logged(hooks)?;
         logged.map(|()| flight)
@@ -60,6 +61,13 @@ impl Job {
         self.config.validate()?;
         self.config.check_hover()?;
         match &self.log {
+            Some(_) if self.config.run.record == crate::RecordMode::Metrics => {
+                Err(SimError::invalid_config(
+                    "run.record",
+                    "metrics",
+                    "\"full\" for a flight with an MCAP log (a metrics-only flight keeps no sample)",
+                ))
+            }
             Some(path) => crate::mcap_log::writer::simulate_and_log(
                 &self.config,
                 self.controller,

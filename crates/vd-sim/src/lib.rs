@@ -39,7 +39,7 @@ pub mod simulation;
 pub use batch::{
     BatchOptions, Job, JobProgress, LoggedFlight, MAX_WORKERS, run_batch, run_batch_logged,
 };
-pub use config::{LogEncoding, RunConfig, SimConfig};
+pub use config::{LogEncoding, RecordMode, RunConfig, SimConfig};
 pub use controller::ControllerKind;
 pub use error::{Result, SimError};
 pub use mcap_log::{read_flight, simulate_logged, write_flight};

@@ -31,7 +31,7 @@ pub use battery::{BatteryConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, RcBranch};
 pub use controller::{ControllerConfig, VoltageFeedForwardConfig};
 pub use faults::FaultConfig;
 pub use plant::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
-pub use run::{LogEncoding, MAX_PLANT_HZ, RunConfig};
+pub use run::{LogEncoding, MAX_PLANT_HZ, RecordMode, RunConfig};
 pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
 pub use sim::{MAX_DURATION, MAX_RECORD_BYTES, SimConfig};
 

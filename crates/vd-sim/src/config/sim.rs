@@ -14,9 +14,7 @@
 //! ESC map was calibrated at.
 
 use serde::{Deserialize, Serialize};
-use vd_core::{
-    AllocationParams, CascadeParams, TorqueAuthorityParams, TranslationalParams, VehicleParams,
-};
+use vd_core::{AllocationParams, CascadeParams, TorqueAuthorityParams, VehicleParams};
 
 use super::{
     BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, PowerSensorConfig,
@@ -32,7 +30,8 @@ pub const MAX_DURATION: f64 = 1e6;
 /// Largest estimated memory of a flight's record (bytes, [`SimConfig::record_bytes_estimate`]):
 /// 2 GiB. A flight keeps every logged sample in memory (its [`FlightRecord`](crate::FlightRecord));
 /// a config whose record would exceed this is refused before flying, naming `scenario.duration`
-/// and `run.log_hz`. The bound applies to the full record.
+/// and `run.log_hz`. The bound applies to the stored record (`run.record = "full"`, thinned by
+/// `run.record_hz`); a metrics-only flight keeps no sample and is not bounded by it.
 pub const MAX_RECORD_BYTES: u64 = 2 << 30;
 
 /// The complete configuration of a flight.
@@ -155,14 +154,7 @@ impl SimConfig {
         let c = &self.controller;
         CascadeParams {
             vehicle: self.vehicle_params(),
-            translational: TranslationalParams {
-                ki: if controller.integral() {
-                    c.integral_gain
-                } else {
-                    c.translational.ki
-                },
-                ..c.translational
-            },
+            translational: controller.translational(c),
             force_observer: controller.force_observer(c),
             attitude_reference: c.attitude_reference,
             rotational: c.rotational,
@@ -179,10 +171,14 @@ impl SimConfig {
         }
     }
 
-    /// Estimated peak memory of the flight's record (bytes): `(duration × log_hz + 1)` samples of
-    /// every [`FlightRecord`](crate::FlightRecord) field (8 bytes per float, 1 per flag), twice
-    /// (a growing `Vec` may hold up to twice its length while it reallocates).
+    /// Estimated peak memory of the flight's record (bytes): `(duration × log_hz / record_every
+    /// + 1)` samples of every [`FlightRecord`](crate::FlightRecord) field (8 bytes per float, 1
+    /// per flag), twice (a growing `Vec` may hold up to twice its length while it reallocates);
+    /// 0 for `run.record = "metrics"` (no sample is kept).
     pub fn record_bytes_estimate(&self) -> f64 {
+        if self.run.record == super::RecordMode::Metrics {
+            return 0.0;
+        }
         let per_sample: usize = crate::record::FIELDS
             .iter()
             .map(|f| match f.kind {
@@ -190,7 +186,8 @@ impl SimConfig {
                 crate::record::FieldKind::Float => 8 * f.width,
             })
             .sum();
-        let samples = (self.scenario.duration * f64::from(self.run.log_hz)).floor() + 1.0;
+        let rate = f64::from(self.run.log_hz) / self.run.record_every() as f64;
+        let samples = (self.scenario.duration * rate).floor() + 1.0;
         2.0 * samples * per_sample as f64
     }
 
@@ -218,7 +215,7 @@ impl SimConfig {
                 self.scenario.duration,
                 format!(
                     "a record of at most {} MiB: {} s at run.log_hz = {} Hz needs about {:.0} MiB; \
-                     shorten the flight or lower run.log_hz",
+                     shorten the flight, lower run.log_hz or run.record_hz, or set run.record = \"metrics\"",
                     MAX_RECORD_BYTES >> 20,
                     self.scenario.duration,
                     self.run.log_hz,
