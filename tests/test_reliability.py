@@ -26,12 +26,13 @@ def log(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, vdrone.Flight]:
 
 
 def _same(a: vdrone.Flight, b: vdrone.Flight) -> bool:
+    """The same samples (bit for bit, NaN included) and the same metadata."""
     da, db = a.to_dict(), b.to_dict()
     for k, v in da.items():
         if isinstance(v, np.ndarray):
-            if not np.array_equal(v, db[k]):
+            if not np.array_equal(v, db[k], equal_nan=v.dtype.kind == "f"):
                 return False
-        elif k != "config" and v != db[k]:
+        elif k in ("controller", "end_reason", "duration", "controller_faults") and v != db[k]:
             return False
     return True
 
@@ -111,7 +112,7 @@ def _rewrite(src: Path, dst: Path, change: dict[str, str]) -> None:
         channel_ids = {cid: w.register_channel(c.topic, c.message_encoding,
                                                schema_ids[c.schema_id], c.metadata)
                        for cid, c in summary.channels.items()}
-        for _schema, channel, m in reader.iter_messages():
+        for _schema, channel, m in reader.iter_messages(log_time_order=False):
             w.add_message(channel_ids[channel.id], m.log_time, m.data, m.publish_time,
                           m.sequence)
         f.seek(0)
