@@ -128,7 +128,7 @@ class Flight:
     controller_faults: int
     wall_time: float
     config: Config
-    flight_metrics: dict[str, Any]
+    _flight_metrics: dict[str, Any] | None
 
     def __init__(self, data: Mapping[str, Any]) -> None:
         """Build from a mapping with every array of :data:`ARRAYS`, the metadata fields and
@@ -150,13 +150,23 @@ class Flight:
         else:
             self.config = resolve(data.get("config"))
         metrics = data.get("metrics")
-        if metrics is None:
-            # a flight read from a log: its metrics are those of its samples
+        # a flight read from a log has no metrics yet: they are computed from its samples when
+        # first asked for (a real flight converted to MCAP has NaN where it has no signal, e.g.
+        # no reference, and then has no tracking metrics, but it can still be read)
+        self._flight_metrics = None if metrics is None else copy_metrics(metrics)
+
+    @property
+    def flight_metrics(self) -> dict[str, Any]:
+        """The flight's metrics (whole flight, after the transient, battery), as computed while
+        flying (``vd_sim::metrics``), or from the samples for a flight read from a log. Raises
+        :class:`~vdrone.InputError` naming the field if the samples are not finite (a real
+        flight without a reference)."""
+        if self._flight_metrics is None:
             d = {name: getattr(self, name) for name in ARRAYS}
             d.update({k: getattr(self, k) for k in _META})
             d["config_json"] = self.config.to_json()
-            metrics = _vdrone.record_metrics(d)
-        self.flight_metrics = copy_metrics(metrics)
+            self._flight_metrics = copy_metrics(_vdrone.record_metrics(d))
+        return self._flight_metrics
 
     def __len__(self) -> int:
         """Number of samples N."""
@@ -174,12 +184,14 @@ class Flight:
 
     def to_dict(self) -> dict[str, Any]:
         """Every array and metadata field as a dict, the config as ``config_json`` (JSON text),
-        the flight's metrics as ``metrics``."""
+        the flight's metrics as ``metrics`` (once computed: a flight read from a log computes them
+        when first asked for)."""
         d: dict[str, Any] = {name: getattr(self, name) for name in ARRAYS}
         for k in _META:
             d[k] = getattr(self, k)
         d["config_json"] = self.config.to_json()
-        d["metrics"] = copy_metrics(self.flight_metrics)
+        if self._flight_metrics is not None:
+            d["metrics"] = copy_metrics(self._flight_metrics)
         return d
 
     def equals(self, other: Flight) -> bool:
@@ -189,7 +201,12 @@ class Flight:
             all(np.array_equal(getattr(self, n), getattr(other, n)) for n in ARRAYS)
             and all(getattr(self, k) == getattr(other, k) for k in _META if k != "wall_time")
             and self.config == other.config
-            and metrics_identical(self.flight_metrics, other.flight_metrics)
+            and (
+                # metrics not yet computed are a function of the identical samples above
+                self._flight_metrics is None
+                or other._flight_metrics is None
+                or metrics_identical(self._flight_metrics, other._flight_metrics)
+            )
         )
 
     @property

@@ -11,16 +11,22 @@ import vdrone
 from vdrone.analysis import hover_thrust as ht
 
 
-def test_replay_of_a_hover_flight_converges_to_the_true_hover_thrust() -> None:
-    cfg = ht.base(20.0)
+def test_replay_of_a_hover_flight_tracks_the_true_hover_thrust_with_px4s_lag() -> None:
+    # PX4's ZeroOrderHoverThrustEkf is slow by design (process noise HTE_HT_NOISE = 0.0036 per
+    # second: a time constant of about 10-17 s once settled). On a hover the true hover thrust
+    # T_h = m g / (eta T_max) rises slowly as the pack sags, so once the start-up has decayed the
+    # estimate follows it as a first-order lag: error = -tau * dT_h/dt with tau in that range.
+    cfg = ht.base(40.0)
     cfg["scenario.kind"] = "hover"
     f = vdrone.simulate(cfg, controller="px4-hover")
     assert f.end_reason == "completed"
     r, tr = ht.replay(f, cfg), ht.truth(f, cfg)
-    late = f.t > 10
-    # T_h = m g / (η T_max) with η from the flight's true lift loss: the estimator finds it
-    np.testing.assert_allclose(r["estimate"][late], tr["th"][late], atol=1e-4)
-    assert r["accepted"][late].all()
+    late = f.t > 30
+    rate = np.gradient(tr["th"], f.t)
+    assert (rate[late] > 0).all()
+    lag = -(r["estimate"] - tr["th"])[late] / rate[late]
+    assert 8.0 < lag.min() and lag.max() < 17.0, (lag.min(), lag.max())
+    assert r["accepted"][f.t > 10].all()
     assert np.allclose(tr["rho"], 1 / tr["eta"] - 1)
 
 
