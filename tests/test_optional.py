@@ -25,3 +25,12 @@ def test_a_missing_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
     # and with matplotlib back, the module imports again
     sys.modules.pop("vdrone.plot", None)
     assert hasattr(importlib.import_module("vdrone.plot"), "tracking")
+
+
+def test_read_mcap_without_the_mcap_extra_names_it(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import vdrone
+
+    monkeypatch.setitem(sys.modules, "mcap", None)
+    with pytest.raises(ImportError, match=r'vdrone\.read_mcap needs the `mcap` package'):
+        vdrone.read_mcap("missing.mcap")

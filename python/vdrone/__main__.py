@@ -18,6 +18,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ._optional import require
+
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status."""
@@ -120,6 +122,7 @@ def _replay(args: argparse.Namespace, argv: list[str] | None) -> int:
     steps = 4 + (args.compare is not None) + args.mcap
     bar = None
     if not args.no_progress:
+        require("tqdm", "progress", "a progress bar")
         from tqdm.auto import tqdm
 
         bar = tqdm(total=steps, desc="replay", unit="step")

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from ._optional import require
 from ._vdrone import InputError, LogError
 from .config import Config, resolve
 from .logs import FlightLog, Stream, read_log
@@ -162,6 +163,7 @@ def fit_battery(log: FlightLog | str | os.PathLike[str], *, holdout: float = 0.2
     ``cells``: series cell count (default the log's ``BAT_N_CELLS``/``BAT1_N_CELLS``). Raises
     :class:`vdrone.logs.MissingSignalError` if the log has no battery voltage or current,
     :class:`vdrone.InputError` for a bad argument."""
+    require("scipy", "logs", "vdrone.fit_battery")
     from scipy.optimize import least_squares
 
     if not isinstance(log, FlightLog):

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _vdrone
+from ._optional import require
 from .config import Config, resolve
 
 if TYPE_CHECKING:
@@ -297,6 +298,7 @@ class Flight:
         """The samples as a ``pandas.DataFrame`` indexed by ``t`` (s); vector arrays become one
         column per component (``position_x``, ``throttle_0``, ``attitude_w``, ...)."""
         try:
+            require("pandas", "pandas", "Flight.to_pandas")
             import pandas as pd
         except ImportError as e:  # pragma: no cover - depends on the environment
             raise ImportError("Flight.to_pandas() needs pandas: pip install vdrone[pandas]") from e
@@ -450,6 +452,7 @@ def _run(
     callback = None
     bar = None
     if progress:
+        require("tqdm", "progress", "a progress bar (progress=True)")
         from tqdm.auto import tqdm
 
         total = sum(float(c["scenario"]["duration"]) for c, _, _ in jobs)

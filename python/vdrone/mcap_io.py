@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from . import _vdrone
+from ._optional import require
 from ._vdrone import LogError
 from .config import Config
 from .flight import FIELDS, Flight
@@ -96,6 +97,7 @@ def read_mcap(path: str | os.PathLike[str]) -> Flight:
     path = os.fspath(path)
     if not isinstance(path, str):
         raise TypeError(f"`path` must be a str path, got {type(path).__name__}")
+    require("mcap", "mcap", "vdrone.read_mcap")
     # O_NONBLOCK: opening a FIFO must not wait for a writer; fstat then refuses it
     fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_NOCTTY", 0))
     try:
@@ -133,6 +135,7 @@ def _meta_number(path: str, v: dict[str, str], key: str, kind: type[float] | typ
 def _read(path: str, f: Any) -> Flight:
     """:func:`read_mcap` of the open file ``f``, without the error mapping: one pass over every
     record with the CRCs checked."""
+    require("mcap", "mcap", "vdrone.read_mcap")
     from mcap.records import Channel, Message, Metadata
     from mcap.stream_reader import StreamReader
 

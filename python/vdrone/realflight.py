@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ._optional import require
 from ._vdrone import InputError
 from .battery_fit import BatteryFit, fit_battery
 from .logs import FlightLog, MissingSignalError, read_log, to_mcap
@@ -45,6 +46,7 @@ def _writable(path: Path) -> Path:
 
 
 def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) -> dict[str, Path]:
+    require("matplotlib", "logs", "the replay report")
     import matplotlib
 
     matplotlib.use("Agg")

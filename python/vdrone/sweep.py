@@ -40,6 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _vdrone
+from ._optional import require
 from .config import Config, resolve
 from .flight import (
     RECORD_MODES,
@@ -90,6 +91,7 @@ def read_keys(parquet: str | os.PathLike[str]) -> set[str]:
     path = Path(parquet)
     if not path.exists():
         return set()
+    require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow.parquet as pq
 
     keys: set[str] = set()
@@ -112,6 +114,7 @@ def _table_dir(parquet: str | os.PathLike[str]) -> Path:
 def _write_part(directory: Path, rows: list[dict[str, Any]], names: list[str]) -> Path:
     """Write ``rows`` as one new Parquet file of the table (hidden temp file, then linked to a new
     name: never replaces a file)."""
+    require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -130,6 +133,7 @@ def _write_part(directory: Path, rows: list[dict[str, Any]], names: list[str]) -
 
 
 def _schema(row: Mapping[str, Any], names: list[str]) -> Any:
+    require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow as pa
 
     def kind(name: str, v: Any) -> Any:
@@ -150,6 +154,7 @@ def _check_columns(directory: Path, names: list[str]) -> None:
     parts = sorted(directory.glob(f"{PART_PREFIX}*.parquet"))
     if not parts:
         return
+    require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow.parquet as pq
 
     have = pq.read_schema(parts[0]).names

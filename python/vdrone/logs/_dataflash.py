@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from .._optional import require
 from .._vdrone import LogError
 from ._flightlog import FlightLog, Stream, assemble, euler_to_quat, sorted_stream
 
@@ -67,11 +68,13 @@ def _fmt_char(reader: Any, msg: str, column: str) -> str:
 def read_dataflash(path: str, progress: bool = False) -> FlightLog:
     """Read a PX4 sdlog2 or ArduPilot DataFlash log (see the module doc); ``progress``: a tqdm
     bar over the file (pymavlink's indexing, then the messages read)."""
+    require("pymavlink", "logs", "reading a DataFlash or px4log file")
     from pymavlink import DFReader
 
     bar = None
     bar_file = None
     if progress:  # on a duplicate of fd 2, which is silenced while pymavlink runs
+        require("tqdm", "logs", "a progress bar (progress=True)")
         from tqdm.auto import tqdm
 
         sys.stderr.flush()

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import _vdrone
+from .._optional import require
 from .._vdrone import LogError
 from ..config import Config, resolve
 from ..flight import FIELDS
@@ -81,6 +82,7 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
 
     ``path`` must not be a symlink or a non-regular file; an existing regular file is replaced
     atomically (write to a temporary file beside it, then rename)."""
+    require("mcap", "logs", "vdrone.logs.to_mcap")
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 

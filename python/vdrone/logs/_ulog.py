@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .._optional import require
 from .._vdrone import LogError
 from ._flightlog import FlightLog, Stream, assemble, sorted_stream
 
@@ -38,6 +39,7 @@ def _truncation(data: bytes) -> int:
 
 def read_ulog(path: str) -> FlightLog:
     """Read a ULog file (see the module doc for the topics)."""
+    require("pyulog", "logs", "reading a ULog file")
     from pyulog import ULog
     from pyulog.core import ULogException
 

@@ -72,7 +72,9 @@ pub mod writer;
 
 pub use crate::LogEncoding;
 pub use reader::read_flight;
-pub use writer::{FlightLogWriter, check_log_target, simulate_logged, write_flight};
+pub use writer::{
+    FlightLogWriter, check_log_target, simulate_and_log, simulate_logged, write_flight,
+};
 
 /// Name of the fixed earth frame (NED) in the log.
 pub const WORLD_FRAME: &str = "ned";
