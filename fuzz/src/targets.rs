@@ -123,7 +123,15 @@ pub(crate) fn cascade(u: &mut Unstructured<'_>, features: &mut Features, rotatio
             checked("rotational_tick", &mut c, features, |c| {
                 c.rotational_tick_with(&q, &w, &a, h)
             })
-            .inspect(|out| allocation_laws(c.allocator(), &out.allocation))
+            .inspect(|out| {
+                // a flight stack's battery compensation remaps the allocated commands: the thrusts
+                // are then the nominal model's at the ESC voltage, not bounded by the V_ref limits
+                let remapped = !matches!(
+                    c.params().battery_compensation,
+                    vd_core::BatteryCompensation::None
+                );
+                allocation_laws(c.allocator(), &out.allocation, remapped)
+            })
             .is_some()
         };
         ok_in_a_row = if ok { ok_in_a_row + 1 } else { 0 };
@@ -277,15 +285,30 @@ pub(crate) fn attitude(u: &mut Unstructured<'_>, features: &mut Features) {
     }
 }
 
-pub(crate) fn allocation_laws(a: &Allocator<f64>, out: &vd_core::AllocationOutput<f64>) {
+/// The allocation's laws: commands within `[u_min, u_max]`, `Σ T_i = f`, and each thrust within
+/// the `V_ref` thrust limits — or, for commands `remapped` by a battery compensation, each thrust
+/// the nominal model's `T_i = k_T ω_i²` of its rotor speed.
+pub(crate) fn allocation_laws(
+    a: &Allocator<f64>,
+    out: &vd_core::AllocationOutput<f64>,
+    remapped: bool,
+) {
     let (t_min, t_max) = a.thrust_limits();
     let p = a.params();
     let slack = 1e-9 * t_max;
-    for (i, t) in out.thrusts.iter().enumerate() {
-        assert!(
-            *t >= t_min - slack && *t <= t_max + slack,
-            "invariant violated: rotor {i} thrust {t} outside [{t_min}, {t_max}]"
-        );
+    for (i, (t, w)) in out.thrusts.iter().zip(&out.rotor_speeds).enumerate() {
+        if remapped {
+            let model = p.thrust_coefficient * w * w;
+            assert!(
+                (t - model).abs() <= 1e-9 * (1.0 + model.abs()),
+                "invariant violated: rotor {i} thrust {t} is not k_T ω² = {model}"
+            );
+        } else {
+            assert!(
+                *t >= t_min - slack && *t <= t_max + slack,
+                "invariant violated: rotor {i} thrust {t} outside [{t_min}, {t_max}]"
+            );
+        }
     }
     for (i, c) in out.commands.iter().enumerate() {
         assert!(
@@ -337,7 +360,7 @@ pub(crate) fn allocation(u: &mut Unstructured<'_>, features: &mut Features) {
                     ),
                     &out,
                 );
-                allocation_laws(&a, &out);
+                allocation_laws(&a, &out, false);
                 features.add("allocate.saturation", &format!("{:?}", out.saturation));
             }
             Err(e) => assert_unchanged("allocate_at_voltage", &before, &a, &e),
