@@ -81,7 +81,9 @@ fn existing_log_targets_are_refused_and_left_untouched() {
     std::fs::write(d.join("old.mcap"), b"an older log").unwrap();
     std::os::unix::fs::symlink("victim", d.join("link.mcap")).unwrap();
     std::os::unix::fs::symlink("nowhere", d.join("dangling.mcap")).unwrap();
-    mkfifo(&d.join("fifo.mcap"));
+    // a FIFO inside the test's own temporary directory
+    let fifo = d.join("fifo.mcap");
+    mkfifo(&fifo);
     std::fs::create_dir(d.join("dir.mcap")).unwrap();
     let before = files_in(d);
     for (name, what) in [
