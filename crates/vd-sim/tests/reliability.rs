@@ -2,22 +2,16 @@
 //! stdout failures are never silent. Every test works in its own temporary directory (FIFOs and
 //! symlinks are made inside it); none touches `/dev`.
 
+mod common;
+
 use std::os::unix::fs::FileTypeExt as _;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use common::{files_in, text, vd_sim};
 use vd_sim::mcap_log::{FlightLogWriter, read_flight, write_flight};
 use vd_sim::{BatchOptions, ControllerKind, Job, MAX_WORKERS, RunHooks, SimConfig, run_batch};
-
-fn vd_sim(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vd-sim"))
-        .args(args)
-        .current_dir(cwd)
-        .stdin(Stdio::null())
-        .output()
-        .expect("run vd-sim")
-}
 
 fn spawn(args: &[&str], cwd: &Path) -> Child {
     Command::new(env!("CARGO_BIN_EXE_vd-sim"))
@@ -28,22 +22,6 @@ fn spawn(args: &[&str], cwd: &Path) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn vd-sim")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// Every entry of `dir` (hidden ones included), sorted.
-fn files_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .map(|d| {
-            d.map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-                .collect()
-        })
-        .unwrap_or_default();
-    v.sort();
-    v
 }
 
 /// Exit code 2, one line on stderr starting `error: ` and containing every needle, nothing on
