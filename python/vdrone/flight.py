@@ -8,7 +8,7 @@ import json
 import math
 import numbers
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor
 from typing import TYPE_CHECKING, Any
 
@@ -503,6 +503,26 @@ def simulate(
     return _run([(cfg, _controller(controller), _mcap_path(mcap))], 1, progress)[0]
 
 
+def _jobs(
+    configs: Iterable[Any], controller: Any, record: Any, record_hz: Any
+) -> Iterator[tuple[Config, str]]:
+    """``(config, controller name)`` of each item of ``configs`` (a config-like, or a
+    ``(config-like, controller)`` pair), resolved with the record mode; an error names the item
+    (``configs[i]: …``). Lazy: a sweep consumes it one config at a time."""
+    if isinstance(configs, str | bytes | Mapping | Config):
+        raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
+    default = _controller(controller)
+    for i, item in enumerate(configs):
+        if isinstance(item, tuple) and len(item) == 2:
+            cfg_like, kind = item
+        else:
+            cfg_like, kind = item, default
+        try:
+            yield _record(resolve(cfg_like), record, record_hz), _controller(kind)
+        except (TypeError, ValueError) as e:
+            raise type(e)(f"configs[{i}]: {e}") from None
+
+
 def simulate_many(
     configs: Iterable[Any],
     workers: int | None = None,
@@ -527,19 +547,8 @@ def simulate_many(
     (``workers`` and ``progress`` then do not apply), and returns picklable flight dicts. The
     workers need ``vdrone`` installed. The results are bit-identical to a local run.
     """
-    if isinstance(configs, str | bytes | Mapping | Config):
-        raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
-    default = _controller(controller)
-    jobs: list[tuple[Config, str, str | None]] = []
-    for i, item in enumerate(configs):
-        if isinstance(item, tuple) and len(item) == 2:
-            cfg_like, kind = item
-        else:
-            cfg_like, kind = item, default
-        try:
-            jobs.append((_record(resolve(cfg_like), record, record_hz), _controller(kind), None))
-        except (TypeError, ValueError) as e:
-            raise type(e)(f"configs[{i}]: {e}") from None
+    jobs: list[tuple[Config, str, str | None]] = [
+        (cfg, name, None) for cfg, name in _jobs(configs, controller, record, record_hz)]
     if not jobs:
         return []
     return _run(jobs, workers, progress, executor=executor, chunk_size=chunk_size)

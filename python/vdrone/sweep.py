@@ -41,14 +41,13 @@ from typing import Any
 
 from . import _vdrone
 from ._optional import require
-from .config import Config, resolve
+from .config import Config
 from .flight import (
     RECORD_MODES,
     Flight,
     _check_executor,
     _chunk_size,
-    _controller,
-    _record,
+    _jobs,
 )
 
 __all__ = ["PART_PREFIX", "read_keys", "sweep"]
@@ -169,24 +168,12 @@ def _check_columns(directory: Path, names: list[str]) -> None:
 def _prepare_jobs(
     configs: Iterable[Any], controller: str, record: Any, record_hz: Any, columns: Any
 ) -> tuple[list[_Job], list[str], dict[str, Any], dict[str, Any]]:
-    if isinstance(configs, str | bytes | Mapping | Config):
-        raise TypeError("`configs` must be an iterable of configs (wrap a single one in a list)")
-    default = _controller(controller)
     jobs: list[_Job] = []
     seen: dict[str, int] = {}
     base: dict[str, Any] | None = None
     base_tree: dict[str, Any] = {}
     varied: set[str] = set()
-    for i, item in enumerate(configs):
-        if isinstance(item, tuple) and len(item) == 2:
-            cfg_like, kind = item
-        else:
-            cfg_like, kind = item, default
-        try:
-            cfg = _record(resolve(cfg_like), record, record_hz)
-            name = _controller(kind)
-        except (TypeError, ValueError) as e:
-            raise type(e)(f"configs[{i}]: {e}") from None
+    for i, (cfg, name) in enumerate(_jobs(configs, controller, record, record_hz)):
         tree = cfg.to_dict()
         flat = _flatten(tree)
         if base is None:
