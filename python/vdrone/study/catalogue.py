@@ -12,7 +12,8 @@ from .. import _vdrone
 from ..config import preset
 
 __all__ = [
-    "CONTROLLERS", "DESCRIPTIONS", "FAULTS", "PAPER_TABLE_II", "SENSOR_NOISE", "monte_carlo_draws",
+    "CONTROLLERS", "DESCRIPTIONS", "FAULTS", "LEGACY_MONTE_CARLO_RANGES", "MONTE_CARLO_RANGES",
+    "PAPER_TABLE_II", "SENSOR_NOISE", "monte_carlo_draws", "worst_draw",
 ]
 
 #: The paper's Table II (e_z, real flight, > 280 s): controller → ``{"rmse": m, "mae": m}``,
@@ -45,16 +46,59 @@ FAULTS: dict[str, dict[str, Any]] = {
 }
 
 
-def monte_carlo_draws(count: int, seed: int = 2026) -> list[dict[str, Any]]:
-    """The Monte Carlo's config overrides: mismatch/noise seed, R0 × U(1, 3), capacity × U(0.7, 1),
-    start SoC U(0.6, 1), ambient U(0, 40) °C. The first ``count`` of one seeded sequence, so any
-    analysis can fly the study's first draws (:mod:`vdrone.analysis` does)."""
+#: The Monte Carlo's ranges: ``key → (low, high)`` of a uniform draw, ``"×"`` keys relative to the
+#: ``paper`` preset's value. Chosen so that with the nominal controllers a cut-off is the
+#: exception: the worst corner (:func:`worst_draw`) must still fly the Monte Carlo duration at the
+#: highest hover power of the study (checked and printed by
+#: :func:`vdrone.study.sections.energy_budget`).
+MONTE_CARLO_RANGES: dict[str, tuple[float, float]] = {
+    "battery.r0_per_cell ×": (1.0, 2.0),
+    "battery.capacity_ah ×": (0.85, 1.0),
+    "battery.soc0": (0.85, 1.0),
+    "battery.ambient_temperature_c": (5.0, 40.0),
+}
+
+#: The ranges of the first version of the study (many draws ran the pack down within 300 s); for
+#: the analyses that reproduce its draws (``monte_carlo_draws(n, ranges=LEGACY_MONTE_CARLO_RANGES)``).
+LEGACY_MONTE_CARLO_RANGES: dict[str, tuple[float, float]] = {
+    "battery.r0_per_cell ×": (1.0, 3.0),
+    "battery.capacity_ah ×": (0.7, 1.0),
+    "battery.soc0": (0.6, 1.0),
+    "battery.ambient_temperature_c": (0.0, 40.0),
+}
+
+
+def _value(key: str, x: float, base: Any) -> tuple[str, float]:
+    if key.endswith(" ×"):
+        k = key[:-2]
+        return k, float(base[k]) * x
+    return key, x
+
+
+def monte_carlo_draws(count: int, seed: int = 2026,
+                      ranges: dict[str, tuple[float, float]] | None = None
+                      ) -> list[dict[str, Any]]:
+    """The Monte Carlo's config overrides: a mismatch/noise seed and one uniform draw per entry of
+    ``ranges`` (default :data:`MONTE_CARLO_RANGES`), in that order. The first ``count`` of one
+    seeded sequence, so any analysis can fly the study's first draws."""
     rng = np.random.default_rng(seed)
     base = preset("paper")
-    return [{
-        "seed": int(rng.integers(1, 2**31)),
-        "battery.r0_per_cell": float(base["battery.r0_per_cell"]) * float(rng.uniform(1, 3)),
-        "battery.capacity_ah": float(base["battery.capacity_ah"]) * float(rng.uniform(0.7, 1)),
-        "battery.soc0": float(rng.uniform(0.6, 1.0)),
-        "battery.ambient_temperature_c": float(rng.uniform(0.0, 40.0)),
-    } for _ in range(count)]
+    r = MONTE_CARLO_RANGES if ranges is None else ranges
+    out = []
+    for _ in range(count):
+        d: dict[str, Any] = {"seed": int(rng.integers(1, 2**31))}
+        for key, (lo, hi) in r.items():
+            k, v = _value(key, float(rng.uniform(lo, hi)), base)
+            d[k] = v
+        out.append(d)
+    return out
+
+
+def worst_draw(ranges: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
+    """The corner of ``ranges`` that ends a flight soonest: the highest resistance, the lowest
+    capacity and start SoC and the coldest pack."""
+    base = preset("paper")
+    r = MONTE_CARLO_RANGES if ranges is None else ranges
+    pick = {"battery.r0_per_cell ×": 1, "battery.capacity_ah ×": 0, "battery.soc0": 0,
+            "battery.ambient_temperature_c": 0}
+    return dict(_value(k, r[k][pick.get(k, 0)], base) for k in r)

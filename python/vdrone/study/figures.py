@@ -66,17 +66,50 @@ def _wide() -> tuple[Figure, Axes]:
 
 
 def monte_carlo(results: dict[str, Any]) -> Figure:
-    """Box plot of the z RMSE (mm) of every Monte Carlo flight, per controller."""
-    mc = results["monte_carlo"]["per_flight"]
+    """Box plot of the 3-D RMSE after the transient (mm) over the common draws (every controller
+    completed them), per controller; all completed flights when there is no common draw."""
+    m = results["monte_carlo"]
+    mc = m["per_flight"]
+    common = m.get("common_draws")
     fig, ax = _wide()
     names = list(mc)
-    ax.boxplot([[1000 * x for x in mc[c]["z"]] for c in names], showfliers=True)
+    key = "norm" if all("norm" in mc[c] for c in names) else "z"
+
+    def pick(c: str) -> list[float]:
+        idx = common if common else [i for i, e in enumerate(mc[c].get("end", [])) if
+                                     e == "completed"] or range(len(mc[c][key]))
+        return [1000 * mc[c][key][i] for i in idx]
+
+    ax.boxplot([pick(c) for c in names], showfliers=True)
     ax.set_xticks(range(1, len(names) + 1), names, rotation=30, ha="right")
     ax.set_yscale("log")
-    ax.set_ylabel("z RMSE after transient (mm)")
-    ax.set_title(f"Monte Carlo: {results['monte_carlo']['summary'][names[0]]['flights']} "
-                 "flights per controller (battery health, SoC, temperature, mismatch)")
+    ax.set_ylabel(f"{'3-D' if key == 'norm' else 'z'} RMSE after transient (mm)")
+    n = len(common) if common else None
+    ax.set_title("Monte Carlo: " + (f"the {n} draws every controller completed" if n else
+                                    "each controller's completed flights"))
     ax.grid(True, which="both", alpha=0.3)
+    return fig
+
+
+def endurance(results: dict[str, Any]) -> Figure:
+    """Mean time to cut-off (s) and mean electrical power (W) per controller, paired draws."""
+    s = results.get("endurance", {}).get("summary", {})
+    names = [c for c in s if s[c].get("mean_endurance_s") is not None]
+    fig = Figure(figsize=(11, 4))
+    axes = fig.subplots(1, 2)
+    axes[0].bar(range(len(names)), [s[c]["mean_endurance_s"] for c in names])
+    axes[1].bar(range(len(names)), [s[c]["mean_power_w"] for c in names])
+    for ax, label in zip(axes, ("mean time to cut-off (s)", "mean electrical power (W)"),
+                         strict=True):
+        ax.set_xticks(range(len(names)), names, rotation=30, ha="right")
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", alpha=0.3)
+    if names:
+        lo = min(s[c]["mean_endurance_s"] for c in names)
+        axes[0].set_ylim(0.95 * lo, None)
+        plo = min(s[c]["mean_power_w"] for c in names)
+        axes[1].set_ylim(0.95 * plo, None)
+    fig.suptitle("Endurance: flown until the battery cut-off (same draws for every controller)")
     return fig
 
 
@@ -103,7 +136,10 @@ def write(results: dict[str, Any], out: Path) -> list[Path]:
     written = []
     for name, build in (("aggressiveness.png", aggressiveness),
                         ("observer_gain.png", observer_gain),
-                        ("monte_carlo.png", monte_carlo), ("faults.png", faults)):
+                        ("monte_carlo.png", monte_carlo), ("faults.png", faults),
+                        ("endurance.png", endurance)):
+        if name == "endurance.png" and "endurance" not in results:
+            continue
         fig = build(results)
         fig.tight_layout()
         written.append(save(fig, out / name))

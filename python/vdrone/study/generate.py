@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import plot
 from ..flight import Comparison
-from . import figures, report, sections
+from . import figures, report, sections, upstream
 from .sections import Settings
 
 
@@ -28,16 +28,65 @@ def _commit() -> str:
         return "unknown"
 
 
+def _previous(out: Path) -> dict[str, Any] | None:
+    """The ``results.json`` already in ``out`` (the previous version), if readable."""
+    path = out / "results.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
 def run(out: Path, settings: Settings) -> dict[str, Any]:
-    """Run every section, write ``RESULTS.md``, ``results.json`` and ``figures/`` into ``out``."""
+    """Run every section, write ``RESULTS.md``, ``results.json`` and ``figures/`` into ``out``.
+
+    Before anything is overwritten, the ``results.json`` already in ``out`` is read: the
+    conclusions whose verdict changed since then get a paragraph each in "What changed since the
+    previous version" (:func:`vdrone.study.report.what_changed`)."""
     started = time.perf_counter()
+    out = Path(out)
+    previous = _previous(out)
     results: dict[str, Any] = {}
-    t2 = sections.table_ii(settings)
+    timings: dict[str, float] = {}
+
+    def timed(name: str, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        t = time.perf_counter()
+        value = fn(*args, **kwargs)
+        timings[name] = time.perf_counter() - t
+        return value
+
+    t2 = timed("table_ii", sections.table_ii, settings)
     results["table_ii"] = t2["rows"]
-    for name in ("aggressiveness", "observer_gain", "monte_carlo", "faults", "feed_forward_loop"):
-        results[name] = getattr(sections, name)(settings)
+    results["headline"] = {"paper": {"rows": t2["rows"], "start": t2["start"],
+                                     "duration": t2["duration"]}}
+    for name in sections.available_presets(settings.presets):
+        if name == "paper":
+            continue
+        h = timed(f"table_ii[{name}]", sections.table_ii, settings, name, full=False)
+        results["headline"][name] = {"rows": h["rows"], "start": h["start"],
+                                     "duration": h["duration"]}
+        del h
+    rest = timed("table_ii[rest]", sections.table_ii, settings, "paper", start="rest",
+                 duration=settings.rest_duration, full=False)
+    results["table_ii_rest"] = {"rows": rest["rows"], "start": rest["start"],
+                                "duration": rest["duration"]}
+    del rest
+    for name in ("aggressiveness", "observer_gain", "monte_carlo", "faults", "feed_forward_loop",
+                 "endurance", "ablation"):
+        results[name] = timed(name, getattr(sections, name), settings)
+    results["energy_budget"] = sections.energy_budget(
+        settings, {r["controller"]: r["mean_power_w"] for r in t2["rows"]})
+    for c, s in results["monte_carlo"]["summary"].items():
+        s["endurance"] = results["endurance"]["summary"].get(c)
+    results["upstream"] = timed("upstream", upstream.checks)
+    results["questions"] = report.questions(results)
+    results["conclusions"] = report.conclusions(results)
+    results["what_changed"] = report.what_changed(previous, results)
     results["meta"] = {
         "commit": _commit(), "wall_time_s": time.perf_counter() - started,
+        "section_wall_time_s": timings,
+        "previous_commit": (previous or {}).get("meta", {}).get("commit"),
         "settings": {k: v for k, v in settings.__dict__.items() if k != "extra"},
     }
     figure_dir = out / "figures"
@@ -45,6 +94,7 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     paper = {c: t2["flights"][c] for c in ("baseline", "ndo", "vdo") if c in t2["flights"]}
     plot.paper_figures(Comparison(paper), figure_dir)
     figures.write(results, figure_dir)
+    results["meta"]["wall_time_s"] = time.perf_counter() - started
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n",
                                       encoding="utf-8")
     (out / "RESULTS.md").write_text(report.markdown(results), encoding="utf-8")

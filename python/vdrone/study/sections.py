@@ -12,9 +12,16 @@ from typing import Any
 import numpy as np
 
 from .. import _vdrone
-from ..config import Config, preset
+from ..config import PRESETS, Config, preset
 from ..flight import Flight, simulate_many
-from .catalogue import CONTROLLERS, FAULTS, SENSOR_NOISE, monte_carlo_draws
+from .catalogue import (
+    CONTROLLERS,
+    FAULTS,
+    MONTE_CARLO_RANGES,
+    SENSOR_NOISE,
+    monte_carlo_draws,
+    worst_draw,
+)
 
 
 @dataclass
@@ -25,12 +32,23 @@ class Settings:
     periods: tuple[float, ...] = (20.0, 10.0, 6.0, 5.0, 4.0)
     gains: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0)
     monte_carlo: int = 200
-    monte_carlo_duration: float = 300.0
+    #: Duration of every Monte Carlo flight (s); chosen with the energy budget of
+    #: :func:`energy_budget` so that a cut-off is the exception.
+    monte_carlo_duration: float = 180.0
     fault_time: float = 60.0
     fault_duration: float = 120.0
     workers: int | None = None
     progress: bool = True
     controllers: tuple[str, ...] = CONTROLLERS
+    #: Presets of the headline Table II (each flown if it exists in this build).
+    presets: tuple[str, ...] = ("paper", "realistic")
+    #: Duration of the "from rest" Table II (s).
+    rest_duration: float = 60.0
+    #: Draws of the endurance experiment, and its longest flight (s).
+    endurance_draws: int = 4
+    endurance_duration: float = 1800.0
+    #: Sample rate (Hz) of the records the sections that need time series keep.
+    record_hz: int = 20
     extra: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -40,29 +58,48 @@ class Settings:
             duration=14.0, periods=(10.0, 5.0), gains=(1.0, 5.0), monte_carlo=3,
             monte_carlo_duration=12.0, fault_time=11.0, fault_duration=13.0, progress=False,
             controllers=("baseline", "ndo", "vdo", "px4", "ardupilot", "vdo-vff"),
+            rest_duration=12.0, endurance_draws=1, endurance_duration=20.0,
         )
 
 
-def _config(duration: float, **overrides: Any) -> Config:
-    cfg = preset("paper")
+def available_presets(names: tuple[str, ...]) -> list[str]:
+    """The names of ``names`` that are presets of this build (``realistic`` may be missing)."""
+    return [n for n in names if n in PRESETS]
+
+
+def _config(duration: float, preset_name: str = "paper", **overrides: Any) -> Config:
+    cfg = preset(preset_name)
     cfg["scenario.duration"] = duration
     for key, value in overrides.items():
         cfg[key.replace("__", ".")] = value
     return cfg
 
 
-def _fly(jobs: list[tuple[Config, str]], settings: Settings) -> list[Flight]:
-    return simulate_many(jobs, workers=settings.workers, progress=settings.progress)
+def has_key(cfg: Config, dotted: str) -> bool:
+    """``True`` if the dotted key exists in ``cfg`` (a key of a merge still to come may not)."""
+    node: Any = cfg.to_dict()
+    for part in dotted.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False
+        node = node[part]
+    return True
+
+
+def _fly(jobs: list[tuple[Config, str]], settings: Settings, record: str | None = None,
+         record_hz: int | None = None) -> list[Flight]:
+    return simulate_many(jobs, workers=settings.workers, progress=settings.progress,
+                         record=record, record_hz=record_hz)
 
 
 def _fly_reduced(
     jobs: list[tuple[Config, str]], settings: Settings, reduce: Any, batch: int = 32,
+    record: str | None = None, record_hz: int | None = None,
 ) -> list[Any]:
     """Fly ``jobs`` in batches and keep only ``reduce(flight)`` of each: a 300 s flight's record
     is ~24 MB, so thousands of them must not be held at once."""
     out: list[Any] = []
     for i in range(0, len(jobs), batch):
-        out.extend(reduce(f) for f in _fly(jobs[i:i + batch], settings))
+        out.extend(reduce(f) for f in _fly(jobs[i:i + batch], settings, record, record_hz))
     return out
 
 
@@ -80,10 +117,43 @@ def _window(flight: Flight) -> Any:
     return "transient" if flight.duration > float(flight.config["scenario.transient"]) else None
 
 
-def table_ii(settings: Settings) -> dict[str, Any]:
-    """The Table II analogue on the paper scenario for every controller."""
-    cfg = _config(settings.duration)
-    flights = _fly([(cfg, c) for c in settings.controllers], settings)
+def endurance_of(flight: Flight) -> float | None:
+    """Time of the battery cut-off (s), or ``None`` if the flight did not end by it: the
+    summary's ``endurance_s`` where the build has it, else the duration of a flight whose end
+    reason is ``battery-cutoff``."""
+    summary = flight.summary()
+    if "endurance_s" in summary:
+        e = summary["endurance_s"]
+        return None if e is None or (isinstance(e, float) and math.isnan(e)) else float(e)
+    return flight.duration if flight.end_reason == "battery-cutoff" else None
+
+
+def _start(cfg: Config, start: str | None) -> Config:
+    """``cfg`` with ``scenario.start`` = ``start`` (``None``: the preset's default). A build
+    without the key flies from rest, which is only allowed for ``start = "rest"``."""
+    if start is None:
+        return cfg
+    if has_key(cfg, "scenario.start"):
+        cfg["scenario.start"] = start
+    elif start != "rest":
+        raise _vdrone.InputError(f"scenario.start = {start!r}: this build has no such key")
+    return cfg
+
+
+def start_of(cfg: Config) -> str:
+    """The start of a flight of ``cfg``: ``scenario.start``, or ``"rest"`` in a build without."""
+    return str(cfg["scenario.start"]) if has_key(cfg, "scenario.start") else "rest"
+
+
+def table_ii(settings: Settings, preset_name: str = "paper", start: str | None = None,
+             duration: float | None = None, full: bool = True) -> dict[str, Any]:
+    """The Table II analogue on the paper scenario for every controller, on ``preset_name``,
+    with ``scenario.start`` = ``start`` (``None``: the preset's default), ``duration`` (s,
+    default ``settings.duration``). ``full``: keep the full records (the paper figures need
+    them), else ``settings.record_hz``."""
+    cfg = _start(_config(duration or settings.duration, preset_name), start)
+    flights = _fly([(cfg, c) for c in settings.controllers], settings,
+                   record_hz=None if full else settings.record_hz)
     rows = []
     for c, f in zip(settings.controllers, flights, strict=True):
         b = f.battery_voltage
@@ -92,6 +162,7 @@ def table_ii(settings: Settings) -> dict[str, Any]:
         span = min(60.0, max(1.0, (f.duration - t0) / 3))
         early = (f.t >= t0) & (f.t < t0 + span)
         late = f.t >= f.duration - span
+        power = f.battery_voltage * f.battery_current
         rows.append({
             "controller": c, "end_reason": f.end_reason, "duration": f.duration,
             "ez_early": float(np.mean(ez[early])) if early.any() else math.nan,
@@ -99,9 +170,11 @@ def table_ii(settings: Settings) -> dict[str, Any]:
             "window_s": span,
             "whole": _stats(f, None), "after": _stats(f, _window(f)),
             "v_start": float(b[0]), "v_end": float(b[-1]), "soc_end": float(f.soc[-1]),
+            "mean_power_w": float(np.mean(power)), "endurance_s": endurance_of(f),
             "wall_time": f.wall_time,
         })
-    return {"rows": rows, "flights": dict(zip(settings.controllers, flights, strict=True))}
+    return {"rows": rows, "flights": dict(zip(settings.controllers, flights, strict=True)),
+            "preset": preset_name, "start": start_of(cfg), "duration": float(cfg["scenario.duration"])}
 
 
 def aggressiveness(settings: Settings) -> dict[str, Any]:
@@ -122,8 +195,68 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
     return {"periods": list(settings.periods), "rmse": out, "end_reasons": ends}
 
 
+#: Moving window of the gain sweep's "left its limit" test (s), its factor over the flight's own
+#: level, and the span over which that level is taken after the transient (s).
+ONSET_WINDOW_S = 2.0
+ONSET_FACTOR = 3.0
+ONSET_REFERENCE_S = 30.0
+#: Length of the windows before and after the onset (s).
+ONSET_SPAN_S = 20.0
+
+
+def _moving_rms(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
+    """RMS of ``x`` over the trailing ``window`` s at every sample (uniform sampling)."""
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else window
+    n = max(1, int(round(window / dt)))
+    c = np.concatenate([[0.0], np.cumsum(x * x)])
+    k = np.arange(1, len(x) + 1)
+    lo = np.maximum(0, k - n)
+    return np.sqrt((c[k] - c[lo]) / (k - lo))
+
+
+def limit_onset(t: np.ndarray, ez: np.ndarray, rho: np.ndarray, transient: float
+                ) -> dict[str, Any]:
+    """When a flight "left its limit": the first time after ``transient + ONSET_REFERENCE_S``
+    that the trailing ``ONSET_WINDOW_S`` RMS of ``e_z`` exceeds ``ONSET_FACTOR`` × its median
+    over ``[transient, transient + ONSET_REFERENCE_S]`` (the flight's own level). Returns
+    ``onset_s`` (None if never), ``rho`` = Δf/(f − Δf) there (the ratio of
+    docs/VDO_AXIS_COUPLING.md), the level and bound (m), the z RMSE over the
+    ``ONSET_SPAN_S`` before and after the onset (m), and ``rho_max`` over the flight after the transient."""
+    rms = _moving_rms(t, ez, ONSET_WINDOW_S)
+    ref = (t >= transient) & (t < transient + ONSET_REFERENCE_S)
+    finite_rho = rho[np.isfinite(rho) & (t >= transient)]
+    out: dict[str, Any] = {"onset_s": None, "rho": None, "level": None, "bound": None,
+                           "before_rmse": None, "after_rmse": None,
+                           "rho_max": float(np.max(finite_rho)) if finite_rho.size else None}
+    if not ref.any():
+        return out
+    level = float(np.median(rms[ref]))
+    bound = ONSET_FACTOR * level
+    out.update(level=level, bound=bound)
+    hit = np.nonzero((t >= transient + ONSET_REFERENCE_S) & (rms > bound))[0]
+    if not hit.size:
+        return out
+    i = int(hit[0])
+    t_on = float(t[i])
+    before = (t >= t_on - ONSET_SPAN_S) & (t < t_on)
+    after = (t >= t_on) & (t < t_on + ONSET_SPAN_S)
+    out.update(onset_s=t_on, rho=float(rho[i]) if np.isfinite(rho[i]) else None,
+               before_rmse=float(np.sqrt(np.mean(ez[before] ** 2))) if before.any() else None,
+               after_rmse=float(np.sqrt(np.mean(ez[after] ** 2))) if after.any() else None)
+    return out
+
+
+def lift_loss_ratio(f: Flight) -> np.ndarray:
+    """ρ = Δf/(f − Δf) per sample: the true lift loss over the thrust produced, with ``f`` the
+    collective thrust command (N) (docs/VDO_AXIS_COUPLING.md's ratio)."""
+    produced = f.thrust_command - f.lift_loss
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(produced > 0, f.lift_loss / produced, np.nan)
+
+
 def observer_gain(settings: Settings) -> dict[str, Any]:
-    """RMSE against the observer bandwidth λ (VDO ζ = λΘᵀ, NDO L = λI), sensor noise on."""
+    """RMSE against the observer bandwidth λ (VDO ζ = λΘᵀ, NDO L = λI), sensor noise on; per
+    flight its end reason and when (and at which ρ) it left its limit (:func:`limit_onset`)."""
     jobs = []
     for lam in settings.gains:
         for c in ("ndo", "vdo"):
@@ -132,20 +265,62 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
             cfg["controller.vdo.gain"] = lam
             cfg["controller.ndo.gain"] = [lam, lam, lam]
             jobs.append((cfg, c))
-    # noise passed to the actuators: std of the thrust command's first difference
-    reduced = _fly_reduced(jobs, settings, lambda f: (
-        _stats(f, _window(f)), float(np.std(np.diff(f.thrust_command)))))
-    out: dict[str, dict[str, list[float]]] = {c: {"z": [], "lift": [], "thrust_std": []}
-                                              for c in ("ndo", "vdo")}
-    for (_, c), (s, noise) in zip(jobs, reduced, strict=True):
+
+    def reduce(f: Flight) -> tuple[Any, ...]:
+        ez = f.position_ref[:, 2] - f.position[:, 2]
+        onset = limit_onset(f.t, ez, lift_loss_ratio(f), float(f.config["scenario.transient"]))
+        # noise passed to the actuators: std of the thrust command's first difference (per
+        # recorded sample)
+        return (_stats(f, _window(f)), float(np.std(np.diff(f.thrust_command))), f.end_reason,
+                f.duration, onset)
+
+    reduced = _fly_reduced(jobs, settings, reduce, record_hz=settings.record_hz)
+    out: dict[str, dict[str, list[Any]]] = {
+        c: {"z": [], "lift": [], "thrust_std": [], "end": [], "duration": [], "onset": []}
+        for c in ("ndo", "vdo")}
+    for (_, c), (s, noise, end, dur, onset) in zip(jobs, reduced, strict=True):
         out[c]["z"].append(s["z_rmse"])
         out[c]["lift"].append(s["lift_loss_rmse"])
         out[c]["thrust_std"].append(noise)
-    return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out}
+        out[c]["end"].append(end)
+        out[c]["duration"].append(dur)
+        out[c]["onset"].append(onset)
+    return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out,
+            "record_hz": settings.record_hz,
+            "onset_rule": {"window_s": ONSET_WINDOW_S, "factor": ONSET_FACTOR,
+                           "reference_s": ONSET_REFERENCE_S, "span_s": ONSET_SPAN_S}}
+
+
+def energy_budget(settings: Settings, powers: dict[str, float], seed: int = 2026
+                  ) -> dict[str, Any]:
+    """Will the worst Monte Carlo draw finish? The pack of the worst corner of the draw ranges
+    (:data:`~vdrone.study.catalogue.MONTE_CARLO_RANGES`: lowest SoC₀ and capacity, highest R0,
+    coldest) discharged by the battery model at the highest mean electrical power ``powers``
+    (W, per controller, from the Table II flights) until its cut-off: the time and the energy it
+    delivers, against that power × the Monte Carlo duration."""
+    cfg = preset("paper")
+    for k, v in worst_draw().items():
+        cfg[k] = v
+    p_max = max(powers.values()) if powers else math.nan
+    worst_c = max(powers, key=lambda c: powers[c]) if powers else None
+    battery = _vdrone.Battery(cfg.to_json())
+    dt = 0.1
+    horizon = 7200.0
+    d = battery.discharge_power(np.full(int(horizon / dt), p_max), dt)
+    t_cut = float(d["t"][-1]) if d["end_reason"] != "completed" else math.inf
+    return {
+        "worst_draw": worst_draw(), "power_w": p_max, "power_controller": worst_c,
+        "duration_s": settings.monte_carlo_duration,
+        "needed_wh": p_max * settings.monte_carlo_duration / 3600,
+        "time_to_cutoff_s": t_cut, "usable_wh": p_max * t_cut / 3600 if math.isfinite(t_cut)
+        else None, "end_reason": d["end_reason"], "soc_end": float(d["soc"][-1]),
+        "margin": t_cut / settings.monte_carlo_duration,
+    }
 
 
 def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
-    """Random battery health, start SoC, ambient temperature and mismatch seeds, per controller."""
+    """Random battery health, start SoC, ambient temperature and mismatch seeds, per controller
+    (metrics only: no sample is kept)."""
     base = _config(settings.monte_carlo_duration)
     draws = [{**d, "index": i} for i, d in enumerate(monte_carlo_draws(settings.monte_carlo, seed))]
     jobs = []
@@ -156,7 +331,8 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
                 cfg[k] = v
         for c in settings.controllers:
             jobs.append((cfg, c))
-    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason))
+    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
+                           batch=256, record="metrics")
     per: dict[str, dict[str, list[Any]]] = {c: {"z": [], "norm": [], "end": []}
                                             for c in settings.controllers}
     for (_, c), (s, end) in zip(jobs, reduced, strict=True):
@@ -166,24 +342,129 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
     summary = {}
     paired = paired_statistics(per)
     for c, runs in per.items():
-        done = [i for i, e in enumerate(runs["end"]) if e == "completed"]
-        z = np.asarray([runs["z"][i] for i in done]) if done else np.asarray([math.nan])
-        norm = np.asarray([runs["norm"][i] for i in done]) if done else np.asarray([math.nan])
         ends: dict[str, int] = {}
         for e in runs["end"]:
             ends[e] = ends.get(e, 0) + 1
         summary[c] = {
-            # statistics over this controller's completed flights only: a flight cut short by
-            # the battery or by divergence is counted in `end_reasons`, not averaged in
-            "mean_z_rmse": float(np.mean(z)), "p95_z_rmse": float(np.percentile(z, 95)),
-            "mean_norm_rmse": float(np.mean(norm)),
-            "p95_norm_rmse": float(np.percentile(norm, 95)),
-            "completed": len(done), "end_reasons": ends,
+            "completed": ends.get("completed", 0), "end_reasons": ends,
             "flights": len(runs["end"]),
             "paired": paired["paired"][c], "self_caused": paired["self_caused"][c],
         }
     return {"draws": draws, "summary": summary, "per_flight": per,
-            "common_draws": paired["common"]}
+            "common_draws": paired["common"], "duration": settings.monte_carlo_duration,
+            "ranges": MONTE_CARLO_RANGES}
+
+
+def endurance(settings: Settings, seed: int = 7) -> dict[str, Any]:
+    """A few draws flown until the pack is down (or ``endurance_duration``), every controller on
+    the same draws: time to cut-off, mean electrical power, energy, tracking error until then
+    (after the transient); paired over the draws every controller flew to its cut-off."""
+    base = _config(settings.endurance_duration)
+    draws = monte_carlo_draws(settings.endurance_draws, seed)
+    jobs = []
+    for d in draws:
+        cfg = base.copy()
+        for k, v in d.items():
+            cfg[k] = v
+        for c in settings.controllers:
+            jobs.append((cfg, c))
+
+    def reduce(f: Flight) -> dict[str, Any]:
+        p = f.battery_voltage * f.battery_current
+        energy = float(np.trapezoid(p, f.t)) if len(f.t) > 1 else 0.0
+        return {"end_reason": f.end_reason, "duration": f.duration,
+                "endurance_s": endurance_of(f), "mean_power_w": float(np.mean(p)),
+                "energy_wh": energy / 3600, **_stats(f, _window(f))}
+
+    reduced = _fly_reduced(jobs, settings, reduce, record_hz=1)
+    per: dict[str, list[dict[str, Any]]] = {c: [] for c in settings.controllers}
+    for (_, c), r in zip(jobs, reduced, strict=True):
+        per[c].append(r)
+    common = [i for i in range(len(draws))
+              if all(per[c][i]["endurance_s"] is not None for c in settings.controllers)]
+    summary = {}
+    for c, rows in per.items():
+        sel = [rows[i] for i in common]
+        summary[c] = {
+            "n": len(common),
+            "mean_endurance_s": float(np.mean([r["endurance_s"] for r in sel])) if sel else None,
+            "mean_power_w": float(np.mean([r["mean_power_w"] for r in sel])) if sel else None,
+            "mean_energy_wh": float(np.mean([r["energy_wh"] for r in sel])) if sel else None,
+            "mean_z_rmse": float(np.mean([r["z_rmse"] for r in sel])) if sel else None,
+            "mean_norm_rmse": float(np.mean([r["norm_rmse"] for r in sel])) if sel else None,
+            "ends": {e: sum(r["end_reason"] == e for r in rows)
+                     for e in sorted({r["end_reason"] for r in rows})},
+        }
+    return {"draws": draws, "duration": settings.endurance_duration, "per_flight": per,
+            "common_draws": common, "summary": summary}
+
+
+#: The modelled effects of the ``realistic`` preset, each a predicate on a dotted config key:
+#: removing an effect sets every key it matches back to its ``paper`` value.
+EFFECTS: dict[str, tuple[str, ...]] = {
+    "sensor noise": ("sensors.position_noise_std", "sensors.velocity_noise_std",
+                     "sensors.attitude_noise_std", "sensors.rate_noise_std",
+                     "sensors.acceleration_noise_std"),
+    "sensor latency": ("sensors.latency_s",),
+    "ESC droop": ("rotors.winding_resistance",),
+    "rotor drag": ("rotors.drag_coefficient",),
+    "power-sensor noise": ("power_sensor.voltage_noise_std", "power_sensor.current_noise_std",
+                           "power_sensor.latency_s"),
+}
+
+
+def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def realistic_effects() -> dict[str, dict[str, Any]]:
+    """Per effect of :data:`EFFECTS`, the keys on which ``realistic`` differs from ``paper`` and
+    the ``paper`` values that remove it (empty when the preset is missing or equal there)."""
+    if "realistic" not in PRESETS:
+        return {}
+    paper, real = _flat(preset("paper").to_dict()), _flat(preset("realistic").to_dict())
+    out: dict[str, dict[str, Any]] = {}
+    for name, keys in EFFECTS.items():
+        diff = {k: paper[k] for k in keys if k in real and k in paper and real[k] != paper[k]}
+        if diff:
+            out[name] = diff
+    return out
+
+
+def ablation(settings: Settings) -> dict[str, Any]:
+    """VDO against NDO on ``realistic`` and on ``realistic`` with one effect removed at a time
+    (:func:`realistic_effects`): z RMSE and MAE after the transient, and the VDO/NDO ratios."""
+    effects = realistic_effects()
+    if not effects:
+        return {"available": False, "rows": []}
+    variants: list[tuple[str, dict[str, Any]]] = [("realistic (all effects)", {})]
+    variants += [(f"without {name}", values) for name, values in effects.items()]
+    jobs = []
+    for _, values in variants:
+        cfg = _config(settings.duration, "realistic")
+        for k, v in values.items():
+            cfg[k] = v
+        for c in ("ndo", "vdo"):
+            jobs.append((cfg, c))
+    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
+                           record="metrics")
+    rows = []
+    for i, (name, values) in enumerate(variants):
+        (n, n_end), (v, v_end) = reduced[2 * i], reduced[2 * i + 1]
+        rows.append({
+            "variant": name, "removed": values, "ndo": {**n, "end_reason": n_end},
+            "vdo": {**v, "end_reason": v_end},
+            "rmse_ratio": v["z_rmse"] / n["z_rmse"] if n["z_rmse"] else math.nan,
+            "mae_ratio": v["z_mae"] / n["z_mae"] if n["z_mae"] else math.nan,
+        })
+    return {"available": True, "rows": rows, "effects": effects}
 
 
 #: Fewest flights a 95th percentile is reported over (below it, ``None``).
