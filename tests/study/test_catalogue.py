@@ -34,10 +34,15 @@ def test_monte_carlo_draws_are_a_prefix_of_one_sequence_within_their_ranges() ->
     base = vdrone.preset()
     for d in long:
         assert 1 <= d["seed"] < 2**31
-        assert 1.0 <= d["battery.r0_per_cell"] / base["battery.r0_per_cell"] <= 3.0
-        assert 0.7 <= d["battery.capacity_ah"] / base["battery.capacity_ah"] <= 1.0
-        assert 0.6 <= d["battery.soc0"] <= 1.0
-        assert 0.0 <= d["battery.ambient_temperature_c"] <= 40.0
+        r = catalogue.MONTE_CARLO_RANGES
+        lo, hi = r["battery.r0_per_cell ×"]
+        assert lo <= d["battery.r0_per_cell"] / base["battery.r0_per_cell"] <= hi
+        lo, hi = r["battery.capacity_ah ×"]
+        assert lo <= d["battery.capacity_ah"] / base["battery.capacity_ah"] <= hi
+        lo, hi = r["battery.soc0"]
+        assert lo <= d["battery.soc0"] <= hi
+        lo, hi = r["battery.ambient_temperature_c"]
+        assert lo <= d["battery.ambient_temperature_c"] <= hi
         cfg = base.copy()
         for k, v in d.items():
             cfg[k] = v

@@ -4,18 +4,33 @@ from __future__ import annotations
 
 import json
 import math
+import re
+import shutil
 from pathlib import Path
 
 from vdrone import study
 
 
 def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
+    # a previous version in the output directory: what changed is computed against it
+    previous = {"table_ii": [], "monte_carlo": {"summary": {}}, "meta": {"commit": "abc"}}
+    (tmp_path / "results.json").write_text(json.dumps(previous), encoding="utf-8")
     results = study.run(tmp_path, study.Settings.quick())
     text = (tmp_path / "RESULTS.md").read_text(encoding="utf-8")
-    for heading in ("Table II analogue", "The paper's claims, checked", "Aggressiveness",
-                    "Observer gain", "Monte Carlo", "**Paired** over the draws", "Faults",
-                    "feed-forward"):
+    for heading in ("What changed since the previous version", "Table II analogue",
+                    "From rest", "The paper's claims, checked", "Aggressiveness",
+                    "Observer gain", "left its limit", "Monte Carlo", "**Paired** over the",
+                    "energy budget", "Endurance", "questions of issue 13",
+                    "independent replays", "Faults", "feed-forward", "Fairness and caveats"):
         assert heading in text, heading
+    assert "commit `abc`" in text
+    # figures are shown as images, and every image exists
+    images = re.findall(r"!\[[^\]]+\]\(figures/([^)]+)\)", text)
+    assert {"fig1_baseline_descent.png", "monte_carlo.png", "endurance.png"} <= set(images)
+    for name in images:
+        assert (tmp_path / "figures" / name).is_file(), name
+    # no figure named as a bare file name outside an image
+    assert not re.search(r"(?<!\()`?figures/[a-z0-9_]+\.png`", text)
     data = json.loads((tmp_path / "results.json").read_text(encoding="utf-8"))
     assert [r["controller"] for r in data["table_ii"]] == list(study.Settings.quick().controllers)
     for row in data["table_ii"]:
@@ -36,3 +51,26 @@ def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
         assert s["paired"]["p95_z_rmse"] is None  # 3 draws < 30
         assert s["self_caused"]["count"] == sum(s["self_caused"]["kinds"].values())
         assert all(mc["per_flight"][c]["end"][i] == "completed" for i in common)
+        assert "endurance" in s and s["endurance"]["n"] == len(data["endurance"]["common_draws"])
+    # upstream replays: one result per check, in the results.json shape
+    assert data["upstream"] and all(
+        {"check", "port", "replay", "tolerance", "passed"} <= set(c) for c in data["upstream"])
+    # the whole-stack rows are in the headline
+    assert {"px4", "ardupilot"} <= {r["controller"] for r in data["headline"]["paper"]["rows"]}
+    assert data["table_ii_rest"]["start"] == "rest"
+    assert isinstance(data["what_changed"], list)
+    # the gain sweep: one onset record per flight
+    for c in ("ndo", "vdo"):
+        g = data["observer_gain"]["result"][c]
+        assert len(g["onset"]) == len(g["end"]) == len(data["observer_gain"]["gains"])
+
+
+def test_a_second_run_reads_the_first_as_the_previous_version(tmp_path: Path) -> None:
+    settings = study.Settings.quick()
+    settings.controllers = ("baseline", "ndo", "vdo")
+    first = study.run(tmp_path, settings)
+    shutil.copy(tmp_path / "results.json", tmp_path / "first.json")
+    second = study.run(tmp_path, settings)
+    # the same code and settings: the same verdicts, so nothing changed
+    assert second["what_changed"] == []
+    assert second["meta"]["previous_commit"] == first["meta"]["commit"]

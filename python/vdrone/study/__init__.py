@@ -14,10 +14,18 @@ section), :mod:`~vdrone.study.report` (Markdown), :mod:`~vdrone.study.figures` (
 Sections (each a function returning plain data, so tests can run them on short settings):
 
 * :func:`table_ii` — the paper scenario (300 s, T = 10 s) for every controller: RMSE/MAE of z and
-  of the 3-D error, whole flight and after the transient, beside the paper's Table II;
+  of the 3-D error, whole flight and after the transient, beside the paper's Table II; on every
+  preset of ``Settings.presets`` (``paper``, ``realistic``) from the on-reference start, and
+  separately from rest;
 * :func:`aggressiveness` — the circle period T ∈ {20, 10, 6, 5, 4} s;
-* :func:`observer_gain` — λ ∈ {0.5, 1, 2, 5, 10} with sensor noise on;
-* :func:`monte_carlo` — battery health, start SoC, ambient temperature and motor-mismatch seeds;
+* :func:`observer_gain` — λ ∈ {0.5, 1, 2, 5, 10} with sensor noise on, with each flight's end and
+  the lift-loss ratio at which it left its limit (:func:`limit_onset`);
+* :func:`monte_carlo` — battery health, start SoC, ambient temperature and motor-mismatch seeds,
+  paired statistics over the common draws, ranges checked by :func:`energy_budget`;
+* :func:`endurance` — a few draws flown until the battery cut-off, every controller;
+* :func:`ablation` — VDO vs NDO on ``realistic`` with one modelled effect removed at a time;
+* :mod:`~vdrone.study.upstream` — the ports against independent replays of PX4's and
+  ArduPilot's equations;
 * :func:`faults` — a sudden 10 % voltage step, one motor at 70 % thrust, 10 ms sensor latency;
 * :func:`feed_forward_loop` — is the throttle → sag → throttle loop of the voltage feed-forward a
   real risk? Loop gain from first principles, checked against flights with voltage-sensor noise,
@@ -37,9 +45,13 @@ from .catalogue import (
 from .generate import run
 from .sections import (
     Settings,
+    ablation,
     aggressiveness,
+    endurance,
+    energy_budget,
     faults,
     feed_forward_loop,
+    limit_onset,
     monte_carlo,
     observer_gain,
     table_ii,
@@ -52,9 +64,13 @@ __all__ = [
     "PAPER_TABLE_II",
     "SENSOR_NOISE",
     "Settings",
+    "ablation",
     "aggressiveness",
+    "endurance",
+    "energy_budget",
     "faults",
     "feed_forward_loop",
+    "limit_onset",
     "monte_carlo",
     "monte_carlo_draws",
     "observer_gain",

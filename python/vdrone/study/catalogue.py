@@ -58,8 +58,9 @@ MONTE_CARLO_RANGES: dict[str, tuple[float, float]] = {
     "battery.ambient_temperature_c": (5.0, 40.0),
 }
 
-#: The ranges of the first version of the study (many draws ran the pack down within 300 s); for
-#: the analyses that reproduce its draws (``monte_carlo_draws(n, ranges=LEGACY_MONTE_CARLO_RANGES)``).
+#: The ranges of the first version of the study (many draws ran the pack down within 300 s), for
+#: the analyses that reproduce its draws:
+#: ``monte_carlo_draws(n, ranges=LEGACY_MONTE_CARLO_RANGES)``.
 LEGACY_MONTE_CARLO_RANGES: dict[str, tuple[float, float]] = {
     "battery.r0_per_cell ×": (1.0, 3.0),
     "battery.capacity_ah ×": (0.7, 1.0),

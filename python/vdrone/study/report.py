@@ -203,8 +203,11 @@ def conclusions(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
                                         "unit": "mm", "text": "the most accurate scheme on the "
                                         "nominal flight (3-D RMSE after the transient)"}
     mc = results.get("monte_carlo", {}).get("summary", {})
-    vals = {c: _mc_metric(s)[0] for c, s in mc.items()}
-    vals = {c: x for c, x in vals.items() if x is not None}
+    vals: dict[str, float] = {}
+    for c, s in mc.items():
+        x = _mc_metric(s)[0]
+        if x is not None:
+            vals[c] = x
     if vals:
         best = min(vals, key=lambda c: vals[c])
         out["mc_lowest"] = {"verdict": best, "value": 1000 * vals[best], "unit": "mm",
@@ -335,11 +338,11 @@ def _changes(results: dict[str, Any]) -> list[str]:
     prev = results["meta"].get("previous_commit")
     L = ["## What changed since the previous version", ""]
     if changes is None or (not changes and not prev):
-        return L + ["No previous `results.json` was found in the output directory: nothing to "
-                    "compare with.", ""]
+        return [*L, "No previous `results.json` was found in the output directory: nothing "
+                "to compare with.", ""]
     if not changes:
-        return L + [f"Against the previous version (commit `{prev}`), no conclusion changed its "
-                    "verdict.", ""]
+        return [*L, f"Against the previous version (commit `{prev}`), no conclusion changed "
+                "its verdict.", ""]
     L.append(f"Against the previous version (commit `{prev}`), {len(changes)} conclusion(s) "
              "changed their verdict:")
     L.append("")
@@ -801,7 +804,8 @@ def _faults(results: dict[str, Any]) -> list[str]:
 
 def _feed_forward(results: dict[str, Any]) -> list[str]:
     ff = results["feed_forward_loop"]
-    L = ["## 11. Is the throttle → sag → throttle loop of the voltage feed-forward a real risk?", "",
+    L = ["## 11. Is the throttle → sag → throttle loop of the voltage feed-forward a real risk?",
+         "",
          "Derivation (module docs of `vdrone.study.feed_forward_loop`): with `ρ = R I / V` the "
          "loop gain is `3ρ/(1 + 2ρ) · H(s)`, `|H| ≤ 1` for any filter and latency, so the loop is "
          "stable while `ρ < 1` — i.e. whenever the pack runs below its maximum-power point, which "

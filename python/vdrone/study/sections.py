@@ -174,7 +174,8 @@ def table_ii(settings: Settings, preset_name: str = "paper", start: str | None =
             "wall_time": f.wall_time,
         })
     return {"rows": rows, "flights": dict(zip(settings.controllers, flights, strict=True)),
-            "preset": preset_name, "start": start_of(cfg), "duration": float(cfg["scenario.duration"])}
+            "preset": preset_name, "start": start_of(cfg),
+            "duration": float(cfg["scenario.duration"])}
 
 
 def aggressiveness(settings: Settings) -> dict[str, Any]:
@@ -207,11 +208,12 @@ ONSET_SPAN_S = 20.0
 def _moving_rms(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
     """RMS of ``x`` over the trailing ``window`` s at every sample (uniform sampling)."""
     dt = float(np.median(np.diff(t))) if len(t) > 1 else window
-    n = max(1, int(round(window / dt)))
+    n = max(1, round(window / dt))
     c = np.concatenate([[0.0], np.cumsum(x * x)])
     k = np.arange(1, len(x) + 1)
     lo = np.maximum(0, k - n)
-    return np.sqrt((c[k] - c[lo]) / (k - lo))
+    out: np.ndarray = np.sqrt((c[k] - c[lo]) / (k - lo))
+    return out
 
 
 def limit_onset(t: np.ndarray, ez: np.ndarray, rho: np.ndarray, transient: float
@@ -221,7 +223,8 @@ def limit_onset(t: np.ndarray, ez: np.ndarray, rho: np.ndarray, transient: float
     over ``[transient, transient + ONSET_REFERENCE_S]`` (the flight's own level). Returns
     ``onset_s`` (None if never), ``rho`` = Δf/(f − Δf) there (the ratio of
     docs/VDO_AXIS_COUPLING.md), the level and bound (m), the z RMSE over the
-    ``ONSET_SPAN_S`` before and after the onset (m), and ``rho_max`` over the flight after the transient."""
+    ``ONSET_SPAN_S`` before and after the onset (m), and ``rho_max`` over the flight after the
+    transient."""
     rms = _moving_rms(t, ez, ONSET_WINDOW_S)
     ref = (t >= transient) & (t < transient + ONSET_REFERENCE_S)
     finite_rho = rho[np.isfinite(rho) & (t >= transient)]

@@ -186,7 +186,7 @@ def hte_check(settle_s: float = 20.0, after_s: float = 40.0, dt: float = 0.01,
     cfg = config or preset("paper")
     hte = _vdrone.HoverThrustEstimator(cfg.to_json())
     h0 = float(hte.estimate)
-    n0, n1 = int(round(settle_s / dt)), int(round(after_s / dt))
+    n0, n1 = round(settle_s / dt), round(after_s / dt)
     thrust = np.full(n0 + n1, h0)
     gravity = float(cfg["vehicle.gravity"])
     up = np.concatenate([np.zeros(n0), np.full(n1, gravity / 1.1 - gravity)])
@@ -208,7 +208,7 @@ def _hover_commands(cfg: Config, controller: str, voltage: float, seconds: float
     c = _vdrone.CascadeController(cfg.to_json(), controller=controller)
     comp: dict[str, Any] = {}
     cmds = np.zeros(8)
-    for _ in range(int(round(seconds * 100))):
+    for _ in range(round(seconds * 100)):
         out = c.translational_tick(_ZERO, _ZERO, _LEVEL, _ZERO, _ZERO, 0.01,
                                    acceleration=_ZERO, bus_voltage=voltage, current=0.0)
         comp = out.get("compensation") or {}
