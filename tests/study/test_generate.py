@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import shutil
 from pathlib import Path
 
 from vdrone import study
@@ -65,12 +64,18 @@ def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
         assert len(g["onset"]) == len(g["end"]) == len(data["observer_gain"]["gains"])
 
 
-def test_a_second_run_reads_the_first_as_the_previous_version(tmp_path: Path) -> None:
+def test_the_previous_version_is_read_back_and_compared(tmp_path: Path) -> None:
+    """What a second run would compare: the written results.json, read back as the previous
+    version, has the same verdicts as the results it was written from (nothing changed)."""
+    from vdrone.study import generate, report
+
     settings = study.Settings.quick()
     settings.controllers = ("baseline", "ndo", "vdo")
+    settings.presets = ("paper",)
     first = study.run(tmp_path, settings)
-    shutil.copy(tmp_path / "results.json", tmp_path / "first.json")
-    second = study.run(tmp_path, settings)
-    # the same code and settings: the same verdicts, so nothing changed
-    assert second["what_changed"] == []
-    assert second["meta"]["previous_commit"] == first["meta"]["commit"]
+    previous = generate._previous(tmp_path)
+    assert previous is not None and previous["meta"]["commit"] == first["meta"]["commit"]
+    assert report.conclusions(previous) == json.loads(json.dumps(first["conclusions"]))
+    assert report.what_changed(previous, first) == []
+    (tmp_path / "results.json").write_text("not json", encoding="utf-8")
+    assert generate._previous(tmp_path) is None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import resource
 import subprocess
 import time
 from pathlib import Path
@@ -45,6 +46,7 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     conclusions whose verdict changed since then get a paragraph each in "What changed since the
     previous version" (:func:`vdrone.study.report.what_changed`)."""
     started = time.perf_counter()
+    cpu_started = _cpu_time()
     out = Path(out)
     previous = _previous(out)
     results: dict[str, Any] = {}
@@ -79,7 +81,12 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
         settings, {r["controller"]: r["mean_power_w"] for r in t2["rows"]})
     for c, s in results["monte_carlo"]["summary"].items():
         s["endurance"] = results["endurance"]["summary"].get(c)
+    results["plant"] = sections.plant_summary(settings.presets)
     results["upstream"] = timed("upstream", upstream.checks)
+    by_comparator: dict[str, list[dict[str, Any]]] = {}
+    for check in results["upstream"]:
+        by_comparator.setdefault(check["comparator"], []).append(check)
+    results["upstream_by_comparator"] = by_comparator
     results["questions"] = report.questions(results)
     results["conclusions"] = report.conclusions(results)
     results["what_changed"] = report.what_changed(previous, results)
@@ -95,10 +102,19 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     plot.paper_figures(Comparison(paper), figure_dir)
     figures.write(results, figure_dir)
     results["meta"]["wall_time_s"] = time.perf_counter() - started
+    # CPU time of this process and its threads (the flights run on rayon threads): on a shared
+    # machine the wall time depends on the other load, the CPU time much less
+    results["meta"]["cpu_time_s"] = _cpu_time() - cpu_started
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n",
                                       encoding="utf-8")
     (out / "RESULTS.md").write_text(report.markdown(results), encoding="utf-8")
     return results
+
+
+def _cpu_time() -> float:
+    """User + system CPU time of this process, every thread included (s)."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 def _json_default(x: Any) -> Any:

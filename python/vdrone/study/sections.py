@@ -185,7 +185,8 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
     ctrls: list[str] = [c for c in wanted if c in settings.controllers or c == "vdo-literal"]
     jobs = [(_config(settings.duration, scenario__period=T), c)
             for T in settings.periods for c in ctrls]
-    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason))
+    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
+                           record="metrics")
     out: dict[str, dict[str, list[float]]] = {c: {"z": [], "norm": [], "lift": []} for c in ctrls}
     ends: dict[str, list[str]] = {c: [] for c in ctrls}
     for (_, c), (s, end) in zip(jobs, reduced, strict=True):
@@ -273,11 +274,12 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
         ez = f.position_ref[:, 2] - f.position[:, 2]
         onset = limit_onset(f.t, ez, lift_loss_ratio(f), float(f.config["scenario.transient"]))
         # noise passed to the actuators: std of the thrust command's first difference (per
-        # recorded sample)
+        # logged sample)
         return (_stats(f, _window(f)), float(np.std(np.diff(f.thrust_command))), f.end_reason,
                 f.duration, onset)
 
-    reduced = _fly_reduced(jobs, settings, reduce, record_hz=settings.record_hz)
+    # the full record: the thrust-noise figure is per logged sample (``run.log_hz``)
+    reduced = _fly_reduced(jobs, settings, reduce)
     out: dict[str, dict[str, list[Any]]] = {
         c: {"z": [], "lift": [], "thrust_std": [], "end": [], "duration": [], "onset": []}
         for c in ("ndo", "vdo")}
@@ -289,7 +291,6 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
         out[c]["duration"].append(dur)
         out[c]["onset"].append(onset)
     return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out,
-            "record_hz": settings.record_hz,
             "onset_rule": {"window_s": ONSET_WINDOW_S, "factor": ONSET_FACTOR,
                            "reference_s": ONSET_REFERENCE_S, "span_s": ONSET_SPAN_S}}
 
@@ -438,6 +439,17 @@ def realistic_effects() -> dict[str, dict[str, Any]]:
         diff = {k: paper[k] for k in keys if k in real and k in paper and real[k] != paper[k]}
         if diff:
             out[name] = diff
+    return out
+
+
+def plant_summary(names: tuple[str, ...] = ("paper", "realistic")) -> dict[str, dict[str, Any]]:
+    """Per available preset, the values of every key of :data:`EFFECTS` it has (what the report
+    says about each plant is read from here, not written by hand)."""
+    out: dict[str, dict[str, Any]] = {}
+    for name in available_presets(names):
+        flat = _flat(preset(name).to_dict())
+        out[name] = {k: flat[k] for keys in EFFECTS.values() for k in keys if k in flat}
+        out[name]["sensors.enabled"] = flat.get("sensors.enabled")
     return out
 
 
@@ -603,8 +615,10 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
             "voltage_std": float(np.std(np.diff(v))), "current_std": float(np.std(np.diff(i))),
             **_stats(f, _window(f)),
         })
-    # the worst case the pack allows: an aged pack (R0 × 3) at the end of the flight
-    worst_rho = 3 * r_pack * float(np.max(flights[0].battery_current)) / float(
+    # the worst case the Monte Carlo allows: the most aged pack of its range at the end of the
+    # flight (the whole pack resistance scaled by the R0 factor, a conservative bound)
+    factor = MONTE_CARLO_RANGES["battery.r0_per_cell ×"][1]
+    worst_rho = factor * r_pack * float(np.max(flights[0].battery_current)) / float(
         np.min(flights[0].battery_voltage))
-    return {"r_pack": r_pack, "rows": rows, "worst_rho": worst_rho,
+    return {"r_pack": r_pack, "rows": rows, "worst_rho": worst_rho, "worst_r0_factor": factor,
             "worst_loop_gain": 3 * worst_rho / (1 + 2 * worst_rho)}

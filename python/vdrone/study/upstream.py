@@ -174,8 +174,9 @@ def _check(name: str, port: float, replay: float, tolerance: float, kind: str = 
            **extra: Any) -> dict[str, Any]:
     err = abs(port - replay) / abs(replay) if kind == "relative" and replay else abs(port - replay)
     passed = bool(math.isfinite(port) and math.isfinite(replay) and err <= tolerance)
-    return {"check": name, "port": float(port), "replay": float(replay), "tolerance": tolerance,
-            "tolerance_kind": kind, "error": float(err), "passed": passed, **extra}
+    return {"comparator": name.split(":")[0].split(",")[0], "check": name, "port": float(port),
+            "replay": float(replay), "tolerance": tolerance, "tolerance_kind": kind,
+            "error": float(err), "passed": passed, **extra}
 
 
 def hte_check(settle_s: float = 20.0, after_s: float = 40.0, dt: float = 0.01,
