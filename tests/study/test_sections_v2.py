@@ -30,6 +30,9 @@ def test_limit_onset_finds_the_start_of_an_oscillation() -> None:
     assert out["rho_max"] == pytest.approx(rho[-1])
     quiet = sections.limit_onset(t, 0.001 * rng.standard_normal(t.size), rho, 10.0)
     assert quiet["onset_s"] is None and quiet["rho"] is None
+    # an error that grows slowly (×4 over the flight, as with the sag) has no onset
+    ramp = (0.001 + 0.003 * t / t[-1]) * rng.standard_normal(t.size)
+    assert sections.limit_onset(t, ramp, rho, 10.0)["onset_s"] is None
 
 
 def test_monte_carlo_ranges_and_the_worst_draw() -> None:

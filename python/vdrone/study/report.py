@@ -457,10 +457,12 @@ def _gain(results: dict[str, Any]) -> list[str]:
                  f"{g['gains'][-1]:g}.")
     rule = g.get("onset_rule")
     if rule and all("onset" in r for r in g["result"].values()):
-        L += ["", "**Where each flight left its limit.** Definition: the first time, after the "
-              f"first {rule['reference_s']:g} s past the transient, that the trailing "
-              f"{rule['window_s']:g} s RMS of e_z exceeds {rule['factor']:g}× its own median over "
-              f"those first {rule['reference_s']:g} s. ρ = Δf/(f − Δf) there (true lift loss over "
+        L += ["", "**Where each flight left its limit.** Definition: the first time at which the "
+              f"trailing {rule['window_s']:g} s RMS of e_z exceeds {rule['factor']:g}× its own "
+              f"median over the {rule['reference_s']:g} s that ended {rule.get('gap_s', 0):g} s "
+              "earlier — a sudden rise against the flight's recent level (an oscillation setting "
+              "in, a divergence), not the slow growth of the error with the sag. "
+              "ρ = Δf/(f − Δf) there (true lift loss over "
               "the thrust produced, f the collective command; the ratio of "
               "docs/VDO_AXIS_COUPLING.md). Windows: z RMSE over the "
               f"{rule['span_s']:g} s before and after that time (mm).", "",
@@ -553,19 +555,24 @@ def _endurance(results: dict[str, Any]) -> list[str]:
         return []
     summ = e["summary"]
     n = len(e["common_draws"])
+    unpaired = [c for c, s in summ.items() if not s.get("paired", True)]
     L = ["## 7. Endurance: flown until the pack is down", "",
          f"{len(e['draws'])} draws (same ranges as §6, another seed), every controller on the "
-         f"same draws, up to {e['duration']:.0f} s or the battery cut-off. Paired over the "
-         f"{n} draws that every controller flew to its cut-off. Tracking error after the "
-         "transient, until the cut-off.", "",
+         f"same draws, up to {e['duration']:.0f} s or the battery cut-off. The controllers that "
+         f"reached the cut-off on every draw are compared over all {n} draws; "
+         + (f"{', '.join(f'`{c}`' for c in unpaired)} did not (their ends and mean flight time "
+            "are listed; no average is taken over a subset). " if unpaired else
+            "every controller did. ")
+         + "Tracking error after the transient, until the cut-off.", "",
          _img("endurance.png", "endurance: time to cut-off and mean electrical power"), "",
-         "| controller | n | time to cut-off (s) | mean power (W) | energy (Wh) | z RMSE (mm) | "
-         "3-D RMSE (mm) | ends |", "|---|---|---|---|---|---|---|---|"]
+         "| controller | n | time to cut-off (s) | mean flown (s) | mean power (W) | energy (Wh) "
+         "| z RMSE (mm) | 3-D RMSE (mm) | ends |", "|---|---|---|---|---|---|---|---|---|"]
     order = sorted(summ, key=lambda c: -(summ[c]["mean_endurance_s"] or 0))
     for c in order:
         s = summ[c]
         ends = ", ".join(f"{k} {v}" for k, v in s["ends"].items())
         L.append(f"| {c} | {s['n']} | {_num(s['mean_endurance_s'])} | "
+                 f"{_num(s.get('mean_flown_s'))} | "
                  f"{_num(s['mean_power_w'])} | {_num(s['mean_energy_wh'])} | "
                  f"{_mm_opt(s['mean_z_rmse'])} | {_mm_opt(s['mean_norm_rmse'])} | {ends} |")
     have = {c: s["mean_endurance_s"] for c, s in summ.items() if s["mean_endurance_s"]}
@@ -729,10 +736,10 @@ def _open_questions(results: dict[str, Any]) -> list[str]:
                 "flight).")
         else:
             lines.append(
-                f"* **VDO and NDO fail equally rarely here**: self-caused Monte Carlo failures "
-                f"VDO {a['count']}, NDO {b['count']}. With these ranges the lift-loss ratio "
-                "rarely reaches the VDO's limit-cycle onset of docs/VDO_AXIS_COUPLING.md; §5 "
-                "(and the stability map) show where it does.")
+                f"* **The VDO fails no more often than the NDO here**: self-caused Monte Carlo "
+                f"failures VDO {a['count']}, NDO {b['count']}. With these ranges the lift-loss "
+                "ratio stays below where docs/VDO_AXIS_COUPLING.md puts the VDO's limit cycle; "
+                "§5 shows the sweep flights that reach higher ratios.")
         t = mc.get("vdo-torque")
         if t:
             lines[-1] += (f" `vdo-torque` (α_d × ĝ = f/(f − Δf̂)): {t['self_caused']['count']} "

@@ -197,11 +197,14 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
     return {"periods": list(settings.periods), "rmse": out, "end_reasons": ends}
 
 
-#: Moving window of the gain sweep's "left its limit" test (s), its factor over the flight's own
-#: level, and the span over which that level is taken after the transient (s).
+#: The gain sweep's "left its limit" test: the trailing ``ONSET_WINDOW_S`` RMS of e_z against
+#: ``ONSET_FACTOR`` × its median over the ``ONSET_REFERENCE_S`` that end ``ONSET_GAP_S`` earlier
+#: (the flight's own recent level), evaluated every ``ONSET_STEP_S``.
 ONSET_WINDOW_S = 2.0
 ONSET_FACTOR = 3.0
-ONSET_REFERENCE_S = 30.0
+ONSET_REFERENCE_S = 25.0
+ONSET_GAP_S = 5.0
+ONSET_STEP_S = 0.5
 #: Length of the windows before and after the onset (s).
 ONSET_SPAN_S = 20.0
 
@@ -219,34 +222,41 @@ def _moving_rms(t: np.ndarray, x: np.ndarray, window: float) -> np.ndarray:
 
 def limit_onset(t: np.ndarray, ez: np.ndarray, rho: np.ndarray, transient: float
                 ) -> dict[str, Any]:
-    """When a flight "left its limit": the first time after ``transient + ONSET_REFERENCE_S``
-    that the trailing ``ONSET_WINDOW_S`` RMS of ``e_z`` exceeds ``ONSET_FACTOR`` × its median
-    over ``[transient, transient + ONSET_REFERENCE_S]`` (the flight's own level). Returns
-    ``onset_s`` (None if never), ``rho`` = Δf/(f − Δf) there (the ratio of
-    docs/VDO_AXIS_COUPLING.md), the level and bound (m), the z RMSE over the
-    ``ONSET_SPAN_S`` before and after the onset (m), and ``rho_max`` over the flight after the
-    transient."""
+    """When a flight "left its limit": the first time ``t*`` after
+    ``transient + ONSET_REFERENCE_S + ONSET_GAP_S`` at which the trailing ``ONSET_WINDOW_S`` RMS
+    of ``e_z`` exceeds ``ONSET_FACTOR`` × its median over
+    ``[t* − ONSET_GAP_S − ONSET_REFERENCE_S, t* − ONSET_GAP_S]`` — a sudden rise against the
+    flight's own recent level (an oscillation setting in or a divergence), not the slow growth of
+    the error with the sag. Returns ``onset_s`` (None if never), ``rho`` = Δf/(f − Δf) there (the
+    ratio of docs/VDO_AXIS_COUPLING.md), the ``level`` (that median) and ``bound`` (m), the z RMSE
+    over the ``ONSET_SPAN_S`` before and after ``t*`` (m), and ``rho_max`` over the flight after
+    the transient."""
     rms = _moving_rms(t, ez, ONSET_WINDOW_S)
-    ref = (t >= transient) & (t < transient + ONSET_REFERENCE_S)
     finite_rho = rho[np.isfinite(rho) & (t >= transient)]
     out: dict[str, Any] = {"onset_s": None, "rho": None, "level": None, "bound": None,
                            "before_rmse": None, "after_rmse": None,
                            "rho_max": float(np.max(finite_rho)) if finite_rho.size else None}
-    if not ref.any():
+    if len(t) < 2:
         return out
-    level = float(np.median(rms[ref]))
-    bound = ONSET_FACTOR * level
-    out.update(level=level, bound=bound)
-    hit = np.nonzero((t >= transient + ONSET_REFERENCE_S) & (rms > bound))[0]
-    if not hit.size:
-        return out
-    i = int(hit[0])
-    t_on = float(t[i])
-    before = (t >= t_on - ONSET_SPAN_S) & (t < t_on)
-    after = (t >= t_on) & (t < t_on + ONSET_SPAN_S)
-    out.update(onset_s=t_on, rho=float(rho[i]) if np.isfinite(rho[i]) else None,
-               before_rmse=float(np.sqrt(np.mean(ez[before] ** 2))) if before.any() else None,
-               after_rmse=float(np.sqrt(np.mean(ez[after] ** 2))) if after.any() else None)
+    first = transient + ONSET_REFERENCE_S + ONSET_GAP_S
+    for t_eval in np.arange(first, float(t[-1]) + 1e-9, ONSET_STEP_S):
+        ref = (t >= t_eval - ONSET_GAP_S - ONSET_REFERENCE_S) & (t < t_eval - ONSET_GAP_S)
+        now = (t > t_eval - ONSET_STEP_S) & (t <= t_eval)
+        if not ref.any() or not now.any():
+            continue
+        level = float(np.median(rms[ref]))
+        over = np.nonzero(now & (rms > ONSET_FACTOR * level))[0]
+        if over.size:
+            i = int(over[0])
+            t_on = float(t[i])
+            before = (t >= t_on - ONSET_SPAN_S) & (t < t_on)
+            after = (t >= t_on) & (t < t_on + ONSET_SPAN_S)
+            out.update(
+                onset_s=t_on, level=level, bound=ONSET_FACTOR * level,
+                rho=float(rho[i]) if np.isfinite(rho[i]) else None,
+                before_rmse=float(np.sqrt(np.mean(ez[before] ** 2))) if before.any() else None,
+                after_rmse=float(np.sqrt(np.mean(ez[after] ** 2))) if after.any() else None)
+            return out
     return out
 
 
@@ -292,7 +302,8 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
         out[c]["onset"].append(onset)
     return {"gains": list(settings.gains), "noise": SENSOR_NOISE, "result": out,
             "onset_rule": {"window_s": ONSET_WINDOW_S, "factor": ONSET_FACTOR,
-                           "reference_s": ONSET_REFERENCE_S, "span_s": ONSET_SPAN_S}}
+                           "reference_s": ONSET_REFERENCE_S, "gap_s": ONSET_GAP_S,
+                           "span_s": ONSET_SPAN_S}}
 
 
 def energy_budget(settings: Settings, powers: dict[str, float], seed: int = 2026
@@ -362,7 +373,8 @@ def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
 def endurance(settings: Settings, seed: int = 7) -> dict[str, Any]:
     """A few draws flown until the pack is down (or ``endurance_duration``), every controller on
     the same draws: time to cut-off, mean electrical power, energy, tracking error until then
-    (after the transient); paired over the draws every controller flew to its cut-off."""
+    (after the transient). The controllers that reached the cut-off on every draw are compared
+    over all draws; the others are listed with how their flights ended and how long they flew."""
     base = _config(settings.endurance_duration)
     draws = monte_carlo_draws(settings.endurance_draws, seed)
     jobs = []
@@ -384,13 +396,17 @@ def endurance(settings: Settings, seed: int = 7) -> dict[str, Any]:
     per: dict[str, list[dict[str, Any]]] = {c: [] for c in settings.controllers}
     for (_, c), r in zip(jobs, reduced, strict=True):
         per[c].append(r)
-    common = [i for i in range(len(draws))
-              if all(per[c][i]["endurance_s"] is not None for c in settings.controllers)]
+    # the controllers that reached the cut-off on every draw are compared on all of them; one
+    # that ended a draw otherwise (diverged, fault) is listed with its ends, not paired
+    paired = [c for c in settings.controllers
+              if all(r["endurance_s"] is not None for r in per[c])]
+    common = list(range(len(draws))) if paired else []
     summary = {}
     for c, rows in per.items():
-        sel = [rows[i] for i in common]
+        sel = [rows[i] for i in common] if c in paired else []
         summary[c] = {
-            "n": len(common),
+            "n": len(sel), "paired": c in paired,
+            "mean_flown_s": float(np.mean([r["duration"] for r in rows])) if rows else None,
             "mean_endurance_s": float(np.mean([r["endurance_s"] for r in sel])) if sel else None,
             "mean_power_w": float(np.mean([r["mean_power_w"] for r in sel])) if sel else None,
             "mean_energy_wh": float(np.mean([r["energy_wh"] for r in sel])) if sel else None,
