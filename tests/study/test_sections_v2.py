@@ -14,18 +14,22 @@ from vdrone.study import catalogue, report, sections
 
 
 def test_limit_onset_finds_the_start_of_an_oscillation() -> None:
-    t = np.arange(0.0, 120.0, 0.05)
+    t = np.arange(0.0, 160.0, 0.05)
     rng = np.random.default_rng(1)
     ez = 0.001 * rng.standard_normal(t.size)
-    ez[t >= 70.0] += 0.02 * np.sin(2 * np.pi * 1.5 * t[t >= 70.0])
+    ez[t >= 100.0] += 0.02 * np.sin(2 * np.pi * 1.5 * t[t >= 100.0])
     rho = 0.3 + 0.005 * t
     out = sections.limit_onset(t, ez, rho, transient=10.0)
-    # the trailing 2 s RMS crosses 3 mm (3× the ~1 mm level) within the first cycle
-    assert out["onset_s"] == pytest.approx(70.0, abs=1.0)
+    # the trailing 10 s RMS passes 3 mm (3× the 1 mm level) once 4 % of its window oscillates:
+    # RMS² = 1e-6 + w · 2e-4 > 9e-6 ⇔ w > 0.04, i.e. 0.4 s after the oscillation starts
+    assert out["onset_s"] == pytest.approx(100.4, abs=0.3)
     i = int(np.searchsorted(t, out["onset_s"]))
     assert out["rho"] == pytest.approx(rho[i])
-    assert out["level"] == pytest.approx(0.001, rel=0.15)
-    assert out["before_rmse"] == pytest.approx(0.001, rel=0.2)
+    assert out["level"] == pytest.approx(0.001, rel=0.1)
+    assert out["bound"] == pytest.approx(3 * out["level"])
+    # the 20 s before the onset hold its first ~0.4 s of oscillation (mean square 2e-4)
+    w = (out["onset_s"] - 100.0) / 20.0
+    assert out["before_rmse"] == pytest.approx(math.sqrt(0.001**2 + w * 2e-4), rel=0.2)
     assert out["after_rmse"] == pytest.approx(math.sqrt(0.001**2 + 0.02**2 / 2), rel=0.1)
     assert out["rho_max"] == pytest.approx(rho[-1])
     quiet = sections.limit_onset(t, 0.001 * rng.standard_normal(t.size), rho, 10.0)

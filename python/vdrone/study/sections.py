@@ -200,10 +200,12 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
 #: The gain sweep's "left its limit" test: the trailing ``ONSET_WINDOW_S`` RMS of e_z against
 #: ``ONSET_FACTOR`` × its median over the ``ONSET_REFERENCE_S`` that end ``ONSET_GAP_S`` earlier
 #: (the flight's own recent level), evaluated every ``ONSET_STEP_S``.
-ONSET_WINDOW_S = 2.0
+#: The window is long enough to average the bursts that sensor noise gives a 2 s RMS (×2–3 on
+#: the paper circle), so only a sustained rise counts.
+ONSET_WINDOW_S = 10.0
 ONSET_FACTOR = 3.0
-ONSET_REFERENCE_S = 25.0
-ONSET_GAP_S = 5.0
+ONSET_REFERENCE_S = 60.0
+ONSET_GAP_S = 10.0
 ONSET_STEP_S = 0.5
 #: Length of the windows before and after the onset (s).
 ONSET_SPAN_S = 20.0
