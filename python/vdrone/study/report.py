@@ -72,7 +72,8 @@ CAUSES: dict[str, str] = {
     "most_accurate_nominal": (
         "the comparators were made faithful: the PX4 hover-thrust estimator's predict step now "
         "adds `q dt²` (it was `q dt`, 100× the process noise at 100 Hz) and its accelerometer "
-        "noise is floored at 1 (m/s²)², so it adapts in ~10 s instead of ~1 s; PX4's battery "
+        "noise is floored at 1 (m/s²)², so it adapts in seconds instead of ~1 s (§9 gives its "
+        "63 % time against the replay's); PX4's battery "
         "scaling follows `THR_MDL_FAC`; ArduPilot's lift compensation nets `curve⁻¹(t)/v`; the "
         "`px4`/`ardupilot` rows are whole stacks with integrators."),
     "mc_lowest": (
@@ -80,8 +81,8 @@ CAUSES: dict[str, str] = {
         "not each controller's own survivors), the ranges were chosen so that the pack lasts, "
         "the pack protector acts on a filtered voltage, and the comparators changed as above."),
     "vdo_self_caused_more_than_ndo": (
-        "the Monte Carlo draws no longer run the pack down (start SoC ≥ 0.85, R0 ≤ 2×, "
-        "180 s): the high lift-loss ratios at which the VDO's limit cycle sets in "
+        "the Monte Carlo draws no longer run the pack down (§6 gives the ranges and their "
+        "energy budget): the high lift-loss ratios at which the VDO's limit cycle sets in "
         "(docs/VDO_AXIS_COUPLING.md) are rarely reached; self-caused failures are now counted "
         "against a pack that another controller flew to the end."),
     "px4_hover_self_caused": (
@@ -614,9 +615,10 @@ def _questions(results: dict[str, Any]) -> list[str]:
     res_ab = results.get("ablation") or {}
     if ab:
         L += ["", "Ablation (VDO/NDO z RMSE and MAE after the transient; < 1 = VDO better), "
-              "`realistic` with one effect removed at a time (the keys reset to `paper`):", "",
+              "`realistic` with one effect switched off at a time (the keys listed set to 0):",
+              "",
               "| variant | VDO/NDO RMSE | VDO/NDO MAE | VDO z RMSE (mm) | NDO z RMSE (mm) | "
-              "ends | keys reset |", "|---|---|---|---|---|---|---|"]
+              "ends | keys set to 0 |", "|---|---|---|---|---|---|---|"]
         for r in res_ab.get("rows", []):
             keys = ", ".join(f"`{k}`" for k in r["removed"]) or "—"
             L.append(f"| {r['variant']} | {r['rmse_ratio']:.3f} | {r['mae_ratio']:.3f} | "

@@ -421,17 +421,19 @@ def endurance(settings: Settings, seed: int = 7) -> dict[str, Any]:
             "common_draws": common, "summary": summary}
 
 
-#: The modelled effects of the ``realistic`` preset, each a predicate on a dotted config key:
-#: removing an effect sets every key it matches back to its ``paper`` value.
-EFFECTS: dict[str, tuple[str, ...]] = {
-    "sensor noise": ("sensors.position_noise_std", "sensors.velocity_noise_std",
-                     "sensors.attitude_noise_std", "sensors.rate_noise_std",
-                     "sensors.acceleration_noise_std"),
-    "sensor latency": ("sensors.latency_s",),
-    "ESC droop": ("rotors.winding_resistance",),
-    "rotor drag": ("rotors.drag_coefficient",),
-    "power-sensor noise": ("power_sensor.voltage_noise_std", "power_sensor.current_noise_std",
-                           "power_sensor.latency_s"),
+#: The modelled effects of the ``realistic`` preset and the value of each key that switches the
+#: effect off (removing an effect sets every key it has to that value; the ESC droop is in
+#: ``paper`` too, so "off" is not "as in paper").
+EFFECTS: dict[str, dict[str, Any]] = {
+    "sensor noise": {"sensors.position_noise_std": 0.0, "sensors.velocity_noise_std": 0.0,
+                     "sensors.attitude_noise_std": 0.0, "sensors.rate_noise_std": 0.0,
+                     "sensors.acceleration_noise_std": 0.0},
+    "sensor latency": {"sensors.latency_s": 0.0},
+    "ESC droop": {"rotors.winding_resistance": 0.0},
+    "rotor drag": {"rotors.drag_coefficient": 0.0},
+    "power-sensor noise and latency": {"power_sensor.voltage_noise_std": 0.0,
+                                       "power_sensor.current_noise_std": 0.0,
+                                       "power_sensor.latency_s": 0.0},
 }
 
 
@@ -447,16 +449,16 @@ def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 def realistic_effects() -> dict[str, dict[str, Any]]:
-    """Per effect of :data:`EFFECTS`, the keys on which ``realistic`` differs from ``paper`` and
-    the ``paper`` values that remove it (empty when the preset is missing or equal there)."""
+    """Per effect of :data:`EFFECTS` that ``realistic`` has (some key not at its "off" value),
+    the values that switch it off; empty when this build has no ``realistic`` preset."""
     if "realistic" not in PRESETS:
         return {}
-    paper, real = _flat(preset("paper").to_dict()), _flat(preset("realistic").to_dict())
+    real = _flat(preset("realistic").to_dict())
     out: dict[str, dict[str, Any]] = {}
-    for name, keys in EFFECTS.items():
-        diff = {k: paper[k] for k in keys if k in real and k in paper and real[k] != paper[k]}
-        if diff:
-            out[name] = diff
+    for name, off in EFFECTS.items():
+        present = {k: v for k, v in off.items() if k in real}
+        if any(real[k] != v for k, v in present.items()):
+            out[name] = present
     return out
 
 
@@ -466,14 +468,15 @@ def plant_summary(names: tuple[str, ...] = ("paper", "realistic")) -> dict[str, 
     out: dict[str, dict[str, Any]] = {}
     for name in available_presets(names):
         flat = _flat(preset(name).to_dict())
-        out[name] = {k: flat[k] for keys in EFFECTS.values() for k in keys if k in flat}
+        out[name] = {k: flat[k] for off in EFFECTS.values() for k in off if k in flat}
         out[name]["sensors.enabled"] = flat.get("sensors.enabled")
     return out
 
 
 def ablation(settings: Settings) -> dict[str, Any]:
-    """VDO against NDO on ``realistic`` and on ``realistic`` with one effect removed at a time
-    (:func:`realistic_effects`): z RMSE and MAE after the transient, and the VDO/NDO ratios."""
+    """VDO against NDO on ``realistic`` and on ``realistic`` with one effect switched off at a
+    time (:func:`realistic_effects`): z RMSE and MAE after the transient, and the VDO/NDO
+    ratios."""
     effects = realistic_effects()
     if not effects:
         return {"available": False, "rows": []}
