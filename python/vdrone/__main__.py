@@ -4,9 +4,10 @@
   VDO on the ``paper`` preset), prints the table of ``vd-sim compare`` (the same Rust report: the
   paper's Table II and VDO's improvements), writes it as Markdown (``table.md``), the JSON
   document of ``vd-sim compare --json`` (``table.json``) and the figures (PNG) into ``DIR``.
-* ``python -m vdrone study --out docs/ [--quick]`` regenerates the study (``RESULTS.md``,
-  ``results.json``, ``figures/``): every controller, aggressiveness, observer gain, Monte Carlo,
-  faults and the feed-forward loop (see :mod:`vdrone.study`).
+* ``python -m vdrone study --out docs/ [--quick] [--monte-carlo N] [--endurance-draws N]``
+  regenerates the study (``RESULTS.md``, ``results.json``, ``figures/``): every controller on
+  both presets, aggressiveness, observer gain, paired Monte Carlo, endurance, the realistic
+  ablation, the upstream replays, faults and the feed-forward loop (see :mod:`vdrone.study`).
 * ``python -m vdrone replay LOG [--vehicle FILE] [--out DIR] [--mcap] [--compare S]`` reads a
   PX4 (ULog, sdlog2) or ArduPilot (DataFlash) log, runs the VDO and the NDO over its hover, fits
   the battery and writes a Markdown report with PNGs (see :mod:`vdrone.realflight`).
@@ -39,6 +40,8 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--quick", action="store_true", help="short flights (smoke test)")
     st.add_argument("--monte-carlo", type=int, default=None,
                     help="Monte Carlo flights per controller (default 200)")
+    st.add_argument("--endurance-draws", type=int, default=None,
+                    help="draws of the endurance experiment, flown to the cut-off (default 4)")
     st.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
     st.add_argument("--no-progress", action="store_true", help="no progress bars")
     rp = sub.add_parser("replay", help="real flight log: observers, battery fit, report")
@@ -102,6 +105,12 @@ def _study(args: argparse.Namespace) -> int:
             print(f"error: --monte-carlo = {args.monte_carlo} (expected >= 1)", file=sys.stderr)
             return 2
         settings.monte_carlo = args.monte_carlo
+    if args.endurance_draws is not None:
+        if args.endurance_draws < 1:
+            print(f"error: --endurance-draws = {args.endurance_draws} (expected >= 1)",
+                  file=sys.stderr)
+            return 2
+        settings.endurance_draws = args.endurance_draws
     settings.workers = args.workers
     settings.progress = not args.no_progress
     try:
@@ -110,7 +119,8 @@ def _study(args: argparse.Namespace) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(f"wrote {args.out / 'RESULTS.md'}, {args.out / 'results.json'} and figures in "
-          f"{args.out / 'figures'} ({results['meta']['wall_time_s']:.0f} s)")
+          f"{args.out / 'figures'} ({results['meta']['wall_time_s']:.0f} s wall, "
+          f"{results['meta']['cpu_time_s']:.0f} s CPU)")
     return 0
 
 
