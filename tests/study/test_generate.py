@@ -50,7 +50,8 @@ def test_quick_study_writes_results_and_figures(tmp_path: Path) -> None:
         assert s["paired"]["p95_z_rmse"] is None  # 3 draws < 30
         assert s["self_caused"]["count"] == sum(s["self_caused"]["kinds"].values())
         assert all(mc["per_flight"][c]["end"][i] == "completed" for i in common)
-        assert "endurance" in s and s["endurance"]["n"] == len(data["endurance"]["common_draws"])
+        e = s["endurance"]
+        assert e["n"] == (len(data["endurance"]["common_draws"]) if e["paired"] else 0)
     # upstream replays: one result per check, in the results.json shape
     assert data["upstream"] and all(
         {"check", "port", "replay", "tolerance", "passed"} <= set(c) for c in data["upstream"])
