@@ -121,3 +121,18 @@ def test_questions_name_the_best_scheme_and_its_ratio() -> None:
     assert q["mc"]["statistic"].startswith("paired p95")
     assert q["mc"]["reference"] == "vdo"
     assert q["mc"]["ratio"] == pytest.approx(3.0)
+
+
+def test_the_ablation_switches_off_only_what_realistic_has() -> None:
+    if "realistic" not in vdrone.config.PRESETS:
+        pytest.skip("this build has no realistic preset")
+    effects = sections.realistic_effects()
+    real = sections._flat(vdrone.preset("realistic").to_dict())
+    assert effects, "realistic differs from an effect-free plant somewhere"
+    for name, off in effects.items():
+        assert set(off) <= set(sections.EFFECTS[name])
+        assert any(real[k] != v for k, v in off.items()), name
+        cfg = vdrone.preset("realistic")
+        for k, v in off.items():
+            cfg[k] = v
+        cfg.validate()
