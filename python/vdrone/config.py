@@ -27,7 +27,7 @@ from ._vdrone import ConfigError, ConfigTypeError
 __all__ = ["PRESETS", "Config", "preset", "resolve", "to_json"]
 
 #: Names accepted by :func:`preset`.
-PRESETS: tuple[str, ...] = ("paper",)
+PRESETS: tuple[str, ...] = ("paper", "realistic")
 
 
 #: Deepest nesting of dicts and lists accepted in a config (the TOML document nests 4 deep).
@@ -108,7 +108,7 @@ class Config(MutableMapping[str, Any]):
     # --- construction -------------------------------------------------------------------------
     @classmethod
     def preset(cls, name: str = "paper") -> Config:
-        """The built-in preset ``name`` (only ``"paper"`` today), every key filled in."""
+        """The built-in preset ``name`` (``"paper"`` or ``"realistic"``), every key filled in."""
         if not isinstance(name, str):
             raise TypeError(f"preset name must be a string, got {type(name).__name__}")
         return cls(json.loads(_vdrone.preset_json(name)))
@@ -214,7 +214,8 @@ class Config(MutableMapping[str, Any]):
 
 
 def preset(name: str = "paper") -> Config:
-    """The built-in preset ``name`` as an editable :class:`Config` (only ``"paper"`` today)."""
+    """The built-in preset ``name`` (``"paper"`` or ``"realistic"``) as an editable
+    :class:`Config`."""
     return Config.preset(name)
 
 

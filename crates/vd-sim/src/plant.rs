@@ -2,14 +2,16 @@
 //!
 //! One [`Plant::step`] of `dt` (s) with ESC commands `u` (dimensionless):
 //!
-//! 1. the electrical load of the **current** rotor speeds, `P = Σ Q_i ω_i / η + P_aux` (W), is
-//!    drawn
-//!    from the battery: `I V_bus = P` is solved in closed form ([`Battery::solve_load`]);
-//! 2. with `u` and `V_bus` held, the rotor lag `ω̇_i = (ω_ss,i − ω_i)/τ_m`,
-//!    `ω_ss,i = K_v,i u_i V_bus`, is linear and is solved exactly,
+//! 1. the electrical load of the **current** rotor speeds,
+//!    `P = Σ (Q_i ω_i + I_m,i² R_m) / η + P_aux` (W), is drawn from the battery: `I V_bus = P` is
+//!    solved in closed form ([`Battery::solve_load`]);
+//! 2. with `u` and `V_bus` held, the steady speeds `ω_ss,i` (the ESC with winding resistance,
+//!    [`Propulsion::steady_speeds`], evaluated once per step) are held too, so the rotor lag
+//!    `ω̇_i = (ω_ss,i − ω_i)/τ_m` is linear and is solved exactly,
 //!    `ω_i(t₀ + s) = ω_ss,i + (ω_i(t₀) − ω_ss,i) e^{−s/τ_m}`; the rigid body takes one classical RK4
 //!    step driven by the rotor wrench at each stage's time (`t₀`, `t₀ + dt/2` twice, `t₀ + dt`) from
-//!    those exact speeds (plus an optional external wrench);
+//!    those exact speeds, plus the rotor drag `−k_d Σ|ω_i| v_⊥` of each stage's speeds and body
+//!    velocity (when `rotors.drag_coefficient > 0`), plus an optional external wrench;
 //! 3. the battery is advanced over `dt` at the current `I` of step 1.
 //!
 //! If the pack cannot deliver `P` (`E² < 4 R P`), the step runs at the pack's maximum-power point
@@ -20,7 +22,7 @@
 //!
 //! Frames: earth NED, body FRD; thrust along `−z_B`.
 
-use nalgebra::Vector3;
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::battery::{Battery, Load, PowerLimit};
 use crate::config::PlantConfig;
@@ -85,6 +87,13 @@ pub struct PlantStep {
     pub cell_voltage: f64,
     /// Mechanical shaft power at the end of the step `Σ Q_i ω_i` (W).
     pub shaft_power: f64,
+    /// Motor currents at the end of the step, `I_m,i = K_v,i Q_i` (A).
+    pub motor_currents: PerRotor,
+    /// Copper loss of the motors at the end of the step, `Σ I_m,i² R_m` (W).
+    pub copper_power: f64,
+    /// Rotor drag force on the body at the end of the step, FRD (N); zero with
+    /// `rotors.drag_coefficient = 0`.
+    pub rotor_drag_force: Vector3<f64>,
     /// Produced collective thrust along `−z_B` at the end of the step (N).
     pub collective_thrust: f64,
     /// Produced body torque at the end of the step, FRD (N m).
@@ -307,17 +316,11 @@ impl Plant {
     /// bus
     /// voltage the battery gives now under that load. With motor mismatch the torque is not zero.
     pub fn hover_command_uniform(&self) -> Result<f64> {
-        // thrust depends on s = u V only: s = √(m g / Σ c_i K_v,i²); the speeds K_v,i s fix the load
+        // thrust depends on the drive s = u V only (Propulsion::uniform_drive); the steady speeds
+        // at s fix the load
         let weight = self.config.vehicle.weight();
-        let gain: f64 = self
-            .propulsion
-            .thrust_coefficients()
-            .iter()
-            .zip(self.propulsion.speed_constants().iter())
-            .map(|(c, k)| c * k * k)
-            .sum();
-        let s = (weight / gain).sqrt();
-        let speeds = self.propulsion.speed_constants().map(|k| k * s);
+        let s = self.propulsion.uniform_drive(weight)?;
+        let speeds = self.propulsion.steady_speeds_at_drive(s);
         let p = self.propulsion.electrical_power(&speeds);
         let load = self.battery.solve_load(p).map_err(|l| {
             SimError::invalid_input(
@@ -388,7 +391,9 @@ impl Plant {
             op.emf *= self.bus_voltage_factor;
             op.resistance *= self.bus_voltage_factor;
         }
-        let demanded = self.propulsion.bus_power(start.shaft_power);
+        let demanded = self
+            .propulsion
+            .bus_power(start.shaft_power, start.copper_power);
         let (current, bus_voltage, status) = match Battery::solve_load_at(&op, demanded) {
             Ok(load) => {
                 let status = if load.cell_voltage < self.battery.config().cutoff_cell_voltage {
@@ -423,11 +428,16 @@ impl Plant {
                 check_finite_at("rotor_speeds", i, *s)?;
             }
         }
-        let mid = self
-            .propulsion
-            .wrench(&lag(&self.rotor_speeds, &steady, factors.half));
+        let mid_speeds = lag(&self.rotor_speeds, &steady, factors.half);
+        let mid = self.propulsion.wrench(&mid_speeds);
         let end = self.propulsion.loads(&speeds);
-        let body = self.rk4(&start.wrench, &mid, &end.wrench, external, dt);
+        let drag_speeds = [&self.rotor_speeds, &mid_speeds, &speeds];
+        let body = self.rk4(
+            [&start.wrench, &mid, &end.wrench],
+            self.drag_on().then_some(drag_speeds),
+            external,
+            dt,
+        );
         let new_state = RigidBodyState::from_array(&body)?;
 
         // 3. battery
@@ -460,12 +470,19 @@ impl Plant {
         check_time_step(dt)?;
         check_speeds(rotor_speeds)?;
         let w = self.propulsion.wrench(rotor_speeds);
-        let input = RigidBodyInput {
-            force_body: w.force_body(),
-            torque_body: w.torque,
-            ..Default::default()
+        let new_state = if self.drag_on() {
+            // the rotor drag depends on each stage's velocity: the plant's own RK4
+            let held = [rotor_speeds; 3];
+            let x = self.rk4([&w; 3], Some(held), &RigidBodyInput::default(), dt);
+            RigidBodyState::from_array(&x)?
+        } else {
+            let input = RigidBodyInput {
+                force_body: w.force_body(),
+                torque_body: w.torque,
+                ..Default::default()
+            };
+            self.body.step(&self.state, &input, dt)?
         };
-        let new_state = self.body.step(&self.state, &input, dt)?;
         self.state = new_state;
         self.rotor_speeds = *rotor_speeds;
         self.time += dt;
@@ -507,6 +524,9 @@ impl Plant {
             demanded_power,
             cell_voltage,
             shaft_power: loads.shaft_power,
+            motor_currents: loads.currents,
+            copper_power: loads.copper_power,
+            rotor_drag_force: self.drag_on_state(&self.rotor_speeds),
             collective_thrust: loads.wrench.collective,
             torque: loads.wrench.torque,
             rotor_speeds: self.rotor_speeds,
@@ -515,17 +535,44 @@ impl Plant {
         }
     }
 
+    /// `true` if the rotor drag is modelled (`rotors.drag_coefficient > 0`).
+    fn drag_on(&self) -> bool {
+        self.propulsion.rotor_config().drag_coefficient > 0.0
+    }
+
+    /// The rotor drag force (FRD, N) at rotor speeds `speeds` (rad/s) and the current state.
+    fn drag_on_state(&self, speeds: &PerRotor) -> Vector3<f64> {
+        if !self.drag_on() {
+            return Vector3::zeros();
+        }
+        let v_body = self
+            .state
+            .attitude
+            .inverse_transform_vector(&self.state.velocity);
+        self.propulsion.rotor_drag(speeds, &v_body).force
+    }
+
     /// One classical RK4 step of the rigid body (the operations of [`rk4_step`], on packed arrays
-    /// without intermediate copies), the rotors producing `start` at the start of the step, `mid`
-    /// at its middle (stages 2 and 3) and `end` at its end.
+    /// without intermediate copies), the rotors producing `wrenches[0]` at the start of the step,
+    /// `wrenches[1]` at its middle (stages 2 and 3) and `wrenches[2]` at its end. With
+    /// `drag_speeds` (the rotor speeds at those three times, rad/s) each stage adds the rotor
+    /// drag of those speeds at its own state's body velocity ([`Propulsion::rotor_drag`]).
     fn rk4(
         &self,
-        start: &Wrench,
-        mid: &Wrench,
-        end: &Wrench,
+        wrenches: [&Wrench; 3],
+        drag_speeds: Option<[&PerRotor; 3]>,
         external: &RigidBodyInput,
         dt: f64,
     ) -> [f64; STATE_LEN] {
+        let [start, mid, end] = wrenches;
+        // the body's input at stage state `x` with rotor wrench `w` (and speeds `n` of drag_speeds)
+        let stage = |x: &[f64; STATE_LEN], w: &Wrench, n: usize| {
+            let base = input(w, external);
+            match drag_speeds.and_then(|d| d.get(n).copied()) {
+                Some(speeds) => self.with_drag(base, x, speeds),
+                None => base,
+            }
+        };
         let x0 = {
             let q = self.state.attitude.quaternion();
             let (p, v, w) = (
@@ -539,34 +586,58 @@ impl Plant {
         };
         let half = 0.5 * dt;
         let sixth = dt / 6.0;
-        let mid = input(mid, external);
         let mut x = [0.0; STATE_LEN];
         let mut k = [0.0; STATE_LEN];
         // k1
         self.body
-            .derivative_into(&x0, &input(start, external), &mut k);
+            .derivative_into(&x0, &stage(&x0, start, 0), &mut k);
         let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
         for i in 0..STATE_LEN {
             x[i] = x0[i] + k[i] * half;
         }
         // k2
-        self.body.derivative_into(&x, &mid, &mut k);
+        self.body.derivative_into(&x, &stage(&x, mid, 1), &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * half;
         }
         // k3
-        self.body.derivative_into(&x, &mid, &mut k);
+        self.body.derivative_into(&x, &stage(&x, mid, 1), &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * dt;
         }
         // k4
-        self.body.derivative_into(&x, &input(end, external), &mut k);
+        self.body.derivative_into(&x, &stage(&x, end, 2), &mut k);
         for i in 0..STATE_LEN {
             x[i] = x0[i] + (sum[i] + k[i]) * sixth;
         }
         x
+    }
+}
+
+impl Plant {
+    /// `input` plus the rotor drag of rotor speeds `speeds` (rad/s) at the body velocity of the
+    /// packed state `x` (earth velocity rotated into FRD by its normalised quaternion).
+    fn with_drag(
+        &self,
+        mut input: RigidBodyInput,
+        x: &[f64; STATE_LEN],
+        speeds: &PerRotor,
+    ) -> RigidBodyInput {
+        let (v, q) = match (x.get(3..6), x.get(6..10)) {
+            (Some(&[vx, vy, vz]), Some(&[w, i, j, k])) => (
+                Vector3::new(vx, vy, vz),
+                UnitQuaternion::new_normalize(Quaternion::new(w, i, j, k)),
+            ),
+            _ => return input,
+        };
+        let drag = self
+            .propulsion
+            .rotor_drag(speeds, &q.inverse_transform_vector(&v));
+        input.force_body += drag.force;
+        input.torque_body.z += drag.yaw_torque;
+        input
     }
 }
 
@@ -655,13 +726,21 @@ mod tests {
         let u0 = p.set_hover(Vector3::zeros()).unwrap();
         let tau = p.config().rotors.time_constant;
         let kv = *p.speed_constants();
+        let (r_m, kq) = (
+            p.config().rotors.winding_resistance,
+            *p.propulsion().torque_coefficients(),
+        );
+        assert!(r_m > 0.0);
         for n in 0..40 {
             let w0 = *p.rotor_speeds();
             // alternate step lengths: the cached factors must follow dt
             let dt = if n % 3 == 0 { 2.5e-4 } else { 1e-3 };
             let s = p.step(&wobbling_commands(&u0, n), dt).unwrap();
             for i in 0..ROTORS {
-                let ss = kv[i] * s.commands[i] * s.bus_voltage;
+                // the ESC's steady speed: the root of a ω² + ω − K_v u V = 0, a = K_v² R_m c k_Q
+                let a = kv[i] * kv[i] * r_m * kq[i];
+                let x = kv[i] * s.commands[i] * s.bus_voltage;
+                let ss = (-1.0 + (1.0 + 4.0 * a * x).sqrt()) / (2.0 * a);
                 let f = |w: f64| (ss - w) / tau;
                 let (mut w, h) = (w0[i], dt / 200.0);
                 for _ in 0..200 {

@@ -68,12 +68,18 @@ fn with_a_sagging_battery_fixed_hover_commands_sink() {
 
 #[test]
 fn steady_thrust_scales_with_the_square_of_the_bus_voltage() {
+    // the ideal ESC (no winding resistance): ω_ss = K_v u V exactly (tests/esc_droop.rs has the
+    // droop)
     let mut volts_thrust = Vec::new();
     for soc0 in [0.95, 0.4] {
         let cfg = PlantConfig {
             battery: BatteryConfig {
                 soc0,
                 ..stiff_battery()
+            },
+            rotors: RotorConfig {
+                winding_resistance: 0.0,
+                ..RotorConfig::default()
             },
             ..PlantConfig::default()
         };
@@ -93,8 +99,11 @@ fn steady_thrust_scales_with_the_square_of_the_bus_voltage() {
 
 #[test]
 fn lower_rotor_makes_kappa_of_the_upper_thrust_at_equal_speed() {
+    // without winding resistance equal commands give equal speeds (with it the lower rotor's
+    // larger torque makes it droop more)
     let rotors = RotorConfig {
         mismatch: 0.0,
+        winding_resistance: 0.0,
         ..RotorConfig::default()
     };
     let cfg = PlantConfig {
@@ -120,7 +129,11 @@ fn lower_rotor_makes_kappa_of_the_upper_thrust_at_equal_speed() {
             max_relative = 1e-12
         );
         let q = p.drag_torques(&s.rotor_speeds);
-        assert_relative_eq!(q[arm + 4] / q[arm], 0.75f64.powf(1.5), max_relative = 1e-12);
+        assert_relative_eq!(
+            q[arm + 4] / q[arm],
+            rotors.lower_torque_factor,
+            max_relative = 1e-12
+        );
     }
 }
 
@@ -129,6 +142,8 @@ fn without_coaxial_loss_or_mismatch_the_plant_produces_what_vd_core_allocates() 
     let rotors = RotorConfig {
         mismatch: 0.0,
         coaxial_factor: 1.0,
+        lower_torque_factor: 1.0,
+        winding_resistance: 0.0,
         ..RotorConfig::default()
     };
     let p = Propulsion::new(&rotors, &Default::default(), 0).unwrap();

@@ -94,7 +94,9 @@ impl VehicleConfig {
 pub struct RotorConfig {
     /// Motor time constant `τ_m` of `ω̇ = (ω_ss − ω)/τ_m` (s).
     pub time_constant: f64,
-    /// Nominal speed constant `K_v` of the open-loop ESC, `ω_ss = K_v u V_bus` (rad/s/V).
+    /// Nominal motor speed constant `K_v` (rad/s/V): the open-loop ESC's steady speed is
+    /// `ω_ss = K_v (u V_bus − I_m R_m)` (docs/DESIGN.md §5.2); its torque constant is `1/K_v`
+    /// (N m/A, SI).
     pub speed_constant: f64,
     /// Thrust coefficient `k_T` of an upper rotor, `T = k_T ω²` (N s²).
     pub thrust_coefficient: f64,
@@ -102,10 +104,22 @@ pub struct RotorConfig {
     pub torque_coefficient: f64,
     /// Arm length `l`, centre of mass to rotor axis (m).
     pub arm_length: f64,
-    /// Coaxial factor `κ` in `(0, 1]`: a lower rotor makes `κ k_T ω²` of thrust and `κ^1.5 k_Q ω²`
-    /// of
-    /// torque (dimensionless).
+    /// Coaxial factor `κ` in `(0, 1]`: a lower rotor makes `κ k_T ω²` of thrust (dimensionless).
     pub coaxial_factor: f64,
+    /// Lower-rotor torque factor `c_Q` (> 0): a lower rotor, in the upper rotor's slipstream,
+    /// needs `c_Q k_Q ω²` of drag torque (dimensionless). Default 1.058 from momentum theory with
+    /// `κ = 0.75` and an induced share of 0.6 of the upper rotor's power (docs/DESIGN.md §5.2);
+    /// `κ^1.5` is the model before issue 13.
+    pub lower_torque_factor: f64,
+    /// Winding resistance `R_m` of each motor (Ω, ≥ 0): the steady speed droops with the motor
+    /// current, `ω_ss = K_v (u V_bus − I_m R_m)`, and the copper loss `I_m² R_m` is drawn from the
+    /// bus. 0 = the ideal ESC `ω_ss = K_v u V_bus`. Default 0.10 Ω: the range of datasheets of
+    /// ~400 rpm/V outrunners for 6S, not measured on the paper's motors (docs/DESIGN.md §5.8).
+    pub winding_resistance: f64,
+    /// Rotor drag coefficient `k_d` (N s/m per rad/s, ≥ 0): each rotor feels
+    /// `F_i = −k_d |ω_i| v_⊥` in the body frame, `v_⊥` the body velocity perpendicular to the rotor
+    /// axis (blade flapping and induced drag, Martin & Salaün 2010). 0 = off (the `paper` preset).
+    pub drag_coefficient: f64,
     /// Half-width of the uniform per-motor speed-constant mismatch: `K_v,i = K_v (1 + δ_i)`,
     /// `δ_i ~ U[−mismatch, +mismatch]` (dimensionless, in `[0, 1)`).
     pub mismatch: f64,
@@ -126,6 +140,9 @@ impl Default for RotorConfig {
             torque_coefficient: 2.4e-7,
             arm_length: 0.30,
             coaxial_factor: 0.75,
+            lower_torque_factor: 1.058,
+            winding_resistance: 0.10,
+            drag_coefficient: 0.0,
             mismatch: 0.02,
             command_min: 0.0,
             command_max: 1.0,
@@ -143,6 +160,9 @@ impl RotorConfig {
         check::positive(self.arm_length).key("rotors.arm_length")?;
         check::in_range(self.coaxial_factor, Interval::left_open(0.0, 1.0))
             .key("rotors.coaxial_factor")?;
+        check::positive(self.lower_torque_factor).key("rotors.lower_torque_factor")?;
+        check::non_negative(self.winding_resistance).key("rotors.winding_resistance")?;
+        check::non_negative(self.drag_coefficient).key("rotors.drag_coefficient")?;
         check::in_range(self.mismatch, Interval::right_open(0.0, 1.0)).key("rotors.mismatch")?;
         check::in_range(self.command_min, Interval::right_open(0.0, 1.0))
             .key("rotors.command_min")?;
@@ -157,12 +177,14 @@ impl RotorConfig {
     }
 }
 
-/// Power-train parameters (section `electrical`): `I = (Σ Q_i ω_i / η + P_aux) / V_bus`.
+/// Power-train parameters (section `electrical`):
+/// `I = (Σ (Q_i ω_i + I_m,i² R_m) / η + P_aux) / V_bus`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ElectricalConfig {
-    /// Combined motor + ESC efficiency `η` from electrical to shaft power (dimensionless, in
-    /// `(0, 1]`).
+    /// Efficiency `η` of the ESCs and of the motor losses other than copper (iron, friction), from
+    /// bus power to the motors' shaft + copper power `Σ (Q_i ω_i + I_m,i² R_m)` (dimensionless, in
+    /// `(0, 1]`). Before issue 13 (no winding resistance) it was the whole motor + ESC efficiency.
     pub efficiency: f64,
     /// Constant auxiliary electrical load `P_aux` (avionics) (W).
     pub aux_power: f64,
@@ -171,7 +193,7 @@ pub struct ElectricalConfig {
 impl Default for ElectricalConfig {
     fn default() -> Self {
         Self {
-            efficiency: 0.78,
+            efficiency: 0.90,
             aux_power: 20.0,
         }
     }

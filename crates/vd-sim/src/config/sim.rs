@@ -86,11 +86,63 @@ impl SimConfig {
         }
     }
 
-    /// The preset called `name` (only `paper` today).
+    /// The built-in preset `realistic` (docs/DESIGN.md §5.8): the `paper` preset flown with
+    /// motion-capture-like state noise and latency, a noisy and delayed power module and rotor
+    /// drag. Every other key (the ESC droop `rotors.winding_resistance` included, which `paper`
+    /// already has) is the `paper` value; [`SimConfig::REALISTIC_KEYS`] lists the keys that differ.
+    pub fn realistic() -> Self {
+        let paper = Self::paper();
+        Self {
+            rotors: RotorConfig {
+                drag_coefficient: 1.0e-4,
+                ..paper.rotors.clone()
+            },
+            sensors: SensorConfig {
+                enabled: true,
+                position_noise_std: 0.002,
+                velocity_noise_std: 0.02,
+                attitude_noise_std: 0.002,
+                rate_noise_std: 0.01,
+                latency_s: 0.004,
+                ..paper.sensors.clone()
+            },
+            power_sensor: PowerSensorConfig {
+                voltage_noise_std: 0.05,
+                current_noise_std: 0.2,
+                latency_s: 0.01,
+            },
+            ..paper
+        }
+    }
+
+    /// The dotted keys in which [`SimConfig::realistic`] differs from [`SimConfig::paper`].
+    pub const REALISTIC_KEYS: [&'static str; 10] = [
+        "rotors.drag_coefficient",
+        "sensors.enabled",
+        "sensors.position_noise_std",
+        "sensors.velocity_noise_std",
+        "sensors.attitude_noise_std",
+        "sensors.rate_noise_std",
+        "sensors.latency_s",
+        "power_sensor.voltage_noise_std",
+        "power_sensor.current_noise_std",
+        "power_sensor.latency_s",
+    ];
+
+    /// The names of the built-in presets ([`SimConfig::preset`]).
+    pub const PRESETS: [&'static str; 2] = ["paper", "realistic"];
+
+    /// The preset called `name`: `paper` ([`SimConfig::paper`]) or `realistic`
+    /// ([`SimConfig::realistic`]).
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "paper" => Ok(Self::paper()),
-            _ => Err(SimError::invalid_input("preset", name, "one of paper")),
+            "realistic" => Ok(Self::realistic()),
+            _ => Err(SimError::invalid_input(
+                "preset",
+                name,
+                format!("one of {}", Self::PRESETS.join(", ")),
+            )),
         }
     }
 
