@@ -215,15 +215,23 @@ class Flight:
         """``run.record`` of the flight: ``"full"`` or ``"metrics"`` (no sample kept)."""
         return str(self.config["run"].get("record", "full"))
 
+    @property
+    def endurance_s(self) -> float | None:
+        """Endurance (s): the time of the battery cut-off if the flight ended ``battery-cutoff``
+        (the pack protector, ``battery.cutoff_filter_s``), else ``None`` (the flight did not run
+        the pack down). As ``endurance_s`` of ``vd-sim run --json``."""
+        return self.duration if self.end_reason == "battery-cutoff" else None
+
     def summary(self) -> dict[str, Any]:
-        """One flat row: ``controller``, ``end_reason``, ``duration`` (s), ``controller_faults``,
-        ``seed`` and every metric accumulated while flying under a dotted name
+        """One flat row: ``controller``, ``end_reason``, ``duration`` (s), ``endurance_s`` (s, or
+        ``None``: :attr:`endurance_s`), ``controller_faults``, ``seed`` and every metric accumulated while flying under a dotted name
         (``whole.z.rmse`` in m, ``after_transient.samples``, ``battery.v_end`` in V, ...; see
         :meth:`metrics`). Figures of an empty window are NaN, its ``samples`` 0."""
         row: dict[str, Any] = {
             "controller": self.controller,
             "end_reason": self.end_reason,
             "duration": self.duration,
+            "endurance_s": self.endurance_s,
             "controller_faults": self.controller_faults,
             "seed": int(self.config["seed"]),
         }

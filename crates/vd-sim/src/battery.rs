@@ -634,6 +634,26 @@ impl Battery {
             end: DischargeEnd::Completed,
         })
     }
+
+    // --- added for `scenario.start = "on-reference"` (issue 13 §2, simulation.rs) ---
+    /// Sets the RC branch voltages per cell `v_k` (V, finite), one per branch: the polarisation
+    /// of a pack taken over from another flight (the pre-flight of `scenario.start`).
+    pub fn set_rc_voltages(&mut self, voltages: &[f64]) -> Result<()> {
+        if voltages.len() != self.branch_count {
+            return Err(crate::error::SimError::invalid_input(
+                "rc_voltages",
+                format!("{} values", voltages.len()),
+                format!("{} values (one per RC branch)", self.branch_count),
+            ));
+        }
+        for (i, v) in voltages.iter().enumerate() {
+            check_finite_at("rc_voltages", i, *v)?;
+        }
+        for (dst, v) in self.rc_voltages.iter_mut().zip(voltages) {
+            *dst = *v;
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

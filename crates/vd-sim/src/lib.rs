@@ -28,6 +28,7 @@ pub mod metrics;
 pub mod names;
 pub mod plant;
 pub mod propulsion;
+pub mod protector;
 pub mod record;
 pub mod report;
 pub mod rigid_body;

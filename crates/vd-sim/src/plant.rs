@@ -14,8 +14,9 @@
 //!
 //! If the pack cannot deliver `P` (`E² < 4 R P`), the step runs at the pack's maximum-power point
 //! (`V_bus = E/2`, `I = E/(2R)`) and reports [`PowerStatus::CannotDeliver`]; if a cell's terminal
-//! voltage is below the cut-off it reports [`PowerStatus::CutOff`]. Either ends a flight; neither
-//! produces a NaN. Bad input (non-finite commands, bad `dt`) is a typed error and leaves the plant
+//! voltage is below the cut-off it reports [`PowerStatus::CutOff`]. Neither produces a NaN. A power
+//! limit ends a flight; the instantaneous cut-off does not by itself — the flight's pack protector
+//! decides on the filtered voltage ([`crate::protector`]). Bad input (non-finite commands, bad `dt`) is a typed error and leaves the plant
 //! unchanged.
 //!
 //! Frames: earth NED, body FRD; thrust along `−z_B`.
@@ -35,8 +36,9 @@ use crate::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, al
 pub enum PowerStatus {
     /// The pack delivered the demanded power with every cell above the cut-off voltage.
     Nominal,
-    /// The pack delivered the power, but a cell's terminal voltage is below the cut-off: the flight
-    /// ends.
+    /// The pack delivered the power, but a cell's terminal voltage is below the cut-off now (the
+    /// pack protector, [`crate::protector`], decides on the filtered voltage whether the flight
+    /// ends).
     CutOff {
         /// Cell terminal voltage under the step's load (V).
         cell_voltage: f64,
@@ -52,9 +54,10 @@ impl PowerStatus {
         matches!(self, PowerStatus::Nominal)
     }
 
-    /// `true` if this status ends a flight (cut-off or power limit).
+    /// `true` if this status ends a flight by itself: the power limit only (an instantaneous
+    /// [`PowerStatus::CutOff`] is judged by the pack protector, [`crate::protector`]).
     pub fn ends_flight(&self) -> bool {
-        !self.is_nominal()
+        matches!(self, PowerStatus::CannotDeliver(_))
     }
 }
 

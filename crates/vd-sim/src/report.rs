@@ -66,6 +66,7 @@ pub fn json_document(runs: &[ReportRun]) -> String {
                 "controller": f.controller.name(),
                 "duration_s": f.duration,
                 "end_reason": f.end_reason.name(),
+                "endurance_s": f.endurance(),
                 "rmse_m": axes(&w, |s| s.rmse),
                 "mae_m": axes(&w, |s| s.mae),
                 "max_abs_m": axes(&w, |s| s.max),
@@ -253,6 +254,7 @@ mod tests {
         let run = &doc["runs"][0];
         assert_eq!(run["controller"], "vdo");
         assert_eq!(run["end_reason"], "completed");
+        assert!(run["endurance_s"].is_null());
         assert_eq!(run["battery"]["v_end"], f.battery().v_end);
         assert_eq!(run["samples"], f.record.len());
         assert!(run["mcap"].is_null());

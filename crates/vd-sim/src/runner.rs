@@ -27,7 +27,9 @@ use crate::{ControllerKind, SimConfig};
 pub enum EndReason {
     /// The whole scenario was flown.
     Completed,
-    /// A cell's terminal voltage fell below the cut-off.
+    /// The pack protector cut the pack off: the loaded cell voltage, filtered over
+    /// `battery.cutoff_filter_s`, fell below `battery.cutoff_cell_voltage`
+    /// ([`crate::protector`]).
     BatteryCutoff,
     /// The pack could not deliver the demanded power.
     PowerLimit,
@@ -114,6 +116,12 @@ impl Flight {
     /// ended before it).
     pub fn metrics_after_transient(&self) -> TrackingMetrics {
         self.metrics.after_transient
+    }
+
+    /// Endurance (s): the time of the battery cut-off if the flight ended
+    /// [`EndReason::BatteryCutoff`], else `None` (the flight did not run the pack down).
+    pub fn endurance(&self) -> Option<f64> {
+        (self.end_reason == EndReason::BatteryCutoff).then_some(self.duration)
     }
 
     /// Battery summary (NaN figures for a flight without a sample).

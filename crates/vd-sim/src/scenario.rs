@@ -7,6 +7,10 @@
 //!   derivatives
 //!   are zero (a true step, as a waypoint change);
 //! * `figure8`: a lemniscate of Gerono in the horizontal plane, `[r sin(2wt)/2, r sin(wt), −h]`.
+//!
+//! How a flight starts is `scenario.start` ([`StartMode`]): on the reference (the default, after
+//! a pre-flight of `scenario.settle_duration` seconds that is not recorded) or at rest
+//! (docs/DESIGN.md §5.6).
 
 use crate::config::Key;
 use nalgebra::Vector3;
@@ -53,6 +57,47 @@ impl ScenarioKind {
     }
 }
 
+/// How a flight starts (`scenario.start`; docs/DESIGN.md §5.6).
+///
+/// Names: serde and strum kebab-case ([`crate::names`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+#[derive(EnumString, IntoStaticStr, VariantNames, EnumIter)]
+#[strum(serialize_all = "kebab-case")]
+pub enum StartMode {
+    /// On the reference, settled: before `t = 0` the closed loop flies the scenario's own
+    /// reference for `scenario.settle_duration` seconds (from rest at `p_d(−settle_duration)`,
+    /// not recorded, no fault, no sensor fault), so every controller's estimators reach their
+    /// in-flight value by their own algorithm; at `t = 0` the rigid body is put on the reference
+    /// (position, velocity, the Hopf attitude of `m (a_d − g e3)` with yaw `ψ_d`, its body rate),
+    /// the rotor speeds and every controller state are kept, and the battery's state of charge
+    /// and temperature are restored to `battery.soc0` and the initial temperature (its
+    /// polarisation is kept: the pack is as after a take-off).
+    #[default]
+    OnReference,
+    /// At rest, level, at `p_d(0)`, rotors at hover speed, every estimator at its initial value,
+    /// while the reference may already move (the simulator before `scenario.start` existed).
+    Rest,
+}
+
+impl StartMode {
+    /// The names accepted in TOML (`on-reference`, `rest`).
+    pub const NAMES: &'static [&'static str] = <Self as strum::VariantNames>::VARIANTS;
+
+    /// The name (`on-reference`, `rest`).
+    pub fn name(self) -> &'static str {
+        names::name(self)
+    }
+
+    /// Parses a start name; the error lists the valid ones.
+    pub fn from_name(name: &str) -> Result<Self> {
+        names::parse("scenario.start", name)
+    }
+}
+
+/// Longest accepted `scenario.settle_duration` (s).
+pub const MAX_SETTLE_DURATION: f64 = 600.0;
+
 /// The scenario section of the config.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -77,6 +122,12 @@ pub struct ScenarioConfig {
     pub yaw: f64,
     /// Start of the "after the transient" metrics window (s).
     pub transient: f64,
+    /// How the flight starts ([`StartMode`]): `"on-reference"` (default) or `"rest"`.
+    pub start: StartMode,
+    /// Length of the pre-flight of `start = "on-reference"` (s, in `[0, 600]`; 0 = put on the
+    /// reference without a pre-flight, every estimator at its initial value). Default 30 s: the
+    /// time PX4's hover-thrust estimator needs to settle (docs/DESIGN.md §5.6).
+    pub settle_duration: f64,
 }
 
 impl Default for ScenarioConfig {
@@ -92,6 +143,8 @@ impl Default for ScenarioConfig {
             step_time: 5.0,
             yaw: 0.0,
             transient: 10.0,
+            start: StartMode::OnReference,
+            settle_duration: 30.0,
         }
     }
 }
@@ -110,6 +163,11 @@ impl ScenarioConfig {
         check::finite(self.step_time).key("scenario.step_time")?;
         check::finite(self.yaw).key("scenario.yaw")?;
         check::non_negative(self.transient).key("scenario.transient")?;
+        check::in_range(
+            self.settle_duration,
+            vd_core::check::Interval::closed(0.0, MAX_SETTLE_DURATION),
+        )
+        .key("scenario.settle_duration")?;
         Ok(())
     }
 
@@ -184,6 +242,51 @@ mod tests {
         let sc = ScenarioConfig::default();
         let p = sc.reference(2.5).position; // quarter period
         assert!((p - Vector3::new(2.0, 0.0, -2.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn start_keys_parse_round_trip_and_name_their_key() {
+        assert_eq!(StartMode::NAMES, ["on-reference", "rest"]);
+        for m in [StartMode::OnReference, StartMode::Rest] {
+            assert_eq!(serde_json::to_value(m).unwrap(), m.name());
+            assert_eq!(StartMode::from_name(m.name()).unwrap(), m);
+        }
+        let e = StartMode::from_name("moving").unwrap_err().to_string();
+        assert!(
+            e.contains("scenario.start") && e.contains("on-reference, rest"),
+            "{e}"
+        );
+        let c = crate::SimConfig::from_toml_str(
+            "[scenario]\nstart = \"rest\"\nsettle_duration = 5.0\n[battery]\ncutoff_filter_s = 0.5\n",
+        )
+        .unwrap();
+        assert_eq!(c.scenario.start, StartMode::Rest);
+        assert_eq!(c.scenario.settle_duration, 5.0);
+        assert_eq!(c.battery.cutoff_filter_s, 0.5);
+        let text = c.to_toml_string().unwrap();
+        assert_eq!(crate::SimConfig::from_toml_str(&text).unwrap(), c);
+        for (toml, key) in [
+            ("[scenario]\nstart = \"moving\"\n", "scenario.start"),
+            (
+                "[scenario]\nsettle_duration = -1.0\n",
+                "scenario.settle_duration",
+            ),
+            (
+                "[scenario]\nsettle_duration = 1e9\n",
+                "scenario.settle_duration",
+            ),
+            (
+                "[battery]\ncutoff_filter_s = -0.1\n",
+                "battery.cutoff_filter_s",
+            ),
+        ] {
+            let e = crate::SimConfig::from_toml_str(toml)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(key), "{toml}: {e}");
+        }
+        let d = ScenarioConfig::default();
+        assert_eq!((d.start, d.settle_duration), (StartMode::OnReference, 30.0));
     }
 
     #[test]

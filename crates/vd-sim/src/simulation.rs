@@ -15,7 +15,20 @@
 //! A flight ends [`EndReason::Completed`], or early — battery cut-off, power limit, divergence,
 //! controller fault (input rejected for longer than `run.fault_hold_time`), or interruption —
 //! always
-//! with finite records.
+//! with finite records. The battery cut-off is the pack protector's decision on the filtered
+//! loaded cell voltage ([`crate::protector`]); the plant's instantaneous
+//! [`PowerStatus::CutOff`] is reported but does not end a flight by itself, a
+//! [`PowerStatus::CannotDeliver`] (the pack's maximum-power point) ends it at once.
+//!
+//! **Start** (`scenario.start`, [`StartMode`]): `"rest"` builds the flight at rest at `p_d(0)`;
+//! `"on-reference"` (the default) first flies a pre-flight — the same closed loop, the scenario's
+//! own reference over `t ∈ [−settle_duration, 0)`, from rest at `p_d(−settle_duration)`, not
+//! recorded, without the configured faults and sensor faults, its own sensors — and then starts
+//! `t = 0` on the reference: the rigid body at `p_d(0)`, `v_d(0)`, the Hopf attitude and body
+//! rate of `F_d = m (a_d(0) − g e3)`, `Ḟ_d = m j_d(0)`, yaw `ψ_d(0)`; the rotor speeds, the
+//! controller (every estimator and integrator), the ESC commands and the power module kept; the
+//! battery's state of charge and temperature restored to their configured initial values (the
+//! RC polarisation kept). A pre-flight that ends early ends the flight at `t = 0` with its reason.
 //!
 //! **Cancellation** ([`RunHooks::cancel`]) is polled by simulated time: before every step whose
 //! start is a multiple of [`CANCEL_POLL_PERIOD`] (10 ms; `⌊plant_hz · 0.01⌋` steps, at least one),
@@ -35,14 +48,21 @@ use crate::error::Result;
 use crate::metrics::{FlightMetricsAccumulator, MetricsSample};
 use crate::plant::{Plant, PowerStatus};
 use crate::propulsion::ROTORS;
+use crate::protector::{PackProtector, ProtectorOutput};
 use crate::record::FlightRecord;
 use crate::rigid_body::RigidBodyState;
 use crate::runner::{EndReason, Flight};
+use crate::scenario::StartMode;
 use crate::sensors::{PowerSensor, Sensors};
 use crate::{ControllerKind, SimConfig};
 
 /// Simulated time between two polls of [`RunHooks::cancel`] (s).
 pub const CANCEL_POLL_PERIOD: f64 = 0.01;
+
+/// Factor on `battery.capacity_ah` in the pre-flight of `scenario.start = "on-reference"`: the
+/// state of charge stays at `battery.soc0` (30 s of a 20 A hover move it by 5e-8) while the
+/// polarisation and the temperature evolve as in flight.
+pub const PREFLIGHT_CAPACITY_FACTOR: f64 = 1e6;
 
 /// A callback receiving the record of a flight so far and the index of its first new sample.
 pub type SamplesHook<'a> = &'a (dyn Fn(&FlightRecord, usize) + Sync);
@@ -139,6 +159,8 @@ struct LastOutputs {
     power_reading: (f64, f64),
     reference: TrajectoryPoint<f64>,
     previous_velocity: Vector3<f64>,
+    /// The pack protector's last decision.
+    protector: Option<ProtectorOutput>,
 }
 
 /// One flight in progress: plant, sensors, controller and record.
@@ -152,6 +174,10 @@ pub struct Simulation {
     ctrl: CascadeController<f64>,
     last: LastOutputs,
     faults: FaultTracking,
+    protector: PackProtector,
+    /// Time added to the flight's time to read the reference (s): 0, or `−settle_duration` in a
+    /// pre-flight.
+    reference_offset: f64,
     record: FlightRecord,
     /// The metrics of every sample at `log_hz` so far.
     metrics: FlightMetricsAccumulator,
@@ -163,6 +189,27 @@ pub struct Simulation {
     flown: u64,
     end: Option<EndReason>,
     started: Instant,
+}
+
+/// The rigid-body state on reference point `r`: its position and velocity, the Hopf attitude and
+/// body rate of `F_d = m (a_d − g e3)`, `Ḟ_d = m j_d` with yaw `ψ_d` (the controller's own
+/// attitude reference, `controller.attitude_reference`, without feedback).
+fn reference_state(config: &SimConfig, r: &TrajectoryPoint<f64>) -> Result<RigidBodyState> {
+    let (m, g) = (config.vehicle.mass, config.vehicle.gravity);
+    let force = (r.acceleration - Vector3::new(0.0, 0.0, g)) * m;
+    let att = vd_core::attitude_reference(
+        &config.controller.attitude_reference,
+        &force,
+        &(r.jerk * m),
+        r.yaw,
+        r.yaw_rate,
+    )?;
+    Ok(RigidBodyState {
+        position: r.position,
+        velocity: r.velocity,
+        attitude: att.attitude,
+        body_rate: att.body_rate,
+    })
 }
 
 fn to_core_state(s: &RigidBodyState) -> VehicleState<f64> {
@@ -184,14 +231,31 @@ fn initial_power_reading(plant: &Plant) -> (f64, f64) {
 }
 
 impl Simulation {
-    /// A flight of `controller` through `config`'s scenario, at hover on the scenario's start
-    /// (validates `config` first).
+    /// A flight of `controller` through `config`'s scenario, started as `scenario.start` says
+    /// (module docs; validates `config` first). With `"on-reference"` the pre-flight is flown
+    /// here; if it ends early, the flight has ended at `t = 0` with its reason
+    /// ([`Simulation::end_reason`]).
     pub fn new(config: &SimConfig, controller: ControllerKind) -> Result<Self> {
         let started = Instant::now();
         config.validate()?;
+        let mut sim = Self::at_rest(config, controller, 0.0, started)?;
+        if config.scenario.start == StartMode::OnReference {
+            sim.start_on_reference()?;
+        }
+        Ok(sim)
+    }
+
+    /// The flight at rest at the reference's position at time `reference_offset` (s), rotors at
+    /// hover speed, every controller state initial.
+    fn at_rest(
+        config: &SimConfig,
+        controller: ControllerKind,
+        reference_offset: f64,
+        started: Instant,
+    ) -> Result<Self> {
         let schedule = Schedule::new(config);
         let mut plant = Plant::new(&config.plant(), config.seed)?;
-        let start = config.scenario.reference(0.0);
+        let start = config.scenario.reference(reference_offset);
         let commands = plant.set_hover(start.position)?;
         let sensors = Sensors::new(&config.sensors, config.seed ^ 0x5EED_5EED_5EED_5EED)?;
         let power_sensor = PowerSensor::new(
@@ -209,6 +273,7 @@ impl Simulation {
             power_reading: reading,
             reference: start,
             previous_velocity: plant.state().velocity,
+            protector: None,
         };
         Ok(Self {
             config: config.clone(),
@@ -220,6 +285,8 @@ impl Simulation {
             ctrl,
             last,
             faults: FaultTracking::default(),
+            protector: PackProtector::of(&config.battery)?,
+            reference_offset,
             record: FlightRecord::default(),
             metrics: FlightMetricsAccumulator::new(config.scenario.transient),
             log_samples: 0,
@@ -228,6 +295,60 @@ impl Simulation {
             end: None,
             started,
         })
+    }
+
+    /// The pre-flight of `scenario.start = "on-reference"` (module docs), then the start on the
+    /// reference.
+    fn start_on_reference(&mut self) -> Result<()> {
+        let config = self.config.clone();
+        let settle = config.scenario.settle_duration;
+        if settle > 0.0 {
+            let mut pre_config = config.clone();
+            pre_config.faults = crate::config::FaultConfig::default();
+            pre_config.sensors.fault_rate = 0.0;
+            pre_config.sensors.fault_windows.clear();
+            pre_config.run.record = RecordMode::Metrics;
+            pre_config.scenario.duration = settle;
+            pre_config.scenario.start = StartMode::Rest;
+            // the charge is held (without this a pack near its cut-off would be run down by the
+            // pre-flight)
+            pre_config.battery.capacity_ah *= PREFLIGHT_CAPACITY_FACTOR;
+            let mut pre = Self::at_rest(&pre_config, self.controller, -settle, self.started)?;
+            let reason = loop {
+                if let StepOutcome::Ended(reason) = pre.step()? {
+                    break reason;
+                }
+            };
+            if reason != EndReason::Completed {
+                self.end = Some(reason);
+                return Ok(());
+            }
+            // the flight's own plant (its config, the configured SoC and temperature) takes the
+            // pre-flight's rotor speeds and the pack's polarisation
+            self.plant.set_rotor_speeds(*pre.plant.rotor_speeds())?;
+            self.plant
+                .battery_mut()
+                .set_rc_voltages(pre.plant.battery().rc_voltages())?;
+            let Simulation {
+                power_sensor,
+                ctrl,
+                last,
+                ..
+            } = pre;
+            self.power_sensor = power_sensor;
+            self.ctrl = ctrl;
+            self.last = LastOutputs {
+                protector: None,
+                ..last
+            };
+        }
+        let r = config.scenario.reference(0.0);
+        let state = reference_state(&config, &r)?;
+        self.plant.set_state(state)?;
+        self.last.reference = r;
+        // the accelerometer's first difference sees the reference's acceleration
+        self.last.previous_velocity = r.velocity - r.acceleration * self.schedule.plant_dt;
+        Ok(())
     }
 
     /// Simulated time of the next step (s).
@@ -276,6 +397,11 @@ impl Simulation {
         self.controller
     }
 
+    /// The pack protector's last decision (`None` before the first step).
+    pub fn protector_output(&self) -> Option<&ProtectorOutput> {
+        self.last.protector.as_ref()
+    }
+
     /// Why the flight ended, once it has.
     pub fn end_reason(&self) -> Option<EndReason> {
         self.end
@@ -310,7 +436,7 @@ impl Simulation {
         let rot_due = k.is_multiple_of(s.rot_every);
         let log_due = k.is_multiple_of(s.log_every);
         if trans_due || log_due {
-            self.last.reference = self.config.scenario.reference(t);
+            self.last.reference = self.config.scenario.reference(t + self.reference_offset);
             // divergence is judged against the reference at the translational/log rate
             if (truth.position - self.last.reference.position).norm()
                 > self.config.run.abort_distance
@@ -329,10 +455,15 @@ impl Simulation {
         self.flown = k + 1;
         self.last.load = (step.bus_voltage, step.current);
         self.last.power_reading = self.power_sensor.measure(step.bus_voltage, step.current);
-        match step.status {
-            PowerStatus::Nominal => {}
-            PowerStatus::CutOff { .. } => return Ok(self.end_with(EndReason::BatteryCutoff)),
-            PowerStatus::CannotDeliver(_) => return Ok(self.end_with(EndReason::PowerLimit)),
+        // the plant's instantaneous cut-off (`PowerStatus::CutOff`) is only reported: the pack
+        // protector decides on the filtered voltage
+        if let PowerStatus::CannotDeliver(_) = step.status {
+            return Ok(self.end_with(EndReason::PowerLimit));
+        }
+        let protector = self.protector.update(step.cell_voltage, s.plant_dt);
+        self.last.protector = Some(protector);
+        if protector.tripped {
+            return Ok(self.end_with(EndReason::BatteryCutoff));
         }
         if !self.plant.state().is_finite() {
             return Ok(self.end_with(EndReason::Diverged));

@@ -187,7 +187,7 @@ fn low_battery_cuts_off_with_a_reason_and_no_nan() {
     for _ in 0..100_000 {
         let s = plant.step(&[1.0; 8], 1e-3).unwrap();
         assert!(s.bus_voltage.is_finite() && s.current.is_finite() && plant.state().is_finite());
-        if s.status.ends_flight() {
+        if !s.status.is_nominal() {
             cut = Some(s);
             break;
         }

@@ -89,8 +89,14 @@ pub struct BatteryConfig {
     /// linear,
     /// clamped outside the table (dimensionless, V).
     pub ocv_table: Vec<[f64; 2]>,
-    /// Cell terminal voltage under load below which the pack is cut off and the flight ends (V).
+    /// Loaded cell terminal voltage below which the pack protector cuts the pack off and the
+    /// flight ends `battery-cutoff` (V), compared with the voltage filtered over
+    /// `cutoff_filter_s` ([`crate::protector`]).
     pub cutoff_cell_voltage: f64,
+    /// Time constant of the pack protector's first-order filter of the loaded cell voltage (s,
+    /// ≥ 0; 0 = the instantaneous voltage). Default 1 s, PX4's battery voltage filter
+    /// (PX4-Autopilot `src/lib/battery/battery.cpp`, `_voltage_filter_v`).
+    pub cutoff_filter_s: f64,
 }
 
 impl Default for BatteryConfig {
@@ -112,6 +118,7 @@ impl Default for BatteryConfig {
             initial_temperature_c: None,
             ocv_table: LIPO_OCV_TABLE.to_vec(),
             cutoff_cell_voltage: 3.0,
+            cutoff_filter_s: 1.0,
         }
     }
 }
@@ -169,6 +176,8 @@ impl BatteryConfig {
         }
         validate_ocv_table("battery.ocv_table", &self.ocv_table)?;
         check::positive(self.cutoff_cell_voltage).key("battery.cutoff_cell_voltage")?;
+        check::in_range(self.cutoff_filter_s, Interval::closed(0.0, 3600.0))
+            .key("battery.cutoff_filter_s")?;
         let v_full = self.ocv_table.last().map(|p| p[1]).unwrap_or(0.0);
         if self.cutoff_cell_voltage >= v_full {
             return Err(SimError::invalid_config(
