@@ -105,8 +105,8 @@ impl PackProtector {
             }
         };
         self.filtered = Some(filtered);
-        // NaN compares false: `!(f >= cut)` trips on it
-        if !(filtered >= self.cutoff_cell_voltage) {
+        // a NaN voltage trips it too
+        if filtered.is_nan() || filtered < self.cutoff_cell_voltage {
             self.tripped = true;
         }
         ProtectorOutput {
