@@ -483,10 +483,10 @@ impl Propulsion {
         for _ in 0..100 {
             let w = self.steady_speeds_at_drive(s);
             let (mut f, mut df) = (0.0, 0.0);
-            for i in 0..ROTORS {
+            for (i, wi) in w.iter().enumerate() {
                 let c = self.thrust_factor[i];
-                f += c * w[i] * w[i];
-                df += 2.0 * c * w[i] * self.speed_constants[i] / (1.0 + 2.0 * self.droop[i] * w[i]);
+                f += c * wi * wi;
+                df += 2.0 * c * wi * self.speed_constants[i] / (1.0 + 2.0 * self.droop[i] * wi);
             }
             let step = (f - collective) / df;
             if !step.is_finite() {

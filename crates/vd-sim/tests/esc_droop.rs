@@ -125,11 +125,11 @@ fn the_settled_speed_falls_with_load_as_the_quadratic_says() {
             s = plant.step(&u, 1e-3).unwrap();
         }
         let c = plant.propulsion().torque_coefficients();
-        for i in 0..ROTORS {
-            let a = 43.6 * 43.6 * 0.1 * c[i];
+        for (w, ci) in s.rotor_speeds.iter().zip(c.iter()) {
+            let a = 43.6 * 43.6 * 0.1 * ci;
             let x = 43.6 * 0.45 * s.bus_voltage;
-            assert_relative_eq!(s.rotor_speeds[i], quadratic_root(a, x), max_relative = 1e-9);
-            assert!(s.rotor_speeds[i] < x);
+            assert_relative_eq!(*w, quadratic_root(a, x), max_relative = 1e-9);
+            assert!(*w < x);
         }
         // the lower rotors carry more torque (c_Q > 1): more current, more droop
         assert!(s.rotor_speeds[4] < s.rotor_speeds[0]);
