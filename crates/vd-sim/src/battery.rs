@@ -235,13 +235,16 @@ impl OperatingPoint {
 
 /// Values kept between steps only to save work, never changing a result: the step-length-only
 /// factors of [`Battery::step`] (`1 − e^{−dt/τ_k}` and the thermal one) for the last `dt` (a
-/// fixed-step run computes them once), and the OCV segment of the last operating point. A cache
-/// only: it never makes two packs compare unequal.
+/// fixed-step run computes them once; `dt` itself passed [`check_time_step`] when they were
+/// computed), which of the two thermal updates that `dt` takes, and the OCV segment of the last
+/// operating point. A cache only: it never makes two packs compare unequal.
 #[derive(Debug, Clone, Copy)]
 struct StepCache {
     dt: f64,
     branch: [f64; MAX_RC_BRANCHES],
     thermal: f64,
+    /// `hA dt / C_th > 1e-12`: the exact exponential update (else the explicit Euler one).
+    thermal_exact: bool,
     ocv_segment: usize,
 }
 
@@ -250,6 +253,7 @@ impl StepCache {
         dt: f64::NAN,
         branch: [0.0; MAX_RC_BRANCHES],
         thermal: 0.0,
+        thermal_exact: false,
         ocv_segment: usize::MAX,
     };
 }
@@ -338,6 +342,9 @@ impl Battery {
 
     /// OCV, R0, `Σ v_k`, EMF and series resistance now, each evaluated once (the same operations as
     /// [`Battery::ocv`], [`Battery::r0`], [`Battery::emf`] and [`Battery::series_resistance`]).
+    /// Always inlined: the plant step calls it once per step (a call costs more than its body's
+    /// bookkeeping).
+    #[inline(always)]
     pub(crate) fn operating_point(&self) -> OperatingPoint {
         let (ocv, segment) = self.ocv.voltage_near(self.soc, self.cache.ocv_segment);
         let r0 = self.r0();
@@ -446,16 +453,23 @@ impl Battery {
     }
 
     /// [`Battery::step`] from `op`, this pack's [`Battery::operating_point`] now (for its `R0`).
+    /// Inlined into the plant step (its one caller per step).
+    #[inline]
     pub(crate) fn step_at(&mut self, op: &OperatingPoint, current: f64, dt: f64) -> Result<()> {
-        check_time_step(dt)?;
-        check_finite("current", current)?;
-        let r0 = op.r0;
-        if self.cache.dt.to_bits() != dt.to_bits() {
+        // The cached `dt` passed `check_time_step` (> 0, finite) when the cache was filled; an
+        // equal `dt` (for such values `==` is bit identity; NaN, the empty cache's, equals
+        // nothing) needs no new check.
+        if dt != self.cache.dt {
+            check_time_step(dt)?;
+            check_finite("current", current)?;
             self.cache = StepCache {
                 ocv_segment: self.cache.ocv_segment,
                 ..self.decay_factors(dt)
             };
+        } else {
+            check_finite("current", current)?;
         }
+        let r0 = op.r0;
         self.cache.ocv_segment = op.segment;
         let n = self.cells();
         // heat input at the start of the step (W)
@@ -480,8 +494,7 @@ impl Battery {
         self.soc -= current * dt / (3600.0 * self.config.capacity_ah);
         // thermal: C Ṫ = heat − hA (T − T_amb), exact for constant heat
         let c = &self.config;
-        let x = c.heat_transfer * dt / c.thermal_capacity;
-        if x > 1e-12 {
+        if self.cache.thermal_exact {
             let target = c.ambient_temperature_c + heat / c.heat_transfer;
             self.temperature += (target - self.temperature) * self.cache.thermal;
         } else {
@@ -505,6 +518,7 @@ impl Battery {
             dt,
             branch,
             thermal: -(-x).exp_m1(),
+            thermal_exact: x > 1e-12,
             ocv_segment: usize::MAX,
         }
     }

@@ -273,6 +273,12 @@ macro_rules! flight_record {
         )*];
 
         impl FlightRecord {
+            /// An empty record with room for `samples` samples in every field: filling it up to
+            /// that many reallocates nothing (a flight knows its sample count in advance).
+            pub fn with_capacity(samples: usize) -> FlightRecord {
+                FlightRecord { $( $name: Vec::with_capacity(samples), )* }
+            }
+
             /// Every field's samples, in [`FIELDS`] order.
             pub fn columns(&self) -> [Column<'_>; FIELD_COUNT] {
                 [$( Sample::column(&self.$name[..]), )*]
@@ -504,6 +510,37 @@ mod tests {
             assert!(r.set_column(i, column), "{}", spec.name);
         }
         r
+    }
+
+    #[test]
+    fn with_capacity_reserves_every_field_and_is_empty() {
+        let mut r = FlightRecord::with_capacity(37);
+        assert!(r.is_empty());
+        assert_eq!(r, FlightRecord::default());
+        // filling every field up to the capacity keeps each buffer where it is
+        let before: Vec<*const u8> = r.columns().iter().map(column_ptr).collect();
+        let full = numbered(37);
+        for (i, column) in full.columns().iter().enumerate() {
+            for k in 0..column.len() {
+                let value = match column {
+                    Column::Float { flat, width } => {
+                        Value::Floats(&flat[k * width..(k + 1) * width])
+                    }
+                    Column::Bool(b) => Value::Bool(b[k]),
+                };
+                assert!(r.push(i, value));
+            }
+        }
+        assert_eq!(r, full);
+        let after: Vec<*const u8> = r.columns().iter().map(column_ptr).collect();
+        assert_eq!(before, after, "a field reallocated below its capacity");
+    }
+
+    fn column_ptr(c: &Column<'_>) -> *const u8 {
+        match c {
+            Column::Float { flat, .. } => flat.as_ptr().cast(),
+            Column::Bool(b) => b.as_ptr().cast(),
+        }
     }
 
     #[test]

@@ -70,6 +70,15 @@ impl RigidBodyState {
         x
     }
 
+    /// [`RigidBodyState::to_vector`] as an array.
+    pub(crate) fn to_array(&self) -> [f64; STATE_LEN] {
+        let q = self.attitude.quaternion();
+        let (p, v, w) = (&self.position, &self.velocity, &self.body_rate);
+        [
+            p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
+        ]
+    }
+
     /// Unpacks `[p, v, q, ω]`, normalising the quaternion; fails on a non-finite entry or a zero
     /// quaternion.
     pub fn from_vector(x: &StateVector) -> Result<Self> {
@@ -77,22 +86,19 @@ impl RigidBodyState {
         Self::from_array(x)
     }
 
-    /// As [`RigidBodyState::from_vector`], from the packed components.
+    /// As [`RigidBodyState::from_vector`], from the packed components (inlined into the plant
+    /// step, its caller once per step).
+    #[inline(always)]
     pub(crate) fn from_array(x: &[f64; STATE_LEN]) -> Result<Self> {
         // one cheap pass; the message (which allocates) is only built on failure
         if !all_finite(x) {
-            let i = x.iter().position(|v| !v.is_finite()).unwrap_or(0);
-            return Err(SimError::invalid_input(
-                format!("state[{i}]"),
-                x[i],
-                "a finite number",
-            ));
+            return Err(non_finite_state(x));
         }
         let q = Quaternion::new(x[6], x[7], x[8], x[9]);
         // normalises with the norm it returns (the same operations as `UnitQuaternion::from_quaternion`)
         let (attitude, n) = UnitQuaternion::new_and_get(q);
         if n.is_nan() || n <= 1e-9 {
-            return Err(SimError::invalid_input("state.attitude norm", n, "> 0"));
+            return Err(zero_attitude(n));
         }
         Ok(Self {
             position: Vector3::new(x[0], x[1], x[2]),
@@ -110,6 +116,25 @@ impl RigidBodyState {
             p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
         ])
     }
+}
+
+/// The error of a state with a non-finite component (off the hot path: it allocates).
+#[cold]
+#[inline(never)]
+fn non_finite_state(x: &[f64; STATE_LEN]) -> SimError {
+    let (i, v) = x
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+        .map_or((0, f64::NAN), |(i, v)| (i, *v));
+    SimError::invalid_input(format!("state[{i}]"), v, "a finite number")
+}
+
+/// The error of a state whose quaternion has (nearly) zero norm `n`.
+#[cold]
+#[inline(never)]
+fn zero_attitude(n: f64) -> SimError {
+    SimError::invalid_input("state.attitude norm", n, "> 0")
 }
 
 /// `true` if every element is finite: one branch-free pass (no early exit), cheap on the hot path.
@@ -212,6 +237,10 @@ impl RigidBody {
     }
 
     /// [`RigidBody::derivative`] on packed arrays, written into `d` (no intermediate vectors).
+    ///
+    /// Always inlined: the plant's RK4 calls it four times per step, and inlined its inputs and
+    /// outputs stay in registers (no call, no spill of the packed state).
+    #[inline(always)]
     pub(crate) fn derivative_into(
         &self,
         x: &[f64; STATE_LEN],
@@ -219,38 +248,62 @@ impl RigidBody {
         d: &mut [f64; STATE_LEN],
     ) {
         // The general expressions are `R(q) F_b`, `½ q ⊗ [0, ω]` and `J⁻¹ (τ − ω × J ω)` with
-        // nalgebra's operations. The special forms below drop the terms that are products with an
-        // exact zero (a body force along z_B only, the zero scalar part of `[0, ω]`, the zero
-        // off-diagonal entries of `J` and `J⁻¹`), keeping every other operation and its order: the
-        // results are the same numbers (at most the sign of an exact zero can differ).
-        let q = Quaternion::new(x[6], x[7], x[8], x[9]);
-        let w = Vector3::new(x[10], x[11], x[12]);
-        let rot = UnitQuaternion::new_normalize(q);
+        // nalgebra's operations. The scalar forms below are those operations in the same order
+        // (`UnitQuaternion::new_normalize`: the norm `√((x² + z²) + (y² + w²))` of nalgebra's
+        // unrolled 4-vector dot product, then four divisions; `Vector3::cross`), dropping only the
+        // terms that are products with an exact zero (a body force along z_B only, the zero scalar
+        // part of `[0, ω]`, the zero off-diagonal entries of `J` and `J⁻¹`): the results are the
+        // same numbers (at most the sign of an exact zero can differ), which
+        // `special_forms_give_the_general_expressions_bit_for_bit` checks.
+        let [_, _, _, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz] = *x;
         let f = &input.force_body;
-        let rotated = if f.x == 0.0 && f.y == 0.0 {
-            rotate_z(&rot, f.z)
-        } else {
-            rot * f
+        let (rx, ry, rz) = {
+            let n = ((qx * qx + qz * qz) + (qy * qy + qw * qw)).sqrt();
+            let (s, ux, uy, uz) = (qw / n, qx / n, qy / n, qz / n);
+            if f.x == 0.0 && f.y == 0.0 {
+                rotate_z(s, ux, uy, uz, f.z)
+            } else {
+                let rot = UnitQuaternion::new_unchecked(Quaternion::new(s, ux, uy, uz));
+                let r = rot * f;
+                (r.x, r.y, r.z)
+            }
         };
-        let acc = (rotated + input.force_earth) / self.mass + Vector3::new(0.0, 0.0, self.gravity);
-        // q ⊗ [0, ω] (nalgebra's product without the terms of the zero scalar part)
-        let qdot = Quaternion::new(
-            -(q.i * w.x) - q.j * w.y - q.k * w.z,
-            q.w * w.x + q.j * w.z - q.k * w.y,
-            q.w * w.y - q.i * w.z + q.k * w.x,
-            q.w * w.z + q.i * w.y - q.j * w.x,
-        ) * 0.5;
+        let fe = &input.force_earth;
+        let m = self.mass;
+        // `(R F_b + F_e) / m + [0, 0, g]`
+        let acc = [
+            (rx + fe.x) / m + 0.0,
+            (ry + fe.y) / m + 0.0,
+            (rz + fe.z) / m + self.gravity,
+        ];
+        // ½ q ⊗ [0, ω] (nalgebra's product without the terms of the zero scalar part)
+        let qdot = [
+            (-(qx * wx) - qy * wy - qz * wz) * 0.5,
+            (qw * wx + qy * wz - qz * wy) * 0.5,
+            (qw * wy - qx * wz + qz * wx) * 0.5,
+            (qw * wz + qx * wy - qy * wx) * 0.5,
+        ];
+        let t = &input.torque_body;
         let wdot = match &self.diagonal {
             Some((j, j_inv)) => {
-                let jw = Vector3::new(j[0] * w.x, j[1] * w.y, j[2] * w.z);
-                let r = input.torque_body - w.cross(&jw);
-                Vector3::new(j_inv[0] * r.x, j_inv[1] * r.y, j_inv[2] * r.z)
+                let (jx, jy, jz) = (j[0] * wx, j[1] * wy, j[2] * wz);
+                // τ − ω × J ω
+                let (r0, r1, r2) = (
+                    t.x - (wy * jz - wz * jy),
+                    t.y - (wz * jx - wx * jz),
+                    t.z - (wx * jy - wy * jx),
+                );
+                [j_inv[0] * r0, j_inv[1] * r1, j_inv[2] * r2]
             }
-            None => self.inertia_inv * (input.torque_body - w.cross(&(self.inertia * w))),
+            None => {
+                let w = Vector3::new(wx, wy, wz);
+                let r = self.inertia_inv * (t - w.cross(&(self.inertia * w)));
+                [r.x, r.y, r.z]
+            }
         };
         *d = [
-            x[3], x[4], x[5], acc.x, acc.y, acc.z, qdot.w, qdot.i, qdot.j, qdot.k, wdot.x, wdot.y,
-            wdot.z,
+            vx, vy, vz, acc[0], acc[1], acc[2], qdot[0], qdot[1], qdot[2], qdot[3], wdot[0],
+            wdot[1], wdot[2],
         ];
     }
 
@@ -263,8 +316,29 @@ impl RigidBody {
         dt: f64,
     ) -> Result<RigidBodyState> {
         check_time_step(dt)?;
-        let x = rk4_step(&state.to_vector(), dt, |x| self.derivative(x, input));
-        RigidBodyState::from_vector(&x)
+        // `rk4_step`'s operations, in its order, on packed arrays
+        let x0 = state.to_array();
+        let (half, sixth) = (0.5 * dt, dt / 6.0);
+        let mut k = [0.0; STATE_LEN];
+        let mut x = [0.0; STATE_LEN];
+        self.derivative_into(&x0, input, &mut k);
+        let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
+        for ((xi, x0i), ki) in x.iter_mut().zip(&x0).zip(&k) {
+            *xi = x0i + ki * half;
+        }
+        // k2 (the next stage at dt/2) and k3 (the next at dt)
+        for stage_dt in [half, dt] {
+            self.derivative_into(&x, input, &mut k);
+            for (((xi, x0i), ki), si) in x.iter_mut().zip(&x0).zip(&k).zip(sum.iter_mut()) {
+                *si += ki * 2.0;
+                *xi = x0i + ki * stage_dt;
+            }
+        }
+        self.derivative_into(&x, input, &mut k);
+        for (((xi, x0i), ki), si) in x.iter_mut().zip(&x0).zip(&k).zip(&sum) {
+            *xi = x0i + (si + ki) * sixth;
+        }
+        RigidBodyState::from_array(&x)
     }
 
     /// Angular momentum in the earth frame `R J ω` (kg m²/s).
@@ -278,14 +352,14 @@ impl RigidBody {
     }
 }
 
-/// `R(q) [0, 0, f_z]` with nalgebra's `UnitQuaternion × Vector3` (`t = 2 u × v`,
-/// `t s + u × t + v`) without the products with the zero components of `v`.
-#[inline]
-fn rotate_z(rot: &UnitQuaternion<f64>, fz: f64) -> Vector3<f64> {
-    let (ux, uy, uz, s) = (rot.i, rot.j, rot.k, rot.w);
+/// `R(q) [0, 0, f_z]` for the unit quaternion `(s, u)` with nalgebra's `UnitQuaternion ×
+/// Vector3` (`t = 2 u × v`, `t s + u × t + v`) without the products with the zero components of
+/// `v`.
+#[inline(always)]
+fn rotate_z(s: f64, ux: f64, uy: f64, uz: f64, fz: f64) -> (f64, f64, f64) {
     let tx = (uy * fz) * 2.0;
     let ty = (-(ux * fz)) * 2.0;
-    Vector3::new(tx * s - uz * ty, ty * s + uz * tx, (ux * ty - uy * tx) + fz)
+    (tx * s - uz * ty, ty * s + uz * tx, (ux * ty - uy * tx) + fz)
 }
 
 /// One classical fourth-order Runge–Kutta step of `dt` for `ẋ = f(x)`.
@@ -388,6 +462,40 @@ mod tests {
         let a = body.derivative(&x, &input);
         let b = general.derivative(&x, &input);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn step_is_rk4_step_of_the_derivative_bit_for_bit() {
+        // the packed-array step against the generic nalgebra RK4 of `derivative`, renormalised
+        let s = RigidBodyState {
+            position: Vector3::new(0.5, -1.0, -2.0),
+            velocity: Vector3::new(0.3, 0.1, -0.2),
+            attitude: UnitQuaternion::from_euler_angles(0.2, -0.1, 1.3),
+            body_rate: Vector3::new(1.5, -0.7, 0.4),
+        };
+        let axial = RigidBodyInput {
+            force_body: Vector3::new(0.0, 0.0, -30.1),
+            force_earth: Vector3::new(0.2, 0.0, -0.1),
+            torque_body: Vector3::new(0.03, -0.01, 0.002),
+        };
+        let general = RigidBodyInput {
+            force_body: Vector3::new(0.4, -0.2, -30.1),
+            ..axial
+        };
+        let mut non_diagonal = VehicleConfig::default();
+        non_diagonal.inertia[0][1] = 0.002;
+        non_diagonal.inertia[1][0] = 0.002;
+        for vehicle in [VehicleConfig::default(), non_diagonal] {
+            let body = RigidBody::new(&vehicle).unwrap();
+            for input in [axial, general] {
+                for dt in [1e-3, 2.5e-4, 0.01] {
+                    let got = body.step(&s, &input, dt).unwrap();
+                    let x = rk4_step(&s.to_vector(), dt, |x| body.derivative(x, &input));
+                    let expected = RigidBodyState::from_vector(&x).unwrap();
+                    assert_eq!(got, expected, "dt {dt}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -164,9 +164,13 @@ impl FlightLogWriter {
             LogEncoding::Cdr => ("ros2", "ros2msg", "cdr"),
             LogEncoding::Json => ("", "jsonschema", "json"),
         };
+        // zstd level 2, not 1: on this data both cheaper and smaller (docs/PERFORMANCE.md, round 3
+        // continued: a 60 s CDR log 4.30 → 4.23 MB, the logged flight −3.9 % instructions); the
+        // likely reason is the window, 1 MiB at level 2 (the chunk size) but 512 KiB at level 1,
+        // whose wrap-around sends level 1 through zstd's slower external-dictionary path
         let options = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
-            .compression_level(1)
+            .compression_level(2)
             .compression_threads(0)
             .profile(profile);
         let w = log
