@@ -7,7 +7,9 @@ guard, not a timing test):
 * the control ticks: reads `cargo bench -p vd-benches --bench instructions` (gungraun) output on
   stdin;
 * with `--flights VD_SIM`: whole short flights, the whole `VD_SIM run ...` process (every thread)
-  under `valgrind --tool=callgrind`, for each command line of the baseline's `flights` section.
+  under `valgrind --tool=callgrind`, for each command line of the baseline's `flights` section
+  (`args`; `{dir}` is a fresh temporary directory, into which the optional `files` — a map of file
+  name to text, e.g. a small `--config` TOML — are written first).
 
 Writes the measured counts to target/instructions.json (or target/flight_instructions.json) and
 fails (exit 1) if any count rose by more than the baseline's tolerance (or is missing).
@@ -51,8 +53,13 @@ def parse_callgrind_total(stderr: str) -> int:
     return int(m.group(1))
 
 
-def measure_flight(vd_sim: pathlib.Path, args: list[str], work: pathlib.Path) -> int:
-    """Instructions of `vd_sim *args` under callgrind; `{dir}` in an argument becomes `work`."""
+def measure_flight(
+    vd_sim: pathlib.Path, args: list[str], work: pathlib.Path, files: dict[str, str] | None = None
+) -> int:
+    """Instructions of `vd_sim *args` under callgrind; `{dir}` in an argument becomes `work`, into
+    which each of `files` (name -> text) is written first."""
+    for name, text in (files or {}).items():
+        (work / name).write_text(text)
     argv = [a.replace("{dir}", str(work)) for a in args]
     proc = subprocess.run(
         ["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", str(vd_sim), *argv],
@@ -111,8 +118,22 @@ def main() -> int:
                 raise ValueError(f"flights.{name}.args: expected a list of strings, got {args!r}")
             if not isinstance(count, int):
                 raise ValueError(f"flights.{name}.instructions: expected an integer, got {count!r}")
+            files = entry.get("files", {})
+            if not (
+                isinstance(files, dict)
+                and all(
+                    isinstance(k, str) and isinstance(v, str) and pathlib.Path(k).name == k
+                    for k, v in files.items()
+                )
+            ):
+                raise ValueError(
+                    f"flights.{name}.files: expected a map of plain file names to text, "
+                    f"got {files!r}"
+                )
             with tempfile.TemporaryDirectory(prefix="vd-flight-") as work:
-                measured[name] = measure_flight(opts.flights.resolve(), args, pathlib.Path(work))
+                measured[name] = measure_flight(
+                    opts.flights.resolve(), args, pathlib.Path(work), files
+                )
             baseline[name] = count
         out = MEASURED_FLIGHTS
     out.parent.mkdir(exist_ok=True)
