@@ -233,6 +233,12 @@ fn torque_authority_compensation_with_the_px4_hover_thrust_estimator() {
     // restores the gain that much later, and completes it alone. ĝ must still not make it worse.
     let mut c = SimConfig::paper();
     c.scenario.period = 4.0;
+    // the plant before issue 13 §3 (ideal ESC, lower-rotor torque κ^1.5, η = 0.78), on which the
+    // figures below were measured: with the ESC droop or the momentum-theory lower-rotor torque
+    // `px4-hover` alone diverges on this circle (docs/DESIGN.md §5.2)
+    c.rotors.winding_resistance = 0.0;
+    c.rotors.lower_torque_factor = c.rotors.coaxial_factor.powf(1.5);
+    c.electrical.efficiency = 0.78;
     let plain = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
     c.controller.torque_authority.compensation = vd_core::TorqueAuthority::LiftLossRatio;
     let fixed = simulate(&c, ControllerKind::Px4Hover, RunHooks::default()).unwrap();
