@@ -224,7 +224,8 @@ class Flight:
 
     def summary(self) -> dict[str, Any]:
         """One flat row: ``controller``, ``end_reason``, ``duration`` (s), ``endurance_s`` (s, or
-        ``None``: :attr:`endurance_s`), ``controller_faults``, ``seed`` and every metric accumulated while flying under a dotted name
+        ``None``: :attr:`endurance_s`), ``controller_faults``, ``seed`` and every metric
+        accumulated while flying under a dotted name
         (``whole.z.rmse`` in m, ``after_transient.samples``, ``battery.v_end`` in V, ...; see
         :meth:`metrics`). Figures of an empty window are NaN, its ``samples`` 0."""
         row: dict[str, Any] = {
