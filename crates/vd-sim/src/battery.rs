@@ -453,7 +453,7 @@ impl Battery {
     }
 
     /// [`Battery::step`] from `op`, this pack's [`Battery::operating_point`] now (for its `R0`).
-    /// Inlined into the plant step (its one caller per step).
+    /// An inlining hint: the plant step calls it once per step.
     #[inline]
     pub(crate) fn step_at(&mut self, op: &OperatingPoint, current: f64, dt: f64) -> Result<()> {
         // The cached `dt` passed `check_time_step` (> 0, finite) when the cache was filled; an
@@ -696,6 +696,23 @@ mod tests {
         let lim = b.solve_load(2.0 * b.max_power()).unwrap_err();
         assert_relative_eq!(lim.max_power, b.max_power());
         assert!(b.solve_load(f64::NAN).is_err());
+    }
+
+    #[test]
+    fn the_step_length_is_checked_whatever_the_cache_holds() {
+        // an empty cache (NaN inside) must not let a NaN step through, nor a filled one a bad dt
+        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
+        assert!(b.step(1.0, f64::NAN).is_err());
+        b.step(1.0, 1e-3).unwrap();
+        for bad in [f64::NAN, 0.0, -0.0, -1e-3, f64::INFINITY, 1e9] {
+            assert!(b.step(1.0, bad).is_err(), "dt {bad}");
+        }
+        // the cached dt still steps, and a bad current is still an error with it
+        let soc = b.soc();
+        assert!(b.step(f64::NAN, 1e-3).is_err());
+        assert_eq!(b.soc(), soc);
+        b.step(1.0, 1e-3).unwrap();
+        assert_relative_eq!(soc - b.soc(), 1e-3 / (3600.0 * b.config().capacity_ah));
     }
 
     #[test]
