@@ -29,6 +29,14 @@ pub(crate) fn cascade_params(u: &mut Unstructured<'_>) -> CascadeParams<f64> {
             &[
                 HoverThrust::Nominal,
                 HoverThrust::Estimator(Default::default()),
+                HoverThrust::ArduPilotLearning(Default::default()),
+            ],
+        ),
+        vertical: pick(
+            u,
+            &[
+                vd_core::cascade::VerticalLaw::Paper,
+                vd_core::cascade::ArduCopterGains::default().vertical(),
             ],
         ),
         stale_state: StaleStateParams {

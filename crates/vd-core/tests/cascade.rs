@@ -619,3 +619,73 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
         mean / truth
     );
 }
+
+/// Hover at `hold` with ArduCopter's vertical law and hover learning, the rotors producing
+/// `efficiency` of what is allocated: (altitude errors after 40 s (m), learnt `T_h` at the end,
+/// the nominal hover fraction `m g / f_max`).
+fn arducopter_hover(efficiency: f64, duration: f64) -> (Vec<f64>, f64, f64) {
+    use vd_core::cascade::ArduCopterGains;
+    use vd_core::{AuxiliaryMeasurements, HoverThrust, ROTOR_COUNT};
+    let gains = ArduCopterGains::<f64>::default();
+    let mut p = params(ForceObserver::None);
+    p.translational = gains.translational(p.translational);
+    p.vertical = gains.vertical();
+    p.hover_thrust = HoverThrust::ArduPilotLearning(Default::default());
+    let mut ctrl = CascadeController::new(p).unwrap();
+    let f_max = ctrl.allocator().thrust_limits().1 * ROTOR_COUNT as f64;
+    let hold = Vector3::new(0.0, 0.0, -2.0);
+    let mut body = Body::at_rest(hold);
+    let (mut thrust, mut torque) = (M * G, Vector3::zeros());
+    let mut v_prev = body.v;
+    let (mut errors, mut learnt) = (vec![], 0.0);
+    for k in 0..(duration * 1000.0) as usize {
+        let t = k as f64 * 1e-3;
+        if k % 10 == 0 {
+            let aux = AuxiliaryMeasurements {
+                acceleration: Some((body.v - v_prev) / 1e-3),
+                ..Default::default()
+            };
+            let out = ctrl
+                .translational_tick_with(
+                    &TrajectoryPoint::hold(hold, 0.0),
+                    &body.state(),
+                    &aux,
+                    0.01,
+                )
+                .unwrap();
+            learnt = out.throttle_hover.unwrap().estimate;
+            assert!(out.vertical.is_some());
+            if t > 40.0 {
+                errors.push((hold - body.p).z);
+            }
+        }
+        if k % 2 == 0 {
+            (thrust, torque) = rotational_tick(&mut ctrl, &body);
+        }
+        v_prev = body.v;
+        body.step(thrust * efficiency, &torque, 1e-3);
+    }
+    (errors, learnt, M * G / f_max)
+}
+
+#[test]
+fn arducopter_vertical_loop_holds_altitude_and_learns_the_hover_throttle() {
+    // a 15 % lift loss: the steady throttle is the nominal hover fraction / 0.85 (closed form of
+    // the hover balance), which the acceleration integrator finds at once and MOT_THST_HOVER
+    // learns with its 10 s time constant (after 80 s: within e^-4 ≈ 2 % of the step)
+    let (errors, learnt, nominal) = arducopter_hover(0.85, 80.0);
+    let worst = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    assert!(worst < 0.01, "altitude error {worst} m");
+    let truth = nominal / 0.85;
+    assert!(
+        ((learnt - nominal) / (truth - nominal) - 1.0).abs() < 0.03,
+        "learnt {learnt}, nominal {nominal}, true {truth}"
+    );
+    // without a lift loss it stays at the nominal value
+    let (errors, learnt, nominal) = arducopter_hover(1.0, 50.0);
+    assert!(errors.iter().all(|e| e.abs() < 1e-3), "{errors:?}");
+    assert!(
+        (learnt / nominal - 1.0).abs() < 1e-3,
+        "{learnt} vs {nominal}"
+    );
+}

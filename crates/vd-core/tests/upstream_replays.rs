@@ -454,3 +454,387 @@ fn ardupilot_resting_voltage_adds_the_sag_back() {
     assert!((t.filtered - v).abs() < 1e-12);
     assert!((t.scale - 1.0 / (v * 0.35 + 0.65 * v * v)).abs() < 1e-12);
 }
+
+// ---------------------------------------------------------------------------------------------
+// ArduCopter: `MOT_THST_HOVER` learning and the vertical acceleration PID
+// ---------------------------------------------------------------------------------------------
+//
+// Replayed from ArduPilot `libraries/AP_Motors/AP_MotorsMulticopter.cpp`
+// (`update_throttle_hover`, the `AP_MOTORS_THST_HOVER_*` defines of `AP_MotorsMulticopter.h`),
+// `ArduCopter/Attitude.cpp` (`Copter::update_throttle_hover`), `libraries/AC_AttitudeControl/
+// AC_PosControl.cpp` (`update_z_controller`, the Copter `POSCONTROL_*` defaults),
+// `libraries/AC_PID/AC_PID.cpp` (`update_all`, `update_i`, `get_filt_alpha`),
+// `AC_AttitudeControl_Multi.cpp` (`get_throttle_boosted`) and `AP_MotorsMulticopter.cpp`
+// (`update_throttle_filter`), in ArduPilot's own units (cm, cm/s, cm/s², throttle × 1000).
+
+use vd_core::cascade::{
+    AccelPidParams, ArduCopterGains, ArduCopterVertical, VerticalInput, VerticalLaw,
+};
+use vd_core::compensation::{
+    HoverGate, ThrottleHover, ThrottleHoverInput, ThrottleHoverParams, ThrottleHoverStart,
+};
+
+/// `AP_MotorsMulticopter`'s hover-throttle member and `Copter::update_throttle_hover`'s gate.
+struct ApThrottleHover {
+    throttle_hover: f64,
+}
+
+impl ApThrottleHover {
+    const TC: f64 = 10.0; // AP_MOTORS_THST_HOVER_TC
+    const MIN: f64 = 0.125; // AP_MOTORS_THST_HOVER_MIN
+    const MAX: f64 = 0.6875; // AP_MOTORS_THST_HOVER_MAX
+
+    /// `AP_MotorsMulticopter::update_throttle_hover(dt)` with `MOT_HOVER_LEARN` = 2.
+    fn motors_update(&mut self, throttle: f64, dt: f64) {
+        self.throttle_hover = (self.throttle_hover
+            + (dt / (dt + Self::TC)) * (throttle - self.throttle_hover))
+            .clamp(Self::MIN, Self::MAX);
+    }
+
+    /// `Copter::update_throttle_hover()` (armed, flying, automatic mode), in upstream units:
+    /// climb rate in cm/s, roll and pitch in centidegrees; `true` if it learnt.
+    fn copter_update(
+        &mut self,
+        desired_climb_cms: f64,
+        throttle: f64,
+        climb_cms: f64,
+        roll_cd: f64,
+        pitch_cd: f64,
+    ) -> bool {
+        if desired_climb_cms != 0.0 {
+            return false;
+        }
+        if throttle > 0.0
+            && climb_cms.abs() < 60.0
+            && roll_cd.abs() < 500.0
+            && pitch_cd.abs() < 500.0
+        {
+            self.motors_update(throttle, 0.01);
+            return true;
+        }
+        false
+    }
+}
+
+fn learning_input(throttle: f64) -> ThrottleHoverInput<f64> {
+    ThrottleHoverInput {
+        throttle,
+        climb_rate: 0.05,
+        desired_climb_rate: 0.0,
+        roll: 0.01,
+        pitch: -0.02,
+        dt: 0.01,
+    }
+}
+
+#[test]
+fn throttle_hover_step_matches_the_upstream_replay_and_its_closed_form() {
+    // open loop: learnt at 0.35 (the upstream default), the throttle steps to 0.45 and holds
+    let params = ThrottleHoverParams {
+        initial: ThrottleHoverStart::Value(0.35),
+        ..Default::default()
+    };
+    let mut port = ThrottleHover::new(params, 0.5).unwrap();
+    let mut replay = ApThrottleHover {
+        throttle_hover: 0.35,
+    };
+    let (start, step) = (0.35, 0.1);
+    let mut reached = None;
+    for n in 1..=3000 {
+        let out = port.update(&learning_input(start + step)).unwrap();
+        assert!(replay.copter_update(0.0, start + step, 5.0, 57.3, -114.6));
+        assert!(
+            (out.estimate - replay.throttle_hover).abs() < 1e-12,
+            "{n}: {} vs {}",
+            out.estimate,
+            replay.throttle_hover
+        );
+        if reached.is_none() && out.estimate - start >= (1.0 - (-1.0f64).exp()) * step {
+            reached = Some(n as f64 * 0.01);
+        }
+    }
+    // closed form of the discrete filter (module docs): ⌈1/ln(1 + dt/τ)⌉ updates of dt
+    let closed_form = (1.0 / (1.0 + 0.01 / 10.0f64).ln()).ceil() * 0.01;
+    let reached = reached.unwrap();
+    assert!(
+        (reached - closed_form).abs() < 1e-9,
+        "{reached} vs {closed_form}"
+    );
+    assert!((closed_form - 10.01).abs() < 1e-9, "{closed_form}");
+}
+
+#[test]
+fn throttle_hover_gating_matches_the_upstream_replay() {
+    // a scripted flight: climbing set-points, fast vertical speed, tilt in roll and pitch, each
+    // on both sides of the thresholds (60 cm/s, 5°), with a varying throttle
+    let mut port = ThrottleHover::new(ThrottleHoverParams::default(), 0.42).unwrap();
+    let mut replay = ApThrottleHover {
+        throttle_hover: 0.42,
+    };
+    let (mut learnt, mut port_learnt) = (0, 0);
+    for k in 0..4000 {
+        let t = k as f64 * 0.01;
+        let desired = if (k / 500) % 4 == 1 {
+            0.3 * t.sin()
+        } else {
+            0.0
+        };
+        let climb = 0.7 * (0.37 * t).sin();
+        let roll = 0.1 * (0.23 * t).cos();
+        let pitch = 0.09 * (0.41 * t).sin();
+        let throttle = 0.45 + 0.08 * (1.3 * t).sin();
+        let input = ThrottleHoverInput {
+            throttle,
+            climb_rate: climb,
+            desired_climb_rate: desired,
+            roll,
+            pitch,
+            dt: 0.01,
+        };
+        let out = port.update(&input).unwrap();
+        if replay.copter_update(
+            desired * 100.0,
+            throttle,
+            climb * 100.0,
+            roll.to_degrees() * 100.0,
+            pitch.to_degrees() * 100.0,
+        ) {
+            learnt += 1;
+        }
+        if out.gate == HoverGate::Learned {
+            port_learnt += 1;
+        }
+        assert!(
+            (out.estimate - replay.throttle_hover).abs() < 1e-12,
+            "{k}: {} vs {}",
+            out.estimate,
+            replay.throttle_hover
+        );
+    }
+    assert_eq!(learnt, port_learnt);
+    // the script exercised both sides of the gate
+    assert!(learnt > 400 && learnt < 3600, "{learnt}");
+}
+
+/// `AC_PosControl::update_z_controller` with `_pid_vel_z` (`AC_PID_Basic`) and `_pid_accel_z`
+/// (`AC_PID`), the angle boost and the motors' throttle filter, in ArduPilot units.
+struct ApZController {
+    // gains in upstream units
+    pos_z_p: f64,
+    vel_z_p: f64,
+    vel_z_i: f64,
+    vel_z_imax: f64, // cm/s²
+    vel_z_filt_e: f64,
+    acc_z_p: f64,
+    acc_z_i: f64,
+    acc_z_d: f64,
+    acc_z_imax: f64, // throttle × 1000
+    acc_z_filt_e: f64,
+    acc_z_filt_d: f64,
+    throttle_cutoff: f64,
+    // state
+    reset: bool,
+    vel_error: f64,
+    vel_integrator: f64,
+    acc_error: f64,
+    acc_derivative: f64,
+    acc_integrator: f64,
+    throttle_filter: f64,
+}
+
+fn ap_alpha(filt_hz: f64, dt: f64) -> f64 {
+    // AC_PID::get_filt_alpha / LowPassFilter: rc = 1/(2π f), α = dt/(dt + rc); 0 Hz → 1
+    if filt_hz == 0.0 {
+        1.0
+    } else {
+        dt / (dt + 1.0 / (std::f64::consts::TAU * filt_hz))
+    }
+}
+
+/// `AC_PID::update_i`: only shrinks while limited, constrained to ±imax.
+fn ap_update_i(integrator: f64, error: f64, ki: f64, imax: f64, limit: bool, dt: f64) -> f64 {
+    if ki != 0.0 && dt > 0.0 {
+        if !limit || (integrator > 0.0 && error < 0.0) || (integrator < 0.0 && error > 0.0) {
+            (integrator + error * ki * dt).clamp(-imax, imax)
+        } else {
+            integrator
+        }
+    } else {
+        0.0
+    }
+}
+
+impl ApZController {
+    /// The Copter defaults time-scaled by `k` (every rate × k, as `ArduCopterGains` does).
+    fn copter_defaults(k: f64) -> Self {
+        Self {
+            pos_z_p: 1.0 * k,         // POSCONTROL_POS_Z_P
+            vel_z_p: 5.0 * k,         // POSCONTROL_VEL_Z_P
+            vel_z_i: 0.0,             // _pid_vel_z(…, 0.0f, …)
+            vel_z_imax: 1000.0,       // POSCONTROL_VEL_Z_IMAX
+            vel_z_filt_e: 5.0 * k,    // POSCONTROL_VEL_Z_FILT_HZ
+            acc_z_p: 0.5,             // POSCONTROL_ACC_Z_P
+            acc_z_i: 1.0 * k,         // POSCONTROL_ACC_Z_I
+            acc_z_d: 0.0,             // POSCONTROL_ACC_Z_D
+            acc_z_imax: 800.0,        // POSCONTROL_ACC_Z_IMAX
+            acc_z_filt_e: 20.0 * k,   // POSCONTROL_ACC_Z_FILT_HZ
+            acc_z_filt_d: 0.0,        // _pid_accel_z(…, filt_D 0.0f, …)
+            throttle_cutoff: 2.0 * k, // POSCONTROL_THROTTLE_CUTOFF_FREQ_HZ
+            reset: true,
+            vel_error: 0.0,
+            vel_integrator: 0.0,
+            acc_error: 0.0,
+            acc_derivative: 0.0,
+            acc_integrator: 0.0,
+            throttle_filter: 0.0,
+        }
+    }
+
+    /// One `update_z_controller` + `set_throttle_out` + `update_throttle_filter`; everything in
+    /// cm, cm/s, cm/s²; returns `get_throttle()`.
+    #[allow(clippy::too_many_arguments)]
+    fn update(
+        &mut self,
+        pos_target_cm: f64,
+        alt_cm: f64,
+        vel_desired_cms: f64,
+        vel_cms: f64,
+        accel_desired_cmss: f64,
+        accel_meas_cmss: f64,
+        throttle_hover: f64,
+        cos_tilt: f64,
+        limit: bool,
+        dt: f64,
+    ) -> f64 {
+        // position: _p_pos_z (linear), velocity feed-forward
+        let vel_target = self.pos_z_p * (pos_target_cm - alt_cm) + vel_desired_cms;
+        // _pid_vel_z.update_all (AC_PID_Basic: error filter, I with limits)
+        if self.reset {
+            self.vel_error = vel_target - vel_cms;
+        } else {
+            self.vel_error +=
+                ap_alpha(self.vel_z_filt_e, dt) * ((vel_target - vel_cms) - self.vel_error);
+        }
+        self.vel_integrator = ap_update_i(
+            self.vel_integrator,
+            self.vel_error,
+            self.vel_z_i,
+            self.vel_z_imax,
+            limit,
+            dt,
+        );
+        let accel_target = self.vel_z_p * self.vel_error + self.vel_integrator + accel_desired_cmss;
+        // imax at least the hover throttle
+        let imax = self.acc_z_imax.max(throttle_hover * 1000.0);
+        // _pid_accel_z.update_all(accel_target, z_accel_meas, limit)
+        if self.reset {
+            self.acc_error = accel_target - accel_meas_cmss;
+            self.acc_derivative = 0.0;
+        } else {
+            let error_last = self.acc_error;
+            self.acc_error += ap_alpha(self.acc_z_filt_e, dt)
+                * ((accel_target - accel_meas_cmss) - self.acc_error);
+            let derivative = (self.acc_error - error_last) / dt;
+            self.acc_derivative +=
+                ap_alpha(self.acc_z_filt_d, dt) * (derivative - self.acc_derivative);
+        }
+        self.acc_integrator = ap_update_i(
+            self.acc_integrator,
+            self.acc_error,
+            self.acc_z_i,
+            imax,
+            limit,
+            dt,
+        );
+        let pid = self.acc_error * self.acc_z_p
+            + self.acc_integrator
+            + self.acc_derivative * self.acc_z_d;
+        let thr_out = pid * 0.001 + throttle_hover;
+        // get_throttle_boosted
+        let inverted_factor = (10.0 * cos_tilt).clamp(0.0, 1.0);
+        let boost_factor = 1.0 / cos_tilt.clamp(0.1, 1.0);
+        let throttle_in = thr_out * inverted_factor * boost_factor;
+        // update_throttle_filter (LowPassFilterFloat, constrained to [0, 1])
+        if self.reset {
+            self.throttle_filter = throttle_in;
+        } else {
+            self.throttle_filter +=
+                ap_alpha(self.throttle_cutoff, dt) * (throttle_in - self.throttle_filter);
+        }
+        self.throttle_filter = self.throttle_filter.clamp(0.0, 1.0);
+        self.reset = false;
+        self.throttle_filter
+    }
+}
+
+#[test]
+fn arducopter_z_controller_matches_the_upstream_replay() {
+    let gains = ArduCopterGains::<f64>::default();
+    let k = gains.time_scale.z;
+    assert!((k - 2.8 / 5f64.sqrt()).abs() < 1e-15);
+    let VerticalLaw::ArduCopterAccelPid(v) = gains.vertical() else {
+        panic!("not the accel PID")
+    };
+    // an accel D term and D filter too, so that every path of AC_PID is exercised
+    let accel = AccelPidParams {
+        d: 0.1 * 0.02 / k,
+        derivative_cutoff: 10.0 * k,
+        ..v.accel
+    };
+    let mut port = ArduCopterVertical::new(vd_core::cascade::VerticalGains { accel, ..v }).unwrap();
+    let mut replay = ApZController::copter_defaults(k);
+    replay.acc_z_d = 0.02 / k;
+    replay.acc_z_filt_d = 10.0 * k;
+    let dt = 0.01;
+    let (mut limited_steps, mut max_diff) = (0, 0.0f64);
+    for n in 0..3000 {
+        let t = n as f64 * dt;
+        let pos_target = -10.0 - 0.5 * (0.3 * t).sin(); // NED, m
+        let alt = pos_target + 0.2 * (1.1 * t).cos();
+        let v_d = -0.15 * (0.3 * t).cos();
+        let vel = v_d + 0.1 * (0.7 * t).sin();
+        let a_d = 0.045 * (0.3 * t).sin();
+        let a_meas = 0.8 * (2.3 * t).sin() + if n % 97 == 0 { 3.0 } else { 0.0 };
+        let hover = 0.42 + 0.03 * (0.05 * t).sin();
+        let cos_tilt = (0.2 * (0.9 * t).sin()).cos() * (0.15 * (0.6 * t).cos()).cos();
+        let limit = (n / 150) % 5 == 3;
+        if limit {
+            limited_steps += 1;
+        }
+        // the port takes NED-derived up quantities in SI; the replay NEU in cm
+        let (out, next) = port
+            .evaluate(&VerticalInput {
+                position_error: alt - pos_target,
+                desired_velocity: -v_d,
+                velocity: -vel,
+                desired_acceleration: -a_d,
+                measured_acceleration: -a_meas,
+                throttle_hover: hover,
+                cos_tilt,
+                limited: limit,
+                dt,
+            })
+            .unwrap();
+        port.commit(next);
+        let expected = replay.update(
+            -pos_target * 100.0,
+            -alt * 100.0,
+            -v_d * 100.0,
+            -vel * 100.0,
+            -a_d * 100.0,
+            -a_meas * 100.0,
+            hover,
+            cos_tilt,
+            limit,
+            dt,
+        );
+        max_diff = max_diff.max((out.throttle - expected).abs());
+        assert!(
+            (out.throttle - expected).abs() < 1e-12,
+            "{n}: {} vs {expected}",
+            out.throttle
+        );
+    }
+    assert!(limited_steps > 300, "{limited_steps}");
+    assert!(max_diff < 1e-12, "{max_diff}");
+}

@@ -32,7 +32,9 @@
 //! * `params` (private, re-exported): [`CascadeParams`] and the choice enums;
 //! * `translational` (private): the translational tick, in named stages (applied thrust, force
 //!   observer, battery compensation, hover-thrust estimate, law, attitude reference, commit);
-//! * `rotational` (private): the rotational tick.
+//! * `rotational` (private): the rotational tick;
+//! * `vertical` (private, re-exported): the vertical law ([`VerticalLaw`]: the paper's `z` row, or
+//!   ArduCopter's position P → velocity P → acceleration PID, [`ArduCopterVertical`]).
 //!
 //! Every stateful component is an [`Estimator`](crate::Estimator): a tick evaluates them all, then
 //! commits them all at once, so it is all or nothing.
@@ -40,10 +42,15 @@
 mod params;
 mod rotational;
 mod translational;
+mod vertical;
 
 pub use params::{
-    CascadeParams, ForceObserver, LiftLossAxis, PositionCascadeGains, StaleStateParams,
-    TorqueAuthority, TorqueAuthorityParams, TorqueObserver,
+    ArduCopterGains, CascadeParams, ForceObserver, LiftLossAxis, PositionCascadeGains,
+    StaleStateParams, TorqueAuthority, TorqueAuthorityParams, TorqueObserver,
+};
+pub use vertical::{
+    AccelPidParams, ArduCopterVertical, VerticalGains, VerticalInput, VerticalLaw, VerticalTerms,
+    filter_alpha,
 };
 
 use nalgebra::Vector3;
@@ -52,7 +59,7 @@ use crate::allocation::{AllocationOutput, Allocator, ROTOR_COUNT};
 use crate::attitude_reference::AttitudeReference;
 use crate::compensation::{
     BatteryCompensator, CompensationTerms, EscVoltage, HoverThrust, HoverThrustEstimator,
-    HoverThrustTerms, VoltageFeedForward,
+    HoverThrustTerms, ThrottleHover, ThrottleHoverTerms, VoltageFeedForward,
 };
 use crate::error::{Error, Result};
 use crate::input;
@@ -124,8 +131,12 @@ pub struct TranslationalTickOutput<T: Real> {
     pub compensation: Option<CompensationTerms<T>>,
     /// Hover-thrust-estimator terms, if configured.
     pub hover_thrust: Option<HoverThrustTerms<T>>,
+    /// ArduCopter hover-throttle learning terms, if configured.
+    pub throttle_hover: Option<ThrottleHoverTerms<T>>,
+    /// ArduCopter vertical-loop terms, with [`VerticalLaw::ArduCopterAccelPid`].
+    pub vertical: Option<VerticalTerms<T>>,
     /// Mass used by the translational law (kg): `m`, or `T̂_h f_max / g` with the hover-thrust
-    /// estimator.
+    /// estimator or the learnt hover throttle.
     pub effective_mass: T,
     /// Torque-authority gain `ĝ` handed to the rotational ticks (1 without compensation).
     pub authority_gain: T,
@@ -164,6 +175,11 @@ pub struct CascadeController<T: Real> {
     position_integral: Vector3<T>,
     battery_compensation: Option<BatteryCompensator<T>>,
     hover_thrust: Option<HoverThrustEstimator<T>>,
+    throttle_hover: Option<ThrottleHover<T>>,
+    vertical: Option<ArduCopterVertical<T>>,
+    /// Whether any rotational tick since the previous translational tick saturated the
+    /// collective (ArduPilot's `limit.throttle_lower || limit.throttle_upper`).
+    collective_limited: bool,
     voltage_feed_forward: Option<VoltageFeedForward<T>>,
     /// State estimate of the last accepted translational tick.
     last_state: Option<VehicleState<T>>,
@@ -194,13 +210,20 @@ impl<T: Real> CascadeController<T> {
             TorqueObserver::Smo(p) => Some(SlidingModeObserver::new(p, v.inertia)?),
         };
         let allocator = Allocator::new(params.allocation)?;
-        let hover_thrust = match params.hover_thrust {
-            HoverThrust::Nominal => None,
-            HoverThrust::Estimator(p) => Some(HoverThrustEstimator::new(
-                p,
-                v.weight() / collective_thrust_max(&allocator),
-                v.gravity,
-            )?),
+        let nominal_hover = v.weight() / collective_thrust_max(&allocator);
+        let (hover_thrust, throttle_hover) = match params.hover_thrust {
+            HoverThrust::Nominal => (None, None),
+            HoverThrust::Estimator(p) => (
+                Some(HoverThrustEstimator::new(p, nominal_hover, v.gravity)?),
+                None,
+            ),
+            HoverThrust::ArduPilotLearning(p) => {
+                (None, Some(ThrottleHover::new(p, nominal_hover)?))
+            }
+        };
+        let vertical = match params.vertical {
+            VerticalLaw::Paper => None,
+            VerticalLaw::ArduCopterAccelPid(g) => Some(ArduCopterVertical::new(g)?),
         };
         let voltage_feed_forward = match params.esc_voltage {
             EscVoltage::Reference => None,
@@ -227,6 +250,9 @@ impl<T: Real> CascadeController<T> {
             position_integral: Vector3::zeros(),
             battery_compensation: BatteryCompensator::new(&params.battery_compensation)?,
             hover_thrust,
+            throttle_hover,
+            vertical,
+            collective_limited: false,
             voltage_feed_forward,
             last_state: None,
             state_repeats: 0,

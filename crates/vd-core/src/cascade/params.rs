@@ -11,6 +11,8 @@ use crate::scalar::{Real, lit};
 use crate::translational::TranslationalParams;
 use crate::vehicle::VehicleParams;
 
+use super::vertical::{AccelPidParams, VerticalGains, VerticalLaw};
+
 /// Which observer compensates the force disturbance in the translational loop, with its
 /// parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -246,6 +248,105 @@ impl<T: Real> PositionCascadeGains<T> {
     }
 }
 
+/// ArduCopter's position controller as it flies (`AC_PosControl`; the `ardupilot` controller):
+/// horizontally position P → velocity PI (the PID law of [`TranslationalParams`], mapped as in
+/// [`PositionCascadeGains`]), vertically position P → velocity P(I) → acceleration PID on the
+/// measured acceleration ([`VerticalLaw::ArduCopterAccelPid`], `cascade/vertical.rs`).
+///
+/// `Default` is ArduCopter's Copter defaults: `PSC_POSXY_P` 1, `PSC_POSZ_P` 1, `PSC_VELXY_P` 2,
+/// `PSC_VELZ_P` 5, `PSC_VELXY_I` 1, `PSC_VELZ_I` 0, and the acceleration PID of
+/// [`AccelPidParams::default`]; scaled by the time scale `k` per axis: horizontally
+/// `k = 5.6/√(K_vel K_pos + K_vi) = 5.6/√3` as [`PositionCascadeGains::ardupilot`], vertically
+/// `k = 2.8/√(K_vel K_pos) = 2.8/√5 = 1.252`, so the natural frequency of the position and
+/// velocity stages (with an ideal acceleration loop) is the paper's 2.8 rad/s. Every rate of the
+/// vertical loop is scaled by the same `k` ([`AccelPidParams::time_scaled`]: the integral gain
+/// and the filter cut-offs × `k`, the derivative gain / `k`); the proportional throttle per m/s²
+/// and the limits are kept. Not modelled: `PSC_VELXY_D` (0.5) and the xy filters and limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
+pub struct ArduCopterGains<T: Real> {
+    /// Position gain `K_pos` per axis (s⁻¹; `PSC_POSXY_P` 1, `PSC_POSZ_P` 1).
+    pub position_p: nalgebra::Vector3<T>,
+    /// Velocity gain `K_vel` per axis (s⁻¹; `PSC_VELXY_P` 2, `PSC_VELZ_P` 5).
+    pub velocity_p: nalgebra::Vector3<T>,
+    /// Velocity-error integral gain `K_vi` per axis (s⁻²; `PSC_VELXY_I` 1, `PSC_VELZ_I` 0).
+    pub velocity_i: nalgebra::Vector3<T>,
+    /// Time scale `k` per axis (dimensionless, > 0) applied to the stock gains.
+    pub time_scale: nalgebra::Vector3<T>,
+    /// The vertical acceleration PID and its filters, unscaled (SI; `PSC_ACCZ_*`).
+    pub accel_z: AccelPidParams<T>,
+}
+
+impl<T: Real> Default for ArduCopterGains<T> {
+    fn default() -> Self {
+        let v = |x: f64, z: f64| nalgebra::Vector3::new(lit(x), lit(x), lit(z));
+        let xy = PositionCascadeGains::<T>::ardupilot().time_scale.x;
+        Self {
+            position_p: v(1.0, 1.0),
+            velocity_p: v(2.0, 5.0),
+            velocity_i: v(1.0, 0.0),
+            time_scale: nalgebra::Vector3::new(xy, xy, lit::<T>(2.8) / lit::<T>(5.0).sqrt()),
+            accel_z: AccelPidParams::default(),
+        }
+    }
+}
+
+impl<T: Real> ArduCopterGains<T> {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        self.cascade().validate().map_err(|e| match e {
+            crate::Error::InvalidParameter {
+                field,
+                value,
+                expected,
+            } => crate::Error::InvalidParameter {
+                field: match field {
+                    "stack_gains.position_p" => "ardupilot_gains.position_p",
+                    "stack_gains.velocity_p" => "ardupilot_gains.velocity_p",
+                    "stack_gains.velocity_i" => "ardupilot_gains.velocity_i",
+                    _ => "ardupilot_gains.time_scale",
+                },
+                value,
+                expected,
+            },
+            other => other,
+        })?;
+        self.accel_z.validate()
+    }
+
+    /// The horizontal cascade as [`PositionCascadeGains`] (the `z` entries only feed the unused
+    /// `z` row of the law).
+    fn cascade(&self) -> PositionCascadeGains<T> {
+        PositionCascadeGains {
+            position_p: self.position_p,
+            velocity_p: self.velocity_p,
+            velocity_i: self.velocity_i,
+            time_scale: self.time_scale,
+        }
+    }
+
+    /// The law's gains ([`PositionCascadeGains::translational`]); the vertical row is replaced by
+    /// [`ArduCopterGains::vertical`] in flight, its position integral is off (`K_i,z = 0`).
+    pub fn translational(&self, base: TranslationalParams<T>) -> TranslationalParams<T> {
+        let mut t = self.cascade().translational(base);
+        t.ki.z = T::zero();
+        t
+    }
+
+    /// The vertical law: `K_pz = k K_pos,z`, `K_vz = k K_vel,z`, `K_iv = k² K_vi,z`, the
+    /// acceleration PID time-scaled by `k = time_scale.z`.
+    pub fn vertical(&self) -> VerticalLaw<T> {
+        let k = self.time_scale.z;
+        VerticalLaw::ArduCopterAccelPid(VerticalGains {
+            position_p: k * self.position_p.z,
+            velocity_p: k * self.velocity_p.z,
+            velocity_i: k * k * self.velocity_i.z,
+            accel: self.accel_z.time_scaled(k),
+        })
+    }
+}
+
 /// Which observer compensates the torque disturbance in the rotational loop, with its
 /// parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -333,8 +434,12 @@ pub struct CascadeParams<T: Real> {
     pub allocation: AllocationParams<T>,
     /// Battery-voltage compensation of the set-points (PX4 / ArduPilot style; none in the paper).
     pub battery_compensation: BatteryCompensation<T>,
-    /// Hover thrust assumed by the position controller (nominal `m g`, or PX4's estimator).
+    /// Hover thrust assumed by the position controller (nominal `m g`, PX4's estimator or
+    /// ArduCopter's learning).
     pub hover_thrust: HoverThrust<T>,
+    /// Vertical law of the translational tick (the paper's `z` row, or ArduCopter's acceleration
+    /// PID).
+    pub vertical: VerticalLaw<T>,
     /// Voltage of the ESC map (`V_ref`, or the measured-bus-voltage feed-forward).
     pub esc_voltage: EscVoltage<T>,
     /// Frozen-sample detection of the state estimate.
@@ -354,6 +459,7 @@ impl<T: Real> Default for CascadeParams<T> {
             allocation: AllocationParams::default(),
             battery_compensation: BatteryCompensation::None,
             hover_thrust: HoverThrust::Nominal,
+            vertical: VerticalLaw::Paper,
             esc_voltage: EscVoltage::Reference,
             stale_state: StaleStateParams::default(),
         }
@@ -374,6 +480,7 @@ impl<T: Real> CascadeParams<T> {
         self.allocation.validate()?;
         self.battery_compensation.validate()?;
         self.hover_thrust.validate()?;
+        self.vertical.validate()?;
         self.esc_voltage.validate()
     }
 }

@@ -123,6 +123,16 @@ impl<T: Real> CascadeController<T> {
         self.allocated_torque = allocation.torque;
         self.allocated_thrust_sum += allocation.collective;
         self.allocated_thrust_count = self.allocated_thrust_count.saturating_add(1);
+        if self.vertical.is_some() {
+            // ArduPilot's motor limit flags: the collective could not be met, or a rotor sits at
+            // an end of its command range after the battery compensation
+            let (lo, hi) = (
+                self.params.allocation.command_min,
+                self.params.allocation.command_max,
+            );
+            self.collective_limited |= allocation.saturation.collective
+                || allocation.commands.iter().any(|&u| u <= lo || u >= hi);
+        }
         Ok(RotationalTickOutput {
             control,
             observer,

@@ -5,6 +5,7 @@
 
 use nalgebra::Vector3;
 
+use super::vertical::{ArduCopterVertical, VerticalInput, VerticalTerms};
 use super::{
     AttitudeSetpoint, AuxiliaryMeasurements, CascadeController, ForceObserver, LiftLossAxis,
     TranslationalTickOutput, collective_thrust_max, identical_states, required,
@@ -12,7 +13,7 @@ use super::{
 use crate::attitude_reference::{AttitudeReference, attitude_reference};
 use crate::compensation::{
     BatteryCompensator, CompensationTerms, HoverThrustEstimator, HoverThrustInput,
-    HoverThrustTerms, PowerInput,
+    HoverThrustTerms, PowerInput, ThrottleHover, ThrottleHoverInput, ThrottleHoverTerms,
 };
 use crate::error::{Error, Result};
 use crate::estimator::Estimator;
@@ -100,6 +101,8 @@ struct TranslationalCommit<T: Real> {
     force_observer: ForceEstimator<T>,
     battery_compensation: Option<BatteryCompensator<T>>,
     hover_thrust: Option<HoverThrustEstimator<T>>,
+    throttle_hover: Option<ThrottleHover<T>>,
+    vertical: Option<ArduCopterVertical<T>>,
     position_integral: Vector3<T>,
     vertical_thrust_setpoint: T,
     state: VehicleState<T>,
@@ -136,7 +139,12 @@ impl<T: Real> CascadeController<T> {
         let (force, force_observer) = self.force_observer_stage(state, applied_thrust, dt)?;
         let battery = self.battery_compensation_stage(aux, dt)?;
         let hover = self.hover_thrust_stage(state, aux, dt)?;
-        let effective_mass = self.effective_mass(hover.as_ref().map(|(terms, _)| terms));
+        let learnt = self.throttle_hover_stage(reference, state, dt)?;
+        let hover_estimate = hover
+            .as_ref()
+            .map(|(terms, _)| terms.estimate)
+            .or(learnt.as_ref().map(|(terms, _)| terms.estimate));
+        let effective_mass = self.effective_mass(hover_estimate);
         let compensation = battery.map(|(terms, _)| terms);
         let position_integral = self.params.translational.integrate(
             &self.position_integral,
@@ -144,7 +152,18 @@ impl<T: Real> CascadeController<T> {
             dt,
         );
         let terms = self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
-        let (force_rate, attitude) = self.attitude_stage(reference, &terms, effective_mass)?;
+        let vertical = self.vertical_stage(reference, state, aux, hover_estimate, dt)?;
+        let terms = match &vertical {
+            Some((v, _)) => self.arducopter_terms(terms, v, effective_mass),
+            None => terms,
+        };
+        let (force_rate, attitude) =
+            self.attitude_stage(reference, &terms, effective_mass, vertical.is_some())?;
+        let vertical_thrust_setpoint = match &vertical {
+            // the vertical component of the collective the stack asks for
+            Some(_) => terms.thrust * crate::frames::thrust_axis(&state.attitude).z,
+            None => -terms.force.z,
+        };
         let authority_gain = self.params.torque_authority.gain(
             applied_thrust,
             force.lift_loss,
@@ -154,8 +173,10 @@ impl<T: Real> CascadeController<T> {
             force_observer,
             battery_compensation: battery.map(|(_, next)| next),
             hover_thrust: hover.map(|(_, next)| next),
+            throttle_hover: learnt.map(|(_, next)| next),
+            vertical: vertical.map(|(_, next)| next),
             position_integral,
-            vertical_thrust_setpoint: -terms.force.z,
+            vertical_thrust_setpoint,
             state: *state,
             state_repeats,
             setpoint: AttitudeSetpoint {
@@ -175,6 +196,8 @@ impl<T: Real> CascadeController<T> {
             position_integral,
             compensation,
             hover_thrust: hover.map(|(terms, _)| terms),
+            throttle_hover: learnt.map(|(terms, _)| terms),
+            vertical: vertical.map(|(terms, _)| terms),
             effective_mass,
             authority_gain,
         })
@@ -286,13 +309,93 @@ impl<T: Real> CascadeController<T> {
         .map(Some)
     }
 
-    /// The mass the law uses (kg): `m`, or `m̂ = T̂_h f_max / g` with the hover-thrust estimate.
+    /// Stage 4b, ArduCopter's hover-throttle learning (`Copter::update_throttle_hover`): fed the
+    /// collective the rotational ticks flew since the previous tick (`get_throttle()`, before the
+    /// lift compensation), the measured climb rate, roll and pitch, and the reference's climb
+    /// rate; its terms and the learner it would leave, if one is configured.
     #[inline]
-    fn effective_mass(&self, hover: Option<&HoverThrustTerms<T>>) -> T {
+    fn throttle_hover_stage(
+        &self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        dt: T,
+    ) -> Result<Option<(ThrottleHoverTerms<T>, ThrottleHover<T>)>> {
+        let Some(h) = &self.throttle_hover else {
+            return Ok(None);
+        };
+        let euler = crate::frames::euler_from_quaternion(&state.attitude);
+        h.evaluate(&ThrottleHoverInput {
+            throttle: self.setpoint.thrust / collective_thrust_max(&self.allocator),
+            climb_rate: state.velocity.z,
+            desired_climb_rate: reference.velocity.z,
+            roll: euler.x,
+            pitch: euler.y,
+            dt,
+        })
+        .map(Some)
+    }
+
+    /// The mass the law uses (kg): `m`, or `m̂ = T̂_h f_max / g` with a hover-thrust estimate
+    /// (normalised, PX4's `T̂_h` or ArduCopter's learnt `MOT_THST_HOVER`).
+    #[inline]
+    fn effective_mass(&self, hover: Option<T>) -> T {
         let v = &self.params.vehicle;
         hover.map_or(v.mass, |h| {
-            h.estimate * collective_thrust_max(&self.allocator) / v.gravity
+            h * collective_thrust_max(&self.allocator) / v.gravity
         })
+    }
+
+    /// Stage 5b, ArduCopter's vertical loop (needs the acceleration): its terms and the loop it
+    /// would leave, with [`VerticalLaw::ArduCopterAccelPid`](super::VerticalLaw). The hover
+    /// throttle is the learnt (or estimated) one, else the nominal `m g / f_max`.
+    #[inline]
+    fn vertical_stage(
+        &self,
+        reference: &TrajectoryPoint<T>,
+        state: &VehicleState<T>,
+        aux: &AuxiliaryMeasurements<T>,
+        hover: Option<T>,
+        dt: T,
+    ) -> Result<Option<(VerticalTerms<T>, ArduCopterVertical<T>)>> {
+        let Some(v) = &self.vertical else {
+            return Ok(None);
+        };
+        let a = required(aux.acceleration, "acceleration")?;
+        input::finite_vec("acceleration", &a)?;
+        let f_max = collective_thrust_max(&self.allocator);
+        let throttle_hover = hover.unwrap_or(self.params.vehicle.weight() / f_max);
+        // NED → up
+        v.evaluate(&VerticalInput {
+            position_error: state.position.z - reference.position.z,
+            desired_velocity: -reference.velocity.z,
+            velocity: -state.velocity.z,
+            desired_acceleration: -reference.acceleration.z,
+            measured_acceleration: -a.z,
+            throttle_hover,
+            cos_tilt: crate::frames::thrust_axis(&state.attitude).z,
+            limited: self.collective_limited,
+            dt,
+        })
+        .map(Some)
+    }
+
+    /// The law's terms with ArduCopter's vertical loop: `f = f_max · throttle`, the attitude from
+    /// the horizontal acceleration against gravity alone, `F = (F_x, F_y, −m̂ g)`
+    /// (`accel_to_lean_angles`), `a_d,z = −a_t − g`.
+    #[inline]
+    fn arducopter_terms(
+        &self,
+        terms: TranslationalTerms<T>,
+        vertical: &VerticalTerms<T>,
+        effective_mass: T,
+    ) -> TranslationalTerms<T> {
+        let g = self.params.vehicle.gravity;
+        let mut t = terms;
+        t.force.z = -effective_mass * g;
+        t.acceleration.z = -vertical.acceleration_target - g;
+        t.integral_acceleration.z = T::zero();
+        t.thrust = vertical.throttle * collective_thrust_max(&self.allocator);
+        t
     }
 
     /// Stage 5, the translational law: `F_d` and `f` from the errors, the feed-forward and `ΔF̂`
@@ -344,16 +447,21 @@ impl<T: Real> CascadeController<T> {
         Ok(terms)
     }
 
-    /// Stage 6, attitude reference: the force rate `Ḟ_d = m p⃛_d` (N/s) and the Hopf reference
-    /// `q_d`, `η_d`, `ω_d` of `F_d`.
+    /// Stage 6, attitude reference: the force rate `Ḟ_d = m p⃛_d` (N/s; without its vertical
+    /// component under ArduCopter's vertical law, whose `F_z = −m̂ g` is constant) and the Hopf
+    /// reference `q_d`, `η_d`, `ω_d` of `F_d`.
     #[inline]
     fn attitude_stage(
         &self,
         reference: &TrajectoryPoint<T>,
         terms: &TranslationalTerms<T>,
         effective_mass: T,
+        arducopter: bool,
     ) -> Result<(Vector3<T>, AttitudeReference<T>)> {
-        let force_rate = reference.jerk * effective_mass;
+        let mut force_rate = reference.jerk * effective_mass;
+        if arducopter {
+            force_rate.z = T::zero();
+        }
         let attitude = attitude_reference(
             &self.params.attitude_reference,
             &terms.force,
@@ -370,6 +478,9 @@ impl<T: Real> CascadeController<T> {
         self.force_observer.commit(next.force_observer);
         self.battery_compensation = next.battery_compensation;
         self.hover_thrust = next.hover_thrust;
+        self.throttle_hover = next.throttle_hover;
+        self.vertical = next.vertical;
+        self.collective_limited = false;
         self.position_integral = next.position_integral;
         self.vertical_thrust_setpoint = next.vertical_thrust_setpoint;
         self.last_state = Some(next.state);

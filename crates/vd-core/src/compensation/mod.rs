@@ -23,6 +23,10 @@
 //! * [`hover_thrust`]: [`HoverThrustEstimator`] (PX4 `mc_hover_thrust_estimator`), a one-state
 //!   Kalman filter on the normalised hover thrust `T_h`; the position controller uses `T̂_h` as its
 //!   hover thrust.
+//! * [`throttle_hover`]: [`ThrottleHover`] (ArduCopter `MOT_THST_HOVER` learning,
+//!   `AP_MotorsMulticopter::update_throttle_hover`): `T_h ← T_h + dt/(dt + 10 s) (throttle − T_h)`
+//!   in level, steady hover, bounded to `[0.125, 0.6875]`; the position controller uses `T_h` as
+//!   its hover thrust.
 //! * [`voltage_feed_forward`]: [`VoltageFeedForward`] (vdrone's hybrid): the ESC map uses a
 //!   low-passed, limited measured bus voltage instead of `V_ref`, `u_i = ω_i / (K_v V̄)`.
 //!
@@ -34,6 +38,7 @@ pub mod ardupilot_lift;
 pub mod hover_thrust;
 pub mod px4_battery;
 pub mod resistance;
+pub mod throttle_hover;
 pub mod voltage_feed_forward;
 
 pub use ardupilot_lift::{ArduPilotLift, LiftCompensationParams};
@@ -42,6 +47,10 @@ pub use hover_thrust::{
 };
 pub use px4_battery::{BatteryScalingParams, Px4BatteryScaling};
 pub use resistance::{ResistanceEstimate, ResistanceEstimator, ResistanceParams};
+pub use throttle_hover::{
+    HoverGate, HoverLearn, ThrottleHover, ThrottleHoverInput, ThrottleHoverParams,
+    ThrottleHoverStart, ThrottleHoverTerms,
+};
 pub use voltage_feed_forward::{
     BusVoltageInput, VoltageFeedForward, VoltageFeedForwardOutput, VoltageFeedForwardParams,
 };
@@ -136,6 +145,8 @@ pub enum HoverThrust<T: Real> {
     Nominal,
     /// PX4-style hover-thrust estimator.
     Estimator(HoverThrustParams<T>),
+    /// ArduCopter's `MOT_THST_HOVER` learning ([`ThrottleHover`]).
+    ArduPilotLearning(ThrottleHoverParams<T>),
 }
 
 impl<T: Real> HoverThrust<T> {
@@ -144,6 +155,7 @@ impl<T: Real> HoverThrust<T> {
         match self {
             Self::Nominal => Ok(()),
             Self::Estimator(p) => p.validate(),
+            Self::ArduPilotLearning(p) => p.validate(),
         }
     }
 }
