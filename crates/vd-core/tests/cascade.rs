@@ -689,3 +689,61 @@ fn arducopter_vertical_loop_holds_altitude_and_learns_the_hover_throttle() {
         "{learnt} vs {nominal}"
     );
 }
+
+/// Flies the circle of period `period` (s) for `duration` (s) from on the reference with `p`,
+/// feeding the measured acceleration, rotors at `efficiency`: the vertical errors after 10 s (m).
+fn fly_stack(p: CascadeParams<f64>, period: f64, duration: f64, efficiency: f64) -> Vec<f64> {
+    use vd_core::AuxiliaryMeasurements;
+    let mut ctrl = CascadeController::new(p).unwrap();
+    let mut body = Body::at_rest(circle(0.0, period).position);
+    body.v = circle(0.0, period).velocity;
+    let (mut thrust, mut torque) = (M * G, Vector3::zeros());
+    let mut v_prev = body.v;
+    let mut errors = vec![];
+    for k in 0..(duration * 1000.0) as usize {
+        let t = k as f64 * 1e-3;
+        if k % 10 == 0 {
+            let aux = AuxiliaryMeasurements {
+                acceleration: Some((body.v - v_prev) / 1e-3),
+                ..Default::default()
+            };
+            let r = circle(t, period);
+            ctrl.translational_tick_with(&r, &body.state(), &aux, 0.01)
+                .unwrap();
+            if t > 10.0 {
+                errors.push((r.position - body.p).z);
+            }
+        }
+        if k % 2 == 0 {
+            (thrust, torque) = rotational_tick(&mut ctrl, &body);
+        }
+        v_prev = body.v;
+        body.step(thrust * efficiency, &torque, 1e-3);
+    }
+    errors
+}
+
+#[test]
+fn arducopter_stack_flies_the_circle_with_a_lift_loss() {
+    // the whole ArduCopter position controller (horizontal cascade, vertical acceleration PID,
+    // hover learning) on a 10 s circle under a 15 % lift loss: bounded, and the vertical
+    // integrators take the loss out (no lasting offset: the mean error is far below the
+    // baseline's closed-form sag m g (1/0.85 − 1)/(m K_p,z) = 0.22 m)
+    use vd_core::HoverThrust;
+    use vd_core::cascade::ArduCopterGains;
+    let gains = ArduCopterGains::<f64>::default();
+    let mut p = params(ForceObserver::None);
+    p.translational = gains.translational(p.translational);
+    p.vertical = gains.vertical();
+    p.hover_thrust = HoverThrust::ArduPilotLearning(Default::default());
+    let errors = fly_stack(p, 10.0, 60.0, 0.85);
+    let n = errors.len() as f64;
+    let rmse = (errors.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+    let mean = errors.iter().sum::<f64>() / n;
+    let worst = errors.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    eprintln!("arducopter circle: z rmse {rmse:.4} m, mean {mean:.4} m, max {worst:.4} m");
+    assert!(
+        worst < 0.2 && mean.abs() < 0.02,
+        "rmse {rmse}, mean {mean}, max {worst}"
+    );
+}

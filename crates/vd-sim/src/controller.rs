@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use strum::{EnumCount, EnumIter, EnumString, IntoStaticStr, VariantArray, VariantNames};
 use vd_core::{
     BatteryCompensation, EscVoltage, ForceObserver, HoverThrust, LiftLossAxis, TorqueAuthority,
-    TorqueObserver, VdoVariant,
+    TorqueObserver, VdoVariant, cascade::VerticalLaw,
 };
 
 use crate::config::ControllerConfig;
@@ -46,8 +46,9 @@ pub enum ControllerKind {
     Px4,
     /// Baseline + ArduPilot-style lift compensation.
     ArdupilotBattery,
-    /// The ArduCopter stack: position P → velocity PI (ArduCopter's default `PSC_*` gains,
-    /// time-scaled; [`vd_core::PositionCascadeGains::ardupilot`]) and ArduPilot's lift
+    /// The ArduCopter stack: position P → velocity PI horizontally, position P → velocity P →
+    /// acceleration PID vertically (ArduCopter's default `PSC_*` gains, time-scaled;
+    /// [`vd_core::cascade::ArduCopterGains`]), `MOT_THST_HOVER` learning and ArduPilot's lift
     /// compensation.
     Ardupilot,
     /// Corrected VDO + SMO + measured-bus-voltage feed-forward in the ESC map.
@@ -95,7 +96,9 @@ impl ControllerKind {
             Self::Px4Hover => "baseline + PX4-style hover-thrust estimator",
             Self::Px4 => "PX4 stack: pos P → vel PI, hover-thrust estimator, battery scaling",
             Self::ArdupilotBattery => "baseline + ArduPilot-style lift compensation",
-            Self::Ardupilot => "ArduCopter stack: pos P → vel PI, lift compensation",
+            Self::Ardupilot => {
+                "ArduCopter stack: pos P → vel P → accel PID, MOT_THST_HOVER learning, lift compensation"
+            }
             Self::VdoVff => "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
             Self::VdoTorque => "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
         }
@@ -192,10 +195,12 @@ impl ControllerKind {
         }
     }
 
-    /// The hover thrust of the position loop, with the estimator's parameters from `[controller]`.
+    /// The hover thrust of the position loop, with the estimator's parameters from `[controller]`
+    /// (`controller.hover_thrust_estimator` for PX4, `controller.throttle_hover` for ArduCopter).
     pub fn hover_thrust(self, c: &ControllerConfig) -> HoverThrust<f64> {
         match self {
             Self::Px4Hover | Self::Px4 => HoverThrust::Estimator(c.hover_thrust_estimator),
+            Self::Ardupilot => HoverThrust::ArduPilotLearning(c.throttle_hover),
             Self::Baseline
             | Self::Ndo
             | Self::Vdo
@@ -203,9 +208,17 @@ impl ControllerKind {
             | Self::Pid
             | Self::Px4Battery
             | Self::ArdupilotBattery
-            | Self::Ardupilot
             | Self::VdoVff
             | Self::VdoTorque => HoverThrust::Nominal,
+        }
+    }
+
+    /// The vertical law: ArduCopter's acceleration PID for `ardupilot`
+    /// (`controller.ardupilot_gains`), the paper's `z` row for every other controller.
+    pub fn vertical(self, c: &ControllerConfig) -> VerticalLaw<f64> {
+        match self {
+            Self::Ardupilot => c.ardupilot_gains.vertical(),
+            _ => VerticalLaw::Paper,
         }
     }
 
@@ -322,16 +335,36 @@ mod tests {
         assert!((px4.kp.x - 31.36).abs() < 1e-9);
         assert!((px4.kv.x - 1.8 * k).abs() < 1e-9);
         assert!((px4.ki.x - k.powi(3) * 0.4 * 0.95).abs() < 1e-9);
-        // ArduCopter vertical k = 2.8/√6, K_p = 7.84, K_v = 5 k, K_i = k³
-        let k: f64 = 2.8 / 6f64.sqrt();
-        assert!((ap.kp.z - 7.84).abs() < 1e-9);
-        assert!((ap.kv.z - 5.0 * k).abs() < 1e-9);
-        assert!((ap.ki.z - k.powi(3)).abs() < 1e-9);
+        // ArduCopter horizontal as before: k = 5.6/√3, K_p = 31.36, K_i = k³ · 1 · 1; vertically
+        // no position integral, and the acceleration PID with k = 2.8/√5: K_pz = k, K_vz = 5 k,
+        // K_ia = 0.1 k, K_pa = 0.05, cut-offs 20 k, 5 k, 2 k Hz
+        let k: f64 = 5.6 / 3f64.sqrt();
+        assert!((ap.kp.x - 31.36).abs() < 1e-9);
+        assert!((ap.ki.x - k.powi(3)).abs() < 1e-9);
+        assert_eq!(ap.ki.z, 0.0);
+        let p = c.cascade_params(ControllerKind::Ardupilot);
+        let VerticalLaw::ArduCopterAccelPid(v) = p.vertical else {
+            panic!("{:?}", p.vertical)
+        };
+        let k: f64 = 2.8 / 5f64.sqrt();
+        assert!((v.position_p - k).abs() < 1e-12);
+        assert!((v.velocity_p - 5.0 * k).abs() < 1e-12);
+        assert!((v.accel.i - 0.1 * k).abs() < 1e-12);
+        assert_eq!((v.accel.p, v.accel.imax), (0.05, 0.8));
+        assert!((v.accel.error_cutoff - 20.0 * k).abs() < 1e-12);
+        assert!((v.accel.velocity_error_cutoff - 5.0 * k).abs() < 1e-12);
+        assert!((v.accel.throttle_cutoff - 2.0 * k).abs() < 1e-12);
         assert!(matches!(
-            c.cascade_params(ControllerKind::Ardupilot)
-                .battery_compensation,
+            p.battery_compensation,
             BatteryCompensation::ArduPilotLift { .. }
         ));
+        assert!(matches!(p.hover_thrust, HoverThrust::ArduPilotLearning(_)));
+        // every other controller keeps the paper's vertical law
+        for k in ControllerKind::ALL {
+            if k != ControllerKind::Ardupilot {
+                assert_eq!(c.cascade_params(k).vertical, VerticalLaw::Paper, "{k}");
+            }
+        }
         // the baseline keeps the paper's gains and no integral
         let base = c.cascade_params(ControllerKind::Baseline).translational;
         assert_eq!(base, c.controller.translational);

@@ -6,6 +6,7 @@ use vd_core::{
     AttitudeReferenceParams, BatteryScalingParams, HoverThrustParams, LiftCompensationParams,
     NdoParams, PositionCascadeGains, ResistanceParams, RotationalParams, SmoParams,
     StaleStateParams, TranslationalParams, VdoParams, VoltageFeedForwardParams,
+    cascade::ArduCopterGains, compensation::ThrottleHoverParams,
 };
 
 use super::Key;
@@ -42,8 +43,9 @@ pub struct ControllerConfig {
     pub integral_gain: nalgebra::Vector3<f64>,
     /// Position cascade of the `px4` stack (PX4's default gains, time-scaled).
     pub px4_gains: PositionCascadeGains<f64>,
-    /// Position cascade of the `ardupilot` stack (ArduCopter's default gains, time-scaled).
-    pub ardupilot_gains: PositionCascadeGains<f64>,
+    /// Position controller of the `ardupilot` stack (ArduCopter's default gains, time-scaled):
+    /// horizontal cascade and the vertical acceleration PID (`accel_z`).
+    pub ardupilot_gains: ArduCopterGains<f64>,
     /// PX4-style battery scaling.
     pub px4_scaling: BatteryScalingParams<f64>,
     /// ArduPilot-style lift compensation.
@@ -52,6 +54,8 @@ pub struct ControllerConfig {
     pub resistance: ResistanceParams<f64>,
     /// PX4-style hover-thrust estimator.
     pub hover_thrust_estimator: HoverThrustParams<f64>,
+    /// ArduCopter's `MOT_THST_HOVER` learning (used by `ardupilot`).
+    pub throttle_hover: ThrottleHoverParams<f64>,
     /// Voltage feed-forward filter (used by `vdo-vff`).
     pub voltage_feed_forward: VoltageFeedForwardConfig,
     /// Frozen-sample detection of the translational tick (rejects a bit-identical state estimate).
@@ -72,11 +76,12 @@ impl Default for ControllerConfig {
             reference_voltage: 25.2,
             integral_gain: TranslationalParams::<f64>::default().with_integral().ki,
             px4_gains: PositionCascadeGains::px4(),
-            ardupilot_gains: PositionCascadeGains::ardupilot(),
+            ardupilot_gains: ArduCopterGains::default(),
             px4_scaling: BatteryScalingParams::default(),
             ardupilot_lift: LiftCompensationParams::default(),
             resistance: ResistanceParams::default(),
             hover_thrust_estimator: HoverThrustParams::default(),
+            throttle_hover: ThrottleHoverParams::default(),
             voltage_feed_forward: VoltageFeedForwardConfig::default(),
             stale_state: StaleStateParams::default(),
         }
@@ -105,6 +110,7 @@ impl ControllerConfig {
             "hover_thrust_estimator",
             self.hover_thrust_estimator.validate(),
         )?;
+        section("throttle_hover", self.throttle_hover.validate())?;
         section(
             "voltage_feed_forward",
             self.voltage_feed_forward.params().validate(),
@@ -207,6 +213,22 @@ mod tests {
                 "`controller.px4_scaling.thrust_model_factor` = 1.5 (expected in [0, 1])",
             ),
             (
+                "[controller.ardupilot_gains.accel_z]\np = 0.0\n",
+                "`controller.ardupilot_gains.accel_z.p` = 0",
+            ),
+            (
+                "[controller.ardupilot_gains]\nvelocity_p = [2.0, 2.0, -5.0]\n",
+                "`controller.ardupilot_gains.velocity_p` = -5",
+            ),
+            (
+                "[controller.throttle_hover]\nmax = 0.1\n",
+                "`controller.throttle_hover.max` = 0.1",
+            ),
+            (
+                "[controller.throttle_hover]\ninitial = { value = -0.2 }\n",
+                "`controller.throttle_hover.initial` = -0.2",
+            ),
+            (
                 "[controller.hover_thrust_estimator]\ngate = -1.0\n",
                 "`controller.hover_thrust_estimator.gate` = -1",
             ),
@@ -234,6 +256,45 @@ mod tests {
             let e = err(toml);
             assert!(e.contains(key), "{toml:?}: {e}");
         }
+    }
+
+    #[test]
+    fn the_arducopter_sections_parse_round_trip_and_keep_their_shapes() {
+        let text = "[controller.throttle_hover]\ntime_constant = 5.0\nmin = 0.2\nmax = 0.6\n\
+                    initial = { value = 0.35 }\nclimb_rate_threshold = 0.5\n\
+                    tilt_threshold = 0.1\nlearn = \"learn\"\n\
+                    [controller.ardupilot_gains]\ntime_scale = [3.0, 3.0, 1.2]\n\
+                    [controller.ardupilot_gains.accel_z]\np = 0.06\nthrottle_cutoff = 0.0\n";
+        let c = SimConfig::from_toml_str(text).unwrap();
+        let h = &c.controller.throttle_hover;
+        assert_eq!((h.time_constant, h.min, h.max), (5.0, 0.2, 0.6));
+        assert_eq!(
+            h.initial,
+            vd_core::compensation::ThrottleHoverStart::Value(0.35)
+        );
+        assert_eq!(h.learn, vd_core::compensation::HoverLearn::Learn);
+        let g = &c.controller.ardupilot_gains;
+        assert_eq!(g.time_scale.z, 1.2);
+        assert_eq!(
+            (g.accel_z.p, g.accel_z.throttle_cutoff, g.accel_z.i),
+            (0.06, 0.0, 0.1)
+        );
+        // the defaults kept where the document is silent
+        assert_eq!(g.velocity_p.z, 5.0);
+        let back = SimConfig::from_toml_str(&c.to_toml_string().unwrap()).unwrap();
+        assert_eq!(back.controller, c.controller);
+        // and the paper document, with `initial = "nominal"`
+        let paper = SimConfig::paper().to_toml_string().unwrap();
+        assert!(paper.contains("initial = \"nominal\""), "{paper}");
+        assert_eq!(
+            SimConfig::from_toml_str(&paper).unwrap().controller,
+            SimConfig::paper().controller
+        );
+        // shapes are exact
+        let e = err("[controller.ardupilot_gains]\ntime_scale = [1.0, 1.0]\n");
+        assert!(e.contains("controller.ardupilot_gains.time_scale"), "{e}");
+        let e = err("[controller]\nthrottle_hover = [1.0, 2.0]\n");
+        assert!(e.contains("controller.throttle_hover"), "{e}");
     }
 
     #[test]

@@ -166,6 +166,7 @@ impl SimConfig {
             allocation: self.allocation_params(),
             battery_compensation: controller.battery_compensation(c, self.battery.cells),
             hover_thrust: controller.hover_thrust(c),
+            vertical: controller.vertical(c),
             esc_voltage: controller.esc_voltage(c),
             stale_state: c.stale_state,
         }
