@@ -535,6 +535,7 @@ def _monte_carlo(results: dict[str, Any]) -> list[str]:
           "complete because of itself (divergence, controller fault, or a cut-off on a draw "
           "that another controller completed):", "",
           _img("monte_carlo.png", "Monte Carlo: 3-D RMSE over the common draws"), "",
+          *_common_set_note(m), "",
           "| controller | n | mean z | p95 z | mean 3-D | p95 3-D | completed | self-caused "
           "| all ends |", "|---|---|---|---|---|---|---|---|---|"]
     order = sorted(mc, key=lambda c: (_mc_metric(mc[c])[0] is None, _mc_metric(mc[c])[0] or 0))
@@ -548,6 +549,24 @@ def _monte_carlo(results: dict[str, Any]) -> list[str]:
                  f"({kinds}) | {ends} |")
     L += [""]
     return L
+
+
+def _common_set_note(m: dict[str, Any]) -> list[str]:
+    """Which controllers' own failures shrink the common set, and by how much (from the
+    per-flight ends)."""
+    per = m.get("per_flight", {})
+    mc = m["summary"]
+    failing = sorted((c for c in mc if mc[c]["self_caused"]["count"]),
+                     key=lambda c: -mc[c]["self_caused"]["count"])
+    if not failing or not per:
+        return []
+    draws = len(next(iter(per.values()))["end"])
+    rest = [c for c in per if c not in failing]
+    n_rest = sum(all(per[c]["end"][i] == "completed" for c in rest) for i in range(draws))
+    return ["The common set is limited by the controllers that fail by themselves: "
+            + ", ".join(f"`{c}` {mc[c]['self_caused']['count']}" for c in failing)
+            + f" flights. Without them, the other {len(rest)} controllers completed "
+            f"{n_rest} of {draws} draws together."]
 
 
 def _endurance(results: dict[str, Any]) -> list[str]:
@@ -579,9 +598,13 @@ def _endurance(results: dict[str, Any]) -> list[str]:
     have = {c: s["mean_endurance_s"] for c, s in summ.items() if s["mean_endurance_s"]}
     if len(have) > 1:
         hi, lo = max(have, key=lambda c: have[c]), min(have, key=lambda c: have[c])
+        spread = 100 * (have[hi] - have[lo]) / have[hi]
         L += ["", f"Longest: `{hi}` ({have[hi]:.0f} s); shortest: `{lo}` ({have[lo]:.0f} s), "
-              f"{100 * (have[hi] - have[lo]) / have[hi]:.1f} % less. A scheme that holds its "
-              "altitude keeps the thrust up as the pack sags and so draws more power."]
+              f"{spread:.1f} % less. "
+              + ("The endurance is set by the pack, not by the controller: the paired "
+                 "controllers draw the same power within 1 %." if spread < 1 else
+                 "The schemes that hold their altitude keep the thrust up as the pack sags and "
+                 "pay for it in endurance.")]
     L.append("")
     return L
 
@@ -635,6 +658,15 @@ def _questions(results: dict[str, Any]) -> list[str]:
                   + " The others: " + "; ".join(
                       f"{m['effect']} {m['delta_rmse_ratio']:+.3f}" for m in ab["moves"][1:])
                   + "."]
+            left = [r["variant"] for r in res_ab.get("rows", [])
+                    if r["rmse_ratio"] > 2 or r["vdo"]["end_reason"] != "completed"]
+            if left:
+                L.append(f"In {len(left)} of {len(res_ab['rows'])} variants ("
+                         + ", ".join(left) + ") the VDO flight left its limit (a VDO/NDO ratio "
+                         "above 2 or an early end): there the ratio measures the VDO's limit "
+                         "cycle or divergence (§5, docs/VDO_AXIS_COUPLING.md), not a difference "
+                         "of estimation accuracy, and the ratio's movement between such variants "
+                         "is not a fine-grained attribution.")
     elif not res_ab.get("available", True):
         L.append("* The ablation needs the `realistic` preset, which this build does not have.")
     L.append("")
