@@ -48,3 +48,31 @@ def test_the_vdo_loses_its_damping_before_the_ndo() -> None:
     assert 0.5 < vdo < 0.7
     assert model.dominant(vdo + 0.05, "vdo", eta=model.eta_of(vdo + 0.05, "none"))[1] < 0
     assert model.rho_critical("ndo", "none") > vdo
+
+
+def test_the_series_exponential_is_scipys() -> None:
+    """The model's own matrix exponential against scipy's Padé, over the norms it sees (the
+    rotor pole 1/τ_m times the 2 ms sub-step is ~0.07) and far beyond."""
+    from scipy.linalg import expm
+
+    rng = np.random.default_rng(7)
+    for scale in (1e-3, 0.07, 1.0, 20.0):
+        a = rng.normal(size=(9, 9)) * scale
+        ref = expm(a)
+        np.testing.assert_allclose(model._expm(a), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
+def test_critical_rho_for_any_gains() -> None:
+    """critical_rho (any pole with Re s > 0) agrees with rho_critical (ζ < 0 of a named
+    variant) on the paper gains, reports 0 for a loop unstable without lift loss and ∞ for
+    the NDO."""
+    assert model.critical_rho("vdo") == pytest.approx(
+        model.rho_critical("vdo (current axis)", "none"), abs=1e-6)
+    assert model.critical_rho("vdo", rate_gain_cap=1e9) == pytest.approx(
+        model.rho_critical("vdo, K_pp,K_ii·(1+ρ)", "none"), abs=1e-6)
+    assert math.isinf(model.critical_rho("ndo"))
+    # an attitude gain twice the preset over a 50 ms motor: unstable at hover already
+    from dataclasses import replace
+    stiff = replace(model.PAPER, keta=24.0, tau=0.05)
+    assert model.dominant(0.0, "vdo", gains=stiff)[0] > 0
+    assert model.critical_rho("vdo", stiff) == 0.0

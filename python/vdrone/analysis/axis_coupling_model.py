@@ -18,7 +18,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..config import Config, preset
 
@@ -26,6 +25,7 @@ __all__ = [
     "PAPER",
     "VARIANTS",
     "Gains",
+    "critical_rho",
     "dominant",
     "eta_of",
     "free_response",
@@ -70,6 +70,24 @@ class Gains:
 PAPER = Gains.from_config(preset("paper"))
 
 
+def _expm(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring a degree-16 Taylor polynomial (pure numpy
+    products: ``scipy.linalg.expm`` calls LAPACK, whose threads made it ~10× slower on a loaded
+    machine for these 9×9 matrices). The scaled norm is ≤ 1/2, where the truncation error
+    ``0.5¹⁷/17! < 1e-19`` is below double precision."""
+    norm = float(np.max(np.sum(np.abs(m), axis=0)))
+    k = max(0, math.ceil(math.log2(norm)) + 1) if norm > 0.5 else 0
+    x = m / 2.0**k
+    out = np.eye(m.shape[0])
+    term = np.eye(m.shape[0])
+    for j in range(1, 17):
+        term = term @ x / j
+        out = out + term
+    for _ in range(k):
+        out = out @ out
+    return out
+
+
 def monodromy(rho: float, mode: str, *, eta: float = 1.0, gains: Gains = PAPER) -> np.ndarray:
     """State transition over one translational period.
 
@@ -85,7 +103,7 @@ def monodromy(rho: float, mode: str, *, eta: float = 1.0, gains: Gains = PAPER) 
     a[5, 5] = -g.lam
     a[5, 2] = g.lam if mode == "ndo" else 0.0
     dt = g.period / g.nrot
-    phi = expm(a * dt)
+    phi = _expm(a * dt)
     tr = np.eye(n)
     tr[7, :] = 0.0
     if mode == "desired":
@@ -116,6 +134,8 @@ def dominant(rho: float, mode: str, *, eta: float = 1.0,
     z = z[np.abs(z) > 1e-12]
     s = np.log(z) / gains.period
     osc = s[np.abs(s.imag) > 0.5]
+    if osc.size == 0:  # no oscillatory pole: report the fastest growth with ζ = 1, ω = 0
+        return float(s.real.max()), 1.0, 0.0
     zeta = -osc.real / np.abs(osc)
     j = int(np.argmin(zeta))
     return float(s.real.max()), float(zeta[j]), float(abs(osc[j].imag))
@@ -156,6 +176,24 @@ def eta_of(rho: float, smo: str) -> float:
     return 1.0 if smo == "ideal" else 1.0 / (1.0 + rho)
 
 
+def _first_unstable(unstable: Callable[[float], bool], hi: float, points: int = 61,
+                    halvings: int = 30) -> float:
+    """The smallest ρ in [0, hi] with ``unstable(ρ)``: the first unstable point of a grid of
+    ``points``, refined by bisection against the stable point before it; ``inf`` if none is
+    unstable, 0 if ρ = 0 already is."""
+    grid = np.linspace(0.0, hi, points)
+    bad = next((float(r) for r in grid if unstable(float(r))), None)
+    if bad is None:
+        return math.inf
+    lo_, hi_ = max([float(r) for r in grid if r < bad], default=0.0), bad
+    if hi_ == 0.0:
+        return 0.0
+    for _ in range(halvings):
+        mid = 0.5 * (lo_ + hi_)
+        lo_, hi_ = (lo_, mid) if unstable(mid) else (mid, hi_)
+    return float(0.5 * (lo_ + hi_))
+
+
 def rho_critical(variant: str, smo: str, hi: float = 3.0) -> float:
     """The smallest ρ at which the variant's least-damped pole has ζ < 0 (bisection on a grid)."""
     mode, gains = VARIANTS[variant]
@@ -163,15 +201,33 @@ def rho_critical(variant: str, smo: str, hi: float = 3.0) -> float:
     def unstable(r: float) -> bool:
         return dominant(r, mode, eta=eta_of(r, smo), gains=gains(r))[1] < 0.0
 
-    grid = np.linspace(0.0, hi, 61)
-    bad = [r for r in grid if unstable(r)]
-    if not bad:
-        return math.inf
-    lo_, hi_ = max([r for r in grid if r < bad[0]], default=0.0), bad[0]
-    for _ in range(30):
-        mid = 0.5 * (lo_ + hi_)
-        lo_, hi_ = (lo_, mid) if unstable(mid) else (mid, hi_)
-    return float(0.5 * (lo_ + hi_))
+    return _first_unstable(unstable, hi)
+
+
+def critical_rho(mode: str, base: Gains = PAPER, *, smo: str = "none",
+                 rate_gain_cap: float | None = None, hi: float = 3.0, points: int = 61,
+                 halvings: int = 30) -> float:
+    """:func:`rho_critical` for any gains: the smallest ρ in [0, ``hi``] at which the
+    least-damped pole of ``mode`` ("vdo", "desired", "ndo") with the gains ``base`` has ζ < 0
+    (``inf`` if none, 0 if unstable without lift loss). Unstable means any pole in the right
+    half-plane (max Re s > 0), oscillatory or not.
+
+    ``rate_gain_cap``: ``None`` for the paper law; a number ``g_max`` for the VDO's torque
+    authority (``vdo-torque``, docs/VDO_AXIS_COUPLING.md §4b): K_pp, K_ii × min(1 + ρ, g_max),
+    i.e. ``ĝ = f/(f − Δf̂)`` clamped to [1, g_max] with an accurate estimate. ``points``,
+    ``halvings``: the search grid over [0, ``hi``] and the bisection steps after it.
+    """
+
+    def gains(r: float) -> Gains:
+        if rate_gain_cap is None:
+            return base
+        k = min(1.0 + r, rate_gain_cap)
+        return replace(base, kpp=base.kpp * k, kii=base.kii * k)
+
+    def unstable(r: float) -> bool:
+        return dominant(r, mode, eta=eta_of(r, smo), gains=gains(r))[0] > 1e-9
+
+    return _first_unstable(unstable, hi, points, halvings)
 
 
 def routh_rho_critical(mode: str, gains: Gains = PAPER) -> float:
