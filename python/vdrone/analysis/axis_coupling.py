@@ -7,6 +7,7 @@ Each section prints its Markdown tables; :func:`main` is the command line
 
     python scripts/vdo_axis_coupling.py            # everything (~2-3 min on 2 cores)
     python scripts/vdo_axis_coupling.py --quick    # model + short flights only
+    python scripts/vdo_axis_coupling.py --no-stability   # without section F (the map)
 """
 
 from __future__ import annotations
@@ -103,9 +104,22 @@ def model_section(fig_dir: Path | None) -> dict[str, Any]:
 # --------------------------------------------------------------------------- simulation helpers
 
 
+def at_rest(c: Config) -> Config:
+    """``c`` starting at rest at ``p_d(0)`` (``scenario.start = "rest"``, when the config has
+    that key): these analyses were designed and measured with that start — the launch
+    transient is part of what excites the limit cycle (§3 of the report) — so they keep it
+    explicitly after the default became the start on the reference (issue 13 §2). In place;
+    returned."""
+    if "scenario.start" in c:
+        c["scenario.start"] = "rest"
+    return c
+
+
 def cfg_for(soc: float = 0.95, period: float = 10.0, duration: float = 40.0,
             **overrides: Any) -> Config:
-    c = preset("paper")
+    """The paper preset started at rest (:func:`at_rest`) with the start of charge ``soc``, the
+    circle period ``period`` (s), the length ``duration`` (s) and ``overrides`` (dotted keys)."""
+    c = at_rest(preset("paper"))
     c["battery.soc0"] = soc
     c["scenario.period"] = period
     c["scenario.duration"] = duration
@@ -479,6 +493,20 @@ def monte_carlo_section(workers: int, n: int, duration: float) -> None:
               f"{np.nanmedian([r for *_, r in rows]):.2f} |")
 
 
+def stability_section(workers: int, fig_dir: Path | None) -> None:
+    """F: the study's stability map (:mod:`vdrone.study.stability`, full grid): ρ at the onset
+    of the limit cycle against K_η and τ_m for vdo, ndo and vdo-torque, beside the lifted
+    model's critical ρ. Its flights use the config's default start (not :func:`at_rest`)."""
+    from ..study import stability
+    from ..study.sections import Settings
+
+    res = stability.section(Settings(workers=workers, progress=False))
+    print("\n" + stability.markdown(res).replace("## Stability map", "## F. Stability map", 1))
+    if fig_dir is not None:
+        for p in stability.figure(res, fig_dir):
+            p.replace(fig_dir / "vdo_axis_coupling_stability.png")
+
+
 def main(argv: list[str] | None = None, *, figures: Path = FIG) -> int:
     """The command line; figures go to ``figures`` unless ``--no-figures``. Returns 0."""
     ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
@@ -489,6 +517,8 @@ def main(argv: list[str] | None = None, *, figures: Path = FIG) -> int:
     ap.add_argument("--mc-duration", type=float, default=300.0)
     ap.add_argument("--figures", type=Path, default=figures, help="figure directory")
     ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--no-stability", action="store_true",
+                    help="skip section F (the stability map of vdrone.study.stability)")
     args = ap.parse_args(argv)
     fig_dir: Path | None = None if args.no_figures else args.figures
     t0 = time.time()
@@ -500,5 +530,7 @@ def main(argv: list[str] | None = None, *, figures: Path = FIG) -> int:
         noise_section(args.workers, args.noise_duration, fig_dir)
         if args.mc > 0:
             monte_carlo_section(args.workers, args.mc, args.mc_duration)
+        if not args.no_stability:
+            stability_section(args.workers, fig_dir)
     print(f"\n(wall time {time.time() - t0:.0f} s)")
     return 0

@@ -45,8 +45,13 @@ HTE = "controller.hover_thrust_estimator"
 
 
 def base(duration: float) -> Config:
-    """The paper preset flying ``duration`` s."""
+    """The paper preset flying ``duration`` s, started at rest at ``p_d(0)``
+    (``scenario.start = "rest"`` when the config has that key: this analysis was designed and
+    measured with that start, whose launch transient the estimator has to ride out, and keeps it
+    after the default became the start on the reference, issue 13 §2)."""
     cfg = preset("paper")
+    if "scenario.start" in cfg:
+        cfg["scenario.start"] = "rest"
     cfg["scenario.duration"] = duration
     return cfg
 

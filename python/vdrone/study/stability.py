@@ -347,6 +347,8 @@ def section(settings: Settings) -> dict[str, Any]:
         "excitations": list(EXCITATIONS), "quick": quick, "ramp": asdict(ramp),
         "detector": asdict(det), "rows": rows, "ramp_check": ramp_check, "flights": n + 1,
         "noise_floor_deg": floor,
+        # the launch: the config's default (at rest at p_d(0) before `scenario.start` existed)
+        "start": str(base["scenario.start"]) if "scenario.start" in base else "rest",
         "noise": dict(SENSOR_NOISE),
         "preset": {"k_eta": k0, "tau": t0, "capacity_ah": float(base["battery.capacity_ah"])},
         "wall_time_s": time.perf_counter() - started,
@@ -492,7 +494,8 @@ def markdown(result: dict[str, Any]) -> str:
         " of it, so only the plant changes). Onset: the RMS of the roll/pitch attitude error "
         f"band-passed to {det['band'][0]:g}–{det['band'][1]:g} rad/s, over {det['window']:g} s "
         f"windows every {det['step']:g} s, above the threshold for {det['hold']:g} s (after "
-        f"t = {det['skip']:g} s, the launch transient); ρ is that window's median. Threshold: "
+        f"t = {det['skip']:g} s, the launch transient; start: {result['start']}); ρ is that "
+        "window's median. Threshold: "
         f"{det['threshold_deg']:g}° with ideal sensors; with noise, {det['floor_factor']:g}× the "
         f"noise floor ({_f(result['noise_floor_deg'])}° median RMS of the `ndo` at the preset "
         f"point) = {_f(thr)}°. "
