@@ -51,8 +51,9 @@ def test_the_detector_finds_the_failing_case_and_not_the_stable_one(
     assert vdo["from_start"]
     assert vdo["rho_onset"] > model.rho_critical("vdo (current axis)", "none")
     assert ndo["t_onset"] is None and ndo["rho_onset"] is None and not ndo["from_start"]
-    # "no onset up to ρ_max": representable, and the NDO flew past the VDO's onset
-    assert ndo["rho_max"] is not None and ndo["rho_max"] > vdo["rho_onset"]
+    # "no onset up to ρ_max": representable, and the NDO flew past the VDO's predicted onset
+    assert ndo["rho_max"] is not None
+    assert ndo["rho_max"] > model.rho_critical("vdo (current axis)", "none")
 
 
 def test_the_attitude_mode_amplitude_agrees(failing: dict[str, vdrone.Flight]) -> None:

@@ -161,7 +161,9 @@ def band_error(f: Flight, band: tuple[float, float]) -> np.ndarray:
 
 def _windows(f: Flight, det: Detector) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Window end times (s), RMS of the band-passed 2-axis error norm (degrees) and the median ρ
-    of each window."""
+    of each window (all empty for a flight shorter than one window)."""
+    if len(f.t) < 2:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
     dt = float(f.t[1] - f.t[0])
     n = max(2, round(det.window / dt))
     stride = max(1, round(det.step / dt))
