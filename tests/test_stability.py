@@ -156,7 +156,8 @@ def test_quick_section_markdown_and_figure(tmp_path: Path) -> None:
         if r["t_onset"] is None:
             assert f"none ≤ {r['rho_max']:.2f}" in md
         elif r["rho_onset"] is None:
-            assert f"diverged at {r['duration']:.1f} s" in md
+            assert (f"diverged at {r['duration']:.1f} s" if r["duration"] > 0
+                    else "diverged in the pre-flight") in md
         else:
             assert f"{r['rho_onset']:.2f}" in md
     paths = stability.figure(res, tmp_path)

@@ -367,6 +367,8 @@ def _f(x: float | None, spec: str = ".2f") -> str:
 def _measured(r: dict[str, Any]) -> str:
     """The measured onset of one row, as text."""
     if r["from_start"] and r["rho_onset"] is None:
+        if r["duration"] <= 0.0:  # the pre-flight of scenario.start = "on-reference" ended it
+            return "diverged in the pre-flight"
         return f"diverged at {r['duration']:.1f} s"
     if r["rho_onset"] is None:
         return f"none ≤ {_f(r['rho_max'])}"
