@@ -14,7 +14,7 @@ import numpy as np
 
 from .. import plot
 from ..flight import Comparison
-from . import figures, report, sections, upstream
+from . import figures, report, sections, stability, upstream
 from .sections import Settings
 
 
@@ -77,6 +77,7 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     for name in ("aggressiveness", "observer_gain", "monte_carlo", "faults", "feed_forward_loop",
                  "endurance", "ablation"):
         results[name] = timed(name, getattr(sections, name), settings)
+    results["stability_map"] = timed("stability_map", stability.section, settings)
     results["energy_budget"] = sections.energy_budget(
         settings, {r["controller"]: r["mean_power_w"] for r in t2["rows"]})
     for c, s in results["monte_carlo"]["summary"].items():
@@ -101,6 +102,7 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     paper = {c: t2["flights"][c] for c in ("baseline", "ndo", "vdo") if c in t2["flights"]}
     plot.paper_figures(Comparison(paper), figure_dir)
     figures.write(results, figure_dir)
+    stability.figure(results["stability_map"], figure_dir)
     results["meta"]["wall_time_s"] = time.perf_counter() - started
     # CPU time of this process and its threads (the flights run on rayon threads): on a shared
     # machine the wall time depends on the other load, the CPU time much less

@@ -6,6 +6,7 @@ import math
 from typing import Any
 
 from .. import _vdrone
+from . import stability
 from .catalogue import DESCRIPTIONS, FAULTS, PAPER_TABLE_II
 
 
@@ -328,6 +329,7 @@ def markdown(results: dict[str, Any]) -> str:
     L += _monte_carlo(results)
     L += _endurance(results)
     L += _questions(results)
+    L += _stability(results)
     L += _upstream(results)
     L += _faults(results)
     L += _feed_forward(results)
@@ -671,6 +673,16 @@ def _questions(results: dict[str, Any]) -> list[str]:
         L.append("* The ablation needs the `realistic` preset, which this build does not have.")
     L.append("")
     return L
+
+
+def _stability(results: dict[str, Any]) -> list[str]:
+    """The K_η × τ_m stability map of :mod:`vdrone.study.stability`, with its figure."""
+    result = results.get("stability_map")
+    if not result:
+        return []
+    return [*stability.markdown(result).rstrip("\n").split("\n"), "",
+            "![ρ at the onset of the limit cycle against K_η and τ_m](figures/stability_map.png)",
+            ""]
 
 
 def _upstream(results: dict[str, Any]) -> list[str]:
