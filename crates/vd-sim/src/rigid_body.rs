@@ -71,7 +71,7 @@ impl RigidBodyState {
     }
 
     /// [`RigidBodyState::to_vector`] as an array.
-    pub(crate) fn to_array(&self) -> [f64; STATE_LEN] {
+    pub(crate) fn packed(&self) -> [f64; STATE_LEN] {
         let q = self.attitude.quaternion();
         let (p, v, w) = (&self.position, &self.velocity, &self.body_rate);
         [
@@ -317,7 +317,7 @@ impl RigidBody {
     ) -> Result<RigidBodyState> {
         check_time_step(dt)?;
         // `rk4_step`'s operations, in its order, on packed arrays
-        let x0 = state.to_array();
+        let x0 = state.packed();
         let (half, sixth) = (0.5 * dt, dt / 6.0);
         let mut k = [0.0; STATE_LEN];
         let mut x = [0.0; STATE_LEN];
