@@ -756,7 +756,7 @@ def _caveats(results: dict[str, Any]) -> list[str]:
             f"ESC droop (`rotors.winding_resistance` = {droop:g} Ω)",
             "ideal sensors" if not noise else "sensor noise",
         ]
-        L.append(f"* The `{name}` plant has {', '.join(parts)}."
+        L.append(f"* The `{name}` plant has {'; '.join(parts)}."
                  + (" Without drag its lift loss is exactly along the thrust axis except for "
                     "motor mismatch — the VDO's modelling assumption, a best case for it."
                     if not drag else ""))
