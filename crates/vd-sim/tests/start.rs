@@ -30,9 +30,16 @@ fn checksum(f: &Flight) -> u64 {
 
 /// The flights of the golden checksums: the paper circle, and one with sensor noise, latency
 /// and a voltage-step fault.
+///
+/// Both fly the plant the checksums were taken on (before issue 13's ESC droop, lower-rotor
+/// torque and efficiency defaults): `R_m = 0`, `c_Q = κ^1.5`, `η = 0.78`, which the new plant
+/// reproduces bit for bit.
 fn golden_configs() -> [SimConfig; 2] {
     let mut plain = SimConfig::paper();
     plain.scenario.duration = 3.0;
+    plain.rotors.winding_resistance = 0.0;
+    plain.rotors.lower_torque_factor = plain.rotors.coaxial_factor.powf(1.5);
+    plain.electrical.efficiency = 0.78;
     let mut noisy = plain.clone();
     noisy.sensors.enabled = true;
     noisy.sensors.position_noise_std = 0.01;
