@@ -109,7 +109,8 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     results["meta"]["cpu_time_s"] = _cpu_time() - cpu_started
     (out / "results.json").write_text(json.dumps(results, indent=1, default=_json_default) + "\n",
                                       encoding="utf-8")
-    (out / "RESULTS.md").write_text(report.markdown(results), encoding="utf-8")
+    flown = {"stability_map": stability.markdown(results["stability_map"])}
+    (out / "RESULTS.md").write_text(report.markdown(results, flown), encoding="utf-8")
     return results
 
 

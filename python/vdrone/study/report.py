@@ -6,7 +6,6 @@ import math
 from typing import Any
 
 from .. import _vdrone
-from . import stability
 from .catalogue import DESCRIPTIONS, FAULTS, PAPER_TABLE_II
 
 
@@ -278,8 +277,10 @@ def _img(name: str, caption: str) -> str:
     return f"![{caption}](figures/{name})"
 
 
-def markdown(results: dict[str, Any]) -> str:
-    """RESULTS.md."""
+def markdown(results: dict[str, Any], flown: dict[str, str] | None = None) -> str:
+    """RESULTS.md. ``flown`` holds the Markdown of sections written by the modules that fly
+    (``"stability_map"``: :func:`vdrone.study.stability.markdown`), so that this module stays
+    independent of the flying."""
     meta = results["meta"]
     s = meta["settings"]
     rows = _rows(results)
@@ -329,7 +330,7 @@ def markdown(results: dict[str, Any]) -> str:
     L += _monte_carlo(results)
     L += _endurance(results)
     L += _questions(results)
-    L += _stability(results)
+    L += _stability((flown or {}).get("stability_map"))
     L += _upstream(results)
     L += _faults(results)
     L += _feed_forward(results)
@@ -675,12 +676,12 @@ def _questions(results: dict[str, Any]) -> list[str]:
     return L
 
 
-def _stability(results: dict[str, Any]) -> list[str]:
-    """The K_η × τ_m stability map of :mod:`vdrone.study.stability`, with its figure."""
-    result = results.get("stability_map")
-    if not result:
+def _stability(text: str | None) -> list[str]:
+    """The K_η × τ_m stability map (its Markdown from :mod:`vdrone.study.stability`), with its
+    figure."""
+    if not text:
         return []
-    return [*stability.markdown(result).rstrip("\n").split("\n"), "",
+    return [*text.rstrip("\n").split("\n"), "",
             "![ρ at the onset of the limit cycle against K_η and τ_m](figures/stability_map.png)",
             ""]
 
