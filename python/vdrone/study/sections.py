@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _vdrone
 from ..config import PRESETS, Config, preset
-from ..flight import Flight, simulate_many
+from ..flight import Flight, flatten_metrics, simulate_many
 from .catalogue import (
     CONTROLLERS,
     FAULTS,
@@ -437,23 +437,12 @@ EFFECTS: dict[str, dict[str, Any]] = {
 }
 
 
-def _flat(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in d.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, dict):
-            out.update(_flat(v, key + "."))
-        else:
-            out[key] = v
-    return out
-
-
 def realistic_effects() -> dict[str, dict[str, Any]]:
     """Per effect of :data:`EFFECTS` that ``realistic`` has (some key not at its "off" value),
     the values that switch it off; empty when this build has no ``realistic`` preset."""
     if "realistic" not in PRESETS:
         return {}
-    real = _flat(preset("realistic").to_dict())
+    real = flatten_metrics(preset("realistic").to_dict())
     out: dict[str, dict[str, Any]] = {}
     for name, off in EFFECTS.items():
         present = {k: v for k, v in off.items() if k in real}
@@ -467,7 +456,7 @@ def plant_summary(names: tuple[str, ...] = ("paper", "realistic")) -> dict[str, 
     says about each plant is read from here, not written by hand)."""
     out: dict[str, dict[str, Any]] = {}
     for name in available_presets(names):
-        flat = _flat(preset(name).to_dict())
+        flat = flatten_metrics(preset(name).to_dict())
         out[name] = {k: flat[k] for off in EFFECTS.values() for k in off if k in flat}
         out[name]["sensors.enabled"] = flat.get("sensors.enabled")
     return out
