@@ -48,8 +48,12 @@ def vd_sim() -> pathlib.Path:
 def test_signal_during_compare_leaves_finished_logs(vd_sim: pathlib.Path, tmp_path: pathlib.Path,
                                                     sig: signal.Signals) -> None:
     # a pack that cannot run flat and a flight far longer than the test: only the signal ends it
-    # (logged at 10 Hz to keep the files, and the test, small)
-    (tmp_path / "long.toml").write_text("[battery]\ncapacity_ah = 10000.0\n[run]\nlog_hz = 10\n")
+    # (logged at 10 Hz to keep the files, and the test, small). The flights start from rest: the
+    # default on-reference start first flies a 30 s pre-flight that is not logged, which a debug
+    # binary on a loaded machine may not finish before the signal, leaving every log empty.
+    (tmp_path / "long.toml").write_text(
+        "[battery]\ncapacity_ah = 10000.0\n[run]\nlog_hz = 10\n[scenario]\nstart = \"rest\"\n"
+    )
     out_dir = tmp_path / "out"
     proc = subprocess.Popen(
         [str(vd_sim), "compare", "--config", "long.toml", "--duration", "10000",

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import vdrone
+from vdrone.flight import flatten_metrics
 from vdrone.study import catalogue, report, sections
 
 
@@ -127,7 +128,7 @@ def test_the_ablation_switches_off_only_what_realistic_has() -> None:
     if "realistic" not in vdrone.config.PRESETS:
         pytest.skip("this build has no realistic preset")
     effects = sections.realistic_effects()
-    real = sections._flat(vdrone.preset("realistic").to_dict())
+    real = flatten_metrics(vdrone.preset("realistic").to_dict())
     assert effects, "realistic differs from an effect-free plant somewhere"
     for name, off in effects.items():
         assert set(off) <= set(sections.EFFECTS[name])
