@@ -119,8 +119,10 @@ pub struct Plant {
     state: RigidBodyState,
     rotor_speeds: PerRotor,
     time: f64,
-    /// What the rotors produced at the end of the last step (reused at the start of the next one).
-    loads: Option<RotorLoads>,
+    /// What the rotors produce at the speeds `loads.speeds`: those of the end of the last step,
+    /// reused at the start of the next one when the rotor speeds are still those (the usual
+    /// case). Always consistent with the propulsion model (recomputed when it changes).
+    loads: RotorLoads,
     /// Fraction of the pack voltage that reaches the ESCs (1 = healthy; a fault lowers it).
     bus_voltage_factor: f64,
     /// The rotor-lag factors of the last step length ([`LagFactors`]; a fixed-step run computes
@@ -166,15 +168,17 @@ impl Plant {
     /// Starts level and at rest at the origin with the rotors stopped, at time 0.
     pub fn new(config: &PlantConfig, seed: u64) -> Result<Self> {
         config.validate()?;
+        let propulsion = Propulsion::new(&config.rotors, &config.electrical, seed)?;
+        let stopped = [0.0; ROTORS];
         Ok(Self {
             body: RigidBody::new(&config.vehicle)?,
-            propulsion: Propulsion::new(&config.rotors, &config.electrical, seed)?,
+            loads: propulsion.loads(&stopped),
+            propulsion,
             battery: Battery::new(&config.battery)?,
             config: config.clone(),
             state: RigidBodyState::default(),
-            rotor_speeds: [0.0; ROTORS],
+            rotor_speeds: stopped,
             time: 0.0,
-            loads: None,
             bus_voltage_factor: 1.0,
             lag: LagFactors::EMPTY,
         })
@@ -240,7 +244,12 @@ impl Plant {
 
     /// The wrench the rotors produce now.
     pub fn wrench(&self) -> Wrench {
-        self.propulsion.wrench(&self.rotor_speeds)
+        // the kept loads' wrench has the same operations as `Propulsion::wrench`
+        if self.loads.speeds == self.rotor_speeds {
+            self.loads.wrench
+        } else {
+            self.propulsion.wrench(&self.rotor_speeds)
+        }
     }
 
     /// Sets the rigid-body state (must be finite).
@@ -283,7 +292,7 @@ impl Plant {
     /// at the same speed and drag torque (a damaged propeller or a weak motor).
     pub fn degrade_rotors(&mut self, efficiency: &PerRotor) -> Result<()> {
         self.propulsion.degrade_thrust(efficiency)?;
-        self.loads = None;
+        self.loads = self.propulsion.loads(&self.loads.speeds);
         Ok(())
     }
 
@@ -378,14 +387,10 @@ impl Plant {
 
         // what the rotors produce at the current speeds: kept from the end of the last step when
         // the speeds are still those (the usual case), else evaluated now
-        let fresh;
-        let start = match &self.loads {
-            Some(l) if l.speeds == self.rotor_speeds => l,
-            _ => {
-                fresh = self.propulsion.loads(&self.rotor_speeds);
-                &fresh
-            }
-        };
+        if self.loads.speeds != self.rotor_speeds {
+            self.loads = self.propulsion.loads(&self.rotor_speeds);
+        }
+        let start_wrench = self.loads.wrench;
 
         // 1. battery loop at the current rotor speeds (R0, OCV, Σ v_k evaluated once for the step)
         let mut op = self.battery.operating_point();
@@ -396,7 +401,7 @@ impl Plant {
         }
         let demanded = self
             .propulsion
-            .bus_power(start.shaft_power, start.copper_power);
+            .bus_power(self.loads.shaft_power, self.loads.copper_power);
         let (current, bus_voltage, status) = match Battery::solve_load_at(&op, demanded) {
             Ok(load) => {
                 let status = if load.cell_voltage < self.battery.config().cutoff_cell_voltage {
@@ -433,10 +438,13 @@ impl Plant {
         }
         let mid_speeds = lag(&self.rotor_speeds, &steady, factors.half);
         let mid = self.propulsion.wrench(&mid_speeds);
-        let end = self.propulsion.loads(&speeds);
+        // the end loads go where the next step looks for its start (written in place: a
+        // `RotorLoads` is 30 floats). Should this step fail below, `loads.speeds` no longer
+        // matches the unchanged rotor speeds and the next step evaluates them afresh.
+        self.loads = self.propulsion.loads(&speeds);
         let drag_speeds = [&self.rotor_speeds, &mid_speeds, &speeds];
         let body = self.rk4(
-            [&start.wrench, &mid, &end.wrench],
+            [&start_wrench, &mid, &self.loads.wrench],
             self.drag_on().then_some(drag_speeds),
             external,
             dt,
@@ -449,9 +457,8 @@ impl Plant {
         self.state = new_state;
         self.rotor_speeds = speeds;
         self.time += dt;
-        self.loads = Some(end);
         Ok(self.report(
-            &end,
+            &self.loads,
             dt,
             applied,
             bus_voltage,
@@ -491,9 +498,9 @@ impl Plant {
         self.time += dt;
         let demanded = self.propulsion.electrical_power(rotor_speeds);
         let v = self.battery.emf();
-        let loads = self.propulsion.loads(&self.rotor_speeds);
+        self.loads = self.propulsion.loads(&self.rotor_speeds);
         Ok(self.report(
-            &loads,
+            &self.loads,
             dt,
             [0.0; ROTORS],
             v,
@@ -567,14 +574,15 @@ impl Plant {
         external: &RigidBodyInput,
         dt: f64,
     ) -> [f64; STATE_LEN] {
-        let [start, mid, end] = wrenches;
-        // the body's input at stage state `x` with rotor wrench `w` (and speeds `n` of drag_speeds)
-        let stage = |x: &[f64; STATE_LEN], w: &Wrench, n: usize| {
-            let base = input(w, external);
-            match drag_speeds.and_then(|d| d.get(n).copied()) {
-                Some(speeds) => self.with_drag(base, x, speeds),
-                None => base,
-            }
+        // the body's input at the start, middle and end of the step (the middle one serves
+        // stages 2 and 3), built once
+        let [start, mid, end] = wrenches.map(|w| input(w, external));
+        // the input at stage state `x` with rotor input `base` (and speeds `n` of drag_speeds)
+        let stage = |x: &[f64; STATE_LEN], base: &RigidBodyInput, n: usize| match drag_speeds
+            .and_then(|d| d.get(n).copied())
+        {
+            Some(speeds) => self.with_drag(*base, x, speeds),
+            None => *base,
         };
         let x0 = {
             let q = self.state.attitude.quaternion();
@@ -593,25 +601,25 @@ impl Plant {
         let mut k = [0.0; STATE_LEN];
         // k1
         self.body
-            .derivative_into(&x0, &stage(&x0, start, 0), &mut k);
+            .derivative_into(&x0, &stage(&x0, &start, 0), &mut k);
         let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
         for i in 0..STATE_LEN {
             x[i] = x0[i] + k[i] * half;
         }
         // k2
-        self.body.derivative_into(&x, &stage(&x, mid, 1), &mut k);
+        self.body.derivative_into(&x, &stage(&x, &mid, 1), &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * half;
         }
         // k3
-        self.body.derivative_into(&x, &stage(&x, mid, 1), &mut k);
+        self.body.derivative_into(&x, &stage(&x, &mid, 1), &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * dt;
         }
         // k4
-        self.body.derivative_into(&x, &stage(&x, end, 2), &mut k);
+        self.body.derivative_into(&x, &stage(&x, &end, 2), &mut k);
         for i in 0..STATE_LEN {
             x[i] = x0[i] + (sum[i] + k[i]) * sixth;
         }

@@ -241,16 +241,15 @@ impl Propulsion {
     /// Commands clamped to `[u_min, u_max]` (dimensionless). Non-finite commands map to `u_min`.
     pub fn clamp_commands(&self, commands: &PerRotor) -> PerRotor {
         let (lo, hi) = (self.rotors.command_min, self.rotors.command_max);
-        // `f64::clamp` without its per-call `lo <= hi` assertion (the config guarantees it)
-        commands.map(|u| {
-            if !u.is_finite() || u < lo {
-                lo
-            } else if u > hi {
-                hi
-            } else {
-                u
+        // `f64::clamp` without its per-call `lo <= hi` assertion (the config guarantees it), as a
+        // plain loop (`array::map` goes through `try_map` here and costs twice the instructions)
+        let mut clamped = [lo; ROTORS];
+        for (c, &u) in clamped.iter_mut().zip(commands) {
+            if u.is_finite() && u >= lo {
+                *c = if u > hi { hi } else { u };
             }
-        })
+        }
+        clamped
     }
 
     /// Steady rotor speeds (rad/s) for commands `commands` (clamped) at bus voltage `bus_voltage`

@@ -130,6 +130,16 @@ impl Schedule {
             cancel_every: ((plant_hz * CANCEL_POLL_PERIOD).floor() as u64).max(1),
         }
     }
+
+    /// The number of samples the record keeps if the flight runs to its end: one per log sample
+    /// `k·log_every ≤ steps` that is a multiple of `record_every`; 0 for `run.record = "metrics"`.
+    fn record_capacity(&self) -> usize {
+        if self.record_every == 0 {
+            return 0;
+        }
+        let log_samples = self.steps / self.log_every + 1;
+        usize::try_from(log_samples.div_ceil(self.record_every)).unwrap_or(0)
+    }
 }
 
 /// Controller-fault bookkeeping: a loop stays faulty until one of its ticks is accepted again (a
@@ -287,7 +297,9 @@ impl Simulation {
             faults: FaultTracking::default(),
             protector: PackProtector::of(&config.battery)?,
             reference_offset,
-            record: FlightRecord::default(),
+            // every sample the flight can keep, reserved up front (bounded by the config's
+            // record-memory check): no reallocation and copy while it flies
+            record: FlightRecord::with_capacity(schedule.record_capacity()),
             metrics: FlightMetricsAccumulator::new(config.scenario.transient),
             log_samples: 0,
             k: 0,
@@ -540,8 +552,6 @@ impl Simulation {
         let (plant, trans, rot) = (&self.plant, &self.last.trans, &self.last.rot);
         let (bus_voltage, current) = self.last.load;
         let a = |v: &Vector3<f64>| [v.x, v.y, v.z];
-        let q = truth.attitude.quaternion();
-        let (roll, pitch, yaw) = truth.attitude.euler_angles();
         let wrench = plant.wrench();
         let (f_alloc, tau_alloc, tau_cmd, tau_hat, sat) = match rot {
             Some(o) => (
@@ -579,6 +589,8 @@ impl Simulation {
         if !kept {
             return;
         }
+        let q = truth.attitude.quaternion();
+        let (roll, pitch, yaw) = truth.attitude.euler_angles();
         let r = &mut self.record;
         r.t.push(t);
         r.position.push(sample.position);
