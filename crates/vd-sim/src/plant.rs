@@ -130,6 +130,24 @@ pub struct Plant {
     lag: LagFactors,
 }
 
+/// What one plant step reports besides the plant's new state ([`Plant::advance_step`]); the fields
+/// are those of [`PlantStep`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Advanced {
+    /// The ESC commands as applied (clamped; dimensionless).
+    pub commands: PerRotor,
+    /// Bus voltage at the ESCs over the step (V).
+    pub bus_voltage: f64,
+    /// Pack current over the step (A).
+    pub current: f64,
+    /// Power the rotors demanded at the start of the step (W).
+    pub demanded_power: f64,
+    /// Loaded cell terminal voltage over the step (V).
+    pub cell_voltage: f64,
+    /// What the battery could do.
+    pub status: PowerStatus,
+}
+
 /// `e^{−dt/(2 τ_m)}` and `e^{−dt/τ_m}` for a step of `dt` (s): the decay of a rotor's distance to
 /// its steady speed over half a step and a whole one. Depends only on `dt` (and `τ_m`, fixed).
 #[derive(Debug, Clone, Copy)]
@@ -375,6 +393,33 @@ impl Plant {
         external: &RigidBodyInput,
         dt: f64,
     ) -> Result<PlantStep> {
+        let a = self.advance(commands, external, dt)?;
+        Ok(self.report(
+            &self.loads,
+            dt,
+            a.commands,
+            a.bus_voltage,
+            a.current,
+            a.demanded_power,
+            a.cell_voltage,
+            a.status,
+        ))
+    }
+
+    /// [`Plant::step`] without building the whole [`PlantStep`] report: what a simulation loop
+    /// needs of the step (the same state afterwards, bit for bit).
+    pub(crate) fn advance_step(&mut self, commands: &PerRotor, dt: f64) -> Result<Advanced> {
+        self.advance(commands, &RigidBodyInput::default(), dt)
+    }
+
+    /// The step of [`Plant::step_with_external`]; the report's inputs that are not plant state.
+    #[inline(always)]
+    fn advance(
+        &mut self,
+        commands: &PerRotor,
+        external: &RigidBodyInput,
+        dt: f64,
+    ) -> Result<Advanced> {
         check_time_step(dt)?;
         // one cheap pass; the message (which allocates) is only built on failure
         if !all_finite(commands) {
@@ -457,16 +502,14 @@ impl Plant {
         self.state = new_state;
         self.rotor_speeds = speeds;
         self.time += dt;
-        Ok(self.report(
-            &self.loads,
-            dt,
-            applied,
+        Ok(Advanced {
+            commands: applied,
             bus_voltage,
             current,
-            demanded,
+            demanded_power: demanded,
             cell_voltage,
             status,
-        ))
+        })
     }
 
     /// One step of `dt` (s) with the rotor speeds set directly to `rotor_speeds` (rad/s, held over

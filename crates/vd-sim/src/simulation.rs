@@ -463,7 +463,7 @@ impl Simulation {
             self.push_sample(t, &truth);
         }
         self.last.previous_velocity = truth.velocity;
-        let step = self.plant.step(&self.last.commands, s.plant_dt)?;
+        let step = self.plant.advance_step(&self.last.commands, s.plant_dt)?;
         self.flown = k + 1;
         self.last.load = (step.bus_voltage, step.current);
         self.last.power_reading = self.power_sensor.measure(step.bus_voltage, step.current);
