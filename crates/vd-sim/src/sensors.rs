@@ -152,10 +152,18 @@ impl Sensors {
         let nv = self.noise3(sv);
         let nq = self.noise3(sq);
         let nw = self.noise3(sw);
+        // without attitude bias and noise the rotation is the identity: `q ⊗ (1, 0, 0, 0)` is `q`
+        // itself (each product component is one term plus exact zeros; only a component that is
+        // −0 would come out +0), so it is skipped
+        let attitude = if sq == 0.0 && bq == [0.0; 3] {
+            delayed.attitude
+        } else {
+            delayed.attitude * UnitQuaternion::from_scaled_axis(Vector3::from(bq) + nq)
+        };
         Ok(RigidBodyState {
             position: delayed.position + Vector3::from(bp) + np,
             velocity: delayed.velocity + Vector3::from(bv) + nv,
-            attitude: delayed.attitude * UnitQuaternion::from_scaled_axis(Vector3::from(bq) + nq),
+            attitude,
             body_rate: delayed.body_rate + Vector3::from(bw) + nw,
         })
     }

@@ -477,9 +477,8 @@ impl Simulation {
         if protector.tripped {
             return Ok(self.end_with(EndReason::BatteryCutoff));
         }
-        if !self.plant.state().is_finite() {
-            return Ok(self.end_with(EndReason::Diverged));
-        }
+        // no finiteness check of the new state here: a plant step that would leave a non-finite
+        // state fails instead (`RigidBodyState::from_array`), so a successful one never does
         Ok(StepOutcome::Running)
     }
 
