@@ -142,6 +142,53 @@ impl Schedule {
     }
 }
 
+/// Whether an event of period `every` steps is due at each step `k = k₀, k₀ + 1, …`: the same as
+/// `k % every == 0`, counted down instead of divided (a 64-bit division per step and event is the
+/// dearer part of the schedule).
+#[derive(Debug, Clone, Copy)]
+struct Every {
+    every: u64,
+    /// Steps until the next due step (0: the current step is due).
+    left: u64,
+}
+
+impl Every {
+    /// Period `every` (≥ 1) steps, the first step asked about being `k`.
+    fn from_step(every: u64, k: u64) -> Self {
+        let every = every.max(1);
+        Self {
+            every,
+            left: (every - k % every) % every,
+        }
+    }
+
+    /// `true` if the current step is due; moves on to the next step.
+    #[inline]
+    fn next(&mut self) -> bool {
+        let due = self.left == 0;
+        self.left = if due { self.every - 1 } else { self.left - 1 };
+        due
+    }
+}
+
+/// The translational, rotational and log events of [`Simulation::step`] ([`Every`]).
+#[derive(Debug, Clone, Copy)]
+struct Due {
+    trans: Every,
+    rot: Every,
+    log: Every,
+}
+
+impl Due {
+    fn new(s: &Schedule) -> Self {
+        Self {
+            trans: Every::from_step(s.trans_every, 0),
+            rot: Every::from_step(s.rot_every, 0),
+            log: Every::from_step(s.log_every, 0),
+        }
+    }
+}
+
 /// Controller-fault bookkeeping: a loop stays faulty until one of its ticks is accepted again (a
 /// frozen estimate fails only the translational ticks).
 #[derive(Debug, Clone, Copy, Default)]
@@ -195,6 +242,8 @@ pub struct Simulation {
     log_samples: u64,
     /// The next step.
     k: u64,
+    /// Which events are due at step `k`.
+    due: Due,
     /// Steps flown (the plant advanced).
     flown: u64,
     end: Option<EndReason>,
@@ -303,6 +352,7 @@ impl Simulation {
             metrics: FlightMetricsAccumulator::new(config.scenario.transient),
             log_samples: 0,
             k: 0,
+            due: Due::new(&schedule),
             flown: 0,
             end: None,
             started,
@@ -435,6 +485,10 @@ impl Simulation {
             return Ok(self.end_with(EndReason::Completed));
         }
         self.k += 1;
+        // `k` is a multiple of the event's period (counted, not divided; advanced with `k`)
+        let trans_due = self.due.trans.next();
+        let rot_due = self.due.rot.next();
+        let log_due = self.due.log.next();
         let t = k as f64 / s.plant_hz;
         let faults = &self.config.faults;
         if faults.any() && !self.faults.injected && t >= faults.time {
@@ -444,9 +498,6 @@ impl Simulation {
             self.faults.injected = true;
         }
         let truth = *self.plant.state();
-        let trans_due = k.is_multiple_of(s.trans_every);
-        let rot_due = k.is_multiple_of(s.rot_every);
-        let log_due = k.is_multiple_of(s.log_every);
         if trans_due || log_due {
             self.last.reference = self.config.scenario.reference(t + self.reference_offset);
             // divergence is judged against the reference at the translational/log rate
@@ -626,15 +677,16 @@ impl Simulation {
     pub fn run(mut self, hooks: RunHooks<'_>) -> Result<Flight> {
         let s = self.schedule;
         let mut passed = self.record.len();
+        let (mut cancel_due, mut progress_due) = (
+            Every::from_step(s.cancel_every, self.k),
+            Every::from_step(s.progress_every, self.k),
+        );
         while self.end.is_none() && self.k < s.steps {
-            let k = self.k;
-            if k.is_multiple_of(s.cancel_every)
-                && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed))
-            {
+            if cancel_due.next() && hooks.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                 self.end = Some(EndReason::Interrupted);
                 break;
             }
-            if k.is_multiple_of(s.progress_every) {
+            if progress_due.next() {
                 if let Some(p) = hooks.progress {
                     p(self.time());
                 }
@@ -669,6 +721,23 @@ impl Simulation {
             wall_time: self.started.elapsed().as_secs_f64(),
             record: self.record,
             config: self.config,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Every;
+
+    #[test]
+    fn every_counts_what_the_remainder_says() {
+        for every in [1_u64, 2, 3, 7, 10, 1000] {
+            for start in [0_u64, 1, 5, 999, 1000, 12_345] {
+                let mut due = Every::from_step(every, start);
+                for k in start..start + 3 * every + 5 {
+                    assert_eq!(due.next(), k % every == 0, "every {every}, from {start}, k {k}");
+                }
+            }
         }
     }
 }
