@@ -393,6 +393,7 @@ impl Plant {
         external: &RigidBodyInput,
         dt: f64,
     ) -> Result<PlantStep> {
+        check_external(external)?;
         let a = self.advance(commands, external, dt)?;
         Ok(self.report(
             &self.loads,
@@ -412,7 +413,8 @@ impl Plant {
         self.advance(commands, &RigidBodyInput::default(), dt)
     }
 
-    /// The step of [`Plant::step_with_external`]; the report's inputs that are not plant state.
+    /// The step of [`Plant::step_with_external`] with a checked (finite) `external`; the report's
+    /// inputs that are not plant state.
     #[inline(always)]
     fn advance(
         &mut self,
@@ -427,13 +429,13 @@ impl Plant {
                 check_finite_at("commands", i, *u)?;
             }
         }
-        check_external(external)?;
         let applied = self.propulsion.clamp_commands(commands);
 
         // what the rotors produce at the current speeds: kept from the end of the last step when
         // the speeds are still those (the usual case), else evaluated now
         if self.loads.speeds != self.rotor_speeds {
-            self.loads = self.propulsion.loads(&self.rotor_speeds);
+            self.propulsion
+                .loads_into(&self.rotor_speeds, &mut self.loads);
         }
         let start_wrench = self.loads.wrench;
 
@@ -486,7 +488,7 @@ impl Plant {
         // the end loads go where the next step looks for its start (written in place: a
         // `RotorLoads` is 30 floats). Should this step fail below, `loads.speeds` no longer
         // matches the unchanged rotor speeds and the next step evaluates them afresh.
-        self.loads = self.propulsion.loads(&speeds);
+        self.propulsion.loads_into(&speeds, &mut self.loads);
         let drag_speeds = [&self.rotor_speeds, &mid_speeds, &speeds];
         let body = self.rk4(
             [&start_wrench, &mid, &self.loads.wrench],
@@ -620,13 +622,18 @@ impl Plant {
         // the body's input at the start, middle and end of the step (the middle one serves
         // stages 2 and 3), built once
         let [start, mid, end] = wrenches.map(|w| input(w, external));
-        // the input at stage state `x` with rotor input `base` (and speeds `n` of drag_speeds)
-        let stage = |x: &[f64; STATE_LEN], base: &RigidBodyInput, n: usize| match drag_speeds
-            .and_then(|d| d.get(n).copied())
-        {
-            Some(speeds) => self.with_drag(*base, x, speeds),
-            None => *base,
-        };
+        // the derivative `k` at stage state `x` with rotor input `base` (plus the drag of speeds
+        // `n` of drag_speeds; without drag `base` is used as it is, not copied)
+        let stage =
+            |x: &[f64; STATE_LEN], base: &RigidBodyInput, n: usize, k: &mut [f64; STATE_LEN]| {
+                match drag_speeds.and_then(|d| d.get(n).copied()) {
+                    Some(speeds) => {
+                        self.body
+                            .derivative_into(x, &self.with_drag(*base, x, speeds), k)
+                    }
+                    None => self.body.derivative_into(x, base, k),
+                }
+            };
         let x0 = {
             let q = self.state.attitude.quaternion();
             let (p, v, w) = (
@@ -643,26 +650,25 @@ impl Plant {
         let mut x = [0.0; STATE_LEN];
         let mut k = [0.0; STATE_LEN];
         // k1
-        self.body
-            .derivative_into(&x0, &stage(&x0, &start, 0), &mut k);
+        stage(&x0, &start, 0, &mut k);
         let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
         for i in 0..STATE_LEN {
             x[i] = x0[i] + k[i] * half;
         }
         // k2
-        self.body.derivative_into(&x, &stage(&x, &mid, 1), &mut k);
+        stage(&x, &mid, 1, &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * half;
         }
         // k3
-        self.body.derivative_into(&x, &stage(&x, &mid, 1), &mut k);
+        stage(&x, &mid, 1, &mut k);
         for i in 0..STATE_LEN {
             sum[i] += k[i] * 2.0;
             x[i] = x0[i] + k[i] * dt;
         }
         // k4
-        self.body.derivative_into(&x, &stage(&x, &end, 2), &mut k);
+        stage(&x, &end, 2, &mut k);
         for i in 0..STATE_LEN {
             x[i] = x0[i] + (sum[i] + k[i]) * sixth;
         }

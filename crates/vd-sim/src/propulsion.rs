@@ -70,7 +70,7 @@ pub const ROTORS: usize = ROTOR_COUNT;
 pub type PerRotor = [f64; ROTORS];
 
 /// Collective thrust and body torque produced by the rotors.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Wrench {
     /// Collective thrust `f = Σ T_i` along `−z_B` (N).
     pub collective: f64,
@@ -86,7 +86,7 @@ impl Wrench {
 }
 
 /// Everything the rotors produce at one set of speeds ([`Propulsion::loads`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub(crate) struct RotorLoads {
     /// The rotor speeds (rad/s).
     pub speeds: PerRotor,
@@ -319,17 +319,23 @@ impl Propulsion {
     /// [`Propulsion::drag_torques`], [`Propulsion::wrench`], [`Propulsion::shaft_power`],
     /// [`Propulsion::motor_currents`] and [`Propulsion::copper_power`].
     pub(crate) fn loads(&self, speeds: &PerRotor) -> RotorLoads {
+        let mut loads = RotorLoads::default();
+        self.loads_into(speeds, &mut loads);
+        loads
+    }
+
+    /// [`Propulsion::loads`] written into `out` (no copy of the 30 floats).
+    #[inline]
+    pub(crate) fn loads_into(&self, speeds: &PerRotor, out: &mut RotorLoads) {
         let thrusts = self.thrusts(speeds);
         let drag = self.drag_torques(speeds);
         let currents = currents_of(&self.speed_constants, &drag);
-        RotorLoads {
-            speeds: *speeds,
-            wrench: self.wrench_of(&thrusts, &drag),
-            shaft_power: shaft_power_of(&drag, speeds),
-            copper_power: self.copper_of(&currents),
-            currents,
-            thrusts,
-        }
+        out.speeds = *speeds;
+        out.wrench = self.wrench_of(&thrusts, &drag);
+        out.shaft_power = shaft_power_of(&drag, speeds);
+        out.copper_power = self.copper_of(&currents);
+        out.currents = currents;
+        out.thrusts = thrusts;
     }
 
     /// Bus power `(P_shaft + P_copper) / η + P_aux` (W) for the motors' shaft power `shaft_power`

@@ -735,7 +735,11 @@ mod tests {
             for start in [0_u64, 1, 5, 999, 1000, 12_345] {
                 let mut due = Every::from_step(every, start);
                 for k in start..start + 3 * every + 5 {
-                    assert_eq!(due.next(), k % every == 0, "every {every}, from {start}, k {k}");
+                    assert_eq!(
+                        due.next(),
+                        k % every == 0,
+                        "every {every}, from {start}, k {k}"
+                    );
                 }
             }
         }
