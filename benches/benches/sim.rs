@@ -1,5 +1,7 @@
 //! Simulator throughput (criterion): one plant RK4 step, and a whole 300 s paper flight
-//! (plant 1 kHz, controller 500/100 Hz, one thread), without a log and with its MCAP log at
+//! (plant 1 kHz, controller 500/100 Hz, one thread; with the default on-reference start, so 30 s
+//! of pre-flight and 300 s of flight are simulated), without a log, with the metrics-only record
+//! of the sweeps, and with its MCAP log at
 //! 100 Hz (written to a temporary directory, fsync included): CDR written while flying by a second
 //! thread (`simulate_logged`, what the CLI and the wheel do), and CDR and JSON written after the
 //! flight on the same thread (`write_flight`).
@@ -11,7 +13,9 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use vd_sim::config::PlantConfig;
 use vd_sim::plant::Plant;
-use vd_sim::{ControllerKind, LogEncoding, SimConfig, simulate, simulate_logged, write_flight};
+use vd_sim::{
+    ControllerKind, LogEncoding, RecordMode, SimConfig, simulate, simulate_logged, write_flight,
+};
 
 fn plant_step(c: &mut Criterion) {
     let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
@@ -27,6 +31,18 @@ fn paper_flight(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("vdo_no_log", |b| {
         b.iter(|| simulate(black_box(&config), ControllerKind::Vdo, Default::default()))
+    });
+    // the metrics-only record of the sweeps (`run.record = "metrics"`: no sample is stored)
+    let mut metrics_only = config.clone();
+    metrics_only.run.record = RecordMode::Metrics;
+    g.bench_function("vdo_metrics_only", |b| {
+        b.iter(|| {
+            simulate(
+                black_box(&metrics_only),
+                ControllerKind::Vdo,
+                Default::default(),
+            )
+        })
     });
     let dir = tempfile::tempdir().expect("temporary directory");
     let live = dir.path().join("live.mcap");
