@@ -42,7 +42,7 @@
 //! `uint32 nanosec`) in CDR and `{sec, nsec}` in JSON.
 //!
 //! Units as in [`FlightRecord`]: SI (m, m/s, rad, rad/s, N, N m, V, A, rad/s), °C, SoC in 0–1.
-//! Chunks are zstd-compressed (level 1: on this data both faster and smaller than the default).
+//! Chunks are zstd-compressed (level 2: on this data both faster and smaller than the default).
 //!
 //! Metadata records: `vdrone` = `{version, controller, seed, end_reason, duration_s,
 //! controller_faults, wall_time_s}` (numbers as Rust's shortest round-trip text) and `config` =
@@ -54,7 +54,8 @@
 //! `.<name>.<random>.partial` beside the target, moved to the target on success only if nothing
 //! exists there, removed on any error ([`FlightLogWriter`]).
 //!
-//! Modules: [`messages`] (the message types and the schema-driven encoder/decoder),
+//! Modules: [`messages`] (the message types and the schema-driven encoder/decoder), `encode`
+//! (a batch of samples into message payloads: CDR written directly, JSON through serde),
 //! [`ros2_schema`] and [`json_schema`] (the schema texts), [`writer`], [`reader`].
 
 use std::io;
@@ -64,6 +65,7 @@ use crate::error::SimError;
 #[cfg(doc)]
 use crate::record::FlightRecord;
 
+mod encode;
 pub mod json_schema;
 pub mod messages;
 pub mod reader;

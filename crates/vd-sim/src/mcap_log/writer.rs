@@ -5,41 +5,22 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{self, BufWriter};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use mcap::records::{MessageHeader, Metadata};
-use nalgebra::UnitQuaternion;
-use serde::Serialize;
 
+use super::encode::{EncodedBatch, MessageEncoder, SAMPLE_ORDER, check_rows};
 use super::json_schema::json_schema;
-use super::messages::{
-    BatteryState, FrameTransform, Header, POWER_SUPPLY_HEALTH_UNKNOWN,
-    POWER_SUPPLY_STATUS_DISCHARGING, POWER_SUPPLY_TECHNOLOGY_LIPO, Pose, PoseInFrame, Quat,
-    RecordMessage, RosTime, Time, Vec3, all_message_fields,
-};
 use super::ros2_schema::ros2_schema;
-use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err};
+use super::{LogEncoding, Topic, mcap_err};
 use crate::error::{Result, SimError};
 use crate::record::FlightRecord;
 use crate::runner::{Flight, RunHooks, simulate};
 use crate::{ControllerKind, SimConfig};
 
-/// Log time of a sample at `t` (s): nanoseconds, rounded.
-fn nanos(t: f64) -> u64 {
-    (t * 1e9).round().max(0.0) as u64
-}
-
 /// The record's checks before anything is written: equal lengths, finite values, `t` in range.
 fn check_record(r: &FlightRecord) -> Result<()> {
-    r.check_lengths()?;
-    r.check_finite()?;
-    if let Some(i) = r.t.iter().position(|t| !(0.0..MAX_LOG_TIME).contains(t)) {
-        return Err(SimError::invalid_input(
-            format!("record.t[{i}]"),
-            r.t[i],
-            "0 <= t < 2^31 s",
-        ));
-    }
-    Ok(())
+    check_rows(r, &(0..r.len()))
 }
 
 /// Writes `flight` (its whole [`FlightRecord`], config and summary) as an MCAP file at `path`, in
@@ -59,8 +40,10 @@ pub fn write_flight(path: &Path, flight: &Flight) -> Result<()> {
 }
 
 /// Flies `controller` through `config`'s scenario (as [`simulate`]) while a
-/// second thread writes the flight's MCAP log to `path`: samples go to the writer once per
-/// simulated second, so logging overlaps the flight instead of following it. The file is, byte for
+/// second thread writes the flight's MCAP log to `path`: once per simulated second the flight's
+/// thread encodes the new samples' messages and queues them for the writer, which frames and
+/// compresses them, so logging overlaps the flight instead of following it (and the flight does not
+/// wait for the writer unless the queue holds ≈ 256 MiB). The file is, byte for
 /// byte, the one [`write_flight`] writes for the returned flight. Any error, of the flight or of
 /// the log, leaves no file (and anything existing at `path` untouched).
 ///
@@ -75,6 +58,26 @@ pub fn simulate_logged(
     logged.map(|()| flight)
 }
 
+/// About how many bytes of encoded messages the flight may queue ahead of its log writer
+/// ([`simulate_logged`]) before it waits for it: 256 MiB, more than the whole log of a 300 s flight
+/// at 100 Hz (≈ 36 MB in CDR, ≈ 94 MB in JSON).
+const LOG_QUEUE_BYTES: f64 = (256u64 << 20) as f64;
+
+/// The capacity, in batches of one simulated second, of the queue to the log writer: the whole
+/// flight if its messages fit in [`LOG_QUEUE_BYTES`] (and at most 4096 batches), but at least 64.
+fn queue_batches(config: &SimConfig) -> usize {
+    let duration = config.scenario.duration.max(1.0);
+    // bytes of a sample's messages, over-estimated from the record's (≈ 1.2× in CDR, 3.8× in JSON)
+    let factor = match config.run.log_encoding {
+        LogEncoding::Cdr => 1.5,
+        LogEncoding::Json => 4.5,
+    };
+    let per_batch = config.record_bytes_estimate() / 2.0 / duration * factor;
+    let fit = (LOG_QUEUE_BYTES / per_batch.max(1.0)).floor();
+    // + 2: the last, partial second and the samples flown before the first call
+    fit.min(duration.ceil() + 2.0).clamp(64.0, 4096.0) as usize
+}
+
 /// [`simulate_logged`], keeping the flight when only its log failed: `Err` if the config is
 /// invalid, the log cannot be created or the flight fails; else the flight and the result of its
 /// log (on a log error the flight was still flown to its end, and no file is left).
@@ -86,18 +89,29 @@ pub fn simulate_and_log(
 ) -> Result<(Flight, Result<()>)> {
     config.validate()?;
     let mut log = FlightLogWriter::create(path, config)?;
-    let (tx, rx) = std::sync::mpsc::sync_channel::<(FlightRecord, usize)>(64);
+    let encoder = log.encoder.clone();
+    let (tx, rx) = std::sync::mpsc::sync_channel::<Result<EncodedBatch>>(queue_batches(config));
     std::thread::scope(|scope| {
         let writer = scope.spawn(move || -> Result<FlightLogWriter> {
-            for (batch, first) in rx {
-                log.write_samples(&batch, first)?;
+            for batch in rx {
+                log.write_encoded(&batch?)?;
             }
             Ok(log)
         });
         let flight = {
+            // set once the log has failed (an encoding error, or the writer is gone): nothing more
+            // is encoded
+            let failed = AtomicBool::new(false);
             let send = |record: &FlightRecord, from: usize| {
+                if failed.load(Ordering::Relaxed) {
+                    return;
+                }
+                let batch = encoder.encode(record, from..record.len(), from);
+                let bad = batch.is_err();
                 // a failed writer has dropped the receiver: its error is reported below
-                let _ = tx.send((record.rows(from..record.len()), from));
+                if tx.send(batch).is_err() || bad {
+                    failed.store(true, Ordering::Relaxed);
+                }
             };
             let hooks = RunHooks {
                 samples: Some(&send),
@@ -130,13 +144,10 @@ pub struct FlightLogWriter {
     path: PathBuf,
     tmp: Option<tempfile::TempPath>,
     writer: Option<mcap::Writer<BufWriter<File>>>,
-    encoding: LogEncoding,
     channels: [u16; Topic::ALL.len()],
-    fields: [Vec<usize>; Topic::ALL.len()],
     written: usize,
-    buf: Vec<u8>,
-    /// `battery.capacity_ah` and `battery.cells` (for `/battery_state`).
-    pack: (f64, u32),
+    /// The encoder of the messages.
+    encoder: MessageEncoder,
 }
 
 impl FlightLogWriter {
@@ -151,12 +162,9 @@ impl FlightLogWriter {
             path: path.to_path_buf(),
             tmp: Some(tmp),
             writer: None,
-            encoding,
             channels: [0; Topic::ALL.len()],
-            fields: all_message_fields(),
             written: 0,
-            buf: Vec::with_capacity(512),
-            pack: (config.battery.capacity_ah, config.battery.cells),
+            encoder: MessageEncoder::new(path, config),
         };
         // from here on, an error drops `log`, which removes the partial file
         let err = |e: mcap::McapError| mcap_err(path, e);
@@ -211,6 +219,13 @@ impl FlightLogWriter {
     /// the flight, which must be the next one ([`samples_written`](Self::samples_written)).
     /// Fails, writing nothing, if the fields differ in length or hold a non-finite value.
     pub fn write_samples(&mut self, record: &FlightRecord, first_index: usize) -> Result<()> {
+        self.check_next(first_index)?;
+        let batch = self.encoder.encode(record, 0..record.len(), first_index)?;
+        self.write_encoded(&batch)
+    }
+
+    /// Fails unless `first_index` is the next sample of the log.
+    fn check_next(&self, first_index: usize) -> Result<()> {
         if first_index != self.written {
             return Err(SimError::invalid_input(
                 "first_index",
@@ -218,63 +233,35 @@ impl FlightLogWriter {
                 format!("{} (the next sample of the log)", self.written),
             ));
         }
-        check_record(record)?;
+        Ok(())
+    }
+
+    /// Writes the messages of `batch` (encoded by [`MessageEncoder::encode`] with this log's
+    /// config), whose first sample must be the next one.
+    pub(crate) fn write_encoded(&mut self, batch: &EncodedBatch) -> Result<()> {
+        self.check_next(batch.first)?;
         let path = self.path.as_path();
         let err = |e: mcap::McapError| mcap_err(path, e);
-        let (encoding, channels, fields, pack) =
-            (self.encoding, self.channels, &self.fields, self.pack);
-        let (Some(w), buf) = (self.writer.as_mut(), &mut self.buf) else {
+        let Some(w) = self.writer.as_mut() else {
             return Err(mcap_err(path, "the log is already finished"));
         };
-        let mut emit = |topic: Topic, i: usize, ns: u64, value: &dyn erased::Ser| -> Result<()> {
-            buf.clear();
-            match encoding {
-                LogEncoding::Cdr => value.to_cdr(buf),
-                LogEncoding::Json => value.to_json(buf),
-            }
-            .map_err(|e| mcap_err(path, e))?;
-            w.write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channels[topic.index()],
-                    sequence: (first_index + i) as u32,
-                    log_time: ns,
-                    publish_time: ns,
-                },
-                buf,
-            )
-            .map_err(err)
-        };
-        let columns = record.columns();
-        for i in 0..record.len() {
-            let ns = nanos(record.t[i]);
-            // t < 2^31 s (checked), so both fit
-            let (sec, nsec) = ((ns / 1_000_000_000) as u32, (ns % 1_000_000_000) as u32);
-            match encoding {
-                LogEncoding::Cdr => {
-                    let stamp = RosTime {
-                        sec: sec as i32,
-                        nanosec: nsec,
-                    };
-                    emit_poses(&mut emit, record, i, ns, &stamp)?;
-                    emit_battery_state(&mut emit, record, i, ns, &stamp, pack)?;
-                }
-                LogEncoding::Json => {
-                    let stamp = Time { sec, nsec };
-                    emit_poses(&mut emit, record, i, ns, &stamp)?;
-                    emit_battery_state(&mut emit, record, i, ns, &stamp, pack)?;
-                }
-            }
-            for topic in Topic::ALL.into_iter().filter(|t| t.is_record()) {
-                let message = RecordMessage {
-                    topic,
-                    fields: &fields[topic.index()],
-                    columns: &columns,
-                    index: i,
-                };
-                emit(topic, i, ns, &message)?;
+        let channels = SAMPLE_ORDER.map(|t| self.channels[t.index()]);
+        for (i, &ns) in batch.log_times.iter().enumerate() {
+            let sequence = (batch.first + i) as u32;
+            for (&channel_id, data) in channels.iter().zip(batch.sample(i)) {
+                w.write_to_known_channel(
+                    &MessageHeader {
+                        channel_id,
+                        sequence,
+                        log_time: ns,
+                        publish_time: ns,
+                    },
+                    data,
+                )
+                .map_err(err)?;
             }
         }
-        self.written += record.len();
+        self.written += batch.len();
         Ok(())
     }
 
@@ -417,133 +404,4 @@ fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
         ))
     })?;
     Ok(named.into_parts())
-}
-
-fn vec3(p: [f64; 3]) -> Vec3 {
-    Vec3 {
-        x: p[0],
-        y: p[1],
-        z: p[2],
-    }
-}
-
-/// The Foxglove topics of sample `i` (`/tf`, `/pose`, `/reference/pose`), with timestamp `stamp`
-/// in the encoding's time type.
-fn emit_poses<Ts: Serialize>(
-    emit: &mut impl FnMut(Topic, usize, u64, &dyn erased::Ser) -> Result<()>,
-    r: &FlightRecord,
-    i: usize,
-    ns: u64,
-    stamp: &Ts,
-) -> Result<()> {
-    let (q, er) = (r.attitude[i], r.euler_ref[i]);
-    let position = vec3(r.position[i]);
-    let orientation = Quat {
-        x: q[1],
-        y: q[2],
-        z: q[3],
-        w: q[0],
-    };
-    emit(
-        Topic::Tf,
-        i,
-        ns,
-        &FrameTransform {
-            timestamp: stamp,
-            parent_frame_id: WORLD_FRAME,
-            child_frame_id: BODY_FRAME,
-            translation: position,
-            rotation: orientation,
-        },
-    )?;
-    emit(
-        Topic::Pose,
-        i,
-        ns,
-        &PoseInFrame {
-            timestamp: stamp,
-            frame_id: WORLD_FRAME,
-            pose: Pose {
-                position,
-                orientation,
-            },
-        },
-    )?;
-    let qr = UnitQuaternion::from_euler_angles(er[0], er[1], er[2]);
-    emit(
-        Topic::ReferencePose,
-        i,
-        ns,
-        &PoseInFrame {
-            timestamp: stamp,
-            frame_id: WORLD_FRAME,
-            pose: Pose {
-                position: vec3(r.position_ref[i]),
-                orientation: Quat {
-                    x: qr.i,
-                    y: qr.j,
-                    z: qr.k,
-                    w: qr.w,
-                },
-            },
-        },
-    )
-}
-
-/// `/battery_state` of sample `i`: `sensor_msgs/msg/BatteryState` from the record's battery
-/// fields and the pack's (capacity A h, cells).
-fn emit_battery_state<Ts: Serialize>(
-    emit: &mut impl FnMut(Topic, usize, u64, &dyn erased::Ser) -> Result<()>,
-    r: &FlightRecord,
-    i: usize,
-    ns: u64,
-    stamp: &Ts,
-    (capacity, cells): (f64, u32),
-) -> Result<()> {
-    let soc = r.soc[i];
-    emit(
-        Topic::BatteryState,
-        i,
-        ns,
-        &BatteryState {
-            header: Header {
-                stamp,
-                frame_id: BODY_FRAME,
-            },
-            voltage: r.battery_voltage[i] as f32,
-            temperature: r.battery_temperature[i] as f32,
-            current: -r.battery_current[i] as f32,
-            charge: (soc * capacity) as f32,
-            capacity: capacity as f32,
-            design_capacity: capacity as f32,
-            percentage: soc as f32,
-            power_supply_status: POWER_SUPPLY_STATUS_DISCHARGING,
-            power_supply_health: POWER_SUPPLY_HEALTH_UNKNOWN,
-            power_supply_technology: POWER_SUPPLY_TECHNOLOGY_LIPO,
-            present: true,
-            cell_voltage: vec![f32::NAN; cells as usize],
-            cell_temperature: vec![f32::NAN; cells as usize],
-            location: "",
-            serial_number: "",
-        },
-    )
-}
-
-/// Object-safe serialisation of the message types (so `emit` takes any of them).
-mod erased {
-    use std::fmt::Display;
-
-    pub trait Ser {
-        fn to_json(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>>;
-        fn to_cdr(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>>;
-    }
-    impl<T: serde::Serialize> Ser for T {
-        fn to_json(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>> {
-            serde_json::to_writer(out, self).map_err(|e| Box::new(e) as Box<dyn Display>)
-        }
-        fn to_cdr(&self, out: &mut Vec<u8>) -> Result<(), Box<dyn Display>> {
-            cdr::serialize_into::<_, _, _, cdr::CdrLe>(out, self, cdr::Infinite)
-                .map_err(|e| Box::new(e) as Box<dyn Display>)
-        }
-    }
 }
