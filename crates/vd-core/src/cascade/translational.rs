@@ -18,7 +18,9 @@ use crate::compensation::{
 use crate::error::{Error, Result};
 use crate::estimator::Estimator;
 use crate::input;
-use crate::observer::{ForceObserverInput, NonlinearDisturbanceObserver, VoltageDropObserver};
+use crate::observer::{
+    ForceObserverInput, NdoState, NonlinearDisturbanceObserver, VdoState, VoltageDropObserver,
+};
 use crate::scalar::{Real, lit};
 use crate::translational::{TranslationalTerms, translational_law};
 use crate::vehicle::{TrajectoryPoint, VehicleState};
@@ -54,6 +56,73 @@ fn advanced<E: Estimator + Copy>(observer: &E, input: &E::Input) -> Result<(E::O
     let mut next = *observer;
     next.commit(state);
     Ok((output, next))
+}
+
+/// The state one force-observer evaluation would leave: the observer's own state only, so that
+/// the cascade's tick neither copies the observer (its parameters included) into a next observer
+/// nor back at the commit. Paired with the observer it came from by
+/// [`ForceEstimator::commit_step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum ForceStep<T: Real> {
+    /// No observer: nothing to commit.
+    None,
+    /// The NDO's next state.
+    Ndo(NdoState<T>),
+    /// The VDO's next state.
+    Vdo(VdoState<T>),
+}
+
+impl<T: Real> ForceEstimator<T> {
+    /// [`Estimator::evaluate`] for the cascade, which has validated `dt`, the velocity, the
+    /// attitude and the body rate of `input` before its stages (the same checks as
+    /// [`ForceObserverInput::validate`]): only the applied thrust is checked here, where the
+    /// observer's own validation would check it, so the errors, and the output, are the same.
+    /// Returns the next state of the observer, not the next observer.
+    #[inline(always)]
+    fn evaluate_validated(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(ForceEstimate<T>, ForceStep<T>)> {
+        Ok(match self {
+            Self::None => (
+                ForceEstimate {
+                    disturbance: Vector3::zeros(),
+                    lift_loss: T::zero(),
+                },
+                ForceStep::None,
+            ),
+            Self::Ndo(o) => {
+                input::finite("applied_thrust", input.applied_thrust)?;
+                let (out, state) = o.evaluate_validated(input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, ForceStep::Ndo(state))
+            }
+            Self::Vdo(o) => {
+                input::finite("applied_thrust", input.applied_thrust)?;
+                let (out, state) = o.evaluate_validated(input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, ForceStep::Vdo(state))
+            }
+        })
+    }
+
+    /// Commits a step returned by [`ForceEstimator::evaluate_validated`] of this observer (the
+    /// same as committing the next observer [`Estimator::evaluate`] returns). A step of another
+    /// kind of observer cannot come from this one; it would be ignored.
+    #[inline(always)]
+    fn commit_step(&mut self, step: ForceStep<T>) {
+        match (self, step) {
+            (Self::Ndo(o), ForceStep::Ndo(s)) => o.commit(s),
+            (Self::Vdo(o), ForceStep::Vdo(s)) => o.commit(s),
+            _ => {}
+        }
+    }
 }
 
 impl<T: Real> Estimator for ForceEstimator<T> {
@@ -98,7 +167,7 @@ impl<T: Real> Estimator for ForceEstimator<T> {
 
 /// Everything a successful translational tick leaves behind, applied at once.
 struct TranslationalCommit<T: Real> {
-    force_observer: ForceEstimator<T>,
+    force_observer: ForceStep<T>,
     battery_compensation: Option<BatteryCompensator<T>>,
     hover_thrust: Option<HoverThrustEstimator<T>>,
     throttle_hover: Option<ThrottleHover<T>>,
@@ -152,7 +221,12 @@ impl<T: Real> CascadeController<T> {
             dt,
         );
         let terms = self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
-        let vertical = self.vertical_stage(reference, state, aux, hover_estimate, dt)?;
+        // the loop is tested here, so that the paper's path neither calls the stage nor moves its
+        // (large) result
+        let vertical = match &self.vertical {
+            Some(v) => Some(self.vertical_stage(v, reference, state, aux, hover_estimate, dt)?),
+            None => None,
+        };
         let terms = match &vertical {
             Some((v, _)) => self.arducopter_terms(terms, v, effective_mass),
             None => terms,
@@ -246,15 +320,16 @@ impl<T: Real> CascadeController<T> {
         }
     }
 
-    /// Stage 2, force observer: `ΔF̂` and the observer it would leave.
+    /// Stage 2, force observer: `ΔF̂` and the observer it would leave. The state estimate and
+    /// `dt` were validated by stage 0, so the observer checks only the applied thrust.
     #[inline]
     fn force_observer_stage(
         &self,
         state: &VehicleState<T>,
         applied_thrust: T,
         dt: T,
-    ) -> Result<(ForceEstimate<T>, ForceEstimator<T>)> {
-        self.force_observer.evaluate(&ForceObserverInput {
+    ) -> Result<(ForceEstimate<T>, ForceStep<T>)> {
+        self.force_observer.evaluate_validated(&ForceObserverInput {
             velocity: state.velocity,
             attitude: state.attitude,
             body_rate: state.body_rate,
@@ -345,21 +420,19 @@ impl<T: Real> CascadeController<T> {
         })
     }
 
-    /// Stage 5b, ArduCopter's vertical loop (needs the acceleration): its terms and the loop it
-    /// would leave, with [`VerticalLaw::ArduCopterAccelPid`](super::VerticalLaw). The hover
+    /// Stage 5b, ArduCopter's vertical loop `v` (needs the acceleration): its terms and the loop
+    /// it would leave, with [`VerticalLaw::ArduCopterAccelPid`](super::VerticalLaw). The hover
     /// throttle is the learnt (or estimated) one, else the nominal `m g / f_max`.
     #[inline]
     fn vertical_stage(
         &self,
+        v: &ArduCopterVertical<T>,
         reference: &TrajectoryPoint<T>,
         state: &VehicleState<T>,
         aux: &AuxiliaryMeasurements<T>,
         hover: Option<T>,
         dt: T,
-    ) -> Result<Option<(VerticalTerms<T>, ArduCopterVertical<T>)>> {
-        let Some(v) = &self.vertical else {
-            return Ok(None);
-        };
+    ) -> Result<(VerticalTerms<T>, ArduCopterVertical<T>)> {
         let a = required(aux.acceleration, "acceleration")?;
         input::finite_vec("acceleration", &a)?;
         let f_max = collective_thrust_max(&self.allocator);
@@ -376,7 +449,6 @@ impl<T: Real> CascadeController<T> {
             limited: self.collective_limited,
             dt,
         })
-        .map(Some)
     }
 
     /// The law's terms with ArduCopter's vertical loop: `f = f_max · throttle`, the attitude from
@@ -473,13 +545,24 @@ impl<T: Real> CascadeController<T> {
     }
 
     /// Stage 7, commit: every state the stages computed, at once (cannot fail).
+    ///
+    /// An optional stage returns a next state exactly when its component is configured, so a
+    /// `None` leaves a `None`: only a `Some` is written (the paper's path copies none of them).
     #[inline]
     fn commit_translational(&mut self, next: TranslationalCommit<T>) {
-        self.force_observer.commit(next.force_observer);
-        self.battery_compensation = next.battery_compensation;
-        self.hover_thrust = next.hover_thrust;
-        self.throttle_hover = next.throttle_hover;
-        self.vertical = next.vertical;
+        self.force_observer.commit_step(next.force_observer);
+        if next.battery_compensation.is_some() {
+            self.battery_compensation = next.battery_compensation;
+        }
+        if next.hover_thrust.is_some() {
+            self.hover_thrust = next.hover_thrust;
+        }
+        if next.throttle_hover.is_some() {
+            self.throttle_hover = next.throttle_hover;
+        }
+        if next.vertical.is_some() {
+            self.vertical = next.vertical;
+        }
         self.collective_limited = false;
         self.position_integral = next.position_integral;
         self.vertical_thrust_setpoint = next.vertical_thrust_setpoint;

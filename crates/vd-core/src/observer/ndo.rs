@@ -112,18 +112,16 @@ impl<T: Real> NonlinearDisturbanceObserver<T> {
     }
 }
 
-impl<T: Real> Estimator for NonlinearDisturbanceObserver<T> {
-    type Input = ForceObserverInput<T>;
-    type Output = NdoOutput<T>;
-    type State = NdoState<T>;
-
-    fn commit(&mut self, state: NdoState<T>) {
-        self.state = Some(state);
-    }
-
-    #[inline]
-    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(NdoOutput<T>, NdoState<T>)> {
-        input.validate()?;
+impl<T: Real> NonlinearDisturbanceObserver<T> {
+    /// [`Estimator::evaluate`] on an input the caller has validated as
+    /// [`ForceObserverInput::validate`] does (the cascade checks the state estimate and `dt`
+    /// before its stages, and the applied thrust itself): the same operations, without checking
+    /// the input a second time. Non-finite results are still errors.
+    #[inline(always)]
+    pub(crate) fn evaluate_validated(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(NdoOutput<T>, NdoState<T>)> {
         let l = &self.params.gain;
         let m = self.mass;
         let axis = thrust_axis(&input.attitude);
@@ -167,5 +165,22 @@ impl<T: Real> Estimator for NonlinearDisturbanceObserver<T> {
             },
             state,
         ))
+    }
+}
+
+impl<T: Real> Estimator for NonlinearDisturbanceObserver<T> {
+    type Input = ForceObserverInput<T>;
+    type Output = NdoOutput<T>;
+    type State = NdoState<T>;
+
+    #[inline]
+    fn commit(&mut self, state: NdoState<T>) {
+        self.state = Some(state);
+    }
+
+    #[inline]
+    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(NdoOutput<T>, NdoState<T>)> {
+        input.validate()?;
+        self.evaluate_validated(input)
     }
 }

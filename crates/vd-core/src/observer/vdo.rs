@@ -149,18 +149,16 @@ impl<T: Real> VoltageDropObserver<T> {
     }
 }
 
-impl<T: Real> Estimator for VoltageDropObserver<T> {
-    type Input = ForceObserverInput<T>;
-    type Output = VdoOutput<T>;
-    type State = VdoState<T>;
-
-    fn commit(&mut self, state: VdoState<T>) {
-        self.state = Some(state);
-    }
-
-    #[inline]
-    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(VdoOutput<T>, VdoState<T>)> {
-        input.validate()?;
+impl<T: Real> VoltageDropObserver<T> {
+    /// [`Estimator::evaluate`] on an input the caller has validated as
+    /// [`ForceObserverInput::validate`] does (the cascade checks the state estimate and `dt`
+    /// before its stages, and the applied thrust itself): the same operations, without checking
+    /// the input a second time. Non-finite results are still errors.
+    #[inline(always)]
+    pub(crate) fn evaluate_validated(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(VdoOutput<T>, VdoState<T>)> {
         let lambda = self.params.gain;
         let m = self.mass;
         // the input is of unit norm only within `UNIT_NORM_TOLERANCE` (1e-3), and `Θ = R e3` of a
@@ -223,5 +221,22 @@ impl<T: Real> Estimator for VoltageDropObserver<T> {
             },
             state,
         ))
+    }
+}
+
+impl<T: Real> Estimator for VoltageDropObserver<T> {
+    type Input = ForceObserverInput<T>;
+    type Output = VdoOutput<T>;
+    type State = VdoState<T>;
+
+    #[inline]
+    fn commit(&mut self, state: VdoState<T>) {
+        self.state = Some(state);
+    }
+
+    #[inline]
+    fn evaluate(&self, input: &ForceObserverInput<T>) -> Result<(VdoOutput<T>, VdoState<T>)> {
+        input.validate()?;
+        self.evaluate_validated(input)
     }
 }
