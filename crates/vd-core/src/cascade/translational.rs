@@ -166,12 +166,15 @@ impl<T: Real> Estimator for ForceEstimator<T> {
 }
 
 /// Everything a successful translational tick leaves behind, applied at once.
-struct TranslationalCommit<T: Real> {
+///
+/// The optional stages' next states are borrowed from the stages' results, so that only a
+/// configured one is copied (into the controller).
+struct TranslationalCommit<'a, T: Real> {
     force_observer: ForceStep<T>,
-    battery_compensation: Option<BatteryCompensator<T>>,
-    hover_thrust: Option<HoverThrustEstimator<T>>,
-    throttle_hover: Option<ThrottleHover<T>>,
-    vertical: Option<ArduCopterVertical<T>>,
+    battery_compensation: Option<&'a BatteryCompensator<T>>,
+    hover_thrust: Option<&'a HoverThrustEstimator<T>>,
+    throttle_hover: Option<&'a ThrottleHover<T>>,
+    vertical: Option<&'a ArduCopterVertical<T>>,
     position_integral: Vector3<T>,
     vertical_thrust_setpoint: T,
     state: VehicleState<T>,
@@ -220,17 +223,17 @@ impl<T: Real> CascadeController<T> {
             &(reference.position - state.position),
             dt,
         );
-        let terms = self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
+        let mut terms =
+            self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
         // the loop is tested here, so that the paper's path neither calls the stage nor moves its
         // (large) result
         let vertical = match &self.vertical {
             Some(v) => Some(self.vertical_stage(v, reference, state, aux, hover_estimate, dt)?),
             None => None,
         };
-        let terms = match &vertical {
-            Some((v, _)) => self.arducopter_terms(terms, v, effective_mass),
-            None => terms,
-        };
+        if let Some((v, _)) = &vertical {
+            self.arducopter_terms(&mut terms, v, effective_mass);
+        }
         let (force_rate, attitude) =
             self.attitude_stage(reference, &terms, effective_mass, vertical.is_some())?;
         let vertical_thrust_setpoint = match &vertical {
@@ -245,10 +248,10 @@ impl<T: Real> CascadeController<T> {
         );
         self.commit_translational(TranslationalCommit {
             force_observer,
-            battery_compensation: battery.map(|(_, next)| next),
-            hover_thrust: hover.map(|(_, next)| next),
-            throttle_hover: learnt.map(|(_, next)| next),
-            vertical: vertical.map(|(_, next)| next),
+            battery_compensation: battery.as_ref().map(|(_, next)| next),
+            hover_thrust: hover.as_ref().map(|(_, next)| next),
+            throttle_hover: learnt.as_ref().map(|(_, next)| next),
+            vertical: vertical.as_ref().map(|(_, next)| next),
             position_integral,
             vertical_thrust_setpoint,
             state: *state,
@@ -453,21 +456,20 @@ impl<T: Real> CascadeController<T> {
 
     /// The law's terms with ArduCopter's vertical loop: `f = f_max · throttle`, the attitude from
     /// the horizontal acceleration against gravity alone, `F = (F_x, F_y, −m̂ g)`
-    /// (`accel_to_lean_angles`), `a_d,z = −a_t − g`.
+    /// (`accel_to_lean_angles`), `a_d,z = −a_t − g`; in place, so that the paper's path keeps its
+    /// terms where the law left them.
     #[inline]
     fn arducopter_terms(
         &self,
-        terms: TranslationalTerms<T>,
+        t: &mut TranslationalTerms<T>,
         vertical: &VerticalTerms<T>,
         effective_mass: T,
-    ) -> TranslationalTerms<T> {
+    ) {
         let g = self.params.vehicle.gravity;
-        let mut t = terms;
         t.force.z = -effective_mass * g;
         t.acceleration.z = -vertical.acceleration_target - g;
         t.integral_acceleration.z = T::zero();
         t.thrust = vertical.throttle * collective_thrust_max(&self.allocator);
-        t
     }
 
     /// Stage 5, the translational law: `F_d` and `f` from the errors, the feed-forward and `ΔF̂`
@@ -521,8 +523,9 @@ impl<T: Real> CascadeController<T> {
 
     /// Stage 6, attitude reference: the force rate `Ḟ_d = m p⃛_d` (N/s; without its vertical
     /// component under ArduCopter's vertical law, whose `F_z = −m̂ g` is constant) and the Hopf
-    /// reference `q_d`, `η_d`, `ω_d` of `F_d`.
-    #[inline]
+    /// reference `q_d`, `η_d`, `ω_d` of `F_d`. Always inlined, so that its result is not copied
+    /// out of a return slot.
+    #[inline(always)]
     fn attitude_stage(
         &self,
         reference: &TrajectoryPoint<T>,
@@ -549,19 +552,19 @@ impl<T: Real> CascadeController<T> {
     /// An optional stage returns a next state exactly when its component is configured, so a
     /// `None` leaves a `None`: only a `Some` is written (the paper's path copies none of them).
     #[inline]
-    fn commit_translational(&mut self, next: TranslationalCommit<T>) {
+    fn commit_translational(&mut self, next: TranslationalCommit<'_, T>) {
         self.force_observer.commit_step(next.force_observer);
-        if next.battery_compensation.is_some() {
-            self.battery_compensation = next.battery_compensation;
+        if let Some(c) = next.battery_compensation {
+            self.battery_compensation = Some(*c);
         }
-        if next.hover_thrust.is_some() {
-            self.hover_thrust = next.hover_thrust;
+        if let Some(h) = next.hover_thrust {
+            self.hover_thrust = Some(*h);
         }
-        if next.throttle_hover.is_some() {
-            self.throttle_hover = next.throttle_hover;
+        if let Some(h) = next.throttle_hover {
+            self.throttle_hover = Some(*h);
         }
-        if next.vertical.is_some() {
-            self.vertical = next.vertical;
+        if let Some(v) = next.vertical {
+            self.vertical = Some(*v);
         }
         self.collective_limited = false;
         self.position_integral = next.position_integral;
