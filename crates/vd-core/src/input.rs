@@ -65,6 +65,13 @@ pub fn finite_vecs<T: Real, const N: usize, const K: usize>(
     }
 }
 
+/// `true` if every component of every vector is finite: the probe of [`finite_vecs`], for a
+/// caller that names the failing field itself.
+#[inline(always)]
+pub fn all_finite<T: Real, const N: usize, const K: usize>(vs: [&SVector<T, N>; K]) -> bool {
+    finite_vecs("", vs).is_ok()
+}
+
 /// A quaternion input must be finite and of unit norm within [`UNIT_NORM_TOLERANCE`].
 #[inline]
 pub fn unit_quaternion<T: Real>(field: &'static str, q: &UnitQuaternion<T>) -> Result<()> {

@@ -130,6 +130,11 @@ impl<T: Real> VehicleState<T> {
 
     /// Checks that every value is finite and the quaternion is unit-norm.
     pub fn validate(&self) -> Result<()> {
+        // the common case at once: every vector finite leaves only the quaternion to check;
+        // otherwise the field-by-field checks below find the same first error
+        if input::all_finite([&self.position, &self.velocity, &self.body_rate]) {
+            return input::unit_quaternion("state.attitude", &self.attitude);
+        }
         input::finite_vec("state.position", &self.position)?;
         input::finite_vec("state.velocity", &self.velocity)?;
         input::unit_quaternion("state.attitude", &self.attitude)?;
@@ -183,6 +188,18 @@ impl<T: Real> TrajectoryPoint<T> {
 
     /// Checks that every value is finite.
     pub fn validate(&self) -> Result<()> {
+        // the common case at once (one probe over every component); the field-by-field checks
+        // below name the first non-finite field
+        let yaw = Vector3::new(self.yaw, self.yaw_rate, T::zero());
+        if input::all_finite([
+            &self.position,
+            &self.velocity,
+            &self.acceleration,
+            &self.jerk,
+            &yaw,
+        ]) {
+            return Ok(());
+        }
         input::finite_vec("reference.position", &self.position)?;
         input::finite_vec("reference.velocity", &self.velocity)?;
         input::finite_vec("reference.acceleration", &self.acceleration)?;
