@@ -209,9 +209,20 @@ impl<T: Real> CascadeController<T> {
         let state_repeats = self.check_inputs(reference, state, dt)?;
         let applied_thrust = self.applied_thrust();
         let (force, force_observer) = self.force_observer_stage(state, applied_thrust, dt)?;
-        let battery = self.battery_compensation_stage(aux, dt)?;
-        let hover = self.hover_thrust_stage(state, aux, dt)?;
-        let learnt = self.throttle_hover_stage(reference, state, dt)?;
+        // each optional stage is tested here, so that an unconfigured one (all of them on the
+        // paper's path) is neither called nor moves its result
+        let battery = match &self.battery_compensation {
+            Some(c) => Some(self.battery_compensation_stage(c, aux, dt)?),
+            None => None,
+        };
+        let hover = match &self.hover_thrust {
+            Some(h) => Some(self.hover_thrust_stage(h, state, aux, dt)?),
+            None => None,
+        };
+        let learnt = match &self.throttle_hover {
+            Some(h) => Some(self.throttle_hover_stage(h, reference, state, dt)?),
+            None => None,
+        };
         let hover_estimate = hover
             .as_ref()
             .map(|(terms, _)| terms.estimate)
@@ -225,8 +236,6 @@ impl<T: Real> CascadeController<T> {
         );
         let mut terms =
             self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
-        // the loop is tested here, so that the paper's path neither calls the stage nor moves its
-        // (large) result
         let vertical = match &self.vertical {
             Some(v) => Some(self.vertical_stage(v, reference, state, aux, hover_estimate, dt)?),
             None => None,
@@ -341,37 +350,33 @@ impl<T: Real> CascadeController<T> {
         })
     }
 
-    /// Stage 3, battery compensation (needs bus voltage and current): its terms and the
-    /// compensator it would leave, if one is configured.
+    /// Stage 3, battery compensation `c` (needs bus voltage and current): its terms and the
+    /// compensator it would leave.
     #[inline]
     fn battery_compensation_stage(
         &self,
+        c: &BatteryCompensator<T>,
         aux: &AuxiliaryMeasurements<T>,
         dt: T,
-    ) -> Result<Option<(CompensationTerms<T>, BatteryCompensator<T>)>> {
-        let Some(c) = &self.battery_compensation else {
-            return Ok(None);
-        };
+    ) -> Result<(CompensationTerms<T>, BatteryCompensator<T>)> {
         let input = PowerInput {
             bus_voltage: required(aux.bus_voltage, "bus_voltage")?,
             current: required(aux.current, "current")?,
             dt,
         };
-        c.evaluate(&input).map(Some)
+        c.evaluate(&input)
     }
 
-    /// Stage 4, hover-thrust estimate (needs the acceleration): its terms and the estimator it
-    /// would leave, if one is configured.
+    /// Stage 4, hover-thrust estimate of `h` (needs the acceleration): its terms and the
+    /// estimator it would leave.
     #[inline]
     fn hover_thrust_stage(
         &self,
+        h: &HoverThrustEstimator<T>,
         state: &VehicleState<T>,
         aux: &AuxiliaryMeasurements<T>,
         dt: T,
-    ) -> Result<Option<(HoverThrustTerms<T>, HoverThrustEstimator<T>)>> {
-        let Some(h) = &self.hover_thrust else {
-            return Ok(None);
-        };
+    ) -> Result<(HoverThrustTerms<T>, HoverThrustEstimator<T>)> {
         let a = required(aux.acceleration, "acceleration")?;
         input::finite_vec("acceleration", &a)?;
         let thrust_max = collective_thrust_max(&self.allocator);
@@ -384,23 +389,20 @@ impl<T: Real> CascadeController<T> {
             vertical_speed: state.velocity.z,
             dt,
         })
-        .map(Some)
     }
 
     /// Stage 4b, ArduCopter's hover-throttle learning (`Copter::update_throttle_hover`): fed the
     /// collective the rotational ticks flew since the previous tick (`get_throttle()`, before the
     /// lift compensation), the measured climb rate, roll and pitch, and the reference's climb
-    /// rate; its terms and the learner it would leave, if one is configured.
+    /// rate; its terms and the learner `h` would leave.
     #[inline]
     fn throttle_hover_stage(
         &self,
+        h: &ThrottleHover<T>,
         reference: &TrajectoryPoint<T>,
         state: &VehicleState<T>,
         dt: T,
-    ) -> Result<Option<(ThrottleHoverTerms<T>, ThrottleHover<T>)>> {
-        let Some(h) = &self.throttle_hover else {
-            return Ok(None);
-        };
+    ) -> Result<(ThrottleHoverTerms<T>, ThrottleHover<T>)> {
         let euler = crate::frames::euler_from_quaternion(&state.attitude);
         h.evaluate(&ThrottleHoverInput {
             throttle: self.setpoint.thrust / collective_thrust_max(&self.allocator),
@@ -410,7 +412,6 @@ impl<T: Real> CascadeController<T> {
             pitch: euler.y,
             dt,
         })
-        .map(Some)
     }
 
     /// The mass the law uses (kg): `m`, or `m̂ = T̂_h f_max / g` with a hover-thrust estimate
