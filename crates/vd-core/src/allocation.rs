@@ -450,14 +450,7 @@ impl<T: Real> Allocator<T> {
             *w = (*t * speed_scale).sqrt();
             *u = clamp_ordered(*w * command_scale, u_min, u_max);
         }
-        // Σ T_i and B T, summed in rotor order
-        let (mut f, mut ax, mut ay, mut az) = (zero, zero, zero, zero);
-        for (t, [_, bx, by, bz]) in thrusts.iter().zip(&g.wrench) {
-            f += *t;
-            ax += *bx * *t;
-            ay += *by * *t;
-            az += *bz * *t;
-        }
+        let [f, ax, ay, az] = wrench(&thrusts, &g.wrench);
         AllocationOutput {
             thrusts: thrusts.into(),
             rotor_speeds: rotor_speeds.into(),
@@ -484,27 +477,37 @@ impl<T: Real> Allocator<T> {
     ) -> AllocationOutput<T> {
         let p = &self.params;
         let mut next = *out;
-        let (mut f, mut ax, mut ay, mut az) = (T::zero(), T::zero(), T::zero(), T::zero());
-        for ((((u, w), t), u_nominal), [_, bx, by, bz]) in next
+        for (((u, w), t), u_nominal) in next
             .commands
             .iter_mut()
             .zip(next.rotor_speeds.iter_mut())
             .zip(next.thrusts.iter_mut())
             .zip(out.commands.iter())
-            .zip(&self.gains.wrench)
         {
             *u = clamp_ordered(map(*u_nominal), p.command_min, p.command_max);
             *w = p.speed_constant * voltage * *u;
             *t = p.thrust_coefficient * *w * *w;
-            f += *t;
-            ax += *bx * *t;
-            ay += *by * *t;
-            az += *bz * *t;
         }
+        let [f, ax, ay, az] = wrench(&next.thrusts.into(), &self.gains.wrench);
         next.collective = f;
         next.torque = Vector3::new(ax, ay, az);
         next
     }
+}
+
+/// The allocated wrench `[f, τx, τy, τz] = B T` for rotor thrusts `T` (N) and the columns of `B`,
+/// `[1, −y_i, x_i, s_i k_Q/k_T]`: each of the four sums accumulates in rotor order, as
+/// `acc += B_ri T_i`. In the thrust row `1 · T_i = T_i` exactly, so `f` is `Σ T_i` bit for bit;
+/// the four rows are summed side by side, so that the loop vectorises.
+#[inline(always)]
+fn wrench<T: Real>(thrusts: &[T; ROTOR_COUNT], columns: &[[T; 4]; ROTOR_COUNT]) -> [T; 4] {
+    let mut acc = [T::zero(); 4];
+    for (t, column) in thrusts.iter().zip(columns) {
+        for (a, b) in acc.iter_mut().zip(column) {
+            *a += *b * *t;
+        }
+    }
+    acc
 }
 
 /// `op` (min or max) over the rotors as a pairwise tree, so that it vectorises.
