@@ -18,7 +18,9 @@ use crate::compensation::{
 use crate::error::{Error, Result};
 use crate::estimator::Estimator;
 use crate::input;
-use crate::observer::{ForceObserverInput, NonlinearDisturbanceObserver, VoltageDropObserver};
+use crate::observer::{
+    ForceObserverInput, NdoState, NonlinearDisturbanceObserver, VdoState, VoltageDropObserver,
+};
 use crate::scalar::{Real, lit};
 use crate::translational::{TranslationalTerms, translational_law};
 use crate::vehicle::{TrajectoryPoint, VehicleState};
@@ -54,6 +56,73 @@ fn advanced<E: Estimator + Copy>(observer: &E, input: &E::Input) -> Result<(E::O
     let mut next = *observer;
     next.commit(state);
     Ok((output, next))
+}
+
+/// The state one force-observer evaluation would leave: the observer's own state only, so that
+/// the cascade's tick neither copies the observer (its parameters included) into a next observer
+/// nor back at the commit. Paired with the observer it came from by
+/// [`ForceEstimator::commit_step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum ForceStep<T: Real> {
+    /// No observer: nothing to commit.
+    None,
+    /// The NDO's next state.
+    Ndo(NdoState<T>),
+    /// The VDO's next state.
+    Vdo(VdoState<T>),
+}
+
+impl<T: Real> ForceEstimator<T> {
+    /// [`Estimator::evaluate`] for the cascade, which has validated `dt`, the velocity, the
+    /// attitude and the body rate of `input` before its stages (the same checks as
+    /// [`ForceObserverInput::validate`]): only the applied thrust is checked here, where the
+    /// observer's own validation would check it, so the errors, and the output, are the same.
+    /// Returns the next state of the observer, not the next observer.
+    #[inline(always)]
+    fn evaluate_validated(
+        &self,
+        input: &ForceObserverInput<T>,
+    ) -> Result<(ForceEstimate<T>, ForceStep<T>)> {
+        Ok(match self {
+            Self::None => (
+                ForceEstimate {
+                    disturbance: Vector3::zeros(),
+                    lift_loss: T::zero(),
+                },
+                ForceStep::None,
+            ),
+            Self::Ndo(o) => {
+                input::finite("applied_thrust", input.applied_thrust)?;
+                let (out, state) = o.evaluate_validated(input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, ForceStep::Ndo(state))
+            }
+            Self::Vdo(o) => {
+                input::finite("applied_thrust", input.applied_thrust)?;
+                let (out, state) = o.evaluate_validated(input)?;
+                let estimate = ForceEstimate {
+                    disturbance: out.force,
+                    lift_loss: out.lift_loss,
+                };
+                (estimate, ForceStep::Vdo(state))
+            }
+        })
+    }
+
+    /// Commits a step returned by [`ForceEstimator::evaluate_validated`] of this observer (the
+    /// same as committing the next observer [`Estimator::evaluate`] returns). A step of another
+    /// kind of observer cannot come from this one; it would be ignored.
+    #[inline(always)]
+    fn commit_step(&mut self, step: ForceStep<T>) {
+        match (self, step) {
+            (Self::Ndo(o), ForceStep::Ndo(s)) => o.commit(s),
+            (Self::Vdo(o), ForceStep::Vdo(s)) => o.commit(s),
+            _ => {}
+        }
+    }
 }
 
 impl<T: Real> Estimator for ForceEstimator<T> {
@@ -97,12 +166,15 @@ impl<T: Real> Estimator for ForceEstimator<T> {
 }
 
 /// Everything a successful translational tick leaves behind, applied at once.
-struct TranslationalCommit<T: Real> {
-    force_observer: ForceEstimator<T>,
-    battery_compensation: Option<BatteryCompensator<T>>,
-    hover_thrust: Option<HoverThrustEstimator<T>>,
-    throttle_hover: Option<ThrottleHover<T>>,
-    vertical: Option<ArduCopterVertical<T>>,
+///
+/// The optional stages' next states are borrowed from the stages' results, so that only a
+/// configured one is copied (into the controller).
+struct TranslationalCommit<'a, T: Real> {
+    force_observer: ForceStep<T>,
+    battery_compensation: Option<&'a BatteryCompensator<T>>,
+    hover_thrust: Option<&'a HoverThrustEstimator<T>>,
+    throttle_hover: Option<&'a ThrottleHover<T>>,
+    vertical: Option<&'a ArduCopterVertical<T>>,
     position_integral: Vector3<T>,
     vertical_thrust_setpoint: T,
     state: VehicleState<T>,
@@ -137,9 +209,20 @@ impl<T: Real> CascadeController<T> {
         let state_repeats = self.check_inputs(reference, state, dt)?;
         let applied_thrust = self.applied_thrust();
         let (force, force_observer) = self.force_observer_stage(state, applied_thrust, dt)?;
-        let battery = self.battery_compensation_stage(aux, dt)?;
-        let hover = self.hover_thrust_stage(state, aux, dt)?;
-        let learnt = self.throttle_hover_stage(reference, state, dt)?;
+        // each optional stage is tested here, so that an unconfigured one (all of them on the
+        // paper's path) is neither called nor moves its result
+        let battery = match &self.battery_compensation {
+            Some(c) => Some(self.battery_compensation_stage(c, aux, dt)?),
+            None => None,
+        };
+        let hover = match &self.hover_thrust {
+            Some(h) => Some(self.hover_thrust_stage(h, state, aux, dt)?),
+            None => None,
+        };
+        let learnt = match &self.throttle_hover {
+            Some(h) => Some(self.throttle_hover_stage(h, reference, state, dt)?),
+            None => None,
+        };
         let hover_estimate = hover
             .as_ref()
             .map(|(terms, _)| terms.estimate)
@@ -151,12 +234,15 @@ impl<T: Real> CascadeController<T> {
             &(reference.position - state.position),
             dt,
         );
-        let terms = self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
-        let vertical = self.vertical_stage(reference, state, aux, hover_estimate, dt)?;
-        let terms = match &vertical {
-            Some((v, _)) => self.arducopter_terms(terms, v, effective_mass),
-            None => terms,
+        let mut terms =
+            self.law_stage(reference, state, &force, effective_mass, &position_integral)?;
+        let vertical = match &self.vertical {
+            Some(v) => Some(self.vertical_stage(v, reference, state, aux, hover_estimate, dt)?),
+            None => None,
         };
+        if let Some((v, _)) = &vertical {
+            self.arducopter_terms(&mut terms, v, effective_mass);
+        }
         let (force_rate, attitude) =
             self.attitude_stage(reference, &terms, effective_mass, vertical.is_some())?;
         let vertical_thrust_setpoint = match &vertical {
@@ -171,10 +257,10 @@ impl<T: Real> CascadeController<T> {
         );
         self.commit_translational(TranslationalCommit {
             force_observer,
-            battery_compensation: battery.map(|(_, next)| next),
-            hover_thrust: hover.map(|(_, next)| next),
-            throttle_hover: learnt.map(|(_, next)| next),
-            vertical: vertical.map(|(_, next)| next),
+            battery_compensation: battery.as_ref().map(|(_, next)| next),
+            hover_thrust: hover.as_ref().map(|(_, next)| next),
+            throttle_hover: learnt.as_ref().map(|(_, next)| next),
+            vertical: vertical.as_ref().map(|(_, next)| next),
             position_integral,
             vertical_thrust_setpoint,
             state: *state,
@@ -246,15 +332,16 @@ impl<T: Real> CascadeController<T> {
         }
     }
 
-    /// Stage 2, force observer: `ΔF̂` and the observer it would leave.
+    /// Stage 2, force observer: `ΔF̂` and the observer it would leave. The state estimate and
+    /// `dt` were validated by stage 0, so the observer checks only the applied thrust.
     #[inline]
     fn force_observer_stage(
         &self,
         state: &VehicleState<T>,
         applied_thrust: T,
         dt: T,
-    ) -> Result<(ForceEstimate<T>, ForceEstimator<T>)> {
-        self.force_observer.evaluate(&ForceObserverInput {
+    ) -> Result<(ForceEstimate<T>, ForceStep<T>)> {
+        self.force_observer.evaluate_validated(&ForceObserverInput {
             velocity: state.velocity,
             attitude: state.attitude,
             body_rate: state.body_rate,
@@ -263,37 +350,33 @@ impl<T: Real> CascadeController<T> {
         })
     }
 
-    /// Stage 3, battery compensation (needs bus voltage and current): its terms and the
-    /// compensator it would leave, if one is configured.
+    /// Stage 3, battery compensation `c` (needs bus voltage and current): its terms and the
+    /// compensator it would leave.
     #[inline]
     fn battery_compensation_stage(
         &self,
+        c: &BatteryCompensator<T>,
         aux: &AuxiliaryMeasurements<T>,
         dt: T,
-    ) -> Result<Option<(CompensationTerms<T>, BatteryCompensator<T>)>> {
-        let Some(c) = &self.battery_compensation else {
-            return Ok(None);
-        };
+    ) -> Result<(CompensationTerms<T>, BatteryCompensator<T>)> {
         let input = PowerInput {
             bus_voltage: required(aux.bus_voltage, "bus_voltage")?,
             current: required(aux.current, "current")?,
             dt,
         };
-        c.evaluate(&input).map(Some)
+        c.evaluate(&input)
     }
 
-    /// Stage 4, hover-thrust estimate (needs the acceleration): its terms and the estimator it
-    /// would leave, if one is configured.
+    /// Stage 4, hover-thrust estimate of `h` (needs the acceleration): its terms and the
+    /// estimator it would leave.
     #[inline]
     fn hover_thrust_stage(
         &self,
+        h: &HoverThrustEstimator<T>,
         state: &VehicleState<T>,
         aux: &AuxiliaryMeasurements<T>,
         dt: T,
-    ) -> Result<Option<(HoverThrustTerms<T>, HoverThrustEstimator<T>)>> {
-        let Some(h) = &self.hover_thrust else {
-            return Ok(None);
-        };
+    ) -> Result<(HoverThrustTerms<T>, HoverThrustEstimator<T>)> {
         let a = required(aux.acceleration, "acceleration")?;
         input::finite_vec("acceleration", &a)?;
         let thrust_max = collective_thrust_max(&self.allocator);
@@ -306,23 +389,20 @@ impl<T: Real> CascadeController<T> {
             vertical_speed: state.velocity.z,
             dt,
         })
-        .map(Some)
     }
 
     /// Stage 4b, ArduCopter's hover-throttle learning (`Copter::update_throttle_hover`): fed the
     /// collective the rotational ticks flew since the previous tick (`get_throttle()`, before the
     /// lift compensation), the measured climb rate, roll and pitch, and the reference's climb
-    /// rate; its terms and the learner it would leave, if one is configured.
+    /// rate; its terms and the learner `h` would leave.
     #[inline]
     fn throttle_hover_stage(
         &self,
+        h: &ThrottleHover<T>,
         reference: &TrajectoryPoint<T>,
         state: &VehicleState<T>,
         dt: T,
-    ) -> Result<Option<(ThrottleHoverTerms<T>, ThrottleHover<T>)>> {
-        let Some(h) = &self.throttle_hover else {
-            return Ok(None);
-        };
+    ) -> Result<(ThrottleHoverTerms<T>, ThrottleHover<T>)> {
         let euler = crate::frames::euler_from_quaternion(&state.attitude);
         h.evaluate(&ThrottleHoverInput {
             throttle: self.setpoint.thrust / collective_thrust_max(&self.allocator),
@@ -332,7 +412,6 @@ impl<T: Real> CascadeController<T> {
             pitch: euler.y,
             dt,
         })
-        .map(Some)
     }
 
     /// The mass the law uses (kg): `m`, or `m̂ = T̂_h f_max / g` with a hover-thrust estimate
@@ -345,21 +424,19 @@ impl<T: Real> CascadeController<T> {
         })
     }
 
-    /// Stage 5b, ArduCopter's vertical loop (needs the acceleration): its terms and the loop it
-    /// would leave, with [`VerticalLaw::ArduCopterAccelPid`](super::VerticalLaw). The hover
+    /// Stage 5b, ArduCopter's vertical loop `v` (needs the acceleration): its terms and the loop
+    /// it would leave, with [`VerticalLaw::ArduCopterAccelPid`](super::VerticalLaw). The hover
     /// throttle is the learnt (or estimated) one, else the nominal `m g / f_max`.
     #[inline]
     fn vertical_stage(
         &self,
+        v: &ArduCopterVertical<T>,
         reference: &TrajectoryPoint<T>,
         state: &VehicleState<T>,
         aux: &AuxiliaryMeasurements<T>,
         hover: Option<T>,
         dt: T,
-    ) -> Result<Option<(VerticalTerms<T>, ArduCopterVertical<T>)>> {
-        let Some(v) = &self.vertical else {
-            return Ok(None);
-        };
+    ) -> Result<(VerticalTerms<T>, ArduCopterVertical<T>)> {
         let a = required(aux.acceleration, "acceleration")?;
         input::finite_vec("acceleration", &a)?;
         let f_max = collective_thrust_max(&self.allocator);
@@ -376,26 +453,24 @@ impl<T: Real> CascadeController<T> {
             limited: self.collective_limited,
             dt,
         })
-        .map(Some)
     }
 
     /// The law's terms with ArduCopter's vertical loop: `f = f_max · throttle`, the attitude from
     /// the horizontal acceleration against gravity alone, `F = (F_x, F_y, −m̂ g)`
-    /// (`accel_to_lean_angles`), `a_d,z = −a_t − g`.
+    /// (`accel_to_lean_angles`), `a_d,z = −a_t − g`; in place, so that the paper's path keeps its
+    /// terms where the law left them.
     #[inline]
     fn arducopter_terms(
         &self,
-        terms: TranslationalTerms<T>,
+        t: &mut TranslationalTerms<T>,
         vertical: &VerticalTerms<T>,
         effective_mass: T,
-    ) -> TranslationalTerms<T> {
+    ) {
         let g = self.params.vehicle.gravity;
-        let mut t = terms;
         t.force.z = -effective_mass * g;
         t.acceleration.z = -vertical.acceleration_target - g;
         t.integral_acceleration.z = T::zero();
         t.thrust = vertical.throttle * collective_thrust_max(&self.allocator);
-        t
     }
 
     /// Stage 5, the translational law: `F_d` and `f` from the errors, the feed-forward and `ΔF̂`
@@ -449,8 +524,9 @@ impl<T: Real> CascadeController<T> {
 
     /// Stage 6, attitude reference: the force rate `Ḟ_d = m p⃛_d` (N/s; without its vertical
     /// component under ArduCopter's vertical law, whose `F_z = −m̂ g` is constant) and the Hopf
-    /// reference `q_d`, `η_d`, `ω_d` of `F_d`.
-    #[inline]
+    /// reference `q_d`, `η_d`, `ω_d` of `F_d`. Always inlined, so that its result is not copied
+    /// out of a return slot.
+    #[inline(always)]
     fn attitude_stage(
         &self,
         reference: &TrajectoryPoint<T>,
@@ -473,13 +549,24 @@ impl<T: Real> CascadeController<T> {
     }
 
     /// Stage 7, commit: every state the stages computed, at once (cannot fail).
+    ///
+    /// An optional stage returns a next state exactly when its component is configured, so a
+    /// `None` leaves a `None`: only a `Some` is written (the paper's path copies none of them).
     #[inline]
-    fn commit_translational(&mut self, next: TranslationalCommit<T>) {
-        self.force_observer.commit(next.force_observer);
-        self.battery_compensation = next.battery_compensation;
-        self.hover_thrust = next.hover_thrust;
-        self.throttle_hover = next.throttle_hover;
-        self.vertical = next.vertical;
+    fn commit_translational(&mut self, next: TranslationalCommit<'_, T>) {
+        self.force_observer.commit_step(next.force_observer);
+        if let Some(c) = next.battery_compensation {
+            self.battery_compensation = Some(*c);
+        }
+        if let Some(h) = next.hover_thrust {
+            self.hover_thrust = Some(*h);
+        }
+        if let Some(h) = next.throttle_hover {
+            self.throttle_hover = Some(*h);
+        }
+        if let Some(v) = next.vertical {
+            self.vertical = Some(*v);
+        }
         self.collective_limited = false;
         self.position_integral = next.position_integral;
         self.vertical_thrust_setpoint = next.vertical_thrust_setpoint;
