@@ -1,9 +1,13 @@
 //! No tick allocates: a counting global allocator around the translational tick, the rotational
 //! tick
 //! and a plant step, after warm-up.
+//!
+//! The allocator counts per thread: only the allocations of the thread that runs the measured code
+//! (the test's own). A global counter also saw the test harness's main thread, which may still be
+//! allocating (the bookkeeping of the test it has just spawned) when a fast test starts measuring.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use nalgebra::Vector3;
 use vd_benches::{flight_state, nudged, reference, warm_cascade};
@@ -12,18 +16,27 @@ use vd_sim::plant::Plant;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations (and reallocations) made by this thread so far. Const-initialised and without a
+    /// destructor, so the allocator can use it without allocating.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn note_allocation() {
+    // `try_with`: a thread being torn down has no counter left, and is not measured
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        note_allocation();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        note_allocation();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -31,13 +44,14 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations this thread makes while running `f`.
 fn count<R>(f: impl FnOnce() -> R) -> usize {
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = ALLOCATIONS.with(Cell::get);
     std::hint::black_box(f());
-    ALLOCATIONS.load(Ordering::SeqCst) - before
+    ALLOCATIONS.with(Cell::get) - before
 }
 
-// One test function: the counter is global and tests run on parallel threads.
+// One test function for all of them (the setup is shared).
 #[test]
 fn ticks_and_plant_steps_do_not_allocate() {
     let mut c64 = warm_cascade::<f64>();
