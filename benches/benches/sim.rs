@@ -12,16 +12,16 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector3;
 use vd_sim::config::PlantConfig;
-use vd_sim::plant::Plant;
+use vd_sim::plant::{Plant, RigidBodyInput};
 use vd_sim::{
     ControllerKind, LogEncoding, RecordMode, SimConfig, simulate, simulate_logged, write_flight,
 };
 
 fn plant_step(c: &mut Criterion) {
-    let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 1).unwrap();
     let u = plant.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
     c.bench_function("plant_rk4_step", |b| {
-        b.iter(|| plant.step(black_box(&u), 1e-3))
+        b.iter(|| plant.step(black_box(&u), &RigidBodyInput::default(), 1e-3))
     });
 }
 

@@ -12,7 +12,7 @@ use std::cell::Cell;
 use nalgebra::Vector3;
 use vd_benches::{flight_state, nudged, reference, warm_cascade};
 use vd_sim::config::PlantConfig;
-use vd_sim::plant::Plant;
+use vd_sim::plant::{Plant, RigidBodyInput};
 
 struct Counting;
 
@@ -58,9 +58,9 @@ fn ticks_and_plant_steps_do_not_allocate() {
     let mut c32 = warm_cascade::<f32>();
     let (s64, s32) = (flight_state::<f64>(), flight_state::<f32>());
     let (r64, r32) = (reference::<f64>(1.0), reference::<f32>(1.0));
-    let mut plant = Plant::new(&PlantConfig::default(), 1).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 1).unwrap();
     let u = plant.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
-    plant.step(&u, 1e-3).unwrap();
+    plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
 
     let n = count(|| {
         for k in 0..1000 {
@@ -87,7 +87,7 @@ fn ticks_and_plant_steps_do_not_allocate() {
     assert_eq!(n, 0);
     let n = count(|| {
         for _ in 0..1000 {
-            plant.step(&u, 1e-3).unwrap();
+            plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         }
     });
     assert_eq!(n, 0, "plant step allocated {n} times");

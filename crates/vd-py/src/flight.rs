@@ -11,7 +11,7 @@ use numpy::ndarray::Array2;
 use pyo3::exceptions::{PyKeyError, PyRuntimeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
-use vd_sim::metrics::TrackingMetrics;
+use vd_sim::record::metrics::TrackingMetrics;
 use vd_sim::record::{FIELD_COUNT, FIELDS, FieldKind, OwnedColumn};
 use vd_sim::{
     BatchOptions, ControllerKind, EndReason, Flight, FlightRecord, Job, JobProgress, run_batch,
@@ -219,8 +219,8 @@ fn column(py: Python<'_>, d: &Bound<'_, PyDict>, index: usize) -> PyResult<Owned
         },
         (FieldKind::Float, 3) => float_rows::<3>(py, &value, spec.name)?,
         (FieldKind::Float, 4) => float_rows::<4>(py, &value, spec.name)?,
-        (FieldKind::Float, vd_sim::propulsion::ROTORS) => {
-            float_rows::<{ vd_sim::propulsion::ROTORS }>(py, &value, spec.name)?
+        (FieldKind::Float, vd_sim::plant::propulsion::ROTORS) => {
+            float_rows::<{ vd_sim::plant::propulsion::ROTORS }>(py, &value, spec.name)?
         }
         (FieldKind::Float, w) => {
             return Err(PyRuntimeError::new_err(format!(
@@ -281,7 +281,7 @@ pub fn flight_from_dict(py: Python<'_>, d: &Bound<'_, PyDict>) -> PyResult<Fligh
     Ok(flight)
 }
 
-/// The metrics of a flight dict's arrays (`vd_sim::metrics::FlightMetrics::of_record`; any
+/// The metrics of a flight dict's arrays (`vd_sim::record::metrics::FlightMetrics::of_record`; any
 /// `metrics` entry of the dict is ignored), as [`crate::metrics::to_py`].
 #[pyfunction]
 pub fn record_metrics<'py>(
@@ -303,7 +303,7 @@ pub fn write_mcap(py: Python<'_>, path: &str, flight: &Bound<'_, PyDict>) -> PyR
 }
 
 /// The paper's tracking metrics over `[start, end]` (s): RMSE, MAE and max per axis, of the 3-D
-/// norm and of the lift-loss estimate error, computed by `vd_sim::metrics::TrackingMetrics` (NaN
+/// norm and of the lift-loss estimate error, computed by `vd_sim::record::metrics::TrackingMetrics` (NaN
 /// for an empty window, `samples` = 0).
 #[pyfunction]
 #[allow(clippy::too_many_arguments)]

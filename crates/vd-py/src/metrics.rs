@@ -1,11 +1,11 @@
-//! Flight metrics (`vd_sim::metrics::FlightMetrics`) to and from Python dicts: nested dicts of
+//! Flight metrics (`vd_sim::record::metrics::FlightMetrics`) to and from Python dicts: nested dicts of
 //! floats, every figure of an empty window NaN (not `None`, so numpy and Parquet see NaN) with the
 //! window's `samples` beside it. Plain dicts pickle (and cloudpickle) as they are.
 
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use vd_sim::metrics::{BatterySummary, ErrorStats, FlightMetrics, TrackingMetrics};
+use vd_sim::record::metrics::{BatterySummary, ErrorStats, FlightMetrics, TrackingMetrics};
 
 use crate::convert::py_dict;
 

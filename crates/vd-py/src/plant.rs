@@ -7,9 +7,9 @@ use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use vd_core::allocation::ROTOR_COUNT;
-use vd_sim::battery::Battery as SimBattery;
-use vd_sim::plant::{Plant as SimPlant, PlantStep, PowerStatus};
-use vd_sim::rigid_body::RigidBodyState;
+use vd_sim::plant::battery::Battery as SimBattery;
+use vd_sim::plant::rigid_body::RigidBodyState;
+use vd_sim::plant::{Plant as SimPlant, PlantStep, PowerStatus, RigidBodyInput};
 
 use crate::config;
 use crate::convert::{
@@ -154,10 +154,10 @@ impl Battery {
 
 fn discharge_dict<'py>(
     py: Python<'py>,
-    d: &vd_sim::battery::Discharge,
+    d: &vd_sim::plant::battery::Discharge,
 ) -> PyResult<Bound<'py, PyDict>> {
     let s = &d.samples;
-    let col = |f: fn(&vd_sim::battery::DischargeSample) -> f64| {
+    let col = |f: fn(&vd_sim::plant::battery::DischargeSample) -> f64| {
         py_vec(py, &s.iter().map(f).collect::<Vec<_>>())
     };
     Ok(py_dict!(py, {
@@ -171,7 +171,8 @@ fn discharge_dict<'py>(
     }))
 }
 
-/// The simulated vehicle (rigid body + 8 rotors + battery) of a simulation config.
+/// The simulated vehicle of a simulation config: rigid body, 8 rotors, battery, sensors, power
+/// module and pack protector (vd-sim's `plant::Plant`).
 #[pyclass(module = "vdrone._vdrone", name = "Plant", subclass)]
 pub struct Plant {
     inner: SimPlant,
@@ -195,10 +196,17 @@ fn step_dict<'py>(py: Python<'py>, s: &PlantStep) -> PyResult<Bound<'py, PyDict>
         "rotor_speeds" => py_vec(py, &s.rotor_speeds),
         "rotor_thrusts" => py_vec(py, &s.rotor_thrusts),
         "status" => status,
+        "power_reading" => py_vec(py, &[s.power_reading.voltage, s.power_reading.current]),
+        "end" => s.end.map(|e| e.name()),
     }))
 }
 
 type PlantStepFn = fn(&mut SimPlant, &[f64; ROTOR_COUNT], f64) -> vd_sim::Result<PlantStep>;
+
+/// [`SimPlant::step`] without an external wrench.
+fn step_commands(p: &mut SimPlant, u: &[f64; ROTOR_COUNT], dt: f64) -> vd_sim::Result<PlantStep> {
+    p.step(u, &RigidBodyInput::default(), dt)
+}
 
 impl Plant {
     /// `step` with the 8 per-rotor values of argument `name`, checked.
@@ -228,32 +236,37 @@ impl Plant {
             .transpose()?;
         let cfg = config::resolve(config_json)?;
         Ok(Self {
-            inner: SimPlant::new(&cfg.plant(), seed.unwrap_or(cfg.seed)).map_err(sim_err)?,
+            inner: SimPlant::new(
+                &cfg.plant(),
+                f64::from(cfg.run.plant_hz),
+                seed.unwrap_or(cfg.seed),
+            )
+            .map_err(sim_err)?,
         })
     }
 
     /// Position of the centre of mass, NED (m), shape `(3,)`.
     #[getter]
     fn position<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        py_vec(py, self.inner.state().position.as_slice())
+        py_vec(py, self.inner.true_state().position.as_slice())
     }
 
     /// Velocity, NED (m/s), shape `(3,)`.
     #[getter]
     fn velocity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        py_vec(py, self.inner.state().velocity.as_slice())
+        py_vec(py, self.inner.true_state().velocity.as_slice())
     }
 
     /// Attitude quaternion `[w, x, y, z]` (body FRD → NED), shape `(4,)`.
     #[getter]
     fn attitude<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        py_vec(py, &quat_array(&self.inner.state().attitude))
+        py_vec(py, &quat_array(&self.inner.true_state().attitude))
     }
 
     /// Body rate, FRD (rad/s), shape `(3,)`.
     #[getter]
     fn body_rate<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        py_vec(py, self.inner.state().body_rate.as_slice())
+        py_vec(py, self.inner.true_state().body_rate.as_slice())
     }
 
     /// Rotor speeds (rad/s), shape `(8,)`.
@@ -294,7 +307,7 @@ impl Plant {
         rotor_speeds: Option<&Bound<'_, PyAny>>,
         time: Option<f64>,
     ) -> PyResult<()> {
-        let mut s: RigidBodyState = *self.inner.state();
+        let mut s: RigidBodyState = *self.inner.true_state();
         if let Some(p) = position {
             s.position = vec3(py, p, "position")?;
         }
@@ -354,7 +367,7 @@ impl Plant {
         commands: &Bound<'py, PyAny>,
         dt: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
-        self.step_by(py, commands, "commands", dt, SimPlant::step)
+        self.step_by(py, commands, "commands", dt, step_commands)
     }
 
     /// One step of `dt` (s) with the rotor speeds (rad/s, ≥ 0) set directly and held: bypasses
@@ -411,7 +424,7 @@ impl Plant {
             let s = plant
                 .step_rotor_speeds(row, dt)
                 .map_err(|e| with_context(py, sim_err(e), &format!("sample {i}")))?;
-            let st = plant.state();
+            let st = plant.true_state();
             t.push(s.time);
             p.push([st.position.x, st.position.y, st.position.z]);
             v.push([st.velocity.x, st.velocity.y, st.velocity.z]);
@@ -433,7 +446,7 @@ impl Plant {
     }
 
     fn __repr__(&self) -> String {
-        let s = self.inner.state();
+        let s = self.inner.true_state();
         format!(
             "Plant(time={} s, position={:?} m)",
             self.inner.time(),

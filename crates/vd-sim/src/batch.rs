@@ -1,6 +1,6 @@
 //! The one batch runner: many flights on a bounded pool of worker threads, with per-job progress
 //! and one cancel flag. Used by `vd-sim compare` / `run`, by the wheel (`vdrone.simulate_many`,
-//! `vdrone.compare`) and by [`crate::compare`].
+//! `vdrone.compare`) and by [`compare`].
 //!
 //! A [`Job`] is a config, a controller and optionally the path of its MCAP log (written while the
 //! flight flies, [`crate::mcap_log::simulate_logged`]). [`run_batch`] returns one result per job,
@@ -13,9 +13,10 @@ use std::sync::atomic::AtomicBool;
 
 use rayon::prelude::*;
 
+use crate::config::{RecordMode, SimConfig};
+use crate::controller::ControllerKind;
 use crate::error::{Result, SimError};
-use crate::runner::{Flight, RunHooks, simulate};
-use crate::{ControllerKind, SimConfig};
+use crate::flight::{Flight, RunHooks, simulate};
 
 /// One flight to run.
 #[derive(Debug, Clone, PartialEq)]
@@ -61,7 +62,7 @@ impl Job {
         self.config.validate()?;
         self.config.check_hover()?;
         match &self.log {
-            Some(_) if self.config.run.record == crate::RecordMode::Metrics => {
+            Some(_) if self.config.run.record == RecordMode::Metrics => {
                 Err(SimError::invalid_config(
                     "run.record",
                     "metrics",
@@ -100,7 +101,7 @@ pub struct BatchOptions<'a> {
     /// `1 ≤ n ≤` [`MAX_WORKERS`] (no more threads than jobs are started).
     pub workers: Option<usize>,
     /// When set to `true`, every running flight ends `interrupted` (within 10 ms of simulated time,
-    /// [`crate::simulation::CANCEL_POLL_PERIOD`]) and the jobs not started yet are flown as
+    /// [`crate::flight::CANCEL_POLL_PERIOD`]) and the jobs not started yet are flown as
     /// interrupted at `t = 0`.
     pub cancel: Option<&'a AtomicBool>,
     /// Called when a job starts (`time` 0), once per simulated second of it, and when it ends.
@@ -172,6 +173,38 @@ fn fly_one(index: usize, job: &Job, options: &BatchOptions<'_>) -> LoggedFlight 
     result
 }
 
+/// Flies several controllers on the same config in parallel (the batch runner on rayon's global
+/// pool); results in input order, the first failure as the error. `hooks.progress` receives every
+/// flight's simulated time, `hooks.cancel` stops them all; `hooks.samples` is not used.
+pub fn compare(
+    config: &SimConfig,
+    controllers: &[ControllerKind],
+    hooks: RunHooks<'_>,
+) -> Result<Vec<Flight>> {
+    if controllers.is_empty() {
+        return Err(SimError::invalid_input(
+            "controllers",
+            "[]",
+            "at least one controller",
+        ));
+    }
+    let jobs: Vec<Job> = controllers
+        .iter()
+        .map(|&c| Job::new(config.clone(), c))
+        .collect();
+    let progress = |p: JobProgress| {
+        if let Some(f) = hooks.progress.filter(|_| !p.done) {
+            f(p.time);
+        }
+    };
+    let options = BatchOptions {
+        workers: None,
+        cancel: hooks.cancel,
+        progress: Some(&progress),
+    };
+    run_batch(&jobs, &options)?.into_iter().collect()
+}
+
 #[cfg(test)]
 mod tests {
     use std::collections::BTreeSet;
@@ -179,7 +212,7 @@ mod tests {
     use std::sync::atomic::Ordering;
 
     use super::*;
-    use crate::runner::EndReason;
+    use crate::flight::EndReason;
 
     fn short(duration: f64, seed: u64) -> SimConfig {
         let mut c = SimConfig::paper();

@@ -4,10 +4,9 @@
 //! names, so the names are written once, by the variant; the functions here turn them into a
 //! `&'static str`, parse them back and list the valid names in the error.
 //!
-//! Used by [`ControllerKind`](crate::ControllerKind),
-//! [`ScenarioKind`](crate::scenario::ScenarioKind),
-//! [`LogEncoding`](crate::config::LogEncoding), [`SensorFaultKind`](crate::config::SensorFaultKind)
-//! and [`EndReason`](crate::EndReason).
+//! Used by the controller choice (`ControllerKind`), the scenario kinds, the log encodings, the
+//! sensor fault kinds and the end reasons of a flight (checked in `tests/names.rs`). A leaf: it
+//! names no module of the crate but the error.
 
 use std::str::FromStr;
 
@@ -25,42 +24,4 @@ pub fn parse<E: FromStr + VariantNames>(what: &str, name: &str) -> Result<E> {
     E::from_str(name).map_err(|_| {
         SimError::invalid_input(what, name, format!("one of {}", E::VARIANTS.join(", ")))
     })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::ControllerKind;
-    use crate::config::{LogEncoding, SensorFaultKind};
-    use crate::scenario::ScenarioKind;
-    use serde::Serialize;
-    use strum::IntoEnumIterator;
-
-    /// The strum name of every variant is its serde name, and parses back.
-    fn agree<E>()
-    where
-        E: IntoEnumIterator + Serialize + Into<&'static str> + FromStr + VariantNames + PartialEq,
-        E: std::fmt::Debug + Copy,
-    {
-        let mut n = 0;
-        for v in E::iter() {
-            let serde_name = serde_json::to_value(v).unwrap();
-            assert_eq!(serde_name.as_str(), Some(name(v)), "{v:?}");
-            assert_eq!(parse::<E>("x", name(v)).unwrap(), v);
-            n += 1;
-        }
-        assert_eq!(n, E::VARIANTS.len());
-        let e = parse::<E>("thing", "no-such-name").unwrap_err().to_string();
-        assert!(e.contains("`thing` = no-such-name"), "{e}");
-        assert!(E::VARIANTS.iter().all(|v| e.contains(v)), "{e}");
-    }
-
-    #[test]
-    fn serde_and_strum_names_agree() {
-        agree::<ControllerKind>();
-        agree::<ScenarioKind>();
-        agree::<LogEncoding>();
-        agree::<SensorFaultKind>();
-        agree::<crate::EndReason>();
-    }
 }

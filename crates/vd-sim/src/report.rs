@@ -8,9 +8,10 @@ use std::path::PathBuf;
 
 use serde_json::{Value, json};
 
-use crate::metrics::{ErrorStats, TrackingMetrics};
-use crate::runner::Flight;
-use crate::{ControllerKind, SimConfig};
+use crate::config::SimConfig;
+use crate::controller::ControllerKind;
+use crate::flight::Flight;
+use crate::record::metrics::{ErrorStats, TrackingMetrics};
 
 /// The paper's Table II (e_z over > 280 s, real flight): (scheme, RMSE m, MAE m).
 pub const PAPER_TABLE_II: [(&str, f64, f64); 3] = [
@@ -249,7 +250,7 @@ mod tests {
     fn json_has_one_run_per_flight_with_the_battery_summary() {
         let mut c = SimConfig::paper();
         c.scenario.duration = 0.5;
-        let f = crate::simulate(&c, ControllerKind::Vdo, Default::default()).unwrap();
+        let f = crate::flight::simulate(&c, ControllerKind::Vdo, Default::default()).unwrap();
         let doc: Value = serde_json::from_str(&json_document(&[(f.clone(), None)])).unwrap();
         let run = &doc["runs"][0];
         assert_eq!(run["controller"], "vdo");

@@ -12,7 +12,7 @@
 //! a pre-flight of `scenario.settle_duration` seconds that is not recorded) or at rest
 //! (docs/DESIGN.md §5.6).
 
-use crate::config::Key;
+use crate::toml_io::Key;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
@@ -256,7 +256,7 @@ mod tests {
             e.contains("scenario.start") && e.contains("on-reference, rest"),
             "{e}"
         );
-        let c = crate::SimConfig::from_toml_str(
+        let c = crate::config::SimConfig::from_toml_str(
             "[scenario]\nstart = \"rest\"\nsettle_duration = 5.0\n[battery]\ncutoff_filter_s = 0.5\n",
         )
         .unwrap();
@@ -264,7 +264,7 @@ mod tests {
         assert_eq!(c.scenario.settle_duration, 5.0);
         assert_eq!(c.battery.cutoff_filter_s, 0.5);
         let text = c.to_toml_string().unwrap();
-        assert_eq!(crate::SimConfig::from_toml_str(&text).unwrap(), c);
+        assert_eq!(crate::config::SimConfig::from_toml_str(&text).unwrap(), c);
         for (toml, key) in [
             ("[scenario]\nstart = \"moving\"\n", "scenario.start"),
             (
@@ -280,7 +280,7 @@ mod tests {
                 "battery.cutoff_filter_s",
             ),
         ] {
-            let e = crate::SimConfig::from_toml_str(toml)
+            let e = crate::config::SimConfig::from_toml_str(toml)
                 .unwrap_err()
                 .to_string();
             assert!(e.contains(key), "{toml}: {e}");

@@ -3,8 +3,8 @@
 
 use approx::assert_relative_eq;
 use proptest::prelude::*;
-use vd_sim::battery::Battery;
 use vd_sim::config::{BatteryConfig, RcBranch};
+use vd_sim::plant::battery::Battery;
 
 #[test]
 fn rc_branch_follows_the_closed_form_step_response() {
@@ -125,7 +125,7 @@ fn cut_off_and_power_limit_are_reported_not_nan() {
     .unwrap();
     let out = b.discharge_power(&vec![1500.0; 100_000], 0.01).unwrap();
     // it says why it stopped early: the pack sagging to its power limit or a cell to its cut-off
-    use vd_sim::battery::DischargeEnd;
+    use vd_sim::plant::battery::DischargeEnd;
     assert!(
         matches!(out.end, DischargeEnd::CutOff | DischargeEnd::PowerLimit),
         "{:?}",

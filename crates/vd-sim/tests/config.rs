@@ -181,7 +181,7 @@ fn errors_are_typed() {
         ..Default::default()
     };
     assert!(matches!(
-        vd_sim::plant::Plant::new(&bad, 0),
+        vd_sim::plant::Plant::new(&bad, 1000.0, 0),
         Err(SimError::InvalidConfig { .. })
     ));
 }

@@ -4,8 +4,8 @@
 
 use approx::assert_relative_eq;
 use vd_sim::config::{BatteryConfig, ElectricalConfig, PlantConfig, RcBranch, RotorConfig};
-use vd_sim::plant::Plant;
-use vd_sim::propulsion::{Propulsion, ROTORS};
+use vd_sim::plant::propulsion::{Propulsion, ROTORS};
+use vd_sim::plant::{Plant, RigidBodyInput};
 
 /// A battery whose voltage does not sag: no resistance to speak of, practically infinite capacity.
 fn stiff_battery() -> BatteryConfig {
@@ -117,14 +117,16 @@ fn the_settled_speed_falls_with_load_as_the_quadratic_says() {
             battery: stiff_battery(),
             ..PlantConfig::default()
         };
-        let mut plant = Plant::new(&cfg, 0).unwrap();
+        let mut plant = Plant::new(&cfg, 1000.0, 0).unwrap();
         plant.set_rotor_speeds([400.0; ROTORS]).unwrap();
         let u = [0.45; ROTORS];
-        let mut s = plant.step(&u, 1e-3).unwrap();
+        let mut s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         for _ in 0..1500 {
-            s = plant.step(&u, 1e-3).unwrap();
+            s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         }
-        let c = plant.propulsion().torque_coefficients();
+        // the plant's propulsion model, built independently from the same config and seed
+        let model = Propulsion::new(&cfg.rotors, &cfg.electrical, 0).unwrap();
+        let c = model.torque_coefficients();
         for (w, ci) in s.rotor_speeds.iter().zip(c.iter()) {
             let a = 43.6 * 43.6 * 0.1 * ci;
             let x = 43.6 * 0.45 * s.bus_voltage;
@@ -152,15 +154,17 @@ fn the_bus_pays_shaft_plus_copper_power_over_the_efficiency() {
         cfg.electrical.aux_power,
     );
     assert!(r_m > 0.0);
-    let mut plant = Plant::new(&cfg, 5).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 5).unwrap();
     let u0 = plant.set_hover(nalgebra::Vector3::zeros()).unwrap();
     let kv = *plant.speed_constants();
-    let kq = *plant.propulsion().torque_coefficients();
-    let mut prev = plant.step(&u0, 1e-3).unwrap();
+    let kq = *Propulsion::new(&cfg.rotors, &cfg.electrical, 5)
+        .unwrap()
+        .torque_coefficients();
+    let mut prev = plant.step(&u0, &RigidBodyInput::default(), 1e-3).unwrap();
     for n in 0..200 {
         let u: [f64; ROTORS] =
             core::array::from_fn(|i| u0[i] * (1.0 + 0.1 * (0.05 * n as f64 + i as f64).sin()));
-        let s = plant.step(&u, 1e-3).unwrap();
+        let s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         let (mut shaft, mut copper) = (0.0, 0.0);
         for i in 0..ROTORS {
             let w = prev.rotor_speeds[i];
@@ -191,13 +195,13 @@ fn hover_commands_hold_the_weight_with_droop() {
         battery: stiff_battery(),
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 11).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 11).unwrap();
     let p0 = nalgebra::Vector3::new(0.0, 0.0, -2.0);
     let u = plant.set_hover(p0).unwrap();
     let ideal = {
         let mut c = cfg.clone();
         c.rotors.winding_resistance = 0.0;
-        let mut p = Plant::new(&c, 11).unwrap();
+        let mut p = Plant::new(&c, 1000.0, 11).unwrap();
         p.set_hover(p0).unwrap()
     };
     for i in 0..ROTORS {
@@ -205,15 +209,14 @@ fn hover_commands_hold_the_weight_with_droop() {
         assert!(u[i] > ideal[i], "rotor {i}: {} !> {}", u[i], ideal[i]);
     }
     for _ in 0..5000 {
-        plant.step(&u, 1e-3).unwrap();
+        plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
     }
-    assert!((plant.state().position - p0).norm() < 1e-6);
+    assert!((plant.true_state().position - p0).norm() < 1e-6);
     // the uniform hover command reaches the weight too
-    let plant = Plant::new(&cfg, 11).unwrap();
+    let plant = Plant::new(&cfg, 1000.0, 11).unwrap();
     let uu = plant.hover_command_uniform().unwrap();
-    let speeds = plant
-        .propulsion()
-        .steady_speeds(&[uu; ROTORS], plant.hover_load().unwrap().bus_voltage);
-    let w = plant.propulsion().wrench(&speeds);
+    let model = Propulsion::new(&cfg.rotors, &cfg.electrical, 11).unwrap();
+    let speeds = model.steady_speeds(&[uu; ROTORS], plant.hover_load().unwrap().bus_voltage);
+    let w = model.wrench(&speeds);
     assert_relative_eq!(w.collective, cfg.vehicle.weight(), max_relative = 1e-9);
 }

@@ -4,8 +4,8 @@
 //! outlasts `run.fault_hold_time`, ends `controller-fault` with finite records.
 
 use vd_sim::config::SensorFaultKind;
-use vd_sim::runner::RunHooks;
-use vd_sim::sensors::Sensors;
+use vd_sim::flight::RunHooks;
+use vd_sim::plant::sensors::Sensors;
 use vd_sim::{ControllerKind, EndReason, Flight, SimConfig, simulate};
 
 fn faulty(duration: f64, kind: SensorFaultKind, rate: f64, windows: Vec<[f64; 2]>) -> SimConfig {
@@ -119,7 +119,7 @@ fn fault_injection_is_seeded_and_leaves_the_noise_alone() {
     let mut cfg = SimConfig::paper().sensors;
     cfg.enabled = true;
     cfg.position_noise_std = 0.01;
-    let truth = vd_sim::rigid_body::RigidBodyState::default();
+    let truth = vd_sim::plant::rigid_body::RigidBodyState::default();
     let mut clean = Sensors::new(&cfg, 9).unwrap();
     cfg.fault_rate = 0.3;
     let mut with_faults = Sensors::new(&cfg, 9).unwrap();

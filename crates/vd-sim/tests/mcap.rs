@@ -524,7 +524,7 @@ fn every_schema_field_round_trips_bit_exactly_in_both_encodings() {
         assert!(flight.record.set_column(i, column), "{}", spec.name);
     }
     // the metrics of the made-up record (a log's flight has the metrics of its samples)
-    flight.metrics = vd_sim::metrics::FlightMetrics::of_record(
+    flight.metrics = vd_sim::record::metrics::FlightMetrics::of_record(
         &flight.record,
         flight.config.scenario.transient,
         flight.duration,

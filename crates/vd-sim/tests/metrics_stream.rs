@@ -1,7 +1,7 @@
 //! Metrics accumulated while flying (`run.record = "metrics"`, `run.record_hz`) against the
 //! metrics of the full record, bit for bit, and empty windows as NaN / null.
 
-use vd_sim::metrics::{ErrorStats, FlightMetrics, TrackingMetrics};
+use vd_sim::record::metrics::{ErrorStats, FlightMetrics, TrackingMetrics};
 use vd_sim::report::json_document;
 use vd_sim::{ControllerKind, EndReason, Flight, RecordMode, SimConfig, simulate};
 

@@ -6,8 +6,8 @@ use nalgebra::Vector3;
 use proptest::prelude::*;
 use vd_core::allocation::{AllocationParams, Allocator};
 use vd_sim::config::{BatteryConfig, PlantConfig, RcBranch, RotorConfig};
-use vd_sim::plant::{Plant, PowerStatus};
-use vd_sim::propulsion::Propulsion;
+use vd_sim::plant::propulsion::Propulsion;
+use vd_sim::plant::{Plant, PowerStatus, RigidBodyInput};
 
 /// A battery whose voltage does not sag: no resistance to speak of, practically infinite capacity.
 fn stiff_battery() -> BatteryConfig {
@@ -29,39 +29,39 @@ fn exact_hover_commands_hold_position_with_a_stiff_battery() {
         battery: stiff_battery(),
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 11).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 11).unwrap();
     let p0 = Vector3::new(0.5, -1.0, -2.0);
     let u = plant.set_hover(p0).unwrap();
     // the motor mismatch is on, so the commands differ per rotor
     assert!(u.iter().any(|x| (x - u[0]).abs() > 1e-6));
     for _ in 0..10_000 {
-        let s = plant.step(&u, 1e-3).unwrap();
+        let s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         assert!(s.status.is_nominal());
     }
-    let err = (plant.state().position - p0).norm();
+    let err = (plant.true_state().position - p0).norm();
     assert!(err < 1e-6, "hover drift {err:e} m");
-    assert!(plant.state().attitude.angle() < 1e-9);
+    assert!(plant.true_state().attitude.angle() < 1e-9);
     assert_relative_eq!(plant.time(), 10.0, epsilon = 1e-9);
 }
 
 #[test]
 fn with_a_sagging_battery_fixed_hover_commands_sink() {
     // the paper's premise: the same commands give less thrust as the voltage drops
-    let mut plant = Plant::new(&PlantConfig::default(), 11).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 11).unwrap();
     let p0 = Vector3::new(0.0, 0.0, -2.0);
     let u = plant.set_hover(p0).unwrap();
     let v0 = plant.hover_load().unwrap().bus_voltage;
     let mut last = None;
     for _ in 0..5000 {
-        last = Some(plant.step(&u, 1e-3).unwrap());
+        last = Some(plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap());
     }
     let s = last.unwrap();
     assert!(s.bus_voltage < v0);
     assert!(s.collective_thrust < 2.8 * 9.81);
     assert!(
-        plant.state().position.z > p0.z + 1e-3,
+        plant.true_state().position.z > p0.z + 1e-3,
         "z = {}",
-        plant.state().position.z
+        plant.true_state().position.z
     ); // NED: down
     assert!(plant.battery().temperature() > 25.0);
 }
@@ -83,11 +83,11 @@ fn steady_thrust_scales_with_the_square_of_the_bus_voltage() {
             },
             ..PlantConfig::default()
         };
-        let mut plant = Plant::new(&cfg, 3).unwrap();
+        let mut plant = Plant::new(&cfg, 1000.0, 3).unwrap();
         let u = [0.55; 8];
-        let mut s = plant.step(&u, 1e-3).unwrap();
+        let mut s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
         for _ in 0..1500 {
-            s = plant.step(&u, 1e-3).unwrap(); // 50 motor time constants
+            s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap(); // 50 motor time constants
         }
         volts_thrust.push((s.bus_voltage, s.collective_thrust));
     }
@@ -110,12 +110,16 @@ fn lower_rotor_makes_kappa_of_the_upper_thrust_at_equal_speed() {
         rotors: rotors.clone(),
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 0).unwrap();
-    let mut s = plant.step(&[0.5; 8], 1e-3).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 0).unwrap();
+    let mut s = plant
+        .step(&[0.5; 8], &RigidBodyInput::default(), 1e-3)
+        .unwrap();
     for _ in 0..200 {
-        s = plant.step(&[0.5; 8], 1e-3).unwrap();
+        s = plant
+            .step(&[0.5; 8], &RigidBodyInput::default(), 1e-3)
+            .unwrap();
     }
-    let p = plant.propulsion();
+    let p = Propulsion::new(&cfg.rotors, &cfg.electrical, 0).unwrap();
     for arm in 0..4 {
         assert!(!p.geometry()[arm].lower && p.geometry()[arm + 4].lower);
         assert_relative_eq!(
@@ -162,12 +166,12 @@ fn without_coaxial_loss_or_mismatch_the_plant_produces_what_vd_core_allocates() 
 }
 
 fn run(seed: u64) -> (Vec<f64>, Vec<[f64; 3]>) {
-    let mut plant = Plant::new(&PlantConfig::default(), seed).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, seed).unwrap();
     let u = [0.6; 8];
     let mut traj = Vec::new();
     for _ in 0..500 {
-        plant.step(&u, 1e-3).unwrap();
-        let s = plant.state();
+        plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
+        let s = plant.true_state();
         traj.push([s.position.x, s.attitude.i, s.body_rate.z]);
     }
     (plant.speed_constants().to_vec(), traj)
@@ -196,12 +200,16 @@ fn low_battery_cuts_off_with_a_reason_and_no_nan() {
         },
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 2).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 2).unwrap();
     plant.set_hover(Vector3::zeros()).unwrap();
     let mut cut = None;
     for _ in 0..100_000 {
-        let s = plant.step(&[1.0; 8], 1e-3).unwrap();
-        assert!(s.bus_voltage.is_finite() && s.current.is_finite() && plant.state().is_finite());
+        let s = plant
+            .step(&[1.0; 8], &RigidBodyInput::default(), 1e-3)
+            .unwrap();
+        assert!(
+            s.bus_voltage.is_finite() && s.current.is_finite() && plant.true_state().is_finite()
+        );
         if !s.status.is_nominal() {
             cut = Some(s);
             break;
@@ -223,9 +231,11 @@ fn a_pack_that_cannot_deliver_reports_it_and_runs_at_maximum_power() {
         },
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 2).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 2).unwrap();
     plant.set_rotor_speeds([1000.0; 8]).unwrap();
-    let s = plant.step(&[1.0; 8], 1e-3).unwrap();
+    let s = plant
+        .step(&[1.0; 8], &RigidBodyInput::default(), 1e-3)
+        .unwrap();
     match s.status {
         PowerStatus::CannotDeliver(limit) => {
             assert!(limit.demanded_power > limit.max_power);
@@ -233,12 +243,12 @@ fn a_pack_that_cannot_deliver_reports_it_and_runs_at_maximum_power() {
         }
         other => panic!("unexpected status {other:?}"),
     }
-    assert!(plant.state().is_finite() && plant.rotor_speeds().iter().all(|w| w.is_finite()));
+    assert!(plant.true_state().is_finite() && plant.rotor_speeds().iter().all(|w| w.is_finite()));
 }
 
 #[test]
 fn direct_rotor_speeds_bypass_battery_and_motor_lag() {
-    let mut plant = Plant::new(&PlantConfig::default(), 4).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 4).unwrap();
     let speeds = plant.hover_speeds().unwrap();
     let soc = plant.battery().soc();
     for _ in 0..1000 {
@@ -247,7 +257,7 @@ fn direct_rotor_speeds_bypass_battery_and_motor_lag() {
         assert_relative_eq!(s.collective_thrust, 2.8 * 9.81, max_relative = 1e-12);
     }
     assert_eq!(plant.battery().soc(), soc);
-    assert!(plant.state().position.norm() < 1e-9);
+    assert!(plant.true_state().position.norm() < 1e-9);
     assert!(plant.step_rotor_speeds(&[-1.0; 8], 1e-3).is_err());
 }
 
@@ -258,14 +268,14 @@ proptest! {
         commands in proptest::collection::vec(proptest::array::uniform8(-0.5f64..1.5), 1..100),
         seed in 0u64..1000,
     ) {
-        let mut plant = Plant::new(&PlantConfig::default(), seed).unwrap();
+        let mut plant = Plant::new(&PlantConfig::default(), 1000.0, seed).unwrap();
         plant.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
         for u in commands {
-            let s = plant.step(&u, 2e-3).unwrap();
+            let s = plant.step(&u, &RigidBodyInput::default(), 2e-3).unwrap();
             prop_assert!(s.bus_voltage.is_finite() && s.current.is_finite() && s.power.is_finite());
             prop_assert!(s.torque.iter().all(|x| x.is_finite()));
-            prop_assert!(plant.state().is_finite());
-            prop_assert!((plant.state().attitude.quaternion().norm() - 1.0).abs() < 1e-12);
+            prop_assert!(plant.true_state().is_finite());
+            prop_assert!((plant.true_state().attitude.quaternion().norm() - 1.0).abs() < 1e-12);
             prop_assert!(s.commands.iter().all(|c| (0.0..=1.0).contains(c)));
         }
     }

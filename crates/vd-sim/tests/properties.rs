@@ -6,10 +6,10 @@
 //!   stays within `[cut-off, OCV(1)]`.
 
 use proptest::prelude::*;
-use vd_sim::battery::Battery;
 use vd_sim::config::{BatteryConfig, PlantConfig};
-use vd_sim::plant::Plant;
-use vd_sim::runner::RunHooks;
+use vd_sim::flight::RunHooks;
+use vd_sim::plant::battery::Battery;
+use vd_sim::plant::{Plant, RigidBodyInput};
 use vd_sim::scenario::ScenarioKind;
 use vd_sim::{ControllerKind, SimConfig, simulate};
 
@@ -47,15 +47,15 @@ proptest! {
         commands in proptest::collection::vec(proptest::array::uniform8(0.0f64..1.0), 1..40),
         hold in 50usize..500, seed in any::<u64>(),
     ) {
-        let mut plant = Plant::new(&PlantConfig::default(), seed).unwrap();
+        let mut plant = Plant::new(&PlantConfig::default(), 1000.0, seed).unwrap();
         plant.set_hover(nalgebra::Vector3::new(0.0, 0.0, -100.0)).unwrap();
         let mut worst = 0.0f64;
         'flight: for u in &commands {
             for _ in 0..hold {
-                let step = plant.step(u, 1e-3).unwrap();
-                let n = plant.state().attitude.as_ref().coords.norm();
+                let step = plant.step(u, &RigidBodyInput::default(), 1e-3).unwrap();
+                let n = plant.true_state().attitude.as_ref().coords.norm();
                 worst = worst.max((n - 1.0).abs());
-                if step.status.ends_flight() || !plant.state().is_finite() {
+                if step.status.ends_flight() || !plant.true_state().is_finite() {
                     break 'flight;
                 }
             }

@@ -6,7 +6,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use proptest::prelude::*;
 use vd_sim::config::{PlantConfig, VehicleConfig};
 use vd_sim::plant::Plant;
-use vd_sim::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState};
+use vd_sim::plant::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState};
 
 fn asymmetric_vehicle() -> VehicleConfig {
     VehicleConfig {
@@ -32,15 +32,18 @@ fn free_fall_is_exact_through_the_whole_plant() {
         attitude: UnitQuaternion::from_euler_angles(0.2, -0.1, 0.7),
         body_rate: Vector3::zeros(),
     };
-    let mut plant = Plant::with_initial(&cfg, 1, state, [0.0; 8]).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 1).unwrap();
+    plant.set_state(state).unwrap();
     let dt = 1e-3;
     for k in 1..=2000 {
-        let s = plant.step(&[0.0; 8], dt).unwrap();
+        let s = plant
+            .step(&[0.0; 8], &RigidBodyInput::default(), dt)
+            .unwrap();
         let t = k as f64 * dt;
         let expected = p0 + v0 * t + Vector3::new(0.0, 0.0, 0.5 * 9.81 * t * t);
-        assert_relative_eq!(plant.state().position, expected, epsilon = 1e-9);
+        assert_relative_eq!(plant.true_state().position, expected, epsilon = 1e-9);
         assert_relative_eq!(
-            plant.state().velocity,
+            plant.true_state().velocity,
             v0 + Vector3::new(0.0, 0.0, 9.81 * t),
             epsilon = 1e-10
         );

@@ -3,9 +3,9 @@
 use approx::assert_relative_eq;
 use nalgebra::{UnitQuaternion, Vector3};
 use vd_sim::config::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
-use vd_sim::plant::Plant;
-use vd_sim::propulsion::{Propulsion, ROTORS};
-use vd_sim::rigid_body::RigidBodyState;
+use vd_sim::plant::propulsion::{Propulsion, ROTORS};
+use vd_sim::plant::rigid_body::RigidBodyState;
+use vd_sim::plant::{Plant, RigidBodyInput};
 
 /// Momentum theory of the lower rotor in the upper rotor's fully contracted slipstream, solved
 /// here by bisection on the momentum and energy balances themselves (units `ρA = 1`, `v_u = 1`):
@@ -127,7 +127,7 @@ fn drifting_plant(drag: f64, velocity: Vector3<f64>, attitude: UnitQuaternion<f6
         },
         ..PlantConfig::default()
     };
-    let mut plant = Plant::new(&cfg, 0).unwrap();
+    let mut plant = Plant::new(&cfg, 1000.0, 0).unwrap();
     plant
         .set_state(RigidBodyState {
             velocity,
@@ -171,7 +171,7 @@ fn rotor_drag_has_the_force_of_the_formula() {
     let mut without = drifting_plant(0.0, v, yaw);
     let s = with.step_rotor_speeds(&speeds, dt).unwrap();
     without.step_rotor_speeds(&speeds, dt).unwrap();
-    let dv = (with.state().velocity - without.state().velocity) / dt;
+    let dv = (with.true_state().velocity - without.true_state().velocity) / dt;
     // hand value in earth axes: the drag is −k_d Σω times the horizontal velocity (level body,
     // v_⊥ is all of v), 0.4 N s/m × [2, −1] / 2.8 kg
     let hand = Vector3::new(-0.4 * 2.0, 0.4, 0.0) / 2.8;
@@ -189,13 +189,13 @@ fn rotor_drag_has_the_force_of_the_formula() {
     let mut still = drifting_plant(0.0, v, yaw);
     flown.set_rotor_speeds(speeds).unwrap();
     still.set_rotor_speeds(speeds).unwrap();
-    let u = flown
-        .propulsion()
+    let model = Propulsion::new(&flown.config().rotors, &flown.config().electrical, 0).unwrap();
+    let u = model
         .commands_for_speeds(&speeds, flown.hover_load().unwrap().bus_voltage)
         .unwrap();
-    let a = flown.step(&u, dt).unwrap();
-    still.step(&u, dt).unwrap();
-    let dv = (flown.state().velocity - still.state().velocity) / dt;
+    let a = flown.step(&u, &RigidBodyInput::default(), dt).unwrap();
+    still.step(&u, &RigidBodyInput::default(), dt).unwrap();
+    let dv = (flown.true_state().velocity - still.true_state().velocity) / dt;
     assert_relative_eq!(dv, hand, epsilon = 1e-9, max_relative = 2e-3);
     assert!(a.rotor_drag_force.norm() > 0.0);
 }
@@ -203,16 +203,16 @@ fn rotor_drag_has_the_force_of_the_formula() {
 #[test]
 fn zero_drag_coefficient_leaves_the_flight_unchanged() {
     // the paper preset (k_d = 0) flies bit for bit as without the drag code path
-    let mut plant = Plant::new(&PlantConfig::default(), 4).unwrap();
+    let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 4).unwrap();
     let u = plant.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
     plant
         .set_state(RigidBodyState {
             velocity: Vector3::new(1.0, 0.5, 0.0),
-            ..*plant.state()
+            ..*plant.true_state()
         })
         .unwrap();
-    let s = plant.step(&u, 1e-3).unwrap();
+    let s = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
     assert_eq!(s.rotor_drag_force, Vector3::zeros());
     // constant velocity: no force but thrust and gravity in balance
-    assert_relative_eq!(plant.state().velocity.x, 1.0, epsilon = 1e-12);
+    assert_relative_eq!(plant.true_state().velocity.x, 1.0, epsilon = 1e-12);
 }

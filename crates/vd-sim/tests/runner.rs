@@ -3,7 +3,7 @@
 
 use std::sync::atomic::AtomicBool;
 
-use vd_sim::runner::RunHooks;
+use vd_sim::flight::RunHooks;
 use vd_sim::{ControllerKind, EndReason, SimConfig, simulate};
 
 fn short(duration: f64) -> SimConfig {
@@ -332,7 +332,7 @@ fn cancellation_is_polled_by_simulated_time_at_any_plant_rate() {
         assert_eq!(f.end_reason, EndReason::Interrupted, "{plant_hz} Hz");
         let late = f.duration - 1.0;
         assert!(
-            late > 0.0 && late <= vd_sim::simulation::CANCEL_POLL_PERIOD + 1e-12,
+            late > 0.0 && late <= vd_sim::flight::CANCEL_POLL_PERIOD + 1e-12,
             "{plant_hz} Hz: stopped at {} s",
             f.duration
         );

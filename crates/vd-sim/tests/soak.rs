@@ -16,8 +16,8 @@
 //! Both print their drift figures (docs/RELIABILITY.md quotes the 3-hour ones).
 
 use vd_core::{CascadeController, VehicleState};
-use vd_sim::plant::Plant;
-use vd_sim::runner::RunHooks;
+use vd_sim::flight::RunHooks;
+use vd_sim::plant::{Plant, RigidBodyInput};
 use vd_sim::scenario::ScenarioKind;
 use vd_sim::{ControllerKind, EndReason, SimConfig, simulate};
 
@@ -114,7 +114,7 @@ fn soak(duration: f64) -> Figures {
     let soc_end = *r.soc.last().unwrap();
 
     // --- the same schedule, written here, with the controller's internal terms ------------------
-    let mut plant = Plant::new(&c.plant(), c.seed).unwrap();
+    let mut plant = Plant::new(&c.plant(), f64::from(c.run.plant_hz), c.seed).unwrap();
     let start = c.scenario.reference(0.0);
     let mut commands = plant.set_hover(start.position).unwrap();
     let mut ctrl = CascadeController::new(c.cascade_params(ControllerKind::Vdo)).unwrap();
@@ -134,7 +134,7 @@ fn soak(duration: f64) -> Figures {
     let limit = c.controller.rotational.integral_limit;
     for k in 0..steps {
         let t = k as f64 / hz;
-        let s = plant.state();
+        let s = plant.true_state();
         let state = VehicleState {
             position: s.position,
             velocity: s.velocity,
@@ -168,10 +168,12 @@ fn soak(duration: f64) -> Figures {
             slot(&mut integral, i.amax());
         }
         if k % 1000 == 0 {
-            let n = plant.state().attitude.as_ref().coords.norm();
+            let n = plant.true_state().attitude.as_ref().coords.norm();
             quaternion_norm_loop = quaternion_norm_loop.max((n - 1.0).abs());
         }
-        plant.step(&commands, 1.0 / hz).unwrap();
+        plant
+            .step(&commands, &RigidBodyInput::default(), 1.0 / hz)
+            .unwrap();
     }
     Figures {
         quaternion_norm_runner,

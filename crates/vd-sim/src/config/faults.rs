@@ -4,8 +4,8 @@ use serde::{Deserialize, Serialize};
 use vd_core::ROTOR_COUNT;
 use vd_core::check::{self, Interval};
 
-use super::Key;
 use crate::error::Result;
+use crate::toml_io::Key;
 
 /// Faults injected at `time` (all off by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -3,184 +3,32 @@
 //!
 //! * [`SimConfig`] (`sim.rs`): the whole document — `seed`, the plant sections, `[controller]`,
 //!   `[scenario]`, `[run]`, `[power_sensor]`, `[faults]`;
-//! * the plant: [`PlantConfig`] with [`VehicleConfig`] (`[vehicle]`), [`RotorConfig`] (`[rotors]`)
-//!   and [`ElectricalConfig`] (`[electrical]`) in `plant.rs`, [`BatteryConfig`] (`[battery]`) in
-//!   `battery.rs`, [`SensorConfig`] (`[sensors]`) in `sensors.rs`;
-//! * [`ControllerConfig`] (`[controller]`, the vd-core gains of every controller), [`RunConfig`]
-//!   (`[run]`), [`FaultConfig`] (`[faults]`); the scenario is [`crate::scenario::ScenarioConfig`];
-//!   the power module [`PowerSensorConfig`] (`sensors.rs`).
+//! * the plant's sections, defined with the plant (`crate::plant::config`) and re-exported here:
+//!   [`PlantConfig`] with [`VehicleConfig`] (`[vehicle]`), [`RotorConfig`] (`[rotors]`),
+//!   [`ElectricalConfig`] (`[electrical]`), [`BatteryConfig`] (`[battery]`), [`SensorConfig`]
+//!   (`[sensors]`) and the power module [`PowerSensorConfig`] (`[power_sensor]`);
+//! * [`ControllerConfig`] (`[controller]`, the vd-core gains of every controller, defined with the
+//!   controller choice in `crate::controller`), [`RunConfig`] (`[run]`), [`FaultConfig`]
+//!   (`[faults]`); the scenario is `crate::scenario::ScenarioConfig`.
 //!
 //! Every section rejects unknown keys, fills missing keys from its `Default` (the `paper` preset),
 //! and has a `validate()` whose errors name the full key path and the rejected value, e.g.
 //! ``invalid config: `battery.capacity_ah` = -1 (expected > 0)``. The checks are vd-core's
-//! ([`vd_core::check`]), named here with the key path ([`Key::key`]).
+//! ([`vd_core::check`]), named with the key path by `crate::toml_io::Key`.
 //!
 //! Units are SI everywhere except where a field's doc says otherwise (temperatures in °C, capacity
 //! in A h). Frames: earth NED, body FRD (docs/DESIGN.md §3).
 
-mod battery;
-mod controller;
 mod faults;
-mod plant;
 mod run;
-mod sensors;
 mod sim;
 
-pub(crate) use battery::validate_ocv_table;
-pub use battery::{BatteryConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, RcBranch};
-pub use controller::{ControllerConfig, VoltageFeedForwardConfig};
+pub use crate::controller::{ControllerConfig, VoltageFeedForwardConfig};
+pub use crate::plant::config::{
+    BatteryConfig, ElectricalConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, PlantConfig,
+    PowerSensorConfig, RcBranch, RotorConfig, SensorConfig, SensorFaultKind, VehicleConfig,
+};
+pub use crate::toml_io::{Key, check_shape, parse_toml, to_toml_string};
 pub use faults::FaultConfig;
-pub use plant::{ElectricalConfig, PlantConfig, RotorConfig, VehicleConfig};
 pub use run::{LogEncoding, MAX_PLANT_HZ, RecordMode, RunConfig};
-pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
 pub use sim::{MAX_DURATION, MAX_RECORD_BYTES, SimConfig};
-
-use serde::Serialize;
-use vd_core::check::Checked;
-
-use crate::error::{Result, SimError};
-
-/// Names a failed [`vd_core::check`] with its TOML key path, as [`SimError::InvalidConfig`].
-pub trait Key {
-    /// `Ok(())`, or the config error for the key `path` (e.g. `battery.rc_branches[0].r`).
-    fn key(self, path: &str) -> Result<()>;
-}
-
-impl Key for Checked {
-    fn key(self, path: &str) -> Result<()> {
-        self.map_err(|v| SimError::invalid_config(path, v.value, v.expected.to_string()))
-    }
-}
-
-/// Every component of the 3-vector at `path` is finite (errors name `path[i]`).
-pub(crate) fn finite_vec3(path: &str, v: &[f64; 3]) -> Result<()> {
-    for (i, x) in v.iter().enumerate() {
-        vd_core::check::finite(*x).key(&format!("{path}[{i}]"))?;
-    }
-    Ok(())
-}
-
-/// Deserialises any config type from TOML with errors that name the key path
-/// (unknown keys are reported as `section.key`). Does not validate.
-///
-/// Shapes are exact ([`check_shape`]): an array longer than its field (`step = [1, 0, 0, 9]`
-/// for a 3-vector) or a table given as an array (`battery = [1, 2.0]`) is an error naming the key,
-/// never truncated or filled by position.
-pub fn parse_toml<T: serde::de::DeserializeOwned + Serialize>(text: &str) -> Result<T> {
-    let de = toml::Deserializer::parse(text).map_err(|e| toml_error(".", &e))?;
-    let value: T = serde_path_to_error::deserialize(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let message = one_line(inner.message());
-        let message = match inner.span() {
-            Some(span) => format!("{message} (line {})", line_of(text, span.start)),
-            None => message,
-        };
-        SimError::ParseConfig { path, message }
-    })?;
-    let document: toml::Table = text.parse().map_err(|e| toml_error(".", &e))?;
-    let document = serde_json::to_value(document).map_err(|e| SimError::ParseConfig {
-        path: ".".into(),
-        message: one_line(&e.to_string()),
-    })?;
-    check_shape(&document, &value)?;
-    Ok(value)
-}
-
-/// Checks that a config document as given (`document`, a TOML or JSON tree) has the shape of the
-/// config it deserialised to (`parsed`, serialised back): every array as long as the field it
-/// fills (serde fills a fixed-size array from the first elements and ignores the rest) and every
-/// table given as a table (serde fills a struct from an array by position). Keys absent from
-/// `parsed` (an unknown key is already an error) and scalars are not compared.
-///
-/// Errors are [`SimError::ParseConfig`] naming the key path (`scenario.step`,
-/// `battery.ocv_table[2]`) and the length or type found.
-pub fn check_shape<T: Serialize>(document: &serde_json::Value, parsed: &T) -> Result<()> {
-    let parsed = serde_json::to_value(parsed).map_err(|e| SimError::SerializeConfig {
-        message: one_line(&e.to_string()),
-    })?;
-    shape_at(document, &parsed, &mut String::new())
-}
-
-fn shape_at(
-    given: &serde_json::Value,
-    parsed: &serde_json::Value,
-    path: &mut String,
-) -> Result<()> {
-    use serde_json::Value;
-    let error = |path: &str, message: String| SimError::ParseConfig {
-        path: if path.is_empty() {
-            ".".into()
-        } else {
-            path.to_string()
-        },
-        message,
-    };
-    match (given, parsed) {
-        (Value::Object(g), Value::Object(p)) => {
-            for (key, value) in g {
-                if let Some(expected) = p.get(key) {
-                    let len = path.len();
-                    if !path.is_empty() {
-                        path.push('.');
-                    }
-                    path.push_str(key);
-                    shape_at(value, expected, path)?;
-                    path.truncate(len);
-                }
-            }
-            Ok(())
-        }
-        (Value::Array(g), Value::Object(_)) => Err(error(
-            path,
-            format!(
-                "expected a table, found an array of {} value(s) (tables are never filled by position)",
-                g.len()
-            ),
-        )),
-        (Value::Array(g), Value::Array(p)) => {
-            if g.len() != p.len() {
-                return Err(error(
-                    path,
-                    format!(
-                        "expected an array of exactly {} value(s), found {}",
-                        p.len(),
-                        g.len()
-                    ),
-                ));
-            }
-            for (i, (value, expected)) in g.iter().zip(p).enumerate() {
-                let len = path.len();
-                path.push_str(&format!("[{i}]"));
-                shape_at(value, expected, path)?;
-                path.truncate(len);
-            }
-            Ok(())
-        }
-        _ => Ok(()),
-    }
-}
-
-/// Serialises any config type as pretty TOML.
-pub fn to_toml_string<T: Serialize>(value: &T) -> Result<String> {
-    toml::to_string(value).map_err(|e| SimError::SerializeConfig {
-        message: one_line(&e.to_string()),
-    })
-}
-
-fn toml_error(path: &str, e: &toml::de::Error) -> SimError {
-    SimError::ParseConfig {
-        path: path.to_string(),
-        message: one_line(e.message()),
-    }
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn line_of(text: &str, offset: usize) -> usize {
-    text.get(..offset)
-        .map(|s| s.matches('\n').count() + 1)
-        .unwrap_or(0)
-}

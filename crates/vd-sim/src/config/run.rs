@@ -4,11 +4,11 @@ use serde::{Deserialize, Serialize};
 use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::check;
 
-use super::Key;
 use crate::error::{Result, SimError};
 use crate::names;
+use crate::toml_io::Key;
 
-/// Message encoding of a flight's MCAP log ([`crate::mcap_log`]).
+/// Message encoding of a flight's MCAP log (the `mcap_log` module).
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -40,7 +40,7 @@ impl LogEncoding {
 /// buys no accuracy (the motor time constant is 30 ms) and makes a short flight take hours.
 pub const MAX_PLANT_HZ: u32 = 100_000;
 
-/// What a flight keeps of its samples ([`crate::FlightRecord`]).
+/// What a flight keeps of its samples ([`crate::record::FlightRecord`]).
 ///
 /// Names: serde and strum kebab-case ([`crate::names`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -51,7 +51,7 @@ pub enum RecordMode {
     /// Every sample at `run.log_hz` (or at `run.record_hz` if set): the full record.
     #[default]
     Full,
-    /// No sample: only the flight's metrics ([`crate::metrics::FlightMetrics`]), accumulated
+    /// No sample: only the flight's metrics ([`crate::record::metrics::FlightMetrics`]), accumulated
     /// while flying, in memory independent of the flight's length.
     Metrics,
 }

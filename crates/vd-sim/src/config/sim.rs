@@ -16,19 +16,21 @@
 use serde::{Deserialize, Serialize};
 use vd_core::{AllocationParams, CascadeParams, TorqueAuthorityParams, VehicleParams};
 
-use super::{
-    BatteryConfig, ControllerConfig, ElectricalConfig, FaultConfig, PlantConfig, PowerSensorConfig,
-    RotorConfig, RunConfig, SensorConfig, VehicleConfig, parse_toml, to_toml_string,
-};
-use crate::ControllerKind;
+use super::{FaultConfig, RunConfig};
+use crate::controller::{ControllerConfig, ControllerKind};
 use crate::error::{Result, SimError};
+use crate::plant::config::{
+    BatteryConfig, ElectricalConfig, PlantConfig, PowerSensorConfig, RotorConfig, SensorConfig,
+    VehicleConfig,
+};
 use crate::scenario::ScenarioConfig;
+use crate::toml_io::{parse_toml, to_toml_string};
 
 /// Longest accepted flight `scenario.duration` (s): 10⁶ s, 11.6 days of simulated time.
 pub const MAX_DURATION: f64 = 1e6;
 
 /// Largest estimated memory of a flight's record (bytes, [`SimConfig::record_bytes_estimate`]):
-/// 2 GiB. A flight keeps every logged sample in memory (its [`FlightRecord`](crate::FlightRecord));
+/// 2 GiB. A flight keeps every logged sample in memory (its [`FlightRecord`](crate::record::FlightRecord));
 /// a config whose record would exceed this is refused before flying, naming `scenario.duration`
 /// and `run.log_hz`. The bound applies to the stored record (`run.record = "full"`, thinned by
 /// `run.record_hz`); a metrics-only flight keeps no sample and is not bounded by it.
@@ -174,6 +176,7 @@ impl SimConfig {
             electrical: self.electrical.clone(),
             battery: self.battery.clone(),
             sensors: self.sensors.clone(),
+            power_sensor: self.power_sensor,
         }
     }
 
@@ -225,7 +228,7 @@ impl SimConfig {
     }
 
     /// Estimated peak memory of the flight's record (bytes): `(duration × log_hz / record_every
-    /// + 1)` samples of every [`FlightRecord`](crate::FlightRecord) field (8 bytes per float, 1
+    /// + 1)` samples of every [`FlightRecord`](crate::record::FlightRecord) field (8 bytes per float, 1
     /// per flag), twice (a growing `Vec` may hold up to twice its length while it reallocates);
     /// 0 for `run.record = "metrics"` (no sample is kept).
     pub fn record_bytes_estimate(&self) -> f64 {
@@ -298,7 +301,8 @@ impl SimConfig {
     /// limit, and both powers. Every flight of the batch runner and of `vd-sim` checks it before
     /// flying. Assumes a valid config ([`SimConfig::validate`]).
     pub fn check_hover(&self) -> Result<()> {
-        let plant = crate::plant::Plant::new(&self.plant(), self.seed)?;
+        let plant =
+            crate::plant::Plant::new(&self.plant(), f64::from(self.run.plant_hz), self.seed)?;
         match plant.hover_load() {
             Ok(_) => Ok(()),
             Err(SimError::InvalidInput { value, reason, .. }) => Err(SimError::invalid_config(

@@ -21,7 +21,7 @@ use super::messages::{
     RecordMessage, RosTime, Time, Vec3, all_message_fields,
 };
 use super::{BODY_FRAME, LogEncoding, MAX_LOG_TIME, Topic, WORLD_FRAME, mcap_err};
-use crate::SimConfig;
+use crate::config::SimConfig;
 use crate::error::{Result, SimError};
 use crate::record::{Column, FIELDS, FlightRecord};
 
@@ -477,8 +477,8 @@ mod erased {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ControllerKind;
-    use crate::runner::{RunHooks, simulate};
+    use crate::controller::ControllerKind;
+    use crate::flight::{RunHooks, simulate};
 
     /// The direct CDR writer gives the `cdr` crate's bytes on every topic, for packs of an odd
     /// and an even number of cells (the alignment after the cell arrays differs).

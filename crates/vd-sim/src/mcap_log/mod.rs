@@ -2,7 +2,7 @@
 //!
 //! Layout — one message per [`FlightRecord`] sample on every topic; log time = publish time =
 //! simulation time in nanoseconds (`round(t · 1e9)`); the message sequence number is the sample
-//! index. Two message encodings, chosen by [`RunConfig::log_encoding`](crate::RunConfig):
+//! index. Two message encodings, chosen by [`RunConfig::log_encoding`](crate::config::RunConfig):
 //!
 //! - [`LogEncoding::Cdr`] (default): ROS 2 CDR (XCDR1, little-endian, 4-byte encapsulation header
 //!   `00 01 00 00`) with `ros2msg` schemas ([`Topic::ros2_schema_name`]). Binary, a third of JSON's
@@ -46,8 +46,8 @@
 //!
 //! Metadata records: `vdrone` = `{version, controller, seed, end_reason, duration_s,
 //! controller_faults, wall_time_s}` (numbers as Rust's shortest round-trip text) and `config` =
-//! `{toml}` (the [`SimConfig`](crate::SimConfig) as TOML). Every field of a
-//! [`Flight`](crate::Flight) can be recovered from the file ([`read_flight`]), bit for bit in
+//! `{toml}` (the [`SimConfig`](crate::config::SimConfig) as TOML). Every field of a
+//! [`Flight`](crate::flight::Flight) can be recovered from the file ([`read_flight`]), bit for bit in
 //! either encoding.
 //!
 //! Files are written atomically and never replace anything: to an exclusively created
@@ -72,7 +72,8 @@ pub mod reader;
 pub mod ros2_schema;
 pub mod writer;
 
-pub use crate::LogEncoding;
+pub use crate::config::LogEncoding;
+pub use crate::record::Topic;
 pub use reader::read_flight;
 pub use writer::{
     FlightLogWriter, check_log_target, simulate_and_log, simulate_logged, write_flight,
@@ -85,144 +86,6 @@ pub const BODY_FRAME: &str = "base_link";
 
 /// Latest simulation time a log can carry (s): CDR's `int32 sec`.
 pub const MAX_LOG_TIME: f64 = i32::MAX as f64;
-
-/// A topic of a flight log.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Topic {
-    /// `/tf`: the true pose as a Foxglove transform `ned` → `base_link`.
-    Tf,
-    /// `/pose`: the true pose in frame `ned`.
-    Pose,
-    /// `/reference/pose`: the reference position, orientation from `euler_ref`.
-    ReferencePose,
-    /// `/state`: the true state.
-    State,
-    /// `/reference`: the reference trajectory and desired attitude.
-    Reference,
-    /// `/control`: controller outputs and rotor state.
-    Control,
-    /// `/battery`: the battery pack state.
-    Battery,
-    /// `/observers`: true disturbances and their estimates.
-    Observers,
-    /// `/battery_state`: the pack as a standard ROS 2 `sensor_msgs/msg/BatteryState` (derived from
-    /// the `/battery` fields; not read back).
-    BatteryState,
-}
-
-impl Topic {
-    /// Every topic, in the order they are written per sample.
-    pub const ALL: [Topic; 9] = [
-        Topic::Tf,
-        Topic::Pose,
-        Topic::ReferencePose,
-        Topic::State,
-        Topic::Reference,
-        Topic::Control,
-        Topic::Battery,
-        Topic::Observers,
-        Topic::BatteryState,
-    ];
-
-    /// (topic name, ros2msg schema name, JSON schema name, schema description).
-    const fn names(self) -> (&'static str, &'static str, &'static str, &'static str) {
-        match self {
-            Topic::Tf => (
-                "/tf",
-                "foxglove_msgs/msg/FrameTransform",
-                "foxglove.FrameTransform",
-                "A transform between two reference frames in 3D space",
-            ),
-            Topic::Pose => (
-                "/pose",
-                "foxglove_msgs/msg/PoseInFrame",
-                "foxglove.PoseInFrame",
-                "A timestamped pose for an object or reference frame in 3D space",
-            ),
-            Topic::ReferencePose => (
-                "/reference/pose",
-                "foxglove_msgs/msg/PoseInFrame",
-                "foxglove.PoseInFrame",
-                "A timestamped pose for an object or reference frame in 3D space",
-            ),
-            Topic::State => (
-                "/state",
-                "vdrone_msgs/msg/State",
-                "vdrone.State",
-                "True vehicle state (NED earth frame, FRD body frame)",
-            ),
-            Topic::Reference => (
-                "/reference",
-                "vdrone_msgs/msg/Reference",
-                "vdrone.Reference",
-                "Reference trajectory and desired attitude",
-            ),
-            Topic::Control => (
-                "/control",
-                "vdrone_msgs/msg/Control",
-                "vdrone.Control",
-                "Controller outputs and rotor state",
-            ),
-            Topic::Battery => (
-                "/battery",
-                "vdrone_msgs/msg/Battery",
-                "vdrone.Battery",
-                "Battery pack state",
-            ),
-            Topic::Observers => (
-                "/observers",
-                "vdrone_msgs/msg/Observers",
-                "vdrone.Observers",
-                "True disturbances and their observer estimates",
-            ),
-            Topic::BatteryState => (
-                "/battery_state",
-                "sensor_msgs/msg/BatteryState",
-                "vdrone.BatteryState",
-                "Battery pack state as a ROS 2 sensor_msgs/BatteryState",
-            ),
-        }
-    }
-
-    /// The topic name (`/state`).
-    pub const fn name(self) -> &'static str {
-        self.names().0
-    }
-
-    /// The schema name in a [`LogEncoding::Cdr`] log (`vdrone_msgs/msg/State`).
-    pub const fn ros2_schema_name(self) -> &'static str {
-        self.names().1
-    }
-
-    /// The schema name in a [`LogEncoding::Json`] log (`vdrone.State`).
-    pub const fn json_schema_name(self) -> &'static str {
-        self.names().2
-    }
-
-    /// The one-line description of its message (the first line of its schemas).
-    pub const fn description(self) -> &'static str {
-        self.names().3
-    }
-
-    /// `true` for the topics that carry record fields (`vdrone_msgs`), `false` for Foxglove's and
-    /// the standard `/battery_state`.
-    pub const fn is_record(self) -> bool {
-        !matches!(
-            self,
-            Topic::Tf | Topic::Pose | Topic::ReferencePose | Topic::BatteryState
-        )
-    }
-
-    /// The topic called `name`.
-    pub fn from_name(name: &str) -> Option<Topic> {
-        Topic::ALL.into_iter().find(|t| t.name() == name)
-    }
-
-    /// Its position in [`Topic::ALL`].
-    pub fn index(self) -> usize {
-        self as usize
-    }
-}
 
 /// An I/O error of the log at `path`.
 fn mcap_err(path: &Path, e: impl std::fmt::Display) -> SimError {

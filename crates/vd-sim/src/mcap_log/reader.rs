@@ -8,10 +8,11 @@ use mcap::records::Record;
 
 use super::messages::{all_message_fields, decode_record_message};
 use super::{LogEncoding, Topic};
+use crate::config::SimConfig;
+use crate::controller::ControllerKind;
 use crate::error::{Result, SimError};
+use crate::flight::{EndReason, Flight};
 use crate::record::FlightRecord;
-use crate::runner::{EndReason, Flight};
-use crate::{ControllerKind, SimConfig};
 
 fn bad(path: &Path, what: impl std::fmt::Display) -> SimError {
     SimError::Io(io::Error::new(

@@ -13,10 +13,11 @@ use super::encode::{EncodedBatch, MessageEncoder, SAMPLE_ORDER, check_rows};
 use super::json_schema::json_schema;
 use super::ros2_schema::ros2_schema;
 use super::{LogEncoding, Topic, mcap_err};
+use crate::config::SimConfig;
+use crate::controller::ControllerKind;
 use crate::error::{Result, SimError};
+use crate::flight::{Flight, RunHooks, simulate};
 use crate::record::FlightRecord;
-use crate::runner::{Flight, RunHooks, simulate};
-use crate::{ControllerKind, SimConfig};
 
 /// The record's checks before anything is written: equal lengths, finite values, `t` in range.
 fn check_record(r: &FlightRecord) -> Result<()> {

@@ -1,6 +1,6 @@
-//! The closed loop as an object: [`Simulation`] flies the vd-core cascade on the plant at the
-//! configured rates, one plant step per [`Simulation::step`], or a whole flight with hooks
-//! ([`Simulation::run`]).
+//! The closed loop as an object: [`Simulation`] flies the vd-core cascade on the plant
+//! ([`Plant`], through its public API only) at the configured rates, one plant step per
+//! [`Simulation::step`], or a whole flight with hooks ([`Simulation::run`]).
 //!
 //! Per plant step `k` (period `1/plant_hz`): injected faults are applied once `t ≥ faults.time`;
 //! the sensors sample the true state; every `plant_hz/translational_hz` steps the translational
@@ -16,7 +16,7 @@
 //! controller fault (input rejected for longer than `run.fault_hold_time`), or interruption —
 //! always
 //! with finite records. The battery cut-off is the pack protector's decision on the filtered
-//! loaded cell voltage ([`crate::protector`]); the plant's instantaneous
+//! loaded cell voltage ([`crate::plant::protector`]); the plant's instantaneous
 //! [`PowerStatus::CutOff`] is reported but does not end a flight by itself, a
 //! [`PowerStatus::CannotDeliver`] (the pack's maximum-power point) ends it at once.
 //!
@@ -43,18 +43,17 @@ use vd_core::{
     TranslationalTickOutput, VehicleState,
 };
 
-use crate::config::RecordMode;
+use super::schedule::{Due, Every, Schedule};
+use super::{EndReason, Flight};
+use crate::config::{FaultConfig, RecordMode, SimConfig};
+use crate::controller::ControllerKind;
 use crate::error::Result;
-use crate::metrics::{FlightMetricsAccumulator, MetricsSample};
-use crate::plant::{Plant, PowerStatus};
-use crate::propulsion::ROTORS;
-use crate::protector::{PackProtector, ProtectorOutput};
+#[cfg(doc)]
+use crate::plant::PowerStatus;
+use crate::plant::{Plant, PlantEnd, ProtectorOutput, ROTORS, RigidBodyState};
 use crate::record::FlightRecord;
-use crate::rigid_body::RigidBodyState;
-use crate::runner::{EndReason, Flight};
+use crate::record::metrics::FlightMetricsAccumulator;
 use crate::scenario::StartMode;
-use crate::sensors::{PowerSensor, Sensors};
-use crate::{ControllerKind, SimConfig};
 
 /// Simulated time between two polls of [`RunHooks::cancel`] (s).
 pub const CANCEL_POLL_PERIOD: f64 = 0.01;
@@ -77,7 +76,7 @@ pub struct RunHooks<'a> {
     pub cancel: Option<&'a AtomicBool>,
     /// Called once per simulated second, and once when the flight ends, with the record so far
     /// and the index of its first sample not passed before: every sample is passed exactly once,
-    /// in order (how [`crate::mcap_log::simulate_logged`] logs while flying).
+    /// in order (how `crate::mcap_log::simulate_logged` logs while flying).
     pub samples: Option<SamplesHook<'a>>,
 }
 
@@ -88,105 +87,6 @@ pub enum StepOutcome {
     Running,
     /// The flight is over (this step ended it, or it had ended before).
     Ended(EndReason),
-}
-
-/// The step counts of a flight, from its `run` rates (all in plant steps).
-#[derive(Debug, Clone, Copy)]
-struct Schedule {
-    plant_hz: f64,
-    plant_dt: f64,
-    rot_every: u64,
-    trans_every: u64,
-    log_every: u64,
-    /// Log samples per stored record sample (0: none is stored, `run.record = "metrics"`).
-    record_every: u64,
-    rot_dt: f64,
-    trans_dt: f64,
-    steps: u64,
-    hold_steps: u64,
-    progress_every: u64,
-    cancel_every: u64,
-}
-
-impl Schedule {
-    fn new(config: &SimConfig) -> Self {
-        let run = &config.run;
-        let plant_hz = f64::from(run.plant_hz);
-        Self {
-            plant_hz,
-            plant_dt: 1.0 / plant_hz,
-            rot_every: (run.plant_hz / run.rotational_hz) as u64,
-            trans_every: (run.plant_hz / run.translational_hz) as u64,
-            log_every: (run.plant_hz / run.log_hz) as u64,
-            record_every: match run.record {
-                RecordMode::Full => run.record_every(),
-                RecordMode::Metrics => 0,
-            },
-            rot_dt: 1.0 / f64::from(run.rotational_hz),
-            trans_dt: 1.0 / f64::from(run.translational_hz),
-            steps: (config.scenario.duration * plant_hz).round() as u64,
-            hold_steps: (run.fault_hold_time * plant_hz).round() as u64,
-            progress_every: u64::from(run.plant_hz),
-            cancel_every: ((plant_hz * CANCEL_POLL_PERIOD).floor() as u64).max(1),
-        }
-    }
-
-    /// The number of samples the record keeps if the flight runs to its end: one per log sample
-    /// `k·log_every ≤ steps` that is a multiple of `record_every`; 0 for `run.record = "metrics"`.
-    fn record_capacity(&self) -> usize {
-        if self.record_every == 0 {
-            return 0;
-        }
-        let log_samples = self.steps / self.log_every + 1;
-        usize::try_from(log_samples.div_ceil(self.record_every)).unwrap_or(0)
-    }
-}
-
-/// Whether an event of period `every` steps is due at each step `k = k₀, k₀ + 1, …`: the same as
-/// `k % every == 0`, counted down instead of divided (a 64-bit division per step and event is the
-/// dearer part of the schedule).
-#[derive(Debug, Clone, Copy)]
-struct Every {
-    every: u64,
-    /// Steps until the next due step (0: the current step is due).
-    left: u64,
-}
-
-impl Every {
-    /// Period `every` (≥ 1) steps, the first step asked about being `k`.
-    fn from_step(every: u64, k: u64) -> Self {
-        let every = every.max(1);
-        Self {
-            every,
-            left: (every - k % every) % every,
-        }
-    }
-
-    /// `true` if the current step is due; moves on to the next step.
-    #[inline]
-    fn next(&mut self) -> bool {
-        let due = self.left == 0;
-        self.left = if due { self.every - 1 } else { self.left - 1 };
-        due
-    }
-}
-
-/// The translational, rotational and log events of [`Simulation::step`] ([`Every`]).
-#[derive(Debug, Clone, Copy)]
-struct Due {
-    trans: Every,
-    rot: Every,
-    log: Every,
-}
-
-impl Due {
-    fn new(s: &Schedule) -> Self {
-        Self {
-            trans: Every::from_step(s.trans_every, 0),
-            rot: Every::from_step(s.rot_every, 0),
-            log: Every::from_step(s.log_every, 0),
-        }
-    }
 }
 
 /// Controller-fault bookkeeping: a loop stays faulty until one of its ticks is accepted again (a
@@ -205,41 +105,31 @@ struct FaultTracking {
 
 /// The latest outputs the record and the next step read.
 #[derive(Debug, Clone, Copy)]
-struct LastOutputs {
-    trans: Option<TranslationalTickOutput<f64>>,
-    rot: Option<RotationalTickOutput<f64>>,
+pub(super) struct LastOutputs {
+    pub(super) trans: Option<TranslationalTickOutput<f64>>,
+    pub(super) rot: Option<RotationalTickOutput<f64>>,
     /// ESC commands held until the next rotational tick.
     commands: [f64; ROTORS],
-    /// Bus voltage and current of the last plant step (V, A), as the record shows them.
-    load: (f64, f64),
-    /// What the power module reads (V, A), as the controller sees it.
-    power_reading: (f64, f64),
-    reference: TrajectoryPoint<f64>,
-    previous_velocity: Vector3<f64>,
-    /// The pack protector's last decision.
-    protector: Option<ProtectorOutput>,
+    pub(super) reference: TrajectoryPoint<f64>,
 }
 
-/// One flight in progress: plant, sensors, controller and record.
+/// One flight in progress: plant, controller and record.
 pub struct Simulation {
-    config: SimConfig,
+    pub(super) config: SimConfig,
     controller: ControllerKind,
-    schedule: Schedule,
-    plant: Plant,
-    sensors: Sensors,
-    power_sensor: PowerSensor,
+    pub(super) schedule: Schedule,
+    pub(super) plant: Plant,
     ctrl: CascadeController<f64>,
-    last: LastOutputs,
+    pub(super) last: LastOutputs,
     faults: FaultTracking,
-    protector: PackProtector,
     /// Time added to the flight's time to read the reference (s): 0, or `−settle_duration` in a
     /// pre-flight.
     reference_offset: f64,
-    record: FlightRecord,
+    pub(super) record: FlightRecord,
     /// The metrics of every sample at `log_hz` so far.
-    metrics: FlightMetricsAccumulator,
+    pub(super) metrics: FlightMetricsAccumulator,
     /// Samples taken at `log_hz` so far (stored or not).
-    log_samples: u64,
+    pub(super) log_samples: u64,
     /// The next step.
     k: u64,
     /// Which events are due at step `k`.
@@ -280,15 +170,6 @@ fn to_core_state(s: &RigidBodyState) -> VehicleState<f64> {
     }
 }
 
-/// What the power module reads before the first step: the pack under the initial rotor load.
-fn initial_power_reading(plant: &Plant) -> (f64, f64) {
-    plant
-        .battery()
-        .solve_load(plant.propulsion().electrical_power(plant.rotor_speeds()))
-        .map(|l| (l.bus_voltage, l.current))
-        .unwrap_or((plant.battery().emf(), 0.0))
-}
-
 impl Simulation {
     /// A flight of `controller` through `config`'s scenario, started as `scenario.start` says
     /// (module docs; validates `config` first). With `"on-reference"` the pre-flight is flown
@@ -313,38 +194,24 @@ impl Simulation {
         started: Instant,
     ) -> Result<Self> {
         let schedule = Schedule::new(config);
-        let mut plant = Plant::new(&config.plant(), config.seed)?;
+        let mut plant = Plant::new(&config.plant(), schedule.plant_hz, config.seed)?;
         let start = config.scenario.reference(reference_offset);
         let commands = plant.set_hover(start.position)?;
-        let sensors = Sensors::new(&config.sensors, config.seed ^ 0x5EED_5EED_5EED_5EED)?;
-        let power_sensor = PowerSensor::new(
-            &config.power_sensor,
-            schedule.plant_dt,
-            config.seed ^ 0x0B0A_77E2_0B0A_77E2,
-        )?;
         let ctrl = CascadeController::new(config.cascade_params(controller))?;
-        let reading = initial_power_reading(&plant);
         let last = LastOutputs {
             trans: None,
             rot: None,
             commands,
-            load: reading,
-            power_reading: reading,
             reference: start,
-            previous_velocity: plant.state().velocity,
-            protector: None,
         };
         Ok(Self {
             config: config.clone(),
             controller,
             schedule,
             plant,
-            sensors,
-            power_sensor,
             ctrl,
             last,
             faults: FaultTracking::default(),
-            protector: PackProtector::of(&config.battery)?,
             reference_offset,
             // every sample the flight can keep, reserved up front (bounded by the config's
             // record-memory check): no reallocation and copy while it flies
@@ -366,7 +233,7 @@ impl Simulation {
         let settle = config.scenario.settle_duration;
         if settle > 0.0 {
             let mut pre_config = config.clone();
-            pre_config.faults = crate::config::FaultConfig::default();
+            pre_config.faults = FaultConfig::default();
             pre_config.sensors.fault_rate = 0.0;
             pre_config.sensors.fault_windows.clear();
             pre_config.run.record = RecordMode::Metrics;
@@ -385,31 +252,19 @@ impl Simulation {
                 self.end = Some(reason);
                 return Ok(());
             }
-            // the flight's own plant (its config, the configured SoC and temperature) takes the
-            // pre-flight's rotor speeds and the pack's polarisation
-            self.plant.set_rotor_speeds(*pre.plant.rotor_speeds())?;
-            self.plant
-                .battery_mut()
-                .set_rc_voltages(pre.plant.battery().rc_voltages())?;
-            let Simulation {
-                power_sensor,
-                ctrl,
-                last,
-                ..
-            } = pre;
-            self.power_sensor = power_sensor;
+            // the flight's own plant (its config, the configured SoC and temperature, its own
+            // protector) takes the pre-flight's rotor speeds, the pack's polarisation and the power
+            // module
+            self.plant.continue_from(&pre.plant)?;
+            let Simulation { ctrl, last, .. } = pre;
             self.ctrl = ctrl;
-            self.last = LastOutputs {
-                protector: None,
-                ..last
-            };
+            self.last = last;
         }
         let r = config.scenario.reference(0.0);
         let state = reference_state(&config, &r)?;
-        self.plant.set_state(state)?;
-        self.last.reference = r;
         // the accelerometer's first difference sees the reference's acceleration
-        self.last.previous_velocity = r.velocity - r.acceleration * self.schedule.plant_dt;
+        self.plant.set_state_accelerating(state, r.acceleration)?;
+        self.last.reference = r;
         Ok(())
     }
 
@@ -429,7 +284,7 @@ impl Simulation {
         &self.record
     }
 
-    /// The plant (true state, battery, rotors).
+    /// The plant (true state, battery, rotors, power module, protector).
     pub fn plant(&self) -> &Plant {
         &self.plant
     }
@@ -461,7 +316,7 @@ impl Simulation {
 
     /// The pack protector's last decision (`None` before the first step).
     pub fn protector_output(&self) -> Option<&ProtectorOutput> {
-        self.last.protector.as_ref()
+        self.plant.protector_output()
     }
 
     /// Why the flight ended, once it has.
@@ -497,7 +352,7 @@ impl Simulation {
             self.plant.degrade_rotors(&faults.motor_efficiency)?;
             self.faults.injected = true;
         }
-        let truth = *self.plant.state();
+        let truth = *self.plant.true_state();
         if trans_due || log_due {
             self.last.reference = self.config.scenario.reference(t + self.reference_offset);
             // divergence is judged against the reference at the translational/log rate
@@ -507,26 +362,20 @@ impl Simulation {
                 return Ok(self.end_with(EndReason::Diverged));
             }
         }
-        if (trans_due || rot_due) && self.tick(k, t, &truth, trans_due, rot_due)? {
+        if (trans_due || rot_due) && self.tick(k, trans_due, rot_due)? {
             return Ok(self.end_with(EndReason::ControllerFault));
         }
         if log_due {
             self.push_sample(t, &truth);
         }
-        self.last.previous_velocity = truth.velocity;
-        let step = self.plant.advance_step(&self.last.commands, s.plant_dt)?;
+        let end = self.plant.advance(&self.last.commands, s.plant_dt)?;
         self.flown = k + 1;
-        self.last.load = (step.bus_voltage, step.current);
-        self.last.power_reading = self.power_sensor.measure(step.bus_voltage, step.current);
         // the plant's instantaneous cut-off (`PowerStatus::CutOff`) is only reported: the pack
         // protector decides on the filtered voltage
-        if let PowerStatus::CannotDeliver(_) = step.status {
-            return Ok(self.end_with(EndReason::PowerLimit));
-        }
-        let protector = self.protector.update(step.cell_voltage, s.plant_dt);
-        self.last.protector = Some(protector);
-        if protector.tripped {
-            return Ok(self.end_with(EndReason::BatteryCutoff));
+        match end {
+            Some(PlantEnd::PowerLimit) => return Ok(self.end_with(EndReason::PowerLimit)),
+            Some(PlantEnd::BatteryCutoff) => return Ok(self.end_with(EndReason::BatteryCutoff)),
+            None => {}
         }
         // no finiteness check of the new state here: a plant step that would leave a non-finite
         // state fails instead (`RigidBodyState::from_array`), so a successful one never does
@@ -535,21 +384,17 @@ impl Simulation {
 
     /// The controller ticks due at step `k`; `true` if the controller has rejected its input for
     /// longer than `run.fault_hold_time`.
-    fn tick(
-        &mut self,
-        k: u64,
-        t: f64,
-        truth: &RigidBodyState,
-        trans_due: bool,
-        rot_due: bool,
-    ) -> Result<bool> {
+    fn tick(&mut self, k: u64, trans_due: bool, rot_due: bool) -> Result<bool> {
         let s = self.schedule;
-        let measured = to_core_state(&self.sensors.measure(truth, t)?);
-        // what a flight stack's power module and accelerometer report (ideal, like the state)
+        let measurement = self.plant.measure()?;
+        let measured = to_core_state(&measurement.state);
+        // what a flight stack's power module and accelerometer report (the acceleration ideal,
+        // like the state)
+        let reading = self.plant.power_reading();
         let aux = AuxiliaryMeasurements {
-            bus_voltage: Some(self.last.power_reading.0),
-            current: Some(self.last.power_reading.1),
-            acceleration: Some((truth.velocity - self.last.previous_velocity) / s.plant_dt),
+            bus_voltage: Some(reading.voltage),
+            current: Some(reading.current),
+            acceleration: Some(measurement.acceleration),
         };
         let f = &mut self.faults;
         if trans_due {
@@ -595,81 +440,6 @@ impl Simulation {
             f.since = None;
             Ok(false)
         }
-    }
-
-    /// Takes the sample at `t`: into the metrics, and into the record if it is kept.
-    fn push_sample(&mut self, t: f64, truth: &RigidBodyState) {
-        let (plant, trans, rot) = (&self.plant, &self.last.trans, &self.last.rot);
-        let (bus_voltage, current) = self.last.load;
-        let a = |v: &Vector3<f64>| [v.x, v.y, v.z];
-        let wrench = plant.wrench();
-        let (f_alloc, tau_alloc, tau_cmd, tau_hat, sat) = match rot {
-            Some(o) => (
-                o.allocation.collective,
-                o.allocation.torque,
-                o.control.torque,
-                o.control.disturbance,
-                o.allocation.saturation.any(),
-            ),
-            None => (
-                wrench.collective,
-                wrench.torque,
-                Vector3::zeros(),
-                Vector3::zeros(),
-                false,
-            ),
-        };
-        let battery = plant.battery();
-        let reference = &self.last.reference;
-        let sample = MetricsSample {
-            t,
-            position: a(&truth.position),
-            position_ref: a(&reference.position),
-            lift_loss: f_alloc - wrench.collective,
-            lift_loss_estimate: trans.map_or(0.0, |o| o.lift_loss),
-            battery_voltage: bus_voltage,
-            battery_current: current,
-            soc: battery.soc(),
-            battery_temperature: battery.temperature(),
-        };
-        self.metrics.push(&sample);
-        let every = self.schedule.record_every;
-        let kept = every != 0 && self.log_samples.is_multiple_of(every);
-        self.log_samples += 1;
-        if !kept {
-            return;
-        }
-        let q = truth.attitude.quaternion();
-        let (roll, pitch, yaw) = truth.attitude.euler_angles();
-        let r = &mut self.record;
-        r.t.push(t);
-        r.position.push(sample.position);
-        r.position_ref.push(sample.position_ref);
-        r.velocity.push(a(&truth.velocity));
-        r.velocity_ref.push(a(&reference.velocity));
-        r.attitude.push([q.w, q.i, q.j, q.k]);
-        r.euler.push([roll, pitch, yaw]);
-        r.euler_ref
-            .push(trans.map_or([0.0; 3], |o| a(&o.reference.euler)));
-        r.body_rate.push(a(&truth.body_rate));
-        r.thrust_command
-            .push(trans.map_or(f_alloc, |o| o.terms.thrust));
-        r.torque_command.push(a(&tau_cmd));
-        r.throttle
-            .push(rot.map_or([0.0; ROTORS], |o| o.allocation.commands.into()));
-        r.rotor_speed.push(*plant.rotor_speeds());
-        r.battery_voltage.push(sample.battery_voltage);
-        r.battery_current.push(sample.battery_current);
-        r.soc.push(sample.soc);
-        r.battery_temperature.push(sample.battery_temperature);
-        r.battery_ocv.push(battery.ocv() * battery.cells());
-        r.lift_loss.push(sample.lift_loss);
-        r.lift_loss_estimate.push(sample.lift_loss_estimate);
-        r.force_estimate
-            .push(trans.map_or([0.0; 3], |o| a(&o.terms.disturbance)));
-        r.torque_disturbance.push(a(&(wrench.torque - tau_alloc)));
-        r.torque_disturbance_estimate.push(a(&tau_hat));
-        r.saturated.push(sat);
     }
 
     /// Flies the rest of the flight with `hooks` (progress and new samples once per simulated
@@ -721,27 +491,6 @@ impl Simulation {
             wall_time: self.started.elapsed().as_secs_f64(),
             record: self.record,
             config: self.config,
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Every;
-
-    #[test]
-    fn every_counts_what_the_remainder_says() {
-        for every in [1_u64, 2, 3, 7, 10, 1000] {
-            for start in [0_u64, 1, 5, 999, 1000, 12_345] {
-                let mut due = Every::from_step(every, start);
-                for k in start..start + 3 * every + 5 {
-                    assert_eq!(
-                        due.next(),
-                        k % every == 0,
-                        "every {every}, from {start}, k {k}"
-                    );
-                }
-            }
         }
     }
 }

@@ -7,7 +7,7 @@
 //! [`FieldSpec`] per field, in record order) and the type-erased accessors
 //! ([`FlightRecord::columns`], [`FlightRecord::into_columns`], [`FlightRecord::set_column`]) that
 //! the finiteness and length checks, [`FlightRecord::rows`], the MCAP encoder and decoder
-//! ([`crate::mcap_log`]) and the Python bindings (`vdrone._vdrone.FLIGHT_ARRAYS`, the flight dict)
+//! (`crate::mcap_log`) and the Python bindings (`vdrone._vdrone.FLIGHT_ARRAYS`, the flight dict)
 //! are written against. A new field is one new line here; nothing else lists the fields.
 //!
 //! Every MCAP message of a record topic starts with the sample time `t` (the field `t`, whose topic
@@ -16,9 +16,12 @@
 use serde::Serialize;
 
 use crate::error::{Result, SimError};
-use crate::mcap_log::Topic;
-use crate::metrics::TrackingMetrics;
-use crate::propulsion::ROTORS;
+use crate::plant::ROTORS;
+
+pub mod metrics;
+mod topic;
+
+pub use topic::Topic;
 
 /// What a field holds per sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -476,19 +479,6 @@ impl FlightRecord {
             }
         }
         Ok(())
-    }
-
-    /// Tracking metrics over `[from, to]` (s).
-    pub fn metrics(&self, from: f64, to: f64) -> TrackingMetrics {
-        TrackingMetrics::compute(
-            &self.t,
-            &self.position,
-            &self.position_ref,
-            &self.lift_loss,
-            &self.lift_loss_estimate,
-            from,
-            to,
-        )
     }
 }
 

@@ -1,6 +1,7 @@
-//! The assembled plant: rigid body + eight rotors + battery (docs/DESIGN.md §5).
+//! The plant's physics: rigid body + eight rotors + battery (docs/DESIGN.md §5.5), driven by
+//! [`super::Plant`], which adds the sensors, the power module, the protector and the clock.
 //!
-//! One [`Plant::step`] of `dt` (s) with ESC commands `u` (dimensionless):
+//! One [`Dynamics::step`] of `dt` (s) with ESC commands `u` (dimensionless):
 //!
 //! 1. the electrical load of the **current** rotor speeds,
 //!    `P = Σ (Q_i ω_i + I_m,i² R_m) / η + P_aux` (W), is drawn from the battery: `I V_bus = P` is
@@ -18,20 +19,21 @@
 //! (`V_bus = E/2`, `I = E/(2R)`) and reports [`PowerStatus::CannotDeliver`]; if a cell's terminal
 //! voltage is below the cut-off it reports [`PowerStatus::CutOff`]. Neither produces a NaN. A power
 //! limit ends a flight; the instantaneous cut-off does not by itself — the flight's pack protector
-//! decides on the filtered voltage ([`crate::protector`]). Bad input (non-finite commands, bad `dt`) is a typed error and leaves the plant
+//! decides on the filtered voltage ([`crate::plant::protector`]). Bad input (non-finite commands, bad `dt`) is a typed error and leaves the plant
 //! unchanged.
 //!
 //! Frames: earth NED, body FRD; thrust along `−z_B`.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 
-use crate::battery::{Battery, Load, PowerLimit};
-use crate::config::PlantConfig;
-use crate::error::{Result, SimError, check_finite, check_finite_at, check_time_step};
-use crate::propulsion::{PerRotor, Propulsion, ROTORS, RotorLoads, Wrench};
-#[cfg(doc)]
-use crate::rigid_body::rk4_step;
-use crate::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, STATE_LEN, all_finite};
+mod integrate;
+
+use super::battery::{Battery, Load, PowerLimit};
+use super::config::PlantConfig;
+use super::propulsion::{PerRotor, Propulsion, ROTORS, RotorLoads, Wrench};
+use super::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, all_finite};
+use super::{PlantEnd, PowerReading, ProtectorOutput};
+use crate::error::{Result, SimError, check_finite_at, check_time_step};
 
 /// What the battery could do during a step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,7 +41,7 @@ pub enum PowerStatus {
     /// The pack delivered the demanded power with every cell above the cut-off voltage.
     Nominal,
     /// The pack delivered the power, but a cell's terminal voltage is below the cut-off now (the
-    /// pack protector, [`crate::protector`], decides on the filtered voltage whether the flight
+    /// pack protector, [`crate::plant::protector`], decides on the filtered voltage whether the flight
     /// ends).
     CutOff {
         /// Cell terminal voltage under the step's load (V).
@@ -57,7 +59,7 @@ impl PowerStatus {
     }
 
     /// `true` if this status ends a flight by itself: the power limit only (an instantaneous
-    /// [`PowerStatus::CutOff`] is judged by the pack protector, [`crate::protector`]).
+    /// [`PowerStatus::CutOff`] is judged by the pack protector, [`crate::plant::protector`]).
     pub fn ends_flight(&self) -> bool {
         matches!(self, PowerStatus::CannotDeliver(_))
     }
@@ -69,7 +71,7 @@ impl PowerStatus {
 /// the
 /// step (solved at its start); rotor and wrench quantities are at the **end** of the step,
 /// consistent
-/// with [`Plant::state`].
+/// with [`Dynamics::state`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantStep {
     /// Simulation time at the end of the step (s).
@@ -107,18 +109,24 @@ pub struct PlantStep {
     pub rotor_thrusts: PerRotor,
     /// What the battery could do.
     pub status: PowerStatus,
+    /// What the power module reports after the step (V, A; with its noise and latency).
+    pub power_reading: PowerReading,
+    /// The pack protector's decision on the step's cell voltage (`None` when the step ran at the
+    /// power limit, which ends the flight first, or bypassed the battery).
+    pub protector: Option<ProtectorOutput>,
+    /// Why the plant cannot fly on after this step, if it cannot.
+    pub end: Option<PlantEnd>,
 }
 
-/// The simulated vehicle.
+/// The plant's physics (module docs).
 #[derive(Debug, Clone)]
-pub struct Plant {
+pub(crate) struct Dynamics {
     config: PlantConfig,
     body: RigidBody,
     propulsion: Propulsion,
     battery: Battery,
     state: RigidBodyState,
     rotor_speeds: PerRotor,
-    time: f64,
     /// What the rotors produce at the speeds `loads.speeds`: those of the end of the last step,
     /// reused at the start of the next one when the rotor speeds are still those (the usual
     /// case). Always consistent with the propulsion model (recomputed when it changes).
@@ -130,7 +138,7 @@ pub struct Plant {
     lag: LagFactors,
 }
 
-/// What one plant step reports besides the plant's new state ([`Plant::advance_step`]); the fields
+/// What one plant step reports besides the plant's new state ([`Dynamics::advance_step`]); the fields
 /// are those of [`PlantStep`].
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Advanced {
@@ -181,7 +189,7 @@ fn lag(start: &PerRotor, steady: &PerRotor, decay: f64) -> PerRotor {
     core::array::from_fn(|i| steady[i] + (start[i] - steady[i]) * decay)
 }
 
-impl Plant {
+impl Dynamics {
     /// Builds the plant from `config` (validated); the motor mismatch is drawn from `seed`.
     /// Starts level and at rest at the origin with the rotors stopped, at time 0.
     pub fn new(config: &PlantConfig, seed: u64) -> Result<Self> {
@@ -196,23 +204,9 @@ impl Plant {
             config: config.clone(),
             state: RigidBodyState::default(),
             rotor_speeds: stopped,
-            time: 0.0,
             bus_voltage_factor: 1.0,
             lag: LagFactors::EMPTY,
         })
-    }
-
-    /// As [`Plant::new`], starting from `state` with rotor speeds `rotor_speeds` (rad/s).
-    pub fn with_initial(
-        config: &PlantConfig,
-        seed: u64,
-        state: RigidBodyState,
-        rotor_speeds: PerRotor,
-    ) -> Result<Self> {
-        let mut plant = Self::new(config, seed)?;
-        plant.set_state(state)?;
-        plant.set_rotor_speeds(rotor_speeds)?;
-        Ok(plant)
     }
 
     /// The configuration.
@@ -230,29 +224,9 @@ impl Plant {
         &self.rotor_speeds
     }
 
-    /// Simulation time (s).
-    pub fn time(&self) -> f64 {
-        self.time
-    }
-
     /// The battery.
     pub fn battery(&self) -> &Battery {
         &self.battery
-    }
-
-    /// The battery, mutable (e.g. to set SoC or temperature for a study).
-    pub fn battery_mut(&mut self) -> &mut Battery {
-        &mut self.battery
-    }
-
-    /// The propulsion model.
-    pub fn propulsion(&self) -> &Propulsion {
-        &self.propulsion
-    }
-
-    /// The rigid-body model.
-    pub fn rigid_body(&self) -> &RigidBody {
-        &self.body
     }
 
     /// Per-motor speed constants `K_v,i` (rad/s/V).
@@ -284,11 +258,34 @@ impl Plant {
         Ok(())
     }
 
-    /// Sets the simulation time (s, finite).
-    pub fn set_time(&mut self, time: f64) -> Result<()> {
-        check_finite("time", time)?;
-        self.time = time;
+    /// Sets the pack's RC polarisation voltages (V per cell, one per branch).
+    pub fn set_rc_voltages(&mut self, voltages: &[f64]) -> Result<()> {
+        self.battery.set_rc_voltages(voltages)
+    }
+
+    /// Sets the pack's state of charge (in [0, 1]) and temperature (°C).
+    pub fn set_battery(&mut self, soc: f64, temperature: f64) -> Result<()> {
+        let mut battery = self.battery.clone();
+        battery.set_soc(soc)?;
+        battery.set_temperature(temperature)?;
+        self.battery = battery;
         Ok(())
+    }
+
+    /// What an ideal power module reads at the current rotor speeds: the pack's operating point
+    /// under their electrical load (at a load beyond the pack's maximum power: its EMF, no current).
+    pub fn resting_reading(&self) -> PowerReading {
+        let power = self.propulsion.electrical_power(&self.rotor_speeds);
+        match self.battery.solve_load(power) {
+            Ok(l) => PowerReading {
+                voltage: l.bus_voltage,
+                current: l.current,
+            },
+            Err(_) => PowerReading {
+                voltage: self.battery.emf(),
+                current: 0.0,
+            },
+        }
     }
 
     /// Fault: only the fraction `factor` (in (0, 1]) of the pack voltage reaches the ESCs from now
@@ -321,7 +318,7 @@ impl Plant {
             .balanced_speeds(self.config.vehicle.weight())
     }
 
-    /// The battery's operating point (now) while the rotors turn at [`Plant::hover_speeds`].
+    /// The battery's operating point (now) while the rotors turn at [`Dynamics::hover_speeds`].
     pub fn hover_load(&self) -> Result<Load> {
         let p = self.propulsion.electrical_power(&self.hover_speeds()?);
         self.battery.solve_load(p).map_err(|l| {
@@ -334,7 +331,7 @@ impl Plant {
     }
 
     /// The exact per-rotor hover commands: their steady state, at the bus voltage the battery gives
-    /// now under that load, is [`Plant::hover_speeds`] (thrust `m g`, zero torque, despite
+    /// now under that load, is [`Dynamics::hover_speeds`] (thrust `m g`, zero torque, despite
     /// mismatch).
     pub fn hover_commands(&self) -> Result<PerRotor> {
         let load = self.hover_load()?;
@@ -363,7 +360,7 @@ impl Plant {
     }
 
     /// Puts the vehicle level and at rest at `position` (m, NED) with the rotors at
-    /// [`Plant::hover_speeds`]; returns [`Plant::hover_commands`], which keep it there.
+    /// [`Dynamics::hover_speeds`]; returns [`Dynamics::hover_commands`], which keep it there.
     pub fn set_hover(&mut self, position: Vector3<f64>) -> Result<PerRotor> {
         let speeds = self.hover_speeds()?;
         let state = RigidBodyState::at_rest(position);
@@ -380,14 +377,9 @@ impl Plant {
         Ok(commands)
     }
 
-    /// One step of `dt` (s) with ESC commands `commands` (dimensionless, clamped to the ESC range).
-    pub fn step(&mut self, commands: &PerRotor, dt: f64) -> Result<PlantStep> {
-        self.step_with_external(commands, &RigidBodyInput::default(), dt)
-    }
-
-    /// As [`Plant::step`], with an additional external wrench held over the step (added to the
-    /// rotors').
-    pub fn step_with_external(
+    /// One step of `dt` (s) with ESC commands `commands` (dimensionless, clamped to the ESC range)
+    /// and an external wrench held over the step (added to the rotors').
+    pub fn step(
         &mut self,
         commands: &PerRotor,
         external: &RigidBodyInput,
@@ -407,13 +399,13 @@ impl Plant {
         ))
     }
 
-    /// [`Plant::step`] without building the whole [`PlantStep`] report: what a simulation loop
+    /// [`Dynamics::step`] without building the whole [`PlantStep`] report: what a simulation loop
     /// needs of the step (the same state afterwards, bit for bit).
     pub(crate) fn advance_step(&mut self, commands: &PerRotor, dt: f64) -> Result<Advanced> {
         self.advance(commands, &RigidBodyInput::default(), dt)
     }
 
-    /// The step of [`Plant::step_with_external`] with a checked (finite) `external`; the report's
+    /// The step of [`Dynamics::step`] with a checked (finite) `external`; the report's
     /// inputs that are not plant state.
     #[inline(always)]
     fn advance(
@@ -503,7 +495,6 @@ impl Plant {
         self.lag = factors;
         self.state = new_state;
         self.rotor_speeds = speeds;
-        self.time += dt;
         Ok(Advanced {
             commands: applied,
             bus_voltage,
@@ -540,7 +531,6 @@ impl Plant {
         };
         self.state = new_state;
         self.rotor_speeds = *rotor_speeds;
-        self.time += dt;
         let demanded = self.propulsion.electrical_power(rotor_speeds);
         let v = self.battery.emf();
         self.loads = self.propulsion.loads(&self.rotor_speeds);
@@ -570,7 +560,8 @@ impl Plant {
         status: PowerStatus,
     ) -> PlantStep {
         PlantStep {
-            time: self.time,
+            // the clock is the plant's (`super::Plant` sets it)
+            time: 0.0,
             dt,
             commands,
             bus_voltage,
@@ -587,6 +578,12 @@ impl Plant {
             rotor_speeds: self.rotor_speeds,
             rotor_thrusts: loads.thrusts,
             status,
+            power_reading: PowerReading {
+                voltage: bus_voltage,
+                current,
+            },
+            protector: None,
+            end: matches!(status, PowerStatus::CannotDeliver(_)).then_some(PlantEnd::PowerLimit),
         }
     }
 
@@ -605,108 +602,6 @@ impl Plant {
             .attitude
             .inverse_transform_vector(&self.state.velocity);
         self.propulsion.rotor_drag(speeds, &v_body).force
-    }
-
-    /// One classical RK4 step of the rigid body (the operations of [`rk4_step`], on packed arrays
-    /// without intermediate copies), the rotors producing `wrenches[0]` at the start of the step,
-    /// `wrenches[1]` at its middle (stages 2 and 3) and `wrenches[2]` at its end. With
-    /// `drag_speeds` (the rotor speeds at those three times, rad/s) each stage adds the rotor
-    /// drag of those speeds at its own state's body velocity ([`Propulsion::rotor_drag`]).
-    fn rk4(
-        &self,
-        wrenches: [&Wrench; 3],
-        drag_speeds: Option<[&PerRotor; 3]>,
-        external: &RigidBodyInput,
-        dt: f64,
-    ) -> [f64; STATE_LEN] {
-        // the body's input at the start, middle and end of the step (the middle one serves
-        // stages 2 and 3), built once
-        let [start, mid, end] = wrenches.map(|w| input(w, external));
-        // the derivative `k` at stage state `x` with rotor input `base` (plus the drag of speeds
-        // `n` of drag_speeds; without drag `base` is used as it is, not copied)
-        let stage =
-            |x: &[f64; STATE_LEN], base: &RigidBodyInput, n: usize, k: &mut [f64; STATE_LEN]| {
-                match drag_speeds.and_then(|d| d.get(n).copied()) {
-                    Some(speeds) => {
-                        self.body
-                            .derivative_into(x, &self.with_drag(*base, x, speeds), k)
-                    }
-                    None => self.body.derivative_into(x, base, k),
-                }
-            };
-        let x0 = {
-            let q = self.state.attitude.quaternion();
-            let (p, v, w) = (
-                &self.state.position,
-                &self.state.velocity,
-                &self.state.body_rate,
-            );
-            [
-                p.x, p.y, p.z, v.x, v.y, v.z, q.w, q.i, q.j, q.k, w.x, w.y, w.z,
-            ]
-        };
-        let half = 0.5 * dt;
-        let sixth = dt / 6.0;
-        let mut x = [0.0; STATE_LEN];
-        let mut k = [0.0; STATE_LEN];
-        // k1
-        stage(&x0, &start, 0, &mut k);
-        let mut sum = k; // k1 + 2 k2 + 2 k3 + k4, accumulated in that order
-        for i in 0..STATE_LEN {
-            x[i] = x0[i] + k[i] * half;
-        }
-        // k2
-        stage(&x, &mid, 1, &mut k);
-        for i in 0..STATE_LEN {
-            sum[i] += k[i] * 2.0;
-            x[i] = x0[i] + k[i] * half;
-        }
-        // k3
-        stage(&x, &mid, 1, &mut k);
-        for i in 0..STATE_LEN {
-            sum[i] += k[i] * 2.0;
-            x[i] = x0[i] + k[i] * dt;
-        }
-        // k4
-        stage(&x, &end, 2, &mut k);
-        for i in 0..STATE_LEN {
-            x[i] = x0[i] + (sum[i] + k[i]) * sixth;
-        }
-        x
-    }
-}
-
-impl Plant {
-    /// `input` plus the rotor drag of rotor speeds `speeds` (rad/s) at the body velocity of the
-    /// packed state `x` (earth velocity rotated into FRD by its normalised quaternion).
-    fn with_drag(
-        &self,
-        mut input: RigidBodyInput,
-        x: &[f64; STATE_LEN],
-        speeds: &PerRotor,
-    ) -> RigidBodyInput {
-        let (v, q) = match (x.get(3..6), x.get(6..10)) {
-            (Some(&[vx, vy, vz]), Some(&[w, i, j, k])) => (
-                Vector3::new(vx, vy, vz),
-                UnitQuaternion::new_normalize(Quaternion::new(w, i, j, k)),
-            ),
-            _ => return input,
-        };
-        let drag = self
-            .propulsion
-            .rotor_drag(speeds, &q.inverse_transform_vector(&v));
-        input.force_body += drag.force;
-        input.torque_body.z += drag.yaw_torque;
-        input
-    }
-}
-
-/// The body's input: the rotors producing `wrench`, plus `external`.
-fn input(wrench: &Wrench, external: &RigidBodyInput) -> RigidBodyInput {
-    RigidBodyInput {
-        force_body: wrench.force_body() + external.force_body,
-        force_earth: external.force_earth,
-        torque_body: wrench.torque + external.torque_body,
     }
 }
 
@@ -741,170 +636,4 @@ fn check_external(e: &RigidBodyInput) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_relative_eq;
-
-    #[test]
-    fn bad_input_leaves_the_plant_unchanged() {
-        let mut p = Plant::new(&PlantConfig::default(), 1).unwrap();
-        let u = p.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
-        let before = (*p.state(), *p.rotor_speeds(), p.battery().soc(), p.time());
-        let mut bad = u;
-        bad[3] = f64::NAN;
-        assert!(p.step(&bad, 1e-3).is_err());
-        assert!(p.step(&u, 0.0).is_err());
-        assert!(p.step(&u, f64::INFINITY).is_err());
-        assert_eq!(
-            before,
-            (*p.state(), *p.rotor_speeds(), p.battery().soc(), p.time())
-        );
-    }
-
-    #[test]
-    fn hover_commands_are_an_equilibrium_of_the_rotors() {
-        let mut p = Plant::new(&PlantConfig::default(), 5).unwrap();
-        let u = p.set_hover(Vector3::zeros()).unwrap();
-        let s = p.step(&u, 1e-3).unwrap();
-        assert_relative_eq!(s.collective_thrust, 2.8 * 9.81, epsilon = 1e-9);
-        assert!(s.torque.norm() < 1e-12);
-        assert!(s.status.is_nominal());
-        assert_relative_eq!(s.power, s.demanded_power, epsilon = 1e-9);
-    }
-
-    /// Commands that move every rotor and the body: a different sinusoid per rotor, held for
-    /// 2 ms (a 500 Hz controller).
-    fn wobbling_commands(u0: &PerRotor, step: usize) -> PerRotor {
-        let t = (step / 2) as f64 * 2e-3;
-        core::array::from_fn(|i| u0[i] * (1.0 + 0.15 * (7.0 * t + i as f64).sin()))
-    }
-
-    #[test]
-    fn rotor_speeds_follow_the_lag_equation() {
-        // independent reference: ω̇ = (ω_ss − ω)/τ integrated by RK4 in 200 sub-steps
-        let mut p = Plant::new(&PlantConfig::default(), 3).unwrap();
-        let u0 = p.set_hover(Vector3::zeros()).unwrap();
-        let tau = p.config().rotors.time_constant;
-        let kv = *p.speed_constants();
-        let (r_m, kq) = (
-            p.config().rotors.winding_resistance,
-            *p.propulsion().torque_coefficients(),
-        );
-        assert!(r_m > 0.0);
-        for n in 0..40 {
-            let w0 = *p.rotor_speeds();
-            // alternate step lengths: the cached factors must follow dt
-            let dt = if n % 3 == 0 { 2.5e-4 } else { 1e-3 };
-            let s = p.step(&wobbling_commands(&u0, n), dt).unwrap();
-            for i in 0..ROTORS {
-                // the ESC's steady speed: the root of a ω² + ω − K_v u V = 0, a = K_v² R_m c k_Q
-                let a = kv[i] * kv[i] * r_m * kq[i];
-                let x = kv[i] * s.commands[i] * s.bus_voltage;
-                let ss = (-1.0 + (1.0 + 4.0 * a * x).sqrt()) / (2.0 * a);
-                let f = |w: f64| (ss - w) / tau;
-                let (mut w, h) = (w0[i], dt / 200.0);
-                for _ in 0..200 {
-                    let k1 = f(w);
-                    let k2 = f(w + 0.5 * h * k1);
-                    let k3 = f(w + 0.5 * h * k2);
-                    let k4 = f(w + h * k3);
-                    w += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-                }
-                assert_relative_eq!(s.rotor_speeds[i], w, max_relative = 1e-12);
-            }
-        }
-    }
-
-    #[test]
-    fn exact_lag_is_at_least_as_accurate_as_the_coupled_rk4_it_replaced() {
-        // Both against a 50 times finer RK4 of the coupled body + rotor equations (the previous
-        // scheme, replayed here on the public model), with each step's V_bus and commands taken
-        // from the plant.
-        use crate::rigid_body::rk4_step;
-        use nalgebra::SVector;
-        type X = SVector<f64, 21>;
-        let mut p = Plant::new(&PlantConfig::default(), 7).unwrap();
-        let u0 = p.set_hover(Vector3::new(0.0, 0.0, -2.0)).unwrap();
-        let (body, prop) = (*p.rigid_body(), p.propulsion().clone());
-        let pack = |p: &Plant| {
-            let mut x = X::zeros();
-            x.fixed_rows_mut::<13>(0).copy_from(&p.state().to_vector());
-            x.fixed_rows_mut::<8>(13).copy_from_slice(p.rotor_speeds());
-            x
-        };
-        let f = |x: &X, steady: &PerRotor| {
-            let speeds: PerRotor = core::array::from_fn(|i| x[13 + i]);
-            let w = prop.wrench(&speeds);
-            let input = RigidBodyInput {
-                force_body: w.force_body(),
-                torque_body: w.torque,
-                ..Default::default()
-            };
-            let db = body.derivative(&x.fixed_rows::<13>(0).into_owned(), &input);
-            let ds = prop.speed_derivatives(&speeds, steady);
-            let mut d = X::zeros();
-            d.fixed_rows_mut::<13>(0).copy_from(&db);
-            d.fixed_rows_mut::<8>(13).copy_from_slice(&ds);
-            d
-        };
-        let normalise = |x: &mut X| {
-            let q = x.fixed_rows::<4>(6).normalize();
-            x.fixed_rows_mut::<4>(6).copy_from(&q);
-        };
-        let dt = 1e-3;
-        let (mut fine, mut coupled) = (pack(&p), pack(&p));
-        for n in 0..1000 {
-            let s = p.step(&wobbling_commands(&u0, n), dt).unwrap();
-            let steady = prop.steady_speeds(&s.commands, s.bus_voltage);
-            for _ in 0..50 {
-                fine = rk4_step(&fine, dt / 50.0, |x| f(x, &steady));
-                normalise(&mut fine);
-            }
-            coupled = rk4_step(&coupled, dt, |x| f(x, &steady));
-            normalise(&mut coupled);
-        }
-        let exact = pack(&p);
-        // the flight moved: the comparison is not between resting states
-        assert!(exact.fixed_rows::<3>(10).norm() > 0.05, "{exact}");
-        for (name, rows) in [
-            ("position", 0..3),
-            ("velocity", 3..6),
-            ("attitude", 6..10),
-            ("body rate", 10..13),
-            ("rotor speeds", 13..21),
-        ] {
-            let err = |x: &X| {
-                rows.clone()
-                    .map(|i| (x[i] - fine[i]).abs())
-                    .fold(0.0, f64::max)
-            };
-            let scale = rows.clone().map(|i| fine[i].abs()).fold(0.0, f64::max);
-            let (e_new, e_old) = (err(&exact), err(&coupled));
-            assert!(
-                e_new <= e_old.max(1e-12 * scale),
-                "{name}: exact lag {e_new:e}, coupled RK4 {e_old:e}"
-            );
-            assert!(e_new <= 1e-6 * scale.max(1.0), "{name}: {e_new:e}");
-        }
-    }
-
-    #[test]
-    fn uniform_hover_command_gives_the_weight() {
-        let mut p = Plant::new(&PlantConfig::default(), 5).unwrap();
-        let u = p.hover_command_uniform().unwrap();
-        // independent check: iterate speeds = K_v,i u V(speeds) to its fixed point
-        let mut v = 25.0;
-        let mut speeds = [0.0; ROTORS];
-        for _ in 0..100 {
-            speeds = p.propulsion().steady_speeds(&[u; ROTORS], v);
-            v = p
-                .battery()
-                .solve_load(p.propulsion().electrical_power(&speeds))
-                .unwrap()
-                .bus_voltage;
-        }
-        p.set_rotor_speeds(speeds).unwrap();
-        let s = p.step(&[u; ROTORS], 1e-3).unwrap();
-        assert_relative_eq!(s.collective_thrust, 2.8 * 9.81, epsilon = 1e-9);
-    }
-}
+mod tests;

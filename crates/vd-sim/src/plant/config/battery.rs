@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 use vd_core::check::{self, Interval};
 
-use super::Key;
 use crate::error::{Result, SimError};
+use crate::toml_io::Key;
 
 /// One RC branch of the Thevenin model, per cell: `v̇ = −v/(r c) + I/c`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -91,7 +91,7 @@ pub struct BatteryConfig {
     pub ocv_table: Vec<[f64; 2]>,
     /// Loaded cell terminal voltage below which the pack protector cuts the pack off and the
     /// flight ends `battery-cutoff` (V), compared with the voltage filtered over
-    /// `cutoff_filter_s` ([`crate::protector`]).
+    /// `cutoff_filter_s` ([`crate::plant::protector`]).
     pub cutoff_cell_voltage: f64,
     /// Time constant of the pack protector's first-order filter of the loaded cell voltage (s,
     /// ≥ 0; 0 = the instantaneous voltage). Default 1 s, PX4's battery voltage filter

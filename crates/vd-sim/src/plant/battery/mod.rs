@@ -25,8 +25,14 @@
 //! the linear RC and thermal equations (heat input evaluated at the start of the step) and exact
 //! coulomb counting.
 
-use crate::config::{BatteryConfig, RcBranch};
+mod discharge;
+mod ocv;
+
+pub use discharge::{Discharge, DischargeEnd, DischargeSample};
+pub use ocv::OcvTable;
+
 use crate::error::{Result, check_finite, check_finite_at, check_time_step};
+use crate::plant::config::{BatteryConfig, RcBranch};
 
 /// Largest number of RC branches per cell.
 pub const MAX_RC_BRANCHES: usize = 2;
@@ -37,109 +43,6 @@ pub const MAX_CURRENT: f64 = 1e4;
 
 /// Accepted pack temperatures (°C): above absolute zero, at most 1000 °C (as the config's).
 const TEMPERATURE_DOMAIN: (f64, f64) = (-273.15, 1000.0);
-
-/// Why a [`Battery::discharge`] or [`Battery::discharge_power`] stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DischargeEnd {
-    /// Every step of the profile was taken.
-    Completed,
-    /// The next step would have started with a cell below the cut-off voltage (as the plant's
-    /// `battery-cutoff`).
-    CutOff,
-    /// The next step would have taken the state of charge outside `[0, 1]`.
-    SocLimit,
-    /// The pack cannot deliver the next step's power (`discharge_power` only).
-    PowerLimit,
-}
-
-impl DischargeEnd {
-    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`.
-    pub fn name(self) -> &'static str {
-        match self {
-            DischargeEnd::Completed => "completed",
-            DischargeEnd::CutOff => "cutoff",
-            DischargeEnd::SocLimit => "soc-limit",
-            DischargeEnd::PowerLimit => "power-limit",
-        }
-    }
-}
-
-/// The result of a discharge: the samples taken and why it stopped.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Discharge {
-    /// One sample per step taken.
-    pub samples: Vec<DischargeSample>,
-    /// Why the discharge stopped ([`DischargeEnd::Completed`] if every step was taken).
-    pub end: DischargeEnd,
-}
-
-/// Piecewise-linear open-circuit-voltage table, clamped outside its range.
-#[derive(Debug, Clone, PartialEq)]
-pub struct OcvTable {
-    points: Vec<[f64; 2]>,
-}
-
-impl OcvTable {
-    /// Builds a table from `[SoC, V]` points that are strictly increasing in both coordinates.
-    pub fn new(points: &[[f64; 2]]) -> Result<Self> {
-        crate::config::validate_ocv_table("ocv_table", points)?;
-        Ok(Self {
-            points: points.to_vec(),
-        })
-    }
-
-    /// The `[SoC, V]` points.
-    pub fn points(&self) -> &[[f64; 2]] {
-        &self.points
-    }
-
-    /// OCV per cell (V) at state of charge `soc` (dimensionless), clamped to the table's end
-    /// values.
-    pub fn voltage(&self, soc: f64) -> f64 {
-        self.voltage_near(soc, usize::MAX).0
-    }
-
-    /// [`OcvTable::voltage`], trying the segment `[points[hint], points[hint + 1]]` first (the one
-    /// of the previous call: SoC moves slowly); also returns the segment used (`usize::MAX` if
-    /// clamped). The same value as the plain search: the segment is the first whose upper end is
-    /// `≥ soc`, which is unique because the table increases strictly.
-    pub(crate) fn voltage_near(&self, soc: f64, hint: usize) -> (f64, usize) {
-        let (first, last) = match (self.points.first(), self.points.last()) {
-            (Some(f), Some(l)) => (*f, *l),
-            _ => return (0.0, usize::MAX),
-        };
-        let interpolate = |a: &[f64; 2], b: &[f64; 2]| {
-            let t = (soc - a[0]) / (b[0] - a[0]);
-            a[1] + t * (b[1] - a[1])
-        };
-        if let (Some(a), Some(b)) = (self.points.get(hint), self.points.get(hint.wrapping_add(1)))
-            && a[0] < soc
-            && soc <= b[0]
-            && soc < last[0]
-        {
-            return (interpolate(a, b), hint);
-        }
-        if soc.is_nan() || soc <= first[0] {
-            return (first[1], usize::MAX);
-        }
-        if soc >= last[0] {
-            return (last[1], usize::MAX);
-        }
-        for (i, w) in self.points.windows(2).enumerate() {
-            if let [a, b] = w
-                && soc <= b[0]
-            {
-                return (interpolate(a, b), i);
-            }
-        }
-        (last[1], usize::MAX)
-    }
-
-    /// Highest OCV of the table (V), at the highest SoC.
-    pub fn max_voltage(&self) -> f64 {
-        self.points.last().map(|p| p[1]).unwrap_or(0.0)
-    }
-}
 
 /// Solution of the load loop `I V_bus = P`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -176,23 +79,6 @@ fn max_power_of(e: f64, r: f64) -> f64 {
     } else {
         e * e / (4.0 * r)
     }
-}
-
-/// One sample of a discharge simulation ([`Battery::discharge`]), taken after a step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DischargeSample {
-    /// Time since the start of the discharge (s).
-    pub time: f64,
-    /// Discharge current during the step (A).
-    pub current: f64,
-    /// Bus voltage at that current after the step (V).
-    pub bus_voltage: f64,
-    /// Cell terminal voltage at that current after the step (V).
-    pub cell_voltage: f64,
-    /// State of charge after the step (dimensionless).
-    pub soc: f64,
-    /// Pack temperature after the step (°C).
-    pub temperature: f64,
 }
 
 /// The battery pack: parameters and state (SoC, RC voltages, temperature, last current).
@@ -566,89 +452,6 @@ impl Battery {
         Ok(())
     }
 
-    /// Why the next step at `current` (A) over `dt` (s) must not be taken: a cell starting it
-    /// below the cut-off, or a state of charge leaving `[0, 1]`.
-    fn stop_before(&self, cell_voltage: f64, current: f64, dt: f64) -> Option<DischargeEnd> {
-        if cell_voltage < self.config.cutoff_cell_voltage {
-            return Some(DischargeEnd::CutOff);
-        }
-        let soc = self.soc - current * dt / (3600.0 * self.config.capacity_ah);
-        (!(0.0..=1.0).contains(&soc)).then_some(DischargeEnd::SocLimit)
-    }
-
-    /// Steps through a current profile (A, one value per step of `dt` s, each finite with
-    /// `|I| ≤` [`MAX_CURRENT`], else an error naming `currents[i]` before any step) and samples
-    /// after each step. Stops, as the plant does, before a step that would start with a cell
-    /// below the cut-off or take the SoC outside `[0, 1]`; [`Discharge::end`] says why.
-    pub fn discharge(&mut self, currents: &[f64], dt: f64) -> Result<Discharge> {
-        check_time_step(dt)?;
-        for (i, &current) in currents.iter().enumerate() {
-            check_finite_at("currents", i, current)?;
-            if current.abs() > MAX_CURRENT {
-                return Err(crate::error::SimError::invalid_input(
-                    format!("currents[{i}]"),
-                    current,
-                    format!("|current| <= {MAX_CURRENT} A"),
-                ));
-            }
-        }
-        let mut out = Vec::with_capacity(currents.len());
-        for (i, &current) in currents.iter().enumerate() {
-            if let Some(end) = self.stop_before(self.cell_voltage_at(current), current, dt) {
-                return Ok(Discharge { samples: out, end });
-            }
-            self.step(current, dt)?;
-            out.push(DischargeSample {
-                time: (i as f64 + 1.0) * dt,
-                current,
-                bus_voltage: self.terminal_voltage(),
-                cell_voltage: self.cell_voltage(),
-                soc: self.soc,
-                temperature: self.temperature,
-            });
-        }
-        Ok(Discharge {
-            samples: out,
-            end: DischargeEnd::Completed,
-        })
-    }
-
-    /// Steps through a bus-power profile (W, one value per step of `dt` s, each finite, else an
-    /// error naming `powers[i]` before any step); stops early (fewer samples) when the pack cannot
-    /// deliver the power, a cell would start the step below the cut-off, or the SoC would leave
-    /// `[0, 1]`; [`Discharge::end`] says why.
-    pub fn discharge_power(&mut self, powers: &[f64], dt: f64) -> Result<Discharge> {
-        check_time_step(dt)?;
-        for (i, &power) in powers.iter().enumerate() {
-            check_finite_at("powers", i, power)?;
-        }
-        let mut out = Vec::with_capacity(powers.len());
-        for (i, &power) in powers.iter().enumerate() {
-            let Ok(load) = self.solve_load(power) else {
-                return Ok(Discharge {
-                    samples: out,
-                    end: DischargeEnd::PowerLimit,
-                });
-            };
-            if let Some(end) = self.stop_before(load.cell_voltage, load.current, dt) {
-                return Ok(Discharge { samples: out, end });
-            }
-            self.step(load.current, dt)?;
-            out.push(DischargeSample {
-                time: (i as f64 + 1.0) * dt,
-                current: load.current,
-                bus_voltage: self.terminal_voltage(),
-                cell_voltage: self.cell_voltage(),
-                soc: self.soc,
-                temperature: self.temperature,
-            });
-        }
-        Ok(Discharge {
-            samples: out,
-            end: DischargeEnd::Completed,
-        })
-    }
-
     // --- added for `scenario.start = "on-reference"` (issue 13 §2, simulation.rs) ---
     /// Sets the RC branch voltages per cell `v_k` (V, finite), one per branch: the polarisation
     /// of a pack taken over from another flight (the pre-flight of `scenario.start`).
@@ -671,76 +474,4 @@ impl Battery {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_relative_eq;
-
-    #[test]
-    fn ocv_interpolates_and_clamps() {
-        let b = Battery::new(&BatteryConfig::default()).unwrap();
-        let t = b.ocv_table();
-        assert_relative_eq!(t.voltage(1.0), 4.173);
-        assert_relative_eq!(t.voltage(2.0), 4.173);
-        assert_relative_eq!(t.voltage(0.0), 3.091);
-        assert_relative_eq!(t.voltage(-1.0), 3.091);
-        // midpoint of [0.5, 3.742] – [0.577, 3.801]
-        assert_relative_eq!(t.voltage(0.5385), 0.5 * (3.742 + 3.801), epsilon = 1e-12);
-        assert_relative_eq!(t.voltage(0.654), 3.854, epsilon = 1e-12);
-    }
-
-    #[test]
-    fn r0_rises_linearly_below_the_knee_and_with_cold() {
-        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
-        assert_relative_eq!(b.r0(), 0.008, epsilon = 1e-15);
-        b.set_soc(0.0).unwrap();
-        assert_relative_eq!(b.r0(), 0.008 * 1.6, epsilon = 1e-15);
-        b.set_soc(0.15).unwrap();
-        assert_relative_eq!(b.r0(), 0.008 * 1.3, epsilon = 1e-15);
-        b.set_soc(0.5).unwrap();
-        b.set_temperature(15.0).unwrap();
-        assert_relative_eq!(b.r0(), 0.008 * (0.2f64).exp(), epsilon = 1e-15);
-    }
-
-    #[test]
-    fn load_solution_satisfies_the_power_balance() {
-        let b = Battery::new(&BatteryConfig::default()).unwrap();
-        let load = b.solve_load(600.0).unwrap();
-        assert_relative_eq!(load.current * load.bus_voltage, 600.0, epsilon = 1e-9);
-        assert_relative_eq!(
-            load.bus_voltage,
-            b.bus_voltage_at(load.current),
-            epsilon = 1e-12
-        );
-        // the physical root: the voltage is above E/2
-        assert!(load.bus_voltage > b.emf() / 2.0);
-        let lim = b.solve_load(2.0 * b.max_power()).unwrap_err();
-        assert_relative_eq!(lim.max_power, b.max_power());
-        assert!(b.solve_load(f64::NAN).is_err());
-    }
-
-    #[test]
-    fn the_step_length_is_checked_whatever_the_cache_holds() {
-        // an empty cache (NaN inside) must not let a NaN step through, nor a filled one a bad dt
-        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
-        assert!(b.step(1.0, f64::NAN).is_err());
-        b.step(1.0, 1e-3).unwrap();
-        for bad in [f64::NAN, 0.0, -0.0, -1e-3, f64::INFINITY, 1e9] {
-            assert!(b.step(1.0, bad).is_err(), "dt {bad}");
-        }
-        // the cached dt still steps, and a bad current is still an error with it
-        let soc = b.soc();
-        assert!(b.step(f64::NAN, 1e-3).is_err());
-        assert_eq!(b.soc(), soc);
-        b.step(1.0, 1e-3).unwrap();
-        assert_relative_eq!(soc - b.soc(), 1e-3 / (3600.0 * b.config().capacity_ah));
-    }
-
-    #[test]
-    fn bad_inputs_are_errors() {
-        let mut b = Battery::new(&BatteryConfig::default()).unwrap();
-        assert!(b.step(f64::NAN, 1e-3).is_err());
-        assert!(b.step(1.0, 0.0).is_err());
-        assert!(b.step(1.0, -1.0).is_err());
-        assert_eq!(b.soc(), 0.95);
-    }
-}
+mod tests;

@@ -1,14 +1,31 @@
-//! Flights: [`simulate`] one (a [`Simulation`] run to its end), [`compare`] several (through the
-//! batch runner, [`crate::batch`]), and what a finished [`Flight`] is.
+//! # A flight: the vd-core cascade flying the plant
+//!
+//! [`Simulation`] is the closed loop (`simulation.rs`): the configured scenario's reference, the
+//! vd-core `CascadeController` chosen by a [`ControllerKind`] at its two rates, and the plant
+//! ([`crate::plant::Plant`]) driven through its public API only, like any other controller would
+//! drive it; it keeps the flight's record and metrics ([`crate::record`]). [`simulate`] flies one
+//! to its end, and a finished flight is a [`Flight`] that ended for an [`EndReason`]. The
+//! schedule of the ticks (`schedule.rs`) and the record sample of an instant (`sample.rs`) are
+//! the loop's parts.
+//!
+//! Several flights at once are the batch runner's (`crate::batch`); logging a flight while it
+//! flies is `crate::mcap_log`'s. Both build on this module, never the reverse.
+
+mod sample;
+mod schedule;
+mod simulation;
 
 use serde::Serialize;
 
-use crate::error::{Result, SimError};
-pub use crate::metrics::BatterySummary;
-use crate::metrics::{FlightMetrics, TrackingMetrics};
+use crate::config::SimConfig;
+use crate::controller::ControllerKind;
+use crate::error::Result;
 pub use crate::record::FlightRecord;
-pub use crate::simulation::{RunHooks, SamplesHook, Simulation, StepOutcome};
-use crate::{ControllerKind, SimConfig};
+pub use crate::record::metrics::BatterySummary;
+use crate::record::metrics::{FlightMetrics, TrackingMetrics};
+pub use simulation::{
+    CANCEL_POLL_PERIOD, PREFLIGHT_CAPACITY_FACTOR, RunHooks, SamplesHook, Simulation, StepOutcome,
+};
 
 /// Why a flight ended. Its name (`battery-cutoff`) is the serde / strum kebab-case name, turned
 /// into text and back through [`crate::names`] like every named enum: `Display`,
@@ -29,7 +46,7 @@ pub enum EndReason {
     Completed,
     /// The pack protector cut the pack off: the loaded cell voltage, filtered over
     /// `battery.cutoff_filter_s`, fell below `battery.cutoff_cell_voltage`
-    /// ([`crate::protector`]).
+    /// ([`crate::plant::protector`]).
     BatteryCutoff,
     /// The pack could not deliver the demanded power.
     PowerLimit,
@@ -138,38 +155,4 @@ pub fn simulate(
     hooks: RunHooks<'_>,
 ) -> Result<Flight> {
     Simulation::new(config, controller)?.run(hooks)
-}
-
-/// Flies several controllers on the same config in parallel (the batch runner on rayon's global
-/// pool); results in input order, the first failure as the error. `hooks.progress` receives every
-/// flight's simulated time, `hooks.cancel` stops them all; `hooks.samples` is not used.
-pub fn compare(
-    config: &SimConfig,
-    controllers: &[ControllerKind],
-    hooks: RunHooks<'_>,
-) -> Result<Vec<Flight>> {
-    if controllers.is_empty() {
-        return Err(SimError::invalid_input(
-            "controllers",
-            "[]",
-            "at least one controller",
-        ));
-    }
-    let jobs: Vec<crate::batch::Job> = controllers
-        .iter()
-        .map(|&c| crate::batch::Job::new(config.clone(), c))
-        .collect();
-    let progress = |p: crate::batch::JobProgress| {
-        if let Some(f) = hooks.progress.filter(|_| !p.done) {
-            f(p.time);
-        }
-    };
-    let options = crate::batch::BatchOptions {
-        workers: None,
-        cancel: hooks.cancel,
-        progress: Some(&progress),
-    };
-    crate::batch::run_batch(&jobs, &options)?
-        .into_iter()
-        .collect()
 }

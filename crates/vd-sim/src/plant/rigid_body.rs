@@ -17,7 +17,7 @@
 
 use nalgebra::{Matrix3, Quaternion, SVector, UnitQuaternion, Vector3};
 
-use crate::config::VehicleConfig;
+use super::config::VehicleConfig;
 use crate::error::{Result, SimError, check_time_step};
 
 /// Length of the packed state `[p, v, q (w, x, y, z), ω]`.

@@ -5,7 +5,7 @@
 //! Every figure is accumulated sample by sample, in sample order, by one accumulator
 //! ([`ErrorAccumulator`], [`TrackingAccumulator`], [`BatteryAccumulator`]): the same code whether
 //! it is fed from a stored [`FlightRecord`] ([`FlightMetrics::of_record`]) or while flying
-//! ([`crate::Simulation`], `run.record = "metrics"`), so both give the same bits, in O(1) memory.
+//! (the closed loop of `crate::flight`, `run.record = "metrics"`), so both give the same bits, in O(1) memory.
 //!
 //! **An empty window is not a perfect score**: every statistic of a window without samples is
 //! NaN (`null` in the JSON documents, NaN in numpy and Parquet), and every window and the battery
@@ -14,7 +14,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::record::FlightRecord;
+use super::FlightRecord;
 
 /// Bit identity of two floats (NaN equals NaN; `0.0` differs from `-0.0`): how metrics compare.
 fn same(a: f64, b: f64) -> bool {

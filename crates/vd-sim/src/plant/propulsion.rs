@@ -60,7 +60,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use vd_core::allocation::{ROTOR_COUNT, RotorGeometry, coaxial_x8_geometry};
 
-use crate::config::{ElectricalConfig, RotorConfig};
+use super::config::{ElectricalConfig, RotorConfig};
 use crate::error::{Result, SimError};
 
 /// Number of rotors (8).

@@ -5,9 +5,9 @@ use serde::{Deserialize, Serialize};
 use strum::{EnumIter, EnumString, IntoStaticStr, VariantNames};
 use vd_core::check::{self, Interval};
 
-use super::{Key, finite_vec3};
 use crate::error::{Result, SimError};
 use crate::names;
+use crate::toml_io::{Key, finite_vec3};
 
 /// What a faulty state-estimate sample is (`sensors.fault_kind`).
 ///

@@ -9,11 +9,11 @@ use vd_core::{
     cascade::ArduCopterGains, compensation::ThrottleHoverParams,
 };
 
-use super::Key;
 use crate::error::{Result, SimError};
+use crate::toml_io::Key;
 
 /// The gains of the vd-core cascade, for every controller (section `[controller]`): each
-/// controller ([`ControllerKind`](crate::ControllerKind)) uses the sub-sections it needs, and every
+/// controller ([`ControllerKind`](super::ControllerKind)) uses the sub-sections it needs, and every
 /// sub-section is validated, whichever controller flies.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -174,7 +174,7 @@ fn section(name: &str, r: vd_core::Result<()>) -> Result<()> {
 
 #[cfg(test)]
 mod tests {
-    use crate::SimConfig;
+    use crate::config::SimConfig;
 
     fn err(text: &str) -> String {
         SimConfig::from_toml_str(text).unwrap_err().to_string()

@@ -5,8 +5,15 @@ use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 use vd_core::check::{self, Interval};
 
-use super::{BatteryConfig, FULL_CELL_VOLTAGE, Key, SensorConfig, parse_toml, to_toml_string};
+mod battery;
+mod sensors;
+
+pub(crate) use battery::validate_ocv_table;
+pub use battery::{BatteryConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, RcBranch};
+pub use sensors::{PowerSensorConfig, SensorConfig, SensorFaultKind};
+
 use crate::error::{Result, SimError};
+use crate::toml_io::{Key, parse_toml, to_toml_string};
 
 fn fmt_matrix(m: &[[f64; 3]; 3]) -> String {
     format!("{m:?}")
@@ -223,6 +230,8 @@ pub struct PlantConfig {
     pub battery: BatteryConfig,
     /// Sensors (`[sensors]`).
     pub sensors: SensorConfig,
+    /// The power module: bus voltage and current as a flight stack reads them (`[power_sensor]`).
+    pub power_sensor: PowerSensorConfig,
 }
 
 impl PlantConfig {
@@ -233,6 +242,7 @@ impl PlantConfig {
         self.electrical.validate()?;
         self.battery.validate()?;
         self.sensors.validate()?;
+        self.power_sensor.validate()?;
         Ok(())
     }
 

@@ -9,9 +9,11 @@ use vd_core::{
     TorqueObserver, VdoVariant, cascade::VerticalLaw,
 };
 
-use crate::config::ControllerConfig;
+mod config;
+
 use crate::error::Result;
 use crate::names;
+pub use config::{ControllerConfig, VoltageFeedForwardConfig};
 
 /// Which controller flies (the names of `vd-sim --controllers`).
 ///
@@ -307,7 +309,7 @@ mod tests {
     #[test]
     fn cascade_params_of_every_controller_round_trip_through_serde() {
         // the choice enums carry their parameters: what a binding or a log would (de)serialise
-        let c = crate::SimConfig::paper();
+        let c = crate::config::SimConfig::paper();
         for k in ControllerKind::ALL {
             let p = c.cascade_params(k);
             let json = serde_json::to_string(&p).unwrap();
@@ -326,7 +328,7 @@ mod tests {
 
     #[test]
     fn the_stacks_fly_their_position_cascades() {
-        let c = crate::SimConfig::paper();
+        let c = crate::config::SimConfig::paper();
         let px4 = c.cascade_params(ControllerKind::Px4).translational;
         let ap = c.cascade_params(ControllerKind::Ardupilot).translational;
         // hand values: PX4 horizontal k = 5.6/√2.11, K_p = k² 2.11 = 31.36, K_v = 1.8 k,

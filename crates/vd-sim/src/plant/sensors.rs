@@ -26,10 +26,10 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use crate::config::PowerSensorConfig;
-use crate::config::{SensorConfig, SensorFaultKind};
+pub use super::config::PowerSensorConfig;
+use super::config::{SensorConfig, SensorFaultKind};
+use super::rigid_body::RigidBodyState;
 use crate::error::{Result, SimError, check_finite};
-use crate::rigid_body::RigidBodyState;
 
 /// Tolerance on sample times when looking up a delayed state (s).
 pub const LATENCY_TOLERANCE: f64 = 1e-9;

@@ -76,7 +76,7 @@ impl PackProtector {
     }
 
     /// The protector of `battery` (`battery.cutoff_cell_voltage`, `battery.cutoff_filter_s`).
-    pub fn of(battery: &crate::config::BatteryConfig) -> Result<Self> {
+    pub fn of(battery: &super::config::BatteryConfig) -> Result<Self> {
         Self::new(battery.cutoff_cell_voltage, battery.cutoff_filter_s)
     }
 
