@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The one test command of vdrone (README "Test"); .ci/run calls exactly this script.
-# Runs formatting, lints, the Rust tests, the no_std proof of vd-core, then builds the Python wheel
+# Runs formatting, lints, the Rust tests, the no_std proof of vd-core, the Cortex-M7 firmware in
+# QEMU and the C ABI (docs/EMBEDDING.md), then builds the Python wheel
 # into .venv and runs its stub check, mypy, ruff and pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -40,14 +41,63 @@ cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --b
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check
-if rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 \
-  || rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
-  step "no_std check: thumbv7em-none-eabihf (Cortex-M7)"
-  cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check \
-    --target thumbv7em-none-eabihf
-else
-  echo "note: thumbv7em-none-eabihf target unavailable on this machine; host no_std check only"
+
+# ---------------------------------------------------------------------------------------------
+# On the flight controller: Cortex-M7 (QEMU mps2-an500) and the C ABI (docs/EMBEDDING.md)
+# ---------------------------------------------------------------------------------------------
+step "Cortex-M7 tools: the Rust target thumbv7em-none-eabihf, qemu-system-arm, cc and c++"
+if ! rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
+  rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 || {
+    echo "error: the Rust target thumbv7em-none-eabihf is missing and 'rustup target add' failed" >&2
+    exit 1
+  }
 fi
+if ! command -v qemu-system-arm >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1; then
+    apt-get install -y -qq qemu-system-arm >/dev/null 2>&1 \
+      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq qemu-system-arm >/dev/null 2>&1; } || true
+  fi
+  command -v qemu-system-arm >/dev/null 2>&1 || {
+    echo "error: qemu-system-arm is missing and could not be installed (apt-get install qemu-system-arm)" >&2
+    exit 1
+  }
+fi
+for tool in cc c++; do
+  command -v "$tool" >/dev/null 2>&1 || { echo "error: $tool (a C/C++ compiler) is missing" >&2; exit 1; }
+done
+qemu-system-arm --version | head -n 1
+
+step "no_std check: thumbv7em-none-eabihf (Cortex-M7)"
+cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check \
+  --target thumbv7em-none-eabihf
+
+step "vd-ffi: the C ABI as a bare-metal no_std static library (thumbv7em-none-eabihf)"
+cargo build --release -p vd-ffi --lib --no-default-features --features panic-halt \
+  --target thumbv7em-none-eabihf
+
+step "Cortex-M7 firmware (embedded/cortex-m7): fmt, clippy, build (with the tick-path no-panic link proof), host replay"
+FW=(--manifest-path embedded/cortex-m7/Cargo.toml --target-dir target/cortex-m7)
+cargo fmt --manifest-path embedded/cortex-m7/Cargo.toml -- --check
+cargo clippy --release "${FW[@]}" --target thumbv7em-none-eabihf --bins -- -D warnings
+cargo clippy --release "${FW[@]}" --examples -- -D warnings
+# links the `tick-path` binary too: it fails if a panic is reachable from either tick
+cargo build --release "${FW[@]}" --target thumbv7em-none-eabihf
+cargo run --release --quiet "${FW[@]}" --example host_replay > target/cortex-m7/host_replay.txt
+
+step "C ABI: the C example (examples/c) against libvd_ffi.a, vdrone.h in C++17"
+cargo build --release -p vd-ffi --lib
+mkdir -p target/c
+cc -std=c99 -O2 -ffp-contract=off -Wall -Wextra -Werror -pedantic -I crates/vd-ffi/include \
+  examples/c/cascade.c target/release/libvd_ffi.a -lm -lpthread -ldl -o target/c/cascade
+target/c/cascade > target/c/cascade.txt
+c++ -std=c++17 -fsyntax-only -Wall -Wextra -Werror -pedantic -I crates/vd-ffi/include \
+  examples/c/header_check.cpp
+
+step "Cortex-M7 in QEMU: bit-identity with the host f32 run and the C example, instructions per tick, footprint"
+python3 scripts/check_firmware.py \
+  --elf target/cortex-m7/thumbv7em-none-eabihf/release/vd-cortex-m7 \
+  --tick-path target/cortex-m7/thumbv7em-none-eabihf/release/tick-path \
+  --host target/cortex-m7/host_replay.txt --c target/c/cascade.txt
 
 step "instruction counts of the control ticks (callgrind via gungraun) against benches/instructions.json"
 GUNGRAUN_VERSION=0.20.0
