@@ -811,9 +811,9 @@ pub unsafe extern "C" fn vd_cascade_rotational_tick(
                 attitude_error: c3(&o.control.attitude_error),
                 rate_error: c3(&o.control.rate_error),
                 thrust_command: o.thrust_command,
-                saturation: u32::from(s.roll_pitch) * VD_SATURATION_ROLL_PITCH
-                    | u32::from(s.collective) * VD_SATURATION_COLLECTIVE
-                    | u32::from(s.yaw) * VD_SATURATION_YAW,
+                saturation: (u32::from(s.roll_pitch) * VD_SATURATION_ROLL_PITCH)
+                    | (u32::from(s.collective) * VD_SATURATION_COLLECTIVE)
+                    | (u32::from(s.yaw) * VD_SATURATION_YAW),
             };
             VdStatus::Ok
         }
