@@ -349,8 +349,14 @@ macro_rules! storage {
             }
         }
         // the object fits behind the tag, and 8-byte alignment suffices
-        const _: () = assert!(size_of::<$object>() + 8 <= size_of::<$storage>());
-        const _: () = assert!(align_of::<$object>() <= 8);
+        const _: () = assert!(
+            size_of::<$object>() + 8 <= size_of::<$storage>(),
+            "the object outgrew its opaque storage: raise its VD_*_STORAGE_WORDS (an ABI change)"
+        );
+        const _: () = assert!(
+            align_of::<$object>() <= 8,
+            "the storage is only 8-byte aligned"
+        );
     };
 }
 
