@@ -34,6 +34,12 @@ python3 scripts/check_msrv.py
 # --allow-dirty: the test command also runs in a working tree with uncommitted changes
 cargo package --workspace --allow-dirty --quiet
 
+step "packages: the GPL test logs (tests/data/ardupilot-gpl) are in no crate"
+if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupilot-gpl|tests/data/'; then
+  echo "error: test data (GPLv3 logs) would be published in a crate" >&2
+  exit 1
+fi
+
 step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
 cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
   --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
@@ -80,6 +86,12 @@ RUFF=1
 
 step "python: pip install . (builds the vdrone wheel with maturin)"
 "$VPY" -m pip install "${PIP_FLAGS[@]}" --no-build-isolation --no-deps --force-reinstall .
+
+step "python: the GPL test logs are not in the wheel (its installed file list)"
+if "$VPY" -m pip show -f vdrone | grep -E 'ardupilot-gpl|tests/data|\.log$|COPYING'; then
+  echo "error: test data (GPLv3 logs) is in the wheel" >&2
+  exit 1
+fi
 
 step "python: stubtest of vdrone._vdrone against python/vdrone/_vdrone.pyi"
 "$VPY" -m mypy.stubtest vdrone._vdrone

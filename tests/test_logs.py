@@ -160,25 +160,23 @@ def _ardupilot_log(path: Path, generation: str) -> dict[str, float]:
     d = _DataFlash()
     truth = {"roll": 1.5, "pitch": -2.0, "yaw": 90.0, "volt": 22.6, "curr": 27.3, "thr": 0.45,
              "pd": -5.0, "vn": 0.2, "pwm": 1450.0, "frame": 1}
-    if generation == "4.x":
+    if generation in ("4.x", "3.6"):  # TimeUS; 3.6: no instance fields, NKF1 (EKF2)
+        new = generation == "4.x"
+        layouts = {  # message → (4.x format, columns), (3.6 format, columns)
+            "IMU": (("QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ"),
+                    ("Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")),
+            "CTUN": (("Qfff", "TimeUS,ThI,ThO,ThH"), ("Qff", "TimeUS,ThI,ThO")),
+            "BAT": (("QBff", "TimeUS,Inst,Volt,Curr"), ("Qfff", "TimeUS,Volt,VoltR,Curr")),
+        }
         d.define("PARM", "QNf", "TimeUS,Name,Value")
         d.define("ATT", "QccccCCCC", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw")
-        d.define("IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
-        d.define("CTUN", "Qfff", "TimeUS,ThI,ThO,ThH")
-        d.define("BAT", "QBff", "TimeUS,Inst,Volt,Curr")
+        for name, pair in layouts.items():
+            d.define(name, *pair[0 if new else 1])
         d.define("RCOU", "QHHHH", "TimeUS,C1,C2,C3,C4")
-        d.define("XKF1", "QBffffff", "TimeUS,C,VN,VE,VD,PN,PE,PD")
-        for name, value in (("FRAME_CLASS", 1.0), ("MOT_PWM_MIN", 1000.0),
-                            ("MOT_PWM_MAX", 2000.0)):
-            d.write("PARM", 0, name, value)
-    elif generation == "3.6":  # TimeUS, no instance fields, BAT floats, NKF1 (EKF2), Chan→C
-        d.define("PARM", "QNf", "TimeUS,Name,Value")
-        d.define("ATT", "QccccCCCC", "TimeUS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw")
-        d.define("IMU", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
-        d.define("CTUN", "Qff", "TimeUS,ThI,ThO")
-        d.define("BAT", "Qfff", "TimeUS,Volt,VoltR,Curr")
-        d.define("RCOU", "QHHHH", "TimeUS,C1,C2,C3,C4")
-        d.define("NKF1", "Qccfffffff", "TimeUS,Roll,Pitch,VN,VE,VD,dPD,PN,PE,PD")
+        if new:
+            d.define("XKF1", "QBffffff", "TimeUS,C,VN,VE,VD,PN,PE,PD")
+        else:
+            d.define("NKF1", "Qccfffffff", "TimeUS,Roll,Pitch,VN,VE,VD,dPD,PN,PE,PD")
         for name, value in (("FRAME_CLASS", 1.0), ("MOT_PWM_MIN", 1000.0),
                             ("MOT_PWM_MAX", 2000.0)):
             d.write("PARM", 0, name, value)
@@ -391,16 +389,21 @@ def test_hover_window_needs_a_hover(x8: FlightLog) -> None:
 # --- battery fit ---
 
 def test_fit_recovers_the_simulators_pack() -> None:
-    """Discharge the simulator's own pack (vd-sim through the wheel) with a stepped current,
-    then fit: the Thevenin parameters come back."""
+    """Discharge the simulator's own pack (vd-sim through the wheel, with the fit's OCV table
+    and no SoC/temperature dependence of R₀) with a stepped current from rest, then fit: the
+    pack's parameters come back, SoC₀ from the resting voltage."""
+    from vdrone.battery_fit import OCV_TABLE
+
     cfg = vdrone.preset()
     cfg["battery.r0_temperature_coefficient"] = 0.0
-    cfg["battery.soc0"] = 0.97
-    cfg["battery.capacity_ah"] = 10.0  # the flight stays on the OCV table's top segment
+    cfg["battery.r0_rise_at_empty"] = 0.0
+    cfg["battery.ocv_table"] = [list(map(float, p)) for p in OCV_TABLE]
+    cfg["battery.soc0"] = 0.9
+    cfg["battery.capacity_ah"] = 3.0
     bat = vdrone.Battery(cfg)
     dt = 0.05
     rng = np.random.default_rng(1)
-    levels = np.concatenate([[0.0], rng.uniform(10, 45, 59)])
+    levels = np.concatenate([[0.0] * 5, rng.uniform(10, 45, 100)])
     current = np.repeat(levels, int(2.0 / dt))
     d = bat.discharge(current, dt)
     log = FlightLog(path="sim", format="synthetic", t=d["t"], attitude=np.zeros((1, 4)),
@@ -412,17 +415,16 @@ def test_fit_recovers_the_simulators_pack() -> None:
     fit = vdrone.fit_battery(log, holdout=0.25)
     b = cfg["battery"]
     n = b["cells"]
+    assert fit.soc0 == pytest.approx(0.9, abs=0.005)
     assert fit.r0 == pytest.approx(n * b["r0_per_cell"] + b["wire_resistance"], rel=0.02)
     rc = b["rc_branches"][0]
     assert fit.r1 == pytest.approx(n * rc["r"], rel=0.05)
     assert fit.tau == pytest.approx(rc["r"] * rc["c"], rel=0.05)
-    seg = np.asarray(b["ocv_table"])[-2:]
-    slope = (seg[1, 1] - seg[0, 1]) / (seg[1, 0] - seg[0, 0])
-    assert fit.ocv_slope == pytest.approx(n * slope / b["capacity_ah"], rel=0.05)
+    assert fit.capacity_ah == pytest.approx(3.0, rel=0.03)
     assert fit.rms_holdout < 0.01
     section = fit.battery_section(cfg)
-    assert section["capacity_ah"] == pytest.approx(b["capacity_ah"], rel=0.05)
-    assert section["soc0"] == pytest.approx(0.97, abs=0.01)
+    assert section["capacity_ah"] == pytest.approx(3.0, rel=0.03)
+    assert section["soc0"] == pytest.approx(0.9, abs=0.005)
     # the section flies: the simulator's pack with it reproduces the fitted model's voltage
     again = vdrone.Battery(fit.config(cfg)).discharge(current, dt)
     np.testing.assert_allclose(again["voltage"], fit.model, atol=0.02)
@@ -487,7 +489,8 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["replay", str(log), "--out", str(out), "--mcap", "--no-progress",
                  "--vehicle", str(vehicle), "--compare", "12"]) == 0
     md = (out / "report.md").read_text()
-    assert "## Hover window" in md and "## Fitted pack" in md and "lift loss unit N" in md
+    assert "### Fitted pack" in md and "### Lift loss" in md and "unit N." in md
+    assert "#### Parameters to set" in md and "BAT1_R_INTERNAL" in md
     assert "Table II with the fitted pack" in md and "vd-sim — report_battery" in md
     for name in ("battery", "thrust", "lift_loss", "battery_fit"):
         assert (out / "figures" / f"{name}.png").stat().st_size > 1000

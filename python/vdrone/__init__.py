@@ -27,7 +27,8 @@ Real flights (``pip install vdrone[logs]``)::
 
     log = vdrone.logs.read_log("flight.ulg")       # PX4 ULog/sdlog2, ArduPilot DataFlash
     r = vdrone.replay(log)                          # VDO and NDO over the hover
-    fit = vdrone.fit_battery(log)                   # Thevenin pack, [battery] section
+    fit = vdrone.fit_battery(log)                   # the simulator's pack, [battery] section
+    p = vdrone.predict_voltage(fit, other_log)      # that pack over another flight, RMS
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from ._vdrone import (
     __version__,
 )
 from .battery_fit import BatteryFit, fit_battery
+from .battery_predict import Prediction, predict_voltage
 from .components import Allocator, Battery, CascadeController, HoverThrustEstimator, Plant
 from .config import Config, preset
 from .flight import (
@@ -81,6 +83,7 @@ __all__ = [
     "InputError",
     "LogError",
     "Plant",
+    "Prediction",
     "Replay",
     "VdroneError",
     "__version__",
@@ -88,6 +91,7 @@ __all__ = [
     "fit_battery",
     "logs",
     "plot",
+    "predict_voltage",
     "preset",
     "read_mcap",
     "replay",

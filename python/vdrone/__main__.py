@@ -45,7 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     st.add_argument("--workers", type=int, default=None, help="worker threads (default: cores)")
     st.add_argument("--no-progress", action="store_true", help="no progress bars")
     rp = sub.add_parser("replay", help="real flight log: observers, battery fit, report")
-    rp.add_argument("log", type=Path, help="PX4 .ulg / .px4log or ArduPilot .bin log")
+    rp.add_argument("log", type=Path, nargs="+",
+                    help="PX4 .ulg / .px4log or ArduPilot .bin / .log logs (several: one report "
+                    "with a table over all)")
     rp.add_argument("--vehicle", default=None,
                     help="vehicle TOML (a vdrone config; mass and rotor model): lift loss in N")
     rp.add_argument("--out", type=Path, default=Path("."), help="output directory (default .)")
@@ -129,7 +131,7 @@ def _replay(args: argparse.Namespace, argv: list[str] | None) -> int:
 
     from vdrone import realflight
 
-    steps = 4 + (args.compare is not None) + args.mcap
+    steps = 5 * len(args.log) + 1 + (args.compare is not None) + args.mcap * len(args.log)
     bar = None
     if not args.no_progress:
         require("tqdm", "progress", "a progress bar")

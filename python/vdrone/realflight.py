@@ -1,353 +1,303 @@
-"""The real-flight report of ``python -m vdrone replay``: read a log, find its hover, run the VDO
-and the NDO over it (:func:`vdrone.replay`), fit the pack (:func:`vdrone.fit_battery`), and write a
-Markdown report with its figures (PNG), the fitted ``[battery]`` TOML, a JSON summary and, on
-request, the MCAP (:func:`vdrone.logs.to_mcap`) and the paper's comparison flown in the
-simulator with the fitted pack (:func:`vdrone.compare`, the table of ``vd-sim compare``).
+"""The real-flight report of ``python -m vdrone replay LOG [LOG …]``: for every log, read it,
+fit its pack (:func:`vdrone.fit_battery`) and predict a later part of it from a rest
+(:func:`vdrone.battery_predict.cross_segment`), derive the flight-stack parameters to set
+(:mod:`vdrone.pack_params`), and, when the log has the flight signals, find its hover, run the
+VDO and the NDO over it and over the whole airborne span (:func:`vdrone.replay`) and explain
+their difference (:func:`vdrone.replay_diagnosis.vdo_diagnosis`). One Markdown report with a
+table over all logs, figures (PNG), a fitted ``[battery]`` TOML per log, a JSON summary and, on
+request, the MCAP of each flight log and the paper's comparison flown with the first fitted pack.
 
-Every number in the report comes from the run that writes it.
+Every number in the report comes from the run that writes it. The files are produced in memory
+first and written by :func:`_write_outputs` alone.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._optional import require
-from ._vdrone import InputError
+import numpy as np
+
+from . import realflight_md as md
+from ._vdrone import InputError, LogError
 from .battery_fit import BatteryFit, fit_battery
+from .battery_predict import CrossSegment, cross_segment
 from .logs import FlightLog, MissingSignalError, read_log, to_mcap
-from .replay import Replay, _smooth, replay
+from .pack_params import Suggestion, compensated_share, parameters_to_set, stack_compensation
+from .realflight_md import PARAMS
+from .replay import Replay, hover_window, replay
 
-__all__ = ["write_report"]
+__all__ = ["LogAnalysis", "analyse", "section_flight", "write_report"]
 
-_PARAMS = ("SYS_AUTOSTART", "CA_AIRFRAME", "FRAME_CLASS", "FRAME_TYPE", "BAT_N_CELLS",
-           "BAT1_N_CELLS", "BAT_CAPACITY", "BAT1_CAPACITY", "BAT_V_CHARGED", "BAT_V_EMPTY",
-           "BAT_V_LOAD_DROP", "BAT_R_INTERNAL", "BAT1_R_INTERNAL", "MPC_THR_HOVER",
-           "MPC_THR_MIN", "MPC_THR_MAX", "MC_BAT_SCALE_EN", "MOT_THST_HOVER", "MOT_BAT_VOLT_MAX",
-           "MOT_BAT_VOLT_MIN", "MOT_THST_EXPO")
+@dataclass
+class LogAnalysis:
+    """Everything the report says about one log (see the module doc)."""
+
+    log: FlightLog
+    fit: BatteryFit | None = None
+    fit_error: str | None = None
+    section_rms: float | None = None
+    """RMS (V) between the exported ``[battery]`` flown in ``vdrone.Battery`` and the fit."""
+    cross: CrossSegment | None = None
+    suggestions: list[Suggestion] = field(default_factory=list)
+    compensation: dict[str, Any] = field(default_factory=dict)
+    hover: Replay | None = None
+    whole: Replay | None = None
+    replay_error: str | None = None
+    diagnosis: dict[str, Any] | None = None
+
+    @property
+    def name(self) -> str:
+        """The log's file name."""
+        return os.path.basename(self.log.path)
 
 
-def _fig_paths(figdir: Path) -> dict[str, Path]:
-    paths = {k: figdir / f"{k}.png" for k in ("battery", "thrust", "lift_loss", "battery_fit")}
-    for p in paths.values():
-        _writable(p)
-    return paths
+def section_flight(fit: BatteryFit, base: Any = None) -> Any:
+    """The fitted ``[battery]`` section flown in ``vdrone.Battery`` (the simulator's pack) over
+    the fit's logged current, sample by sample with the log's own intervals: the bus voltage
+    (V) at the fit's samples, to compare with :attr:`BatteryFit.model`."""
+    from ._vdrone import Battery
+
+    cfg = fit.config(base)
+    bat = Battery(cfg.to_json())
+    out = np.empty(fit.t.size)
+    out[0] = bat.voltage - fit.current[0] * fit.r0 if fit.t.size else math.nan
+    for k in range(1, fit.t.size):
+        bat.step(float(fit.current[k]), float(fit.t[k] - fit.t[k - 1]))
+        out[k] = bat.voltage
+    return out
 
 
-def _writable(path: Path) -> Path:
-    """``path``, if it is absent or a regular file (never written through a symlink, FIFO or
-    device); else :class:`vdrone.InputError`."""
-    if path.is_symlink() or (path.exists() and not path.is_file()):
-        raise InputError(f"{path}: not a regular file (refusing to write through it)")
-    return path
+def analyse(path: str | os.PathLike[str], *, vehicle: Any = None, progress_bar: bool = False,
+            step: Callable[[str], None] | None = None) -> LogAnalysis:
+    """Read one log and compute every figure of its part of the report."""
+    say = step or (lambda _s: None)
+    say(f"reading {os.path.basename(os.fspath(path))}")
+    log = read_log(path, progress=progress_bar, need="battery")
+    a = LogAnalysis(log=log)
+    say("fitting the battery")
+    try:
+        a.fit = fit_battery(log)
+    except MissingSignalError as e:
+        a.fit_error = str(e)
+    a.compensation = stack_compensation(log)
+    if a.fit is not None:
+        a.section_rms = float(np.sqrt(np.mean((section_flight(a.fit) - a.fit.model) ** 2)))
+        a.cross = cross_segment(log)
+        a.suggestions = parameters_to_set(a.fit, log)
+    if log.missing:
+        a.replay_error = (f"the log has no {', '.join(f'`{m}`' for m in log.missing)} "
+                          f"({log.format}): the observers cannot be replayed")
+        return a
+    say("replaying the observers")
+    try:
+        a.hover = replay(log, vehicle=vehicle)
+    except MissingSignalError as e:
+        a.replay_error = str(e)
+        return a
+    except LogError as e:  # no hover: the whole flight may still be replayed
+        a.replay_error = str(e)
+    try:
+        span = hover_window(log, max_climb=50.0, max_speed=50.0, max_tilt_deg=60.0,
+                            min_height=1.0, min_duration=10.0)
+        a.whole = replay(log, vehicle=vehicle, window=span)
+    except LogError:
+        a.whole = None
+    if a.hover is not None:
+        from .replay_diagnosis import vdo_diagnosis
+
+        say("diagnosing the VDO")
+        a.diagnosis = vdo_diagnosis(a.hover)
+    return a
 
 
-def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) -> dict[str, Path]:
-    require("matplotlib", "logs", "the replay report")
-    import matplotlib
+def _loss(r: Replay | None, name: str) -> float | None:
+    if r is None:
+        return None
+    e = r.summary.get(f"effectiveness_end_{name}")
+    return None if e is None else 100.0 * (1.0 - e)
 
-    matplotlib.use("Agg")
+
+def summary(a: LogAnalysis) -> dict[str, Any]:
+    """The JSON summary of one log."""
+    log = a.log
+    out: dict[str, Any] = {
+        "log": a.name, "format": log.format, "firmware": log.firmware,
+        "airframe": log.airframe, "duration_s": log.duration, "samples": len(log),
+        "missing": log.missing, "warnings": log.warnings,
+        "reader": log.sources.get("reader"), "time_source": log.sources.get("time"),
+        "params": {p: log.params[p] for p in PARAMS if p in log.params},
+        "battery_fit": a.fit.to_dict() if a.fit else None, "battery_fit_error": a.fit_error,
+        "section_vs_fit_rms_v": a.section_rms,
+        "cross_segment": None if a.cross is None else a.cross.prediction.to_dict(),
+        "parameters_to_set": [s.to_dict() for s in a.suggestions],
+        "stack_compensation": a.compensation,
+        "replay": None if a.hover is None else a.hover.summary,
+        "replay_whole_flight": None if a.whole is None else a.whole.summary,
+        "replay_error": a.replay_error, "vdo_diagnosis": a.diagnosis,
+    }
+    if a.hover is not None and a.hover.voltage is not None:
+        s = a.hover.summary
+        share = compensated_share(log, s["voltage_start"], s["voltage_end"]) \
+            if s.get("voltage_start") is not None else None
+        out["compensated_share"] = share
+    return out
+
+
+def _vehicle(log: FlightLog, fit: BatteryFit | None) -> str:
+    frame = next((f"{k} {log.params[k]:g}" for k in ("SYS_AUTOSTART", "FRAME_CLASS", "FRAME")
+                  if k in log.params), "airframe ?")
+    motors = log.actuator_outputs.shape[1] if log.actuator_outputs is not None else None
+    return frame + (f", {motors} outputs" if motors else "") + (f", {fit.cells}S" if fit else "")
+
+
+def table_row(a: LogAnalysis) -> list[str]:
+    """The log's row of the report's table (see :data:`TABLE_HEADER`)."""
+    f = a.fit
+
+    def v(x: float | None, fmt: str = ".3f") -> str:
+        return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, fmt)
+
+    sag = "—"
+    if f is not None:
+        top = f.rest_voltage if f.rest_voltage is not None else float(np.max(f.voltage))
+        sag = f"{top:.2f} → {float(np.min(f.voltage)):.2f}"
+    cross = a.cross.prediction if a.cross is not None else None
+    losses = "—"
+    if a.hover is not None:
+        losses = " / ".join(v(_loss(a.hover, n), ".2f") for n in ("measured", "vdo", "ndo"))
+    return [f"`{a.name}`", a.log.format, a.log.firmware or "—", _vehicle(a.log, f),
+            f"{a.log.duration:.0f}", sag, v(f.resistance if f else None, ".4f"),
+            f"{v(f.rms_fit if f else None)} ({v(f.rms_naive_fit if f else None)})",
+            f"{v(f.rms_holdout if f else None)} ({v(f.rms_naive_holdout if f else None)})",
+            f"{v(cross.rms if cross else None)} ({v(cross.rms_naive if cross else None)})",
+            losses]
+
+
+TABLE_HEADER = ["log", "format", "firmware", "vehicle", "duration s", "sag V (rest → min)",
+                "R₀+ΣRₖ Ω", "RMS in-sample V (naive)", "RMS held-out tail V (naive)",
+                "RMS cross-segment V (naive)", "hover lift loss % measured / VDO / NDO"]
+
+
+def _figure_bytes(fig: Any) -> bytes:
     import matplotlib.pyplot as plt
 
-    figdir.mkdir(parents=True, exist_ok=True)
-    paths = _fig_paths(figdir)
-    a, b = r.window
-    if log.battery_voltage is not None:
-        fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
-        ax[0].plot(log.t, log.battery_voltage, lw=0.8)
-        ax[0].set_ylabel("bus voltage (V)")
-        if log.battery_current is not None:
-            ax[1].plot(log.t, log.battery_current, lw=0.8, color="C1")
-        ax[1].set_ylabel("current (A)")
-        ax[1].set_xlabel("t (s)")
-        for x in ax:
-            x.axvspan(a, b, color="0.9", zorder=0)
-        ax[0].set_title("Battery (hover window shaded)")
-        fig.tight_layout()
-        fig.savefig(paths["battery"], dpi=110)
-        plt.close(fig)
-    else:
-        paths.pop("battery")
-    fig, ax = plt.subplots(figsize=(8, 3.5))
-    ax.plot(log.t, log.thrust_command, lw=0.8, label="thrust set-point")
-    if log.hover_thrust_estimate is not None:
-        ax.plot(log.t, log.hover_thrust_estimate, lw=1.0, label="hover thrust estimate")
-    ax.axvspan(a, b, color="0.9", zorder=0)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("normalised thrust")
-    ax.legend(loc="lower center")
-    ax.set_title("Thrust command (hover window shaded)")
-    fig.tight_layout()
-    fig.savefig(paths["thrust"], dpi=110)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for name, label in (("measured", "measured −f_z/T (1-s mean)"), ("vdo", "VDO"),
-                        ("ndo", "NDO (Θᵀ ΔF̂)"), ("voltage", "voltage: 1 − (V/V₀)² (1-s mean)")):
-        e = getattr(r, f"effectiveness_{name}")
-        if e is None:
-            continue
-        y = 1 - e
-        if name in ("measured", "voltage"):
-            y = _smooth(y, r.t, 1.0)
-        ax.plot(r.t, 100 * y, lw=1.0, label=label)
-    ax.axvspan(r.t[0], r.t[0] + r.reference, color="0.9", zorder=0)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("lift loss (% of start-of-hover thrust)")
-    ax.set_title("Lift loss over the hover (reference span shaded)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(paths["lift_loss"], dpi=110)
-    plt.close(fig)
-    if fit is not None:
-        fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5),
-                               gridspec_kw={"height_ratios": [2, 1]})
-        ax[0].plot(fit.t, fit.voltage, lw=0.6, label="measured")
-        ax[0].plot(fit.t, fit.model, lw=1.0, label="Thevenin fit")
-        ax[0].set_ylabel("V")
-        ax[0].legend()
-        ax[1].plot(fit.t, fit.model - fit.voltage, lw=0.6, color="C2")
-        ax[1].set_ylabel("residual (V)")
-        ax[1].set_xlabel("t (s)")
-        for x in ax:
-            x.axvspan(fit.split, fit.t[-1], color="0.9", zorder=0)
-        ax[0].set_title("Battery fit (held-out tail shaded)")
-        fig.tight_layout()
-        fig.savefig(paths["battery_fit"], dpi=110)
-        plt.close(fig)
-    else:
-        paths.pop("battery_fit")
-    return paths
+    return buf.getvalue()
 
 
-def _f(x: Any, fmt: str = ".4f") -> str:
-    return "—" if x is None else format(x, fmt)
+def _write_outputs(files: dict[Path, bytes]) -> None:
+    """Write every file of the report (the only place that writes; a file that exists must be
+    a regular file: never written through a symlink, FIFO or device)."""
+    for path in files:
+        if path.is_symlink() or (path.exists() and not path.is_file()):
+            raise InputError(f"{path}: not a regular file (refusing to write through it)")
+    for path, data in files.items():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
 
 
-def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], *,
-                 vehicle: Any = None, report_name: str = "report.md",
-                 figures: str = "figures", mcap: bool = False,
+def _check_targets(paths: Sequence[Path]) -> None:
+    for path in paths:
+        if path.is_symlink() or (path.exists() and not path.is_file()):
+            raise InputError(f"{path}: not a regular file (refusing to write through it)")
+
+
+def write_report(log_path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
+                 out: str | os.PathLike[str], *, vehicle: Any = None,
+                 report_name: str = "report.md", figures: str = "figures", mcap: bool = False,
                  compare_duration: float | None = None,
                  progress: Callable[[str], None] | None = None,
                  command: str | None = None, progress_bar: bool = False) -> dict[str, Any]:
-    """Write the report of one log into directory ``out`` (see the module doc); returns the
-    summary written as ``<figures>/<report stem>.json``. ``figures``: the directory (relative to
-    ``out``) of the figures, the fitted config ``<report stem>_battery.toml`` and the summary;
-    ``compare_duration``: fly the paper comparison (s) with the fitted pack;
-    ``command``: the command line quoted in the report; ``progress_bar``: a bar while the log is
-    read."""
+    """Write the report of one log or several into directory ``out`` (see the module doc);
+    returns the summary written as ``<figures>/<report stem>.json``. ``figures``: the directory
+    (relative to ``out``) of the figures, the fitted configs ``<report stem>[_<log>]_battery.toml``
+    and the summary; ``compare_duration``: fly the paper comparison (s) with the first fitted
+    pack; ``command``: the command line quoted in the report; ``progress_bar``: a bar while a
+    log is read."""
+
     step = progress or (lambda _s: None)
+    paths = [log_path] if isinstance(log_path, str | os.PathLike) else list(log_path)
+    if not paths:
+        raise InputError("`log_path`: no log given")
     out_dir = Path(out)
     stem = Path(report_name).stem
     assets = out_dir / figures
-    toml_path = _writable(assets / f"{stem}_battery.toml")
-    json_path = _writable(assets / f"{stem}.json")
-    md_path = _writable(out_dir / report_name)
-    mcap_path = _writable(out_dir / f"{stem}.mcap")
-    _fig_paths(assets)
-    step("reading the log")
-    log = read_log(log_path, progress=progress_bar)
-    step("replaying the observers")
-    r = replay(log, vehicle=vehicle)
-    fit: BatteryFit | None = None
-    fit_error = None
-    step("fitting the battery")
-    try:
-        fit = fit_battery(log)
-    except MissingSignalError as e:
-        fit_error = str(e)
-    step("figures")
-    assets.mkdir(parents=True, exist_ok=True)
-    figs = _figures(log, r, fit, out_dir / figures)
-    summary: dict[str, Any] = {
-        "log": os.path.basename(log.path), "format": log.format, "airframe": log.airframe,
-        "duration_s": log.duration, "samples": len(log), "warnings": log.warnings,
-        "params": {p: log.params[p] for p in _PARAMS if p in log.params},
-        "replay": r.summary, "battery_fit": fit.to_dict() if fit else None,
-        "battery_fit_error": fit_error,
-    }
-
-    toml_name = os.path.relpath(toml_path, out_dir)
-    if fit is not None:
-        cfg = fit.config(r.config)
-        toml_path.write_text(cfg.to_toml(), encoding="utf-8")
-    table = None
-    if compare_duration is not None and fit is not None:
+    many = len(paths) > 1
+    names = [Path(os.fspath(p)).stem for p in paths]
+    if len(set(names)) != len(names):
+        raise InputError("two logs have the same file name: their figures would collide")
+    _check_targets([out_dir / report_name, assets / f"{stem}.json", out_dir / f"{stem}.mcap"])
+    analyses = [analyse(p, vehicle=vehicle, progress_bar=progress_bar, step=step) for p in paths]
+    files: dict[Path, bytes] = {}
+    sections: list[str] = []
+    table = doc = None
+    for a, name in zip(analyses, names, strict=True):
+        figdir = assets / name if many else assets
+        tag = f"{stem}_{name}" if many else stem
+        step(f"figures of {a.name}")
+        figs = {figdir / f"{k}.png": _figure_bytes(fig) for k, fig in md.figures(a).items()}
+        files.update(figs)
+        toml_path = assets / f"{tag}_battery.toml"
+        if a.fit is not None:
+            cfg = a.fit.config(a.hover.config if a.hover is not None else None)
+            files[toml_path] = cfg.to_toml().encode()
+        sections.append(md.log_section(a, {p.stem: os.path.relpath(p, out_dir) for p in figs},
+                                       os.path.relpath(toml_path, out_dir), many))
+    summaries = [summary(a) for a in analyses]
+    result: dict[str, Any] = {"logs": summaries, "table": {"header": TABLE_HEADER,
+                                                           "rows": [table_row(a)
+                                                                    for a in analyses]}}
+    if not many:
+        result.update(summaries[0])
+    first = next((a for a in analyses if a.fit is not None), None)
+    if compare_duration is not None and first is not None and first.fit is not None:
         step(f"flying the paper comparison with the fitted pack ({compare_duration:g} s)")
         from .flight import compare
 
-        cmp = compare(fit.config(r.config), duration=compare_duration)
+        cmp = compare(first.fit.config(first.hover.config if first.hover else None),
+                      duration=compare_duration)
         table, doc = cmp.report(f"{stem}_battery")
-        summary["compare"] = {"duration_s": compare_duration, "table": table,
-                              "json": json.loads(doc)}
+        result["compare"] = {"duration_s": compare_duration, "log": first.name, "table": table,
+                             "json": json.loads(doc)}
+    text = md.report(analyses, sections, [table_row(a) for a in analyses], TABLE_HEADER,
+                     command, table, compare_duration, first,
+                     os.path.relpath(assets / (f"{stem}_{Path(first.name).stem}_battery.toml"
+                                               if many else f"{stem}_battery.toml"), out_dir)
+                     if first else "")
+    files[out_dir / report_name] = text.encode()
+    files[assets / f"{stem}.json"] = (json.dumps(_clean(result), indent=1, default=_json)
+                                      + "\n").encode()
+    _write_outputs(files)
     if mcap:
-        step("writing the MCAP")
-        to_mcap(log, mcap_path, r)
-    md = _markdown(log, r, fit, fit_error, figs, out_dir, toml_name, table, compare_duration,
-                   summary, command)
-    md_path.write_text(md, encoding="utf-8")
-    json_path.write_text(json.dumps(summary, indent=1, default=str) + "\n",
-                                          encoding="utf-8")
-    return summary
+        for i, a in enumerate(analyses):
+            if a.hover is not None:
+                step(f"writing the MCAP of {a.name}")
+                to_mcap(a.log, out_dir / (f"{stem}_{names[i]}.mcap" if many else f"{stem}.mcap"),
+                        a.hover)
+    return result
 
 
-def _markdown(log: FlightLog, r: Replay, fit: BatteryFit | None, fit_error: str | None,
-              figs: dict[str, Path], out_dir: Path, toml_name: str, table: str | None,
-              compare_duration: float | None, summary: dict[str, Any],
-              command: str | None) -> str:
-    s = r.summary
-    rel = {k: os.path.relpath(p, out_dir) for k, p in figs.items()}
-    lines = [f"# Real flight: `{os.path.basename(log.path)}`", ""]
-    if command:
-        lines += [f"Generated by `{command}` — every number below comes from that run.", ""]
-    lines += [
-        f"Log: {log.format}, airframe id {log.airframe}, {log.duration:.1f} s, {len(log)} samples "
-        f"on the thrust set-point's time base ({s['rate_hz']:.1f} Hz in the hover).",
-        "",
-        "Parameters of the log that bear on the analysis: "
-        + (", ".join(f"`{k}` = {v:g}" for k, v in summary["params"].items()) or "none") + ".",
-        "",
-    ]
-    if log.warnings:
-        lines += ["Reader warnings: " + "; ".join(log.warnings) + ".", ""]
-    a, b = s["window_s"]
-    lines += [
-        "## Hover window", "",
-        f"{a:.2f}–{b:.2f} s ({b - a:.1f} s, {s['samples']} samples): the longest span with "
-        "vertical speed below 1 m/s, horizontal speed below 6 m/s, tilt below 25° and at least "
-        "2 m above the take-off point, trimmed by 1 s at each end (`vdrone.replay.hover_window`).",
-        f"Mean thrust set-point {s['thrust_start']:.4f} over the first {r.reference:g} s, "
-        f"{s['thrust_end']:.4f} over the last {r.reference:g} s"
-        + (f"; bus voltage {s['voltage_start']:.3f} V → {s['voltage_end']:.3f} V."
-           if s.get("voltage_start") is not None else "."),
-        "",
-    ]
-    if "battery" in rel:
-        lines += [f"![battery]({rel['battery']})", ""]
-    lines += [f"![thrust]({rel['thrust']})", ""]
-    lines += ["## Fitted pack", ""]
-    if fit is None:
-        lines += [f"No fit: {fit_error}", ""]
-    else:
-        d = fit.to_dict()
-        lines += [
-            "Thevenin model `V = E₀ − k q − R₀ I − v₁`, `v̇₁ = −v₁/τ + I/C₁` "
-            "(`vdrone.fit_battery`), fitted on the first 75 % of the battery samples, "
-            f"held-out tail from {fit.split:.1f} s.", "",
-            "| quantity | value |", "|---|---|",
-            f"| cells N | {fit.cells} |",
-            f"| E₀ (V) | {fit.e0:.3f} |",
-            "| OCV slope k (V/A h) | "
-            + (f"{fit.ocv_slope:.4g}" if fit.ocv_slope / fit.cells >= 1e-9 else
-               "≈ 0 (at its bound 0: not identified)") + " |",
-            f"| R₀ ohmic (Ω) | {fit.r0:.4f} |",
-            f"| R₁ (Ω), τ (s), C₁ (F) | {fit.r1:.4f}, {fit.tau:.2f}, {fit.c1:.0f} |",
-            f"| total R₀ + R₁ (Ω) | {fit.resistance:.4f} |",
-            f"| charge drawn (A h) | {fit.charge_ah:.3f} |",
-            f"| RMS residual, fitted part (V) | {fit.rms_fit:.4f} |",
-            f"| RMS residual, held-out tail (V) | {fit.rms_holdout:.4f} |",
-            "",
-        ]
-        if d["notes"]:
-            lines += ["Notes: " + "; ".join(d["notes"]) + ".", ""]
-        lines += [f"The `[battery]` section the simulator accepts is in `{toml_name}`.", "",
-                  f"![battery fit]({rel['battery_fit']})", ""]
-    mode = "per unit mass (no vehicle given)" if r.thrust_max is None else "with the vehicle"
-    lines += ["## Lift loss over the hover", "",
-              f"Thrust-effectiveness ratios at the end of the hover (mean over the last "
-              f"{r.reference:g} s), relative to the first {r.reference:g} s; observers run "
-              f"{mode}, lift loss unit {r.unit}:", "",
-              "| estimate | effectiveness at end | lift loss at end | correlation with the "
-              "voltage prediction | slope vs the voltage prediction |", "|---|---|---|---|---|"]
-    for name, label in (("measured", "measured −f_z/T"), ("vdo", "VDO"), ("ndo", "NDO"),
-                        ("voltage", "voltage 1 − (V/V₀)²")):
-        e = s.get(f"effectiveness_end_{name}")
-        loss = None if e is None else 100 * (1 - e)
-        corr = _f(s.get(f"correlation_{name}_voltage"), ".3f") if name != "voltage" else "1"
-        slope = _f(s.get(f"slope_{name}_voltage"), ".3f") if name != "voltage" else "1"
-        lines.append(f"| {label} | {_f(e)} | {_f(loss, '.2f')} % | {corr} | {slope} |")
-    lines += ["", "Correlation and slope: of the 1-s averaged lift losses after the reference span "
-              "against the voltage prediction's (slope 1 = all the loss is what the sag predicts "
-              "for an open-loop ESC, 0 = none of it).", "",
-              f"The observers differentiate the velocity estimate ({log.sources.get('velocity')}"
-              f"), which changes {s['velocity_update_hz']:.1f} times a second in the window "
-              f"(samples at {s['rate_hz']:.1f} Hz); the direct measurement uses the "
-              "accelerometer instead, so the two see different noise.", "",
-              f"![lift loss]({rel['lift_loss']})", ""]
-    lines += _reading(log, r)
-    cap_note = ""
-    cap = 0.0
-    if fit is not None and table is not None:
-        cap = float(fit.battery_section(r.config)["capacity_ah"])
-        if any("not identified" in n for n in fit.notes):
-            cap_note = ("the flight does not identify the OCV slope, so this is "
-                        + ("the log's BAT_CAPACITY" if fit.capacity_param_ah else
-                           "the base config's value, an assumption")
-                        + "; the end SoC and voltage of the table depend on it")
-    if table is not None:
-        lines += [
-            "## The paper's Table II with the fitted pack", "",
-            f"`vdrone.compare(\"{toml_name}\", duration={compare_duration:g})` (path relative to "
-            "this report) — the same Rust report as `vd-sim compare --config <that file> "
-            f"--duration {compare_duration:g}`. This is the simulator, not the real flight: the "
-            "paper's vehicle, rotor model and scenario, flown with the pack fitted above "
-            f"({fit.cells if fit else '?'} cells, R₀ and the RC branch as fitted, soc0 from E₀). "
-            "The vehicle is the paper's because the log gives neither the mass nor the rotor "
-            "model of this X8." + (f" Capacity {cap:g} A h: {cap_note}." if cap_note else ""),
-            "", "```text", table.rstrip(), "```", ""]
-    elif compare_duration is not None:
-        lines += ["## The paper's Table II with the fitted pack", "",
-                  "Not flown: the log has no battery fit.", ""]
-    return "\n".join(lines) + "\n"
+def _clean(x: Any) -> Any:
+    """``x`` with non-finite floats as ``None`` (JSON has no NaN)."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(float(x)) else None
+    return x
 
 
-def _reading(log: FlightLog, r: Replay) -> list[str]:
-    """What the figures say, from the numbers and the log's parameters only."""
-    s = r.summary
-    out = ["## Reading", ""]
-    p = log.params
-    scale = p.get("MC_BAT_SCALE_EN")
-    if scale is None and "MOT_BAT_VOLT_MAX" not in p:
-        out.append("- The log has no battery-scaling parameter (`MC_BAT_SCALE_EN` on PX4, "
-                   "`MOT_BAT_VOLT_MAX` on ArduPilot), so no battery compensation of the thrust is "
-                   "configured in this firmware (its parameter set would list it): the logged "
-                   "set-point is what the mixer turns into PWM, and PX4's own scaling is not in "
-                   "the loop.")
-    elif scale is not None:
-        state = ("on — the logged set-point is before the scaling, so the measured "
-                 "effectiveness includes it") if scale else "off"
-        out.append(f"- `MC_BAT_SCALE_EN` = {scale:g}: PX4's battery scaling of the thrust is "
-                   f"{state}.")
-    ev, em = s.get("effectiveness_end_voltage"), s.get("effectiveness_end_measured")
-    if ev is not None and em is not None:
-        out.append(
-            f"- At the end of the hover the voltage predicts a lift loss of {100 * (1 - ev):.2f} %"
-            f" for an open-loop ESC; the accelerometer and thrust set-point show "
-            f"{100 * (1 - em):.2f} % (VDO {100 * (1 - s['effectiveness_end_vdo']):.2f} %, NDO "
-            f"{100 * (1 - s['effectiveness_end_ndo']):.2f} %).")
-        c = s.get("correlation_vdo_voltage")
-        if c is not None:
-            out.append(f"- The VDO's lift loss correlates with the voltage prediction at r = "
-                       f"{c:.3f} (NDO {s['correlation_ndo_voltage']:.3f}, direct measurement "
-                       f"{s['correlation_measured_voltage']:.3f}).")
-        if 1 - em < 0.5 * (1 - ev):
-            out.append(
-                "- The measured loss is well below what the sag predicts. Possible causes the "
-                "log cannot separate: ESCs that regulate speed rather than duty (closed-loop "
-                "ESCs lose no speed with voltage until they saturate), a thrust curve that is "
-                "not ∝ (duty·V)², or thrust changes from horizontal flight (inflow) within the "
-                "window. Motor heating (winding resistance rising) would add loss, not remove "
-                "it, so it cannot explain a smaller loss than the sag predicts.")
-        elif 1 - em > 1.5 * (1 - ev):
-            out.append(
-                "- The measured loss exceeds what the sag predicts: something besides the "
-                "voltage costs lift (motor or rotor heating, a changing payload or inflow); the "
-                "log cannot say which.")
-        else:
-            out.append("- The measured loss is of the size the sag predicts for an open-loop "
-                       "ESC (within a factor 1.5).")
-    else:
-        out.append("- The log has no battery voltage: the voltage prediction cannot be made.")
-    return [*out, ""]
+def _json(x: Any) -> Any:
+    if isinstance(x, np.generic):
+        return _clean(x.item())
+    return str(x)

@@ -34,6 +34,7 @@ from ._vdrone import NDO, VDO, InputError, LogError
 from .components import HoverThrustEstimator
 from .config import Config, resolve
 from .logs import FlightLog, read_log
+from .logs._flightlog import REQUIRED
 
 __all__ = ["Replay", "hover_window", "replay"]
 
@@ -146,6 +147,8 @@ def replay(log: FlightLog | str | os.PathLike[str], *, vehicle: Any = None,
     the VDO's lift loss against the voltage prediction's."""
     if not isinstance(log, FlightLog):
         log = read_log(log)
+    for signal in REQUIRED:
+        log.require(signal, "replay")
     if not (isinstance(reference, int | float) and math.isfinite(reference) and reference > 0):
         raise InputError(f"`reference` = {reference!r} (expected a positive number of seconds)")
     cfg, mass, thrust_max = _vehicle(vehicle)

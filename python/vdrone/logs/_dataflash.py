@@ -41,7 +41,14 @@ import numpy as np
 
 from .._optional import require
 from .._vdrone import LogError
-from ._flightlog import FlightLog, Stream, assemble, euler_to_quat, sorted_stream
+from ._flightlog import (
+    FlightLog,
+    Stream,
+    assemble,
+    euler_to_quat,
+    numeric_params,
+    sorted_stream,
+)
 
 DATAFLASH_MAGIC = b"\xa3\x95"
 
@@ -65,9 +72,10 @@ def _fmt_char(reader: Any, msg: str, column: str) -> str:
     return ""
 
 
-def read_dataflash(path: str, progress: bool = False) -> FlightLog:
+def read_dataflash(path: str, progress: bool = False, need: str = "flight") -> FlightLog:
     """Read a PX4 sdlog2 or ArduPilot DataFlash log (see the module doc); ``progress``: a tqdm
-    bar over the file (pymavlink's indexing, then the messages read)."""
+    bar over the file (pymavlink's indexing, then the messages read); ``need``: see
+    :func:`vdrone.logs.read_log`."""
     require("pymavlink", "logs", "reading a DataFlash or px4log file")
     from pymavlink import DFReader
 
@@ -86,9 +94,10 @@ def read_dataflash(path: str, progress: bool = False) -> FlightLog:
         if bar is not None:
             bar.update(max(0, pct - bar.n))
 
+    warnings = _scan(path)
     out = io.StringIO()
     try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out), _quiet_stderr():
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out), quiet_stderr():
             reader = DFReader.DFReader_binary(path, zero_time_base=False,
                                               progress_callback=advance if bar else None)
             reader.vdrone_progress = (lambda f: advance(100 + int(100 * f))) if bar else None
@@ -96,8 +105,8 @@ def read_dataflash(path: str, progress: bool = False) -> FlightLog:
                 names = {f.name for f in reader.formats.values()}
                 if {"ATTC", "LPOS"} & names or ("TIME" in names and "StartTime" in _columns(
                         reader, "TIME")):
-                    return _px4(path, reader)
-                return _ardupilot(path, reader)
+                    return _px4(path, reader, warnings, need)
+                return _ardupilot(path, reader, warnings, need)
             finally:
                 reader.close()
                 if bar is not None and bar_file is not None:
@@ -105,8 +114,7 @@ def read_dataflash(path: str, progress: bool = False) -> FlightLog:
                     bar_file.close()
     except LogError:
         raise
-    except (ValueError, IndexError, KeyError, TypeError, AttributeError, UnicodeError,
-            OverflowError, struct.error) as e:
+    except Exception as e:  # pymavlink raises bare Exceptions for damaged files
         raise LogError(f"{path}: not a readable DataFlash/sdlog2 log (pymavlink: "
                        f"{type(e).__name__}: {e})") from e
 
@@ -120,7 +128,13 @@ def _columns(reader: Any, msg: str) -> list[str]:
 
 def _scan(path: str) -> list[str]:
     """Walk the message framing (``a3 95 <type>``, lengths from the FMT messages) and report
-    the bytes that are not part of a valid message and a truncated last message."""
+    the bytes that are not part of a valid message and a truncated last message.
+
+    Run before pymavlink sees the file: an ``FMT`` that declares a length shorter than the
+    3-byte header (pymavlink and a naive scanner then never advance) or a format character
+    pymavlink does not know (its bare ``Exception``) is a :class:`vdrone.LogError` here."""
+    from pymavlink.DFReader import FORMAT_TO_STRUCT
+
     with open(path, "rb") as f:
         data = f.read()
     lengths = {0x80: 89}
@@ -131,6 +145,7 @@ def _scan(path: str) -> list[str]:
             if pos + size > n:
                 break
             if data[pos + 2] == 0x80:
+                _check_fmt(path, data[pos:pos + size], FORMAT_TO_STRUCT, pos)
                 lengths[data[pos + 3]] = data[pos + 4]
             pos += size
         else:
@@ -144,8 +159,28 @@ def _scan(path: str) -> list[str]:
     return warnings
 
 
+def _check_fmt(path: str, msg: bytes, known: Any, offset: int) -> None:
+    """An ``FMT`` message (``a3 95 80 type length name[4] format[16] columns[64]``) that
+    pymavlink can use: length at least the header, known format characters whose sizes add up
+    to the declared length; else :class:`vdrone.LogError` naming the offset."""
+    type_id, length = msg[3], msg[4]
+    name = msg[5:9].split(b"\0")[0].decode("ascii", "replace")
+    fmt = msg[9:25].split(b"\0")[0].decode("ascii", "replace")
+    where = f"{path}: FMT at byte {offset} (message type {type_id}, `{name}`)"
+    if length < 3:
+        raise LogError(f"{where} declares a length of {length} bytes, shorter than the 3-byte "
+                       "message header")
+    unknown = sorted({c for c in fmt if c not in known})
+    if unknown:
+        raise LogError(f"{where} has unknown format character(s) {', '.join(unknown)!s} in "
+                       f"{fmt!r}")
+    size = 3 + sum(struct.calcsize("<" + known[c][0]) for c in fmt)
+    if type_id != 0x80 and size != length:
+        raise LogError(f"{where}: format {fmt!r} is {size} bytes, the FMT declares {length}")
+
+
 @contextlib.contextmanager
-def _quiet_stderr() -> Iterator[None]:
+def quiet_stderr() -> Iterator[None]:
     """pymavlink's C indexer prints every bad header to file descriptor 2; the reader reports
     them once as a warning instead (:func:`_scan`)."""
     sys.stderr.flush()
@@ -203,11 +238,10 @@ def _throttle(s: Stream, lo: float, hi: float) -> Stream:
     return Stream(s.t, np.clip((s.values - lo) / (hi - lo), 0.0, 1.0))
 
 
-def _px4(path: str, reader: Any) -> FlightLog:
+def _px4(path: str, reader: Any, warnings: list[str], need: str = "flight") -> FlightLog:
     types = ["ATT", "ATTC", "IMU", "LPOS", "LPSP", "BATT", "OUT0"]
     rows = _collect(reader, types, "px4")
-    params = {str(k): float(v) for k, v in reader.params.items()}
-    warnings = _scan(path)
+    params = numeric_params(path, reader.params)
     streams: dict[str, Stream | None] = {}
     sources = {
         "thrust_command": "`ATTC` Thrust", "torque_command": "`ATTC` Roll, Pitch, Yaw",
@@ -250,14 +284,18 @@ def _px4(path: str, reader: Any) -> FlightLog:
         sources["throttle"] = f"`OUT0` (PWM − {lo:g}) / ({hi:g} − {lo:g}) µs"
         unit = "µs PWM (OUT0)"
     airframe = int(params["SYS_AUTOSTART"]) if "SYS_AUTOSTART" in params else None
-    return assemble(path, "PX4 sdlog2", streams, sources, params, airframe, unit, warnings)
+    return assemble(path, "PX4 sdlog2", streams, sources, params, airframe, unit, warnings,
+                    need=need, firmware="PX4 (sdlog2)")
 
 
-def _ardupilot(path: str, reader: Any) -> FlightLog:
-    types = ["ATT", "IMU", "CTUN", "BAT", "CURR", "RCOU", "RATE", "XKF1", "NKF1", "EKF1", "POS"]
+def _ardupilot(path: str, reader: Any, warnings: list[str], need: str = "flight",
+               fmt_name: str = "ArduPilot DataFlash") -> FlightLog:
+    types = ["ATT", "IMU", "CTUN", "BAT", "CURR", "RCOU", "RATE", "XKF1", "NKF1", "EKF1", "POS",
+             "MSG"]
     rows = _collect(reader, types, "ardupilot")
-    params = {str(k): float(v) for k, v in reader.params.items()}
-    warnings = _scan(path)
+    firmware = getattr(reader, "vdrone_firmware", "") or next(
+        (str(m.Message) for _t, m in rows["MSG"] if firmware_name(str(m.Message))), "")
+    params = numeric_params(path, reader.params)
     streams: dict[str, Stream | None] = {}
     sources = {
         "thrust_command": "`CTUN` ThO (or ThrOut/1000)", "attitude": "`ATT` Roll, Pitch, Yaw",
@@ -315,6 +353,10 @@ def _ardupilot(path: str, reader: Any) -> FlightLog:
             streams["battery_current"] = Stream(v.t, v.values[:, 1])
             sources["battery_voltage"] = f"`{msg}` Volt × {scales[0]:g}"
             sources["battery_current"] = f"`{msg}` Curr × {scales[1]:g}"
+            if "CurrTot" in cols:  # mA h in every generation
+                q = _stream(rows[msg], ["CurrTot"], path, "charge", 1e-3, flat=True)
+                streams["battery_charge"] = q
+                sources["battery_charge"] = f"`{msg}` CurrTot (mA h) / 1000"
             break
     if rows["RATE"] and "ROut" in _columns(reader, "RATE"):
         streams["torque_command"] = _stream(rows["RATE"], ["ROut", "POut", "YOut"], path,
@@ -337,8 +379,16 @@ def _ardupilot(path: str, reader: Any) -> FlightLog:
         if name in params:
             airframe = int(params[name])
             break
-    return assemble(path, "ArduPilot DataFlash", streams, sources, params, airframe, unit,
-                    warnings)
+    return assemble(path, fmt_name, streams, sources, params, airframe, unit, warnings,
+                    need=need, firmware=firmware)
+
+
+def firmware_name(text: str) -> bool:
+    """Whether ``text`` (a MSG or a text log's header line) names the firmware and version."""
+    words = text.split()
+    return len(words) >= 2 and words[0].startswith(("ArduCopter", "APM:Copter", "ArduPlane",
+                                                     "ArduRover", "ArduSub", "PX4")) \
+        and words[1].lstrip("Vv")[:1].isdigit()
 
 
 # ArduCopter FRAME_CLASS → motors: 1 quad, 2 hexa, 3 octa, 4 octaquad (X8), 5 Y6, 7 tri

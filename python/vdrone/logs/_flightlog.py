@@ -12,7 +12,7 @@ import numpy.typing as npt
 
 from .._vdrone import LogError
 
-__all__ = ["SIGNALS", "FlightLog", "MissingSignalError", "Stream"]
+__all__ = ["NEEDS", "REQUIRED", "SIGNALS", "FlightLog", "MissingSignalError", "Stream"]
 
 F64 = npt.NDArray[np.float64]
 
@@ -94,6 +94,11 @@ class FlightLog:
     warnings: list[str] = field(default_factory=list)
     time_origin: float = 0.0
     """The flight stack's clock (s since boot) at ``t = 0``."""
+    firmware: str = ""
+    """The firmware the log names (``ArduCopter V3.0.1``, ``PX4 …``), ``""`` if it names none."""
+    missing: list[str] = field(default_factory=list)
+    """Flight signals the log lacks (NaN on the time base): only for a log read with
+    ``need="battery"``, whose time base is then the battery voltage's samples."""
 
     def __len__(self) -> int:
         """Number of samples on the time base."""
@@ -206,48 +211,86 @@ def sorted_stream(t: Any, values: Any, name: str, path: str) -> Stream:
     return Stream(tt, vv)
 
 
+#: The signals every flight analysis (replay, hover window) needs.
+REQUIRED = ("thrust_command", "attitude", "body_rate", "specific_force", "velocity", "position")
+
+#: What :func:`vdrone.logs.read_log` may be asked to need: ``"flight"`` (every
+#: :data:`REQUIRED` signal, else a :class:`MissingSignalError`) or ``"battery"`` (battery
+#: voltage; the flight signals a log lacks are NaN and listed in :attr:`FlightLog.missing`).
+NEEDS = ("flight", "battery")
+
+
+def numeric_params(path: str, raw: Mapping[Any, Any]) -> dict[str, float]:
+    """The parameters as floats; a parameter that is not a number is a :class:`LogError`."""
+    out: dict[str, float] = {}
+    for k, v in raw.items():
+        try:
+            out[str(k)] = float(v)
+        except (TypeError, ValueError) as e:
+            raise LogError(f"{path}: parameter {k!s} = {v!r} is not a number") from e
+    return out
+
+
 def assemble(path: str, fmt: str, streams: Mapping[str, Stream | None],
              sources: dict[str, str], params: dict[str, float], airframe: int | None,
-             actuator_unit: str, warnings: list[str]) -> FlightLog:
+             actuator_unit: str, warnings: list[str], *, need: str = "flight",
+             firmware: str = "") -> FlightLog:
     """Put the native streams of a reader on the thrust set-point's time base.
 
     ``streams`` maps a :data:`SIGNALS` name to its stream (``None`` if absent); the required ones
     (attitude, body rate, specific force, velocity, position, thrust) raise a
-    :class:`MissingSignalError` naming their source when absent."""
-    required = ("thrust_command", "attitude", "body_rate", "specific_force", "velocity",
-                "position")
-    for name in required:
-        s = streams.get(name)
-        if s is None or s.t.size < 2:
-            raise MissingSignalError(
-                f"{path}: the {fmt} log has no `{name}` ({SIGNALS[name][0]}; expected from "
-                f"{sources.get(name, '?')}), which every analysis of vdrone.logs needs")
-    thrust = streams["thrust_command"]
-    assert thrust is not None
+    :class:`MissingSignalError` naming their source when absent, unless ``need`` is
+    ``"battery"``: then the time base is the battery voltage's samples and the absent flight
+    signals are NaN (listed in :attr:`FlightLog.missing`)."""
+    missing = [n for n in REQUIRED if (s := streams.get(n)) is None or s.t.size < 2]
+    volt = streams.get("battery_voltage")
+    for name in missing:
+        if need == "battery":
+            break
+        raise MissingSignalError(
+            f"{path}: the {fmt} log has no `{name}` ({SIGNALS[name][0]}; expected from "
+            f"{sources.get(name, '?')}), which every analysis of vdrone.logs needs")
+    if missing and (volt is None or volt.t.size < 2):
+        raise MissingSignalError(
+            f"{path}: the {fmt} log has neither the flight signals ({', '.join(missing)} "
+            f"missing) nor `battery_voltage` (expected from "
+            f"{sources.get('battery_voltage', '?')})")
     t0 = min(float(s.t[0]) for s in streams.values() if s is not None and s.t.size)
-    lo = max(float(s.t[0]) for n in required if (s := streams[n]) is not None)
-    hi = min(float(s.t[-1]) for n in required if (s := streams[n]) is not None)
-    sel = (thrust.t >= lo) & (thrust.t <= hi)
-    if np.count_nonzero(sel) < 2:
-        raise LogError(f"{path}: the required signals of the {fmt} log do not overlap in time")
-    base = thrust.t[sel]
+    if missing:
+        assert volt is not None
+        base = volt.t
+    else:
+        thrust = streams["thrust_command"]
+        assert thrust is not None
+        lo = max(float(s.t[0]) for n in REQUIRED if (s := streams[n]) is not None)
+        hi = min(float(s.t[-1]) for n in REQUIRED if (s := streams[n]) is not None)
+        sel = (thrust.t >= lo) & (thrust.t <= hi)
+        if np.count_nonzero(sel) < 2:
+            raise LogError(f"{path}: the required signals of the {fmt} log do not overlap in "
+                           "time")
+        base = thrust.t[sel]
     shifted = {n: Stream(s.t - t0, s.values) for n, s in streams.items()
                if s is not None and s.t.size}
     t = base - t0
     values: dict[str, Any] = {}
     for name in SIGNALS:
         s = shifted.get(name)
-        if s is None:
+        if s is None and name in REQUIRED:
+            width = {"attitude": 4, "thrust_command": 0}.get(name, 3)
+            values[name] = np.full((t.size, width) if width else t.size, np.nan)
+        elif s is None:
             values[name] = None
         elif name == "attitude":
             values[name] = resample_quat(t, s)
         else:
             values[name] = resample(t, s)
-    kept = ("battery_voltage", "battery_current", "specific_force", "thrust_command")
+    kept = ("battery_voltage", "battery_current", "battery_charge", "specific_force",
+            "thrust_command")
     native: dict[str, Stream] = {n: shifted[n] for n in kept if n in shifted}
     log = FlightLog(path=path, format=fmt, t=t, params=params, airframe=airframe,
                     sources=sources, streams=native, warnings=warnings,
-                    actuator_unit=actuator_unit, time_origin=t0, **values)
+                    actuator_unit=actuator_unit, time_origin=t0, firmware=firmware,
+                    missing=missing, **values)
     _check_units(log)
     return log
 
@@ -255,8 +298,9 @@ def assemble(path: str, fmt: str, streams: Mapping[str, Stream | None],
 def _check_units(log: FlightLog) -> None:
     """Sanity checks of the units a reader produced (a failure is a reader bug or a foreign
     variant of a format): a broken log is better refused than silently misread."""
-    f = np.nanmedian(np.linalg.norm(log.specific_force, axis=1))
-    if not 1.0 < f < 100.0:
+    norm = np.linalg.norm(log.specific_force, axis=1)
+    f = float(np.median(norm[np.isfinite(norm)])) if np.any(np.isfinite(norm)) else math.nan
+    if math.isfinite(f) and not 1.0 < f < 100.0:
         raise LogError(f"{log.path}: specific force median |f| = {f:.3g} (expected m/s², "
                        "≈ 9.8 at rest); unsupported unit variant")
     if log.battery_voltage is not None:

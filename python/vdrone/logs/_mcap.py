@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import os
 import tempfile
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from .. import _vdrone
 from .._optional import require
@@ -26,15 +27,32 @@ from ..config import Config, resolve
 from ..flight import FIELDS
 
 if TYPE_CHECKING:
-    from ..replay import Replay
     from ._flightlog import FlightLog
 
-__all__ = ["to_mcap"]
+__all__ = ["Estimates", "to_mcap"]
+
+
+class Estimates(Protocol):
+    """What :func:`to_mcap` reads of a :func:`vdrone.replay` result (:class:`vdrone.Replay`
+    has it): the sample indices into the log, the observers' estimates, ``T_max`` and the
+    vehicle config (this module does not import :mod:`vdrone.replay`, which imports
+    :mod:`vdrone.logs`)."""
+
+    @property
+    def indices(self) -> npt.NDArray[np.intp]: ...
+    @property
+    def thrust_max(self) -> float | None: ...
+    @property
+    def lift_loss_vdo(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def force_ndo(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def config(self) -> Config | None: ...
 
 _RECORD_TOPICS = ("/state", "/reference", "/control", "/battery", "/observers")
 
 
-def _arrays(log: FlightLog, estimates: Replay | None) -> dict[str, Any]:
+def _arrays(log: FlightLog, estimates: Estimates | None) -> dict[str, Any]:
     """The record arrays of ``FIELDS`` for ``log`` (NaN where the flight has no such signal)."""
     n = len(log)
     nan = np.full(n, np.nan)
@@ -68,7 +86,7 @@ def _arrays(log: FlightLog, estimates: Replay | None) -> dict[str, Any]:
     return a
 
 
-def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | None = None,
+def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Estimates | None = None,
             *, config: Any = None) -> None:
     """Write ``log`` as a vdrone MCAP log at ``path`` (see the module doc): the simulator's
     topics and schemas, so that a real flight opens in Foxglove with a simulated flight's layout

@@ -13,7 +13,7 @@ import numpy as np
 
 from .._optional import require
 from .._vdrone import LogError
-from ._flightlog import FlightLog, Stream, assemble, sorted_stream
+from ._flightlog import FlightLog, Stream, assemble, numeric_params, sorted_stream
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 
@@ -37,14 +37,52 @@ def _truncation(data: bytes) -> int:
     return n - pos
 
 
-def read_ulog(path: str) -> FlightLog:
+_DEFINITION_TYPES = frozenset(b"BIMFPQ")
+_DATA_TYPES = frozenset(b"ALC")
+_PARAM_TYPES = ("int32_t", "float")
+
+
+def check_definitions(path: str, data: bytes) -> None:
+    """Walk the definitions section (after the 16-byte header, up to the first ``A``/``L``/``C``
+    message) before pyulog does: every message must be complete, of a definition type, not
+    empty, and a parameter (``P``/``Q``) typed ``int32_t`` or ``float``. pyulog's own recovery
+    from a damaged definitions section can seek backwards forever; here it is a
+    :class:`vdrone.LogError` naming the offset."""
+    if len(data) < 16 or not data.startswith(ULOG_MAGIC[:4]):
+        raise LogError(f"{path}: not a readable ULog file (the 16-byte header is missing)")
+    pos, n = 16, len(data)
+    while True:
+        if pos + 3 > n:
+            raise LogError(f"{path}: the ULog ends in its definitions section (byte {pos}): no "
+                           "data")
+        size, kind = struct.unpack_from("<HB", data, pos)
+        if kind in _DATA_TYPES:
+            return
+        where = f"{path}: ULog definitions, message at byte {pos}"
+        if kind not in _DEFINITION_TYPES:
+            raise LogError(f"{where} has the unknown type {kind} ({chr(kind)!r}): the "
+                           "definitions are damaged")
+        if size == 0 or pos + 3 + size > n:
+            raise LogError(f"{where} (type {chr(kind)!r}) declares {size} bytes, "
+                           f"{n - pos - 3} remain: the definitions are damaged")
+        if kind in b"PQ":
+            body = data[pos + 3 + (kind == ord("Q")):pos + 3 + size]
+            key = body[1:1 + body[0]].decode("ascii", "replace") if body else ""
+            typ = key.split(" ")[0]
+            if typ not in _PARAM_TYPES:
+                raise LogError(f"{where}: parameter `{key}` has the type {typ!r} (a ULog "
+                               "parameter is int32_t or float)")
+        pos += 3 + size
+
+
+def read_ulog(path: str, need: str = "flight") -> FlightLog:
     """Read a ULog file (see the module doc for the topics)."""
     require("pyulog", "logs", "reading a ULog file")
     from pyulog import ULog
-    from pyulog.core import ULogException
 
     with open(path, "rb") as f:
         data = f.read()
+    check_definitions(path, data)
     warnings: list[str] = []
     tail = _truncation(data)
     if tail:
@@ -53,7 +91,7 @@ def read_ulog(path: str) -> FlightLog:
     try:
         with contextlib.redirect_stdout(out):
             ulog = ULog(io.BytesIO(data), _TOPICS, True)
-    except (ULogException, struct.error, ValueError, IndexError, KeyError, UnicodeError) as e:
+    except Exception as e:  # pyulog's own exceptions and whatever a damaged file provokes
         raise LogError(f"{path}: not a readable ULog file (pyulog: {type(e).__name__}: {e})") \
             from e
     if ulog.file_corruption:
@@ -64,7 +102,11 @@ def read_ulog(path: str) -> FlightLog:
             topics[d.name] = d.data
         else:
             warnings.append(f"ignored instance {d.multi_id} of `{d.name}`")
-    params = {k: float(v) for k, v in ulog.initial_parameters.items()}
+    params = numeric_params(path, ulog.initial_parameters)
+    version = ulog.msg_info_dict.get("ver_sw_release")
+    firmware = "PX4 " + str(ulog.msg_info_dict.get("ver_sw", "")) [:8] if version is None else \
+        f"PX4 v{(int(version) >> 24) & 0xFF}.{(int(version) >> 16) & 0xFF}." \
+        f"{(int(version) >> 8) & 0xFF}"
 
     def ts(topic: str) -> Any:
         return topics[topic]["timestamp"] * 1e-6
@@ -154,4 +196,5 @@ def read_ulog(path: str) -> FlightLog:
         unit = "µs PWM (actuator_outputs)"
     airframe = int(params["SYS_AUTOSTART"]) if "SYS_AUTOSTART" in params else None
     fmt = f"PX4 ULog ({topic_set} topic set)"
-    return assemble(path, fmt, streams, sources, params, airframe, unit, warnings)
+    return assemble(path, fmt, streams, sources, params, airframe, unit, warnings, need=need,
+                    firmware=firmware.strip())
