@@ -66,7 +66,7 @@ def _raw_curr(path: Path) -> np.ndarray:
 def test_shipped_ardupilot_logs_units(name: str) -> None:
     cells, firmware, time_word = SHIPPED[name]
     path = GPL / name
-    with pytest.raises(MissingSignalError, match="`body_rate`.*`IMU`"):
+    with pytest.raises(MissingSignalError, match=r"`body_rate`.*`IMU`"):
         logs.read_log(path)  # no IMU messages: not a flight log for the observers
     with _bounded():
         log = logs.read_log(path, need="battery")

@@ -60,7 +60,9 @@ class LogAnalysis:
 
 def section_flight(fit: BatteryFit, base: Any = None) -> Any:
     """The fitted ``[battery]`` section flown in ``vdrone.Battery`` (the simulator's pack) over
-    the fit's logged current, sample by sample with the log's own intervals: the bus voltage
+    the fit's logged current, sample by sample with the log's own intervals (an interval longer
+    than 0.5 s in equal steps of the same current, which the exact step makes no difference to):
+    the bus voltage
     (V) at the fit's samples, to compare with :attr:`BatteryFit.model`."""
     from ._vdrone import Battery
 
@@ -69,7 +71,10 @@ def section_flight(fit: BatteryFit, base: Any = None) -> Any:
     out = np.empty(fit.t.size)
     out[0] = bat.voltage - fit.current[0] * fit.r0 if fit.t.size else math.nan
     for k in range(1, fit.t.size):
-        bat.step(float(fit.current[k]), float(fit.t[k] - fit.t[k - 1]))
+        dt = float(fit.t[k] - fit.t[k - 1])
+        parts = max(1, math.ceil(dt / 0.5))  # the pack's step takes dt ≤ 1 s; exact when split
+        for _ in range(parts):
+            bat.step(float(fit.current[k]), dt / parts)
         out[k] = bat.voltage
     return out
 

@@ -215,14 +215,21 @@ def _lift_lines(a: LogAnalysis, figs: dict[str, str]) -> list[str]:
         lines += ["#### Why the VDO differs (`vdrone.replay_diagnosis.vdo_diagnosis`)", "",
                   "The same hover replayed with one ingredient changed at a time (lift loss at "
                   "the end, %):", "", "| run | VDO | NDO |", "|---|---|---|"]
-        for name in ("as logged", "axis smoothed", "velocity smoothed", "vertical only"):
+        for name in ("as logged", "axis smoothed", "velocity smoothed", "vertical only",
+                     "rate from the attitude", "literal VDO"):
             lines.append(f"| {name} | {d[name]['vdo']:.2f} | {d[name]['ndo']:.2f} |")
         pr, cr = d["projected residual"], d["ΔΘᵀ m Δv / Δt"]
         lines += ["", f"Without an observer: mean of Θᵀr {pr['mean of Θᵀr']:.2f} %, Θᵀ of the "
                   f"mean r {pr['Θᵀ of mean r']:.2f} %; measured {d['measured']:.2f} %. The "
                   f"discrete product term ΔΘᵀ m Δv / Δt averages {cr['end_mean']:.4f} N/kg over "
                   f"the last {r.reference:g} s and {cr['reference_mean']:.4f} N/kg over the "
-                  f"first (thrust {cr['thrust_per_kg']:.2f} N/kg).", ""]
+                  f"first (thrust {cr['thrust_per_kg']:.2f} N/kg).", "",
+                  "The corrected VDO's own drive `ζ̇ m v = λ Θ̇ᵀ m v` (Θ̇ from the gyro), filtered "
+                  f"at its bandwidth, changes by {d['Θ̇ᵀv']['filtered_change_pct']:.2f} % of the "
+                  "thrust between the reference span and the end (mean Θ̇ᵀv "
+                  f"{d['Θ̇ᵀv']['reference_mean']:.3f} → {d['Θ̇ᵀv']['end_mean']:.3f} m/s²); the "
+                  "literal VDO, which lacks that term, minus the corrected one is "
+                  f"{d['literal VDO']['vdo'] - d['as logged']['vdo']:.2f} %.", ""]
     lines += _reading(a)
     return lines
 

@@ -133,14 +133,17 @@ def _vehicle(vehicle: Any) -> tuple[Config | None, float | None, float | None]:
 
 def replay(log: FlightLog | str | os.PathLike[str], *, vehicle: Any = None,
            window: tuple[float, float] | None = None, reference: float = 5.0,
-           gain: float | None = None, gravity: float = 9.81) -> Replay:
+           gain: float | None = None, gravity: float = 9.81,
+           vdo_variant: str = "corrected") -> Replay:
     """Run the VDO and the NDO over the hover of ``log`` (a :class:`FlightLog` or a path) at the
     log's own sample times (see the module doc).
 
     ``vehicle``: ``None`` (dimensionless), or a config-like / TOML path giving mass and thrust
     model; ``window``: ``(start, end)`` s on ``log.t`` (default :func:`hover_window`);
     ``reference``: the span (s) at the start of the window that defines the ratios' 1; ``gain``:
-    the observers' bandwidth λ (1/s, default vd-core's, both observers the same).
+    the observers' bandwidth λ (1/s, default vd-core's, both observers the same);
+    ``vdo_variant``: ``"corrected"`` (vd-core's default, with the ``− ζ̇ m v`` term) or
+    ``"literal"`` (the paper's equation as printed).
 
     ``summary`` holds the figures of the report: end-of-hover ratios (mean over the last
     ``reference`` s), their correlation with the voltage prediction (1-s averages), the slope of
@@ -182,7 +185,7 @@ def replay(log: FlightLog | str | os.PathLike[str], *, vehicle: Any = None,
     # start both observers at the static estimate of the reference span, Δf₀ = mean(f − m f_up)
     # (≈ 0 per unit mass by the choice of η₀; the model's offset with a vehicle)
     df0 = float(np.mean(f[ref] - m * up[ref]))
-    vdo = VDO(gain, df0, mass=m, gravity=gravity)
+    vdo = VDO(gain, df0, mass=m, gravity=gravity, variant=vdo_variant)
     ndo = NDO(gain, df0 * axis[0], mass=m, gravity=gravity)
     ll_vdo = vdo.run(v, q, w, f, dt)
     force = ndo.run(v, q, w, f, dt)
