@@ -10,8 +10,8 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
-from vdrone import logs, replay  # noqa: E402
-from vdrone.replay_diagnosis import vdo_diagnosis  # noqa: E402
+from vdrone import logs, replay
+from vdrone.replay_diagnosis import vdo_diagnosis
 
 X8 = Path(__file__).parent / "data" / "px4-octo-coaxial-01_07_59.px4log"
 

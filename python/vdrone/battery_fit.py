@@ -211,6 +211,15 @@ class BatteryFit:
         return self.branches[0][1]
 
     @property
+    def noise_floor(self) -> float:
+        """The voltage scatter the logged samples carry at a steady load (V): RMS of the
+        successive voltage differences where the current changed by less than 1 A, over √2 (the
+        RMS error no model of the current can go below)."""
+        dv, di = np.diff(self.voltage), np.diff(self.current)
+        steady = np.abs(di) < 1.0
+        return float(np.sqrt(np.mean(dv[steady] ** 2) / 2)) if np.any(steady) else math.nan
+
+    @property
     def capacity_identified(self) -> bool:
         """Whether ``Q`` is inside its bounds (a flight that draws too little charge for the OCV
         to move leaves it at a bound)."""
@@ -257,6 +266,7 @@ class BatteryFit:
             "naive": {"a_v": self.naive.a, "b_v_per_ah": self.naive.b, "r_ohm": self.naive.r,
                       "rms_fit_v": self.rms_naive_fit, "rms_holdout_v": self.rms_naive_holdout},
             "charge_ah": self.charge_ah, "capacity_param_ah": self.capacity_param_ah,
+            "noise_floor_v": self.noise_floor,
             "notes": list(self.notes),
         }
 

@@ -154,7 +154,9 @@ def _fit_lines(a: LogAnalysis, figs: dict[str, str], toml_name: str) -> list[str
     else:
         lines.append("| RMS cross-segment (V) | — (no rest followed by a flight inside the log) |")
     lines.append(f"| exported `[battery]` flown in `vdrone.Battery` vs the fit, RMS (V) | "
-                 f"{_f(a.section_rms)} |")
+                 f"{_f(a.section_rms, '.1e')} |")
+    lines.append(f"| voltage scatter at a steady load (V, the noise floor) | "
+                 f"{_f(fit.noise_floor)} |")
     lines += ["", "Notes: " + "; ".join(fit.notes) + ".", "",
               f"The `[battery]` section the simulator accepts is in `{toml_name}`: "
               "`vd-sim compare --config` flies this pack.", ""]
@@ -305,6 +307,17 @@ def report(analyses: list[LogAnalysis], sections: list[str], rows: list[list[str
               "the log, continued from the fit; cross-segment: fitted before a rest, predicted "
               "from that rest on. No two shipped logs share an aircraft, so there is no "
               "cross-flight figure.", ""]
+    worse = [a for a in analyses if a.fit is not None and not math.isnan(a.fit.rms_holdout)
+             and a.fit.rms_holdout >= a.fit.rms_naive_holdout]
+    if worse:
+        lines += ["Where the model does not beat the naive reference on the held-out tail: "
+                  + "; ".join(f"`{a.name}` ({a.fit.rms_holdout:.3f} V against "
+                              f"{a.fit.rms_naive_holdout:.3f} V, in-sample "
+                              f"{a.fit.rms_fit:.3f} / {a.fit.rms_naive_fit:.3f} V; voltage "
+                              f"scatter at a steady load {a.fit.noise_floor:.3f} V, samples every "
+                              f"{float(np.median(np.diff(a.fit.t))):.1f} s)"
+                              for a in worse if a.fit is not None)
+                  + ". See the notes of each log's fit.", ""]
     lines += sections
     if table is not None and first is not None and first.fit is not None:
         lines += ["", "## The paper's Table II with the fitted pack", "",
