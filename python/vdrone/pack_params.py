@@ -22,11 +22,14 @@ fitted capacity, ``OCV`` the fit's per-cell table):
   the full-throttle load);
 * ``BAT1_N_CELLS = N``; ``BAT1_V_CHARGED``/``BAT1_V_EMPTY`` checked against the resting voltage
   per cell and the fit's end-of-flight OCV;
-* ``MOT_BAT_VOLT_MAX = 4.2 N`` and ``MOT_BAT_VOLT_MIN = 3.3 N`` (the upstream recommendations),
-  beside the loaded range the log shows;
+* ``MOT_BAT_VOLT_MAX = 4.2 N`` (range 6–53 V) and ``MOT_BAT_VOLT_MIN = 3.3 N`` (6–42 V), the
+  recommendations of the current ``AP_MotorsMulticopter.cpp`` (older releases recommended 4.4 N
+  and 3.5 N within 6–35 V), beside the loaded range the log shows;
 * ``BATT_LOW_VOLT = N OCV(s_res) − R I_hover``: the loaded voltage at the logged hover load when
   the pack is at the reserve SoC ``s_res`` (default 25 %); the reserve it leaves is
   ``s_res Q`` A h, ``60 s_res Q / I_hover`` minutes at that load;
+* ``BATT_LOW_VOLT`` and ``BATT_ARM_VOLT`` have no documented range upstream (units V): they are
+  bounded here to 0–100 V;
 * ``BATT_ARM_VOLT = N OCV(s_res + ΔSoC)`` with ``ΔSoC`` the SoC the logged flight used: a pack
   armed below it would end a flight like this one under the reserve.
 """
@@ -133,7 +136,7 @@ def parameters_to_set(fit: BatteryFit, log: FlightLog, *, reserve: float = 0.25)
                    f"check: the fit ends the flight at OCV "
                    f"{float(ocv(np.array([soc_end]), fit.table)[0]):.3f} V/cell (SoC "
                    f"{100 * soc_end:.0f} %)", p.get("BAT1_V_EMPTY", p.get("BAT_V_EMPTY"))),
-        Suggestion("ArduPilot", "MOT_BAT_VOLT_MAX", 4.2 * n, "V", 6.0, 53.5, _AP_MOT,
+        Suggestion("ArduPilot", "MOT_BAT_VOLT_MAX", 4.2 * n, "V", 6.0, 53.0, _AP_MOT,
                    f"4.2 V × {n} cells (upstream recommendation); the log's highest voltage "
                    f"{float(np.max(fit.voltage)):.2f} V", p.get("MOT_BAT_VOLT_MAX")),
         Suggestion("ArduPilot", "MOT_BAT_VOLT_MIN", 3.3 * n, "V", 6.0, 42.0, _AP_MOT,
@@ -141,7 +144,8 @@ def parameters_to_set(fit: BatteryFit, log: FlightLog, *, reserve: float = 0.25)
                    f"voltage {float(np.min(fit.voltage)):.2f} V", p.get("MOT_BAT_VOLT_MIN")),
         Suggestion("ArduPilot", "BATT_LOW_VOLT", low_v, "V", 0.0, 100.0, _AP_BATT,
                    f"{n} × OCV({100 * reserve:.0f} % SoC) − {r:.4f} Ω × {i_hover:.1f} A "
-                   f"(median flying current): {reserve_text}",
+                   f"(median flying current): {reserve_text}; upstream documents no range "
+                   "(units V), bounded here to 0–100 V",
                    p.get("BATT_LOW_VOLT", p.get("LOW_VOLT"))),
         Suggestion("ArduPilot", "BATT_ARM_VOLT", arm_v if known else None, "V", 0.0, 100.0,
                    _AP_BATT,
@@ -150,6 +154,7 @@ def parameters_to_set(fit: BatteryFit, log: FlightLog, *, reserve: float = 0.25)
                     f"a flight like this one ends under the {100 * reserve:.0f} % reserve")
                    if known else "not derived: the flight does not identify the capacity, so "
                    "the share of the pack it used is unknown", p.get("BATT_ARM_VOLT")),
+        # (BATT_ARM_VOLT: no upstream range either, units V; bounded here to 0–100 V)
     ]
     return [_clip(s) for s in out]
 
