@@ -108,10 +108,12 @@ def analyse(path: str | os.PathLike[str], *, vehicle: Any = None, progress_bar: 
         return a
     except LogError as e:  # no hover: the whole flight may still be replayed
         a.replay_error = str(e)
-    try:
+    try:  # airborne span; referenced to the hover's start when there is one (not the climb)
         span = hover_window(log, max_climb=50.0, max_speed=50.0, max_tilt_deg=60.0,
                             min_height=1.0, min_duration=10.0)
-        a.whole = replay(log, vehicle=vehicle, window=span)
+        start = a.hover.window[0] if a.hover is not None and a.hover.window[0] < span[1] \
+            else span[0]
+        a.whole = replay(log, vehicle=vehicle, window=(start, span[1]))
     except LogError:
         a.whole = None
     if a.hover is not None:

@@ -204,8 +204,10 @@ def _lift_lines(a: LogAnalysis, figs: dict[str, str]) -> list[str]:
         lines.append(f"| {label} | {_f(None if e is None else 100 * (1 - e), '.2f')} % | {corr} "
                      f"| {_f(None if ew is None else 100 * (1 - ew), '.2f')} % |")
     if w is not None:
-        lines += ["", f"Whole flight: {w.window[0]:.2f}–{w.window[1]:.2f} s (airborne: 1 m above "
-                  "take-off, tilt below 60°, trimmed 1 s), reference its first "
+        lines += ["", f"Whole flight: {w.window[0]:.2f}–{w.window[1]:.2f} s — from the start of "
+                  "the hover (the reference span, so that the climb after take-off is not the "
+                  "reference) to the end of the airborne span (1 m above take-off, tilt below "
+                  "60°, trimmed 1 s), reference its first "
                   f"{w.reference:g} s."]
     lines += ["", f"The observers differentiate the velocity ({a.log.sources.get('velocity')}), "
               f"which changes {s['velocity_update_hz']:.1f} times a second ({s['rate_hz']:.1f} Hz "
