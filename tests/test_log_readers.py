@@ -224,3 +224,29 @@ def test_mutated_logs_end_in_a_log_or_a_log_error(tmp_path: Path, src: Path, kin
                 assert str(p) in str(e)
                 return
     assert isinstance(out, FlightLog)
+
+
+def test_multi_log_report(tmp_path: Path) -> None:
+    """``python -m vdrone replay LOG1 LOG2``: one report, a table row per log, a section per log
+    with its figures and [battery] file; the battery-only logs say why there is no lift loss."""
+    import json
+
+    from vdrone.__main__ import main
+
+    out = tmp_path / "out"
+    paths = [GPL / "underpowered.log", GPL / "mechanical_fail.log"]
+    assert main(["replay", *map(str, paths), "--out", str(out), "--no-progress"]) == 0
+    md = (out / "report.md").read_text()
+    assert md.startswith("# Real flights")
+    rows = [line for line in md.splitlines() if line.startswith("| `")]
+    assert [r.split(" | ")[0] for r in rows] == ["| `underpowered.log`", "| `mechanical_fail.log`"]
+    assert md.count("### Fitted pack") == 2 and "No lift-loss replay: the log has no" in md
+    assert "RMS cross-segment (V): model / naive" in md  # underpowered lands and takes off again
+    summary = json.loads((out / "figures" / "report.json").read_text())
+    assert [s["log"] for s in summary["logs"]] == ["underpowered.log", "mechanical_fail.log"]
+    assert summary["logs"][0]["cross_segment"]["rms_v"] < summary["logs"][0]["cross_segment"][
+        "rms_naive_v"]
+    for name in ("underpowered", "mechanical_fail"):
+        assert (out / "figures" / name / "battery_fit.png").stat().st_size > 1000
+        cfg = vdrone.Config.from_file(out / "figures" / f"report_{name}_battery.toml")
+        assert cfg["battery"]["cells"] in (3, 4)
