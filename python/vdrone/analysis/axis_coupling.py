@@ -53,6 +53,13 @@ NOISE_SETS = {
 # --------------------------------------------------------------------------- linear model
 
 
+def _median_not_diverged(rows: list[tuple[str, float, float]]) -> float:
+    """Median of the largest ρ over the flights that did not diverge (a diverging flight's
+    Δf/(f − Δf) has no meaning), NaN if every flight diverged."""
+    r = [x for e, _, x in rows if e != "diverged" and math.isfinite(x)]
+    return float(np.median(r)) if r else math.nan
+
+
 def model_section(fig_dir: Path | None) -> dict[str, Any]:
     """A: the least-damped pole against ρ, the critical ρ per variant, the closed form."""
     rhos = [0.0, 0.2, 0.34, 0.5, 0.6, 0.7, 0.8, 1.0, 1.5]
@@ -481,7 +488,7 @@ def monte_carlo_section(workers: int, n: int, duration: float) -> None:
             res[vname].append((f.end_reason, float(np.sqrt(np.mean(ez ** 2))) if w.any()
                                else math.nan, float(np.nanmax(r[w])) if w.any() else math.nan))
     print("\n| variant | completed | battery-cutoff | diverged/other | mean z RMSE* (mm) of "
-          "completed | max ρ reached (median over flights) |")
+          "completed | max ρ reached (median over the flights that did not diverge) |")
     print("|---|---|---|---|---|---|")
     for vname, rows in res.items():
         ends = [e for e, _, _ in rows]
@@ -490,7 +497,7 @@ def monte_carlo_section(workers: int, n: int, duration: float) -> None:
         other = len(ends) - len(done) - cut
         print(f"| {vname} | {len(done)} | {cut} | {other} | "
               f"{1e3 * np.mean(done) if done else math.nan:.1f} | "
-              f"{np.nanmedian([r for *_, r in rows]):.2f} |")
+              f"{_median_not_diverged(rows):.2f} |")
 
 
 def stability_section(workers: int, fig_dir: Path | None) -> None:
@@ -498,7 +505,7 @@ def stability_section(workers: int, fig_dir: Path | None) -> None:
     of the limit cycle against K_η and τ_m for vdo, ndo and vdo-torque, beside the lifted
     model's critical ρ. Its flights use the config's default start (not :func:`at_rest`)."""
     from ..study import stability
-    from ..study.sections import Settings
+    from ..study.flying import Settings
 
     res = stability.section(Settings(workers=workers, progress=False))
     print("\n" + stability.markdown(res).replace("## Stability map", "## F. Stability map", 1))

@@ -7,8 +7,13 @@ claim with the figure that supports it, computed here, so a regeneration that ch
 changes the text too).
 
 The package: :mod:`~vdrone.study.catalogue` (controllers, the paper's table, noise, faults, the
-Monte Carlo draws), :mod:`~vdrone.study.sections` (:class:`Settings` and one function per
-section), :mod:`~vdrone.study.report` (Markdown), :mod:`~vdrone.study.figures` (PNG, through
+Monte Carlo draws), :mod:`~vdrone.study.flying` (:class:`Settings`, flying in batches),
+:mod:`~vdrone.study.sections` and :mod:`~vdrone.study.montecarlo` (one function per section),
+:mod:`~vdrone.study.divergence` (every divergence re-flown with the probes of its mechanism),
+:mod:`~vdrone.study.splits` (the design and test sets of the recommended controller) and
+:mod:`~vdrone.study.design` (its design round), :mod:`~vdrone.study.conclusions` (verdicts as
+data), :mod:`~vdrone.study.report`, :mod:`~vdrone.study.narrative`, :mod:`~vdrone.study.verdict`
+and :mod:`~vdrone.study.format` (Markdown), :mod:`~vdrone.study.figures` (PNG, through
 :mod:`vdrone.plot`'s figures) and :mod:`~vdrone.study.generate` (:func:`run`).
 
 Sections (each a function returning plain data, so tests can run them on short settings):
@@ -42,17 +47,15 @@ from .catalogue import (
     SENSOR_NOISE,
     monte_carlo_draws,
 )
+from .flying import Settings
 from .generate import run
+from .montecarlo import endurance, energy_budget, monte_carlo, pairwise
 from .sections import (
-    Settings,
     ablation,
     aggressiveness,
-    endurance,
-    energy_budget,
     faults,
     feed_forward_loop,
     limit_onset,
-    monte_carlo,
     observer_gain,
     table_ii,
 )
@@ -74,6 +77,7 @@ __all__ = [
     "monte_carlo",
     "monte_carlo_draws",
     "observer_gain",
+    "pairwise",
     "run",
     "table_ii",
 ]

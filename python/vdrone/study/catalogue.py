@@ -12,22 +12,53 @@ from .. import _vdrone
 from ..config import preset
 
 __all__ = [
-    "CONTROLLERS", "DESCRIPTIONS", "FAULTS", "LEGACY_MONTE_CARLO_RANGES", "MONTE_CARLO_RANGES",
-    "PAPER_TABLE_II", "SENSOR_NOISE", "monte_carlo_draws", "worst_draw",
+    "BUILT_CONTROLLERS",
+    "COMPOSITIONS",
+    "CONTROLLERS",
+    "DESCRIPTIONS",
+    "FAULTS",
+    "INDUSTRY",
+    "LEGACY_MONTE_CARLO_RANGES",
+    "MONTE_CARLO_RANGES",
+    "PAPER_TABLE_II",
+    "RECOMMENDED",
+    "SENSOR_NOISE",
+    "monte_carlo_draws",
+    "worst_draw",
 ]
 
 #: The paper's Table II (e_z, real flight, > 280 s): controller → ``{"rmse": m, "mae": m}``,
 #: from ``vd_sim::report::PAPER_TABLE_II`` (the numbers ``vd-sim compare`` prints).
 PAPER_TABLE_II: dict[str, dict[str, float]] = _vdrone.PAPER_TABLE_II
 
-#: Every controller of the study, in table order.
+#: The controller vdrone recommends (issue 25; docs/RECOMMENDED_CONTROLLER.md).
+RECOMMENDED = "vdrone"
+
+#: The industry stacks the recommended controller is scored against (a stored real-ArduCopter
+#: SITL result joins them when present: :mod:`vdrone.study.sitl`).
+INDUSTRY: tuple[str, ...] = ("px4", "ardupilot")
+
+#: Controllers built from another kind and config overrides, flown that way by a build without a
+#: kind of that name (``vd-sim``'s ``ControllerKind::Vdrone`` composes the same parameters; its
+#: unit test checks that they are the composition's): name → (kind, overrides; a value
+#: ``"@key"`` is copied from that key of the flight's config).
+COMPOSITIONS: dict[str, tuple[str, dict[str, Any]]] = {
+    RECOMMENDED: ("vdo-vff", {}),
+}
+
+#: The controller kinds of this build.
+BUILT_CONTROLLERS: frozenset[str] = frozenset(_vdrone.controller_descriptions())
+
+#: Every controller of the study, in table order (the recommended one first).
 CONTROLLERS: tuple[str, ...] = (
-    "baseline", "pid", "ndo", "vdo", "vdo-literal",
+    RECOMMENDED, "baseline", "pid", "ndo", "vdo", "vdo-literal",
     "px4-battery", "px4-hover", "px4", "ardupilot-battery", "ardupilot", "vdo-vff", "vdo-torque",
 )
 
 #: What each controller is, for the tables (``ControllerKind::description`` in vd-sim).
-DESCRIPTIONS: dict[str, str] = _vdrone.controller_descriptions()
+DESCRIPTIONS: dict[str, str] = {
+    RECOMMENDED: "vdrone's recommended controller: VDO + SMO + bus-voltage feed-forward",
+    **_vdrone.controller_descriptions()}
 
 #: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.
 SENSOR_NOISE: dict[str, Any] = {
@@ -50,7 +81,7 @@ FAULTS: dict[str, dict[str, Any]] = {
 #: ``paper`` preset's value. Chosen so that with the nominal controllers a cut-off is the
 #: exception: the worst corner (:func:`worst_draw`) must still fly the Monte Carlo duration at the
 #: highest hover power of the study (checked and printed by
-#: :func:`vdrone.study.sections.energy_budget`).
+#: :func:`vdrone.study.montecarlo.energy_budget`).
 MONTE_CARLO_RANGES: dict[str, tuple[float, float]] = {
     "battery.r0_per_cell ×": (1.0, 2.0),
     "battery.capacity_ah ×": (0.85, 1.0),

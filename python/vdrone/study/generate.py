@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import resource
 import subprocess
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -14,8 +16,20 @@ import numpy as np
 
 from .. import plot
 from ..flight import Comparison
-from . import figures, report, sections, stability, upstream
-from .sections import Settings
+from . import (
+    divergence,
+    figures,
+    flying,
+    montecarlo,
+    recommended,
+    report,
+    sections,
+    splits,
+    stability,
+    upstream,
+)
+from .catalogue import BUILT_CONTROLLERS, COMPOSITIONS, FAULTS, RECOMMENDED
+from .flying import Settings
 
 
 def _commit() -> str:
@@ -42,10 +56,13 @@ def _previous(out: Path) -> dict[str, Any] | None:
 def run(out: Path, settings: Settings) -> dict[str, Any]:
     """Run every section, write ``RESULTS.md``, ``results.json`` and ``figures/`` into ``out``.
 
+    ``out``'s parent is taken as the repository root (``benches/instructions.json``, the stored
+    SITL result ``docs/sitl/results.json``). Prints the wall time of each section to stderr.
     Before anything is overwritten, the ``results.json`` already in ``out`` is read: the
     conclusions whose verdict changed since then get a paragraph each in "What changed since the
     previous version" (:func:`vdrone.study.report.what_changed`)."""
     started = time.perf_counter()
+    load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     cpu_started = _cpu_time()
     out = Path(out)
     previous = _previous(out)
@@ -56,13 +73,15 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
         t = time.perf_counter()
         value = fn(*args, **kwargs)
         timings[name] = time.perf_counter() - t
+        print(f"[study] {name}: {timings[name]:.0f} s (total {time.perf_counter() - started:.0f}"
+              " s)", file=sys.stderr, flush=True)
         return value
 
     t2 = timed("table_ii", sections.table_ii, settings)
     results["table_ii"] = t2["rows"]
     results["headline"] = {"paper": {"rows": t2["rows"], "start": t2["start"],
                                      "duration": t2["duration"]}}
-    for name in sections.available_presets(settings.presets):
+    for name in flying.available_presets(settings.presets):
         if name == "paper":
             continue
         h = timed(f"table_ii[{name}]", sections.table_ii, settings, name, full=False)
@@ -74,11 +93,22 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     results["table_ii_rest"] = {"rows": rest["rows"], "start": rest["start"],
                                 "duration": rest["duration"]}
     del rest
-    for name in ("aggressiveness", "observer_gain", "monte_carlo", "faults", "feed_forward_loop",
-                 "endurance", "ablation"):
-        results[name] = timed(name, getattr(sections, name), settings)
+    for name, fn in (("aggressiveness", sections.aggressiveness),
+                     ("observer_gain", sections.observer_gain),
+                     ("monte_carlo", montecarlo.monte_carlo), ("faults", sections.faults),
+                     ("feed_forward_loop", sections.feed_forward_loop),
+                     ("endurance", montecarlo.endurance), ("ablation", sections.ablation)):
+        results[name] = timed(name, fn, settings)
+    if "realistic" in flying.available_presets(settings.presets):
+        results["monte_carlo_realistic"] = timed(
+            "monte_carlo[realistic]", montecarlo.monte_carlo, settings, preset_name="realistic",
+            controllers=settings.realistic_controllers, count=settings.monte_carlo_realistic)
     results["stability_map"] = timed("stability_map", stability.section, settings)
-    results["energy_budget"] = sections.energy_budget(
+    results["sensor_failures"] = timed("sensor_failures", recommended.sensor_failures, settings)
+    results["divergences"] = timed(
+        "divergences", divergence.section, settings, results,
+        {name: sections.fault_config(settings, name) for name in FAULTS})
+    results["energy_budget"] = montecarlo.energy_budget(
         settings, {r["controller"]: r["mean_power_w"] for r in t2["rows"]})
     for c, s in results["monte_carlo"]["summary"].items():
         s["endurance"] = results["endurance"]["summary"].get(c)
@@ -88,10 +118,20 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
     for check in results["upstream"]:
         by_comparator.setdefault(check["comparator"], []).append(check)
     results["upstream_by_comparator"] = by_comparator
+    root = out.resolve().parent
+    mcs = {"paper": results["monte_carlo"]}
+    if "monte_carlo_realistic" in results:
+        mcs["realistic"] = results["monte_carlo_realistic"]
+    results["recommended"] = {"name": RECOMMENDED, "composition": COMPOSITIONS.get(RECOMMENDED),
+                              "built": RECOMMENDED in BUILT_CONTROLLERS,
+                              "verdict": recommended.verdict(mcs, root),
+                              "tick_cost": recommended.tick_cost(root),
+                              "split": splits.describe()}
     results["questions"] = report.questions(results)
     results["conclusions"] = report.conclusions(results)
     results["what_changed"] = report.what_changed(previous, results)
     results["meta"] = {
+        "load_average": load_start,
         "commit": _commit(), "wall_time_s": time.perf_counter() - started,
         "section_wall_time_s": timings,
         "previous_commit": (previous or {}).get("meta", {}).get("commit"),

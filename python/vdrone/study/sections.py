@@ -1,148 +1,31 @@
-"""The study's sections, each a function of :class:`Settings` returning plain data (so tests can run
-them on short settings): :func:`table_ii`, :func:`aggressiveness`, :func:`observer_gain`,
-:func:`monte_carlo`, :func:`faults`, :func:`feed_forward_loop`."""
+"""The study's flying sections, each a function of :class:`~vdrone.study.flying.Settings`
+returning plain data (so tests can run them on short settings): :func:`table_ii`,
+:func:`aggressiveness`, :func:`observer_gain`, :func:`ablation`, :func:`faults`,
+:func:`feed_forward_loop`. The Monte Carlo sections are in :mod:`~vdrone.study.montecarlo`."""
 
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from .. import _vdrone
 from ..config import PRESETS, Config, preset
-from ..flight import Flight, flatten_metrics, simulate_many
-from .catalogue import (
-    CONTROLLERS,
-    FAULTS,
-    MONTE_CARLO_RANGES,
-    SENSOR_NOISE,
-    monte_carlo_draws,
-    worst_draw,
+from ..flight import Flight, flatten_metrics
+from .catalogue import FAULTS, MONTE_CARLO_RANGES, SENSOR_NOISE
+from .flying import (
+    Settings,
+    available_presets,
+    base_config,
+    endurance_of,
+    fly,
+    fly_reduced,
+    start_of,
+    stats,
+    window_of,
+    with_start,
 )
-
-
-@dataclass
-class Settings:
-    """How much to fly. :meth:`quick` is the short version the tests run."""
-
-    duration: float = 300.0
-    periods: tuple[float, ...] = (20.0, 10.0, 6.0, 5.0, 4.0)
-    gains: tuple[float, ...] = (0.5, 1.0, 2.0, 5.0, 10.0)
-    monte_carlo: int = 200
-    #: Duration of every Monte Carlo flight (s); chosen with the energy budget of
-    #: :func:`energy_budget` so that a cut-off is the exception.
-    monte_carlo_duration: float = 180.0
-    fault_time: float = 60.0
-    fault_duration: float = 120.0
-    workers: int | None = None
-    progress: bool = True
-    controllers: tuple[str, ...] = CONTROLLERS
-    #: Presets of the headline Table II (each flown if it exists in this build).
-    presets: tuple[str, ...] = ("paper", "realistic")
-    #: Duration of the "from rest" Table II (s).
-    rest_duration: float = 60.0
-    #: Draws of the endurance experiment, and its longest flight (s).
-    endurance_draws: int = 4
-    endurance_duration: float = 1800.0
-    #: Sample rate (Hz) of the records the sections that need time series keep.
-    record_hz: int = 20
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @classmethod
-    def quick(cls) -> Settings:
-        """A few seconds of flying per section (for tests and smoke runs)."""
-        return cls(
-            duration=14.0, periods=(10.0, 5.0), gains=(1.0, 5.0), monte_carlo=3,
-            monte_carlo_duration=12.0, fault_time=11.0, fault_duration=13.0, progress=False,
-            controllers=("baseline", "ndo", "vdo", "px4", "ardupilot", "vdo-vff"),
-            rest_duration=12.0, endurance_draws=1, endurance_duration=20.0,
-        )
-
-
-def available_presets(names: tuple[str, ...]) -> list[str]:
-    """The names of ``names`` that are presets of this build (``realistic`` may be missing)."""
-    return [n for n in names if n in PRESETS]
-
-
-def _config(duration: float, preset_name: str = "paper", **overrides: Any) -> Config:
-    cfg = preset(preset_name)
-    cfg["scenario.duration"] = duration
-    for key, value in overrides.items():
-        cfg[key.replace("__", ".")] = value
-    return cfg
-
-
-def has_key(cfg: Config, dotted: str) -> bool:
-    """``True`` if the dotted key exists in ``cfg`` (a key of a merge still to come may not)."""
-    node: Any = cfg.to_dict()
-    for part in dotted.split("."):
-        if not isinstance(node, dict) or part not in node:
-            return False
-        node = node[part]
-    return True
-
-
-def _fly(jobs: list[tuple[Config, str]], settings: Settings, record: str | None = None,
-         record_hz: int | None = None) -> list[Flight]:
-    return simulate_many(jobs, workers=settings.workers, progress=settings.progress,
-                         record=record, record_hz=record_hz)
-
-
-def _fly_reduced(
-    jobs: list[tuple[Config, str]], settings: Settings, reduce: Any, batch: int = 32,
-    record: str | None = None, record_hz: int | None = None,
-) -> list[Any]:
-    """Fly ``jobs`` in batches and keep only ``reduce(flight)`` of each: a 300 s flight's record
-    is ~24 MB, so thousands of them must not be held at once."""
-    out: list[Any] = []
-    for i in range(0, len(jobs), batch):
-        out.extend(reduce(f) for f in _fly(jobs[i:i + batch], settings, record, record_hz))
-    return out
-
-
-def _stats(flight: Flight, window: Any) -> dict[str, float]:
-    m = flight.metrics(window)
-    return {
-        "z_rmse": m["z"]["rmse"], "z_mae": m["z"]["mae"],
-        "norm_rmse": m["norm"]["rmse"], "norm_mae": m["norm"]["mae"],
-        "z_max": m["z"]["max"], "lift_loss_rmse": m["lift_loss"]["rmse"],
-    }
-
-
-def _window(flight: Flight) -> Any:
-    """After the transient when the flight is long enough, else the whole flight."""
-    return "transient" if flight.duration > float(flight.config["scenario.transient"]) else None
-
-
-def endurance_of(flight: Flight) -> float | None:
-    """Time of the battery cut-off (s), or ``None`` if the flight did not end by it: the
-    summary's ``endurance_s`` where the build has it, else the duration of a flight whose end
-    reason is ``battery-cutoff``."""
-    summary = flight.summary()
-    if "endurance_s" in summary:
-        e = summary["endurance_s"]
-        return None if e is None or (isinstance(e, float) and math.isnan(e)) else float(e)
-    return flight.duration if flight.end_reason == "battery-cutoff" else None
-
-
-def _start(cfg: Config, start: str | None) -> Config:
-    """``cfg`` with ``scenario.start`` = ``start`` (``None``: the preset's default). A build
-    without the key flies from rest, which is only allowed for ``start = "rest"``."""
-    if start is None:
-        return cfg
-    if has_key(cfg, "scenario.start"):
-        cfg["scenario.start"] = start
-    elif start != "rest":
-        raise _vdrone.InputError(f"scenario.start = {start!r}: this build has no such key")
-    return cfg
-
-
-def start_of(cfg: Config) -> str:
-    """The start of a flight of ``cfg``: ``scenario.start``, or ``"rest"`` in a build without."""
-    return str(cfg["scenario.start"]) if has_key(cfg, "scenario.start") else "rest"
 
 
 def table_ii(settings: Settings, preset_name: str = "paper", start: str | None = None,
@@ -151,8 +34,8 @@ def table_ii(settings: Settings, preset_name: str = "paper", start: str | None =
     with ``scenario.start`` = ``start`` (``None``: the preset's default), ``duration`` (s,
     default ``settings.duration``). ``full``: keep the full records (the paper figures need
     them), else ``settings.record_hz``."""
-    cfg = _start(_config(duration or settings.duration, preset_name), start)
-    flights = _fly([(cfg, c) for c in settings.controllers], settings,
+    cfg = with_start(base_config(duration or settings.duration, preset_name), start)
+    flights = fly([(cfg, c) for c in settings.controllers], settings,
                    record_hz=None if full else settings.record_hz)
     rows = []
     for c, f in zip(settings.controllers, flights, strict=True):
@@ -168,7 +51,7 @@ def table_ii(settings: Settings, preset_name: str = "paper", start: str | None =
             "ez_early": float(np.mean(ez[early])) if early.any() else math.nan,
             "ez_late": float(np.mean(ez[late])) if late.any() else math.nan,
             "window_s": span,
-            "whole": _stats(f, None), "after": _stats(f, _window(f)),
+            "whole": stats(f, None), "after": stats(f, window_of(f)),
             "v_start": float(b[0]), "v_end": float(b[-1]), "soc_end": float(f.soc[-1]),
             "mean_power_w": float(np.mean(power)), "endurance_s": endurance_of(f),
             "wall_time": f.wall_time,
@@ -183,9 +66,9 @@ def aggressiveness(settings: Settings) -> dict[str, Any]:
     wanted = ("baseline", "pid", "ndo", "vdo", "vdo-literal", "px4", "ardupilot", "vdo-vff",
               "vdo-torque")
     ctrls: list[str] = [c for c in wanted if c in settings.controllers or c == "vdo-literal"]
-    jobs = [(_config(settings.duration, scenario__period=T), c)
+    jobs = [(base_config(settings.duration, scenario__period=T), c)
             for T in settings.periods for c in ctrls]
-    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
+    reduced = fly_reduced(jobs, settings, lambda f: (stats(f, window_of(f)), f.end_reason),
                            record="metrics")
     out: dict[str, dict[str, list[float]]] = {c: {"z": [], "norm": [], "lift": []} for c in ctrls}
     ends: dict[str, list[str]] = {c: [] for c in ctrls}
@@ -276,7 +159,7 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
     jobs = []
     for lam in settings.gains:
         for c in ("ndo", "vdo"):
-            cfg = _config(settings.duration, **{k.replace(".", "__"): v
+            cfg = base_config(settings.duration, **{k.replace(".", "__"): v
                                                  for k, v in SENSOR_NOISE.items()})
             cfg["controller.vdo.gain"] = lam
             cfg["controller.ndo.gain"] = [lam, lam, lam]
@@ -287,11 +170,11 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
         onset = limit_onset(f.t, ez, lift_loss_ratio(f), float(f.config["scenario.transient"]))
         # noise passed to the actuators: std of the thrust command's first difference (per
         # logged sample)
-        return (_stats(f, _window(f)), float(np.std(np.diff(f.thrust_command))), f.end_reason,
+        return (stats(f, window_of(f)), float(np.std(np.diff(f.thrust_command))), f.end_reason,
                 f.duration, onset)
 
     # the full record: the thrust-noise figure is per logged sample (``run.log_hz``)
-    reduced = _fly_reduced(jobs, settings, reduce)
+    reduced = fly_reduced(jobs, settings, reduce)
     out: dict[str, dict[str, list[Any]]] = {
         c: {"z": [], "lift": [], "thrust_std": [], "end": [], "duration": [], "onset": []}
         for c in ("ndo", "vdo")}
@@ -306,119 +189,6 @@ def observer_gain(settings: Settings) -> dict[str, Any]:
             "onset_rule": {"window_s": ONSET_WINDOW_S, "factor": ONSET_FACTOR,
                            "reference_s": ONSET_REFERENCE_S, "gap_s": ONSET_GAP_S,
                            "span_s": ONSET_SPAN_S}}
-
-
-def energy_budget(settings: Settings, powers: dict[str, float], seed: int = 2026
-                  ) -> dict[str, Any]:
-    """Will the worst Monte Carlo draw finish? The pack of the worst corner of the draw ranges
-    (:data:`~vdrone.study.catalogue.MONTE_CARLO_RANGES`: lowest SoC₀ and capacity, highest R0,
-    coldest) discharged by the battery model at the highest mean electrical power ``powers``
-    (W, per controller, from the Table II flights) until its cut-off: the time and the energy it
-    delivers, against that power × the Monte Carlo duration."""
-    cfg = preset("paper")
-    for k, v in worst_draw().items():
-        cfg[k] = v
-    p_max = max(powers.values()) if powers else math.nan
-    worst_c = max(powers, key=lambda c: powers[c]) if powers else None
-    battery = _vdrone.Battery(cfg.to_json())
-    dt = 0.1
-    horizon = 7200.0
-    d = battery.discharge_power(np.full(int(horizon / dt), p_max), dt)
-    t_cut = float(d["t"][-1]) if d["end_reason"] != "completed" else math.inf
-    return {
-        "worst_draw": worst_draw(), "power_w": p_max, "power_controller": worst_c,
-        "duration_s": settings.monte_carlo_duration,
-        "needed_wh": p_max * settings.monte_carlo_duration / 3600,
-        "time_to_cutoff_s": t_cut, "usable_wh": p_max * t_cut / 3600 if math.isfinite(t_cut)
-        else None, "end_reason": d["end_reason"], "soc_end": float(d["soc"][-1]),
-        "margin": t_cut / settings.monte_carlo_duration,
-    }
-
-
-def monte_carlo(settings: Settings, seed: int = 2026) -> dict[str, Any]:
-    """Random battery health, start SoC, ambient temperature and mismatch seeds, per controller
-    (metrics only: no sample is kept)."""
-    base = _config(settings.monte_carlo_duration)
-    draws = [{**d, "index": i} for i, d in enumerate(monte_carlo_draws(settings.monte_carlo, seed))]
-    jobs = []
-    for d in draws:
-        cfg = base.copy()
-        for k, v in d.items():
-            if k != "index":
-                cfg[k] = v
-        for c in settings.controllers:
-            jobs.append((cfg, c))
-    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
-                           batch=256, record="metrics")
-    per: dict[str, dict[str, list[Any]]] = {c: {"z": [], "norm": [], "end": []}
-                                            for c in settings.controllers}
-    for (_, c), (s, end) in zip(jobs, reduced, strict=True):
-        per[c]["z"].append(s["z_rmse"])
-        per[c]["norm"].append(s["norm_rmse"])
-        per[c]["end"].append(end)
-    summary = {}
-    paired = paired_statistics(per)
-    for c, runs in per.items():
-        ends: dict[str, int] = {}
-        for e in runs["end"]:
-            ends[e] = ends.get(e, 0) + 1
-        summary[c] = {
-            "completed": ends.get("completed", 0), "end_reasons": ends,
-            "flights": len(runs["end"]),
-            "paired": paired["paired"][c], "self_caused": paired["self_caused"][c],
-        }
-    return {"draws": draws, "summary": summary, "per_flight": per,
-            "common_draws": paired["common"], "duration": settings.monte_carlo_duration,
-            "ranges": MONTE_CARLO_RANGES}
-
-
-def endurance(settings: Settings, seed: int = 7) -> dict[str, Any]:
-    """A few draws flown until the pack is down (or ``endurance_duration``), every controller on
-    the same draws: time to cut-off, mean electrical power, energy, tracking error until then
-    (after the transient). The controllers that reached the cut-off on every draw are compared
-    over all draws; the others are listed with how their flights ended and how long they flew."""
-    base = _config(settings.endurance_duration)
-    draws = monte_carlo_draws(settings.endurance_draws, seed)
-    jobs = []
-    for d in draws:
-        cfg = base.copy()
-        for k, v in d.items():
-            cfg[k] = v
-        for c in settings.controllers:
-            jobs.append((cfg, c))
-
-    def reduce(f: Flight) -> dict[str, Any]:
-        p = f.battery_voltage * f.battery_current
-        energy = float(np.trapezoid(p, f.t)) if len(f.t) > 1 else 0.0
-        return {"end_reason": f.end_reason, "duration": f.duration,
-                "endurance_s": endurance_of(f), "mean_power_w": float(np.mean(p)),
-                "energy_wh": energy / 3600, **_stats(f, _window(f))}
-
-    reduced = _fly_reduced(jobs, settings, reduce, record_hz=1)
-    per: dict[str, list[dict[str, Any]]] = {c: [] for c in settings.controllers}
-    for (_, c), r in zip(jobs, reduced, strict=True):
-        per[c].append(r)
-    # the controllers that reached the cut-off on every draw are compared on all of them; one
-    # that ended a draw otherwise (diverged, fault) is listed with its ends, not paired
-    paired = [c for c in settings.controllers
-              if all(r["endurance_s"] is not None for r in per[c])]
-    common = list(range(len(draws))) if paired else []
-    summary = {}
-    for c, rows in per.items():
-        sel = [rows[i] for i in common] if c in paired else []
-        summary[c] = {
-            "n": len(sel), "paired": c in paired,
-            "mean_flown_s": float(np.mean([r["duration"] for r in rows])) if rows else None,
-            "mean_endurance_s": float(np.mean([r["endurance_s"] for r in sel])) if sel else None,
-            "mean_power_w": float(np.mean([r["mean_power_w"] for r in sel])) if sel else None,
-            "mean_energy_wh": float(np.mean([r["energy_wh"] for r in sel])) if sel else None,
-            "mean_z_rmse": float(np.mean([r["z_rmse"] for r in sel])) if sel else None,
-            "mean_norm_rmse": float(np.mean([r["norm_rmse"] for r in sel])) if sel else None,
-            "ends": {e: sum(r["end_reason"] == e for r in rows)
-                     for e in sorted({r["end_reason"] for r in rows})},
-        }
-    return {"draws": draws, "duration": settings.endurance_duration, "per_flight": per,
-            "common_draws": common, "summary": summary}
 
 
 #: The modelled effects of the ``realistic`` preset and the value of each key that switches the
@@ -473,12 +243,12 @@ def ablation(settings: Settings) -> dict[str, Any]:
     variants += [(f"without {name}", values) for name, values in effects.items()]
     jobs = []
     for _, values in variants:
-        cfg = _config(settings.duration, "realistic")
+        cfg = base_config(settings.duration, "realistic")
         for k, v in values.items():
             cfg[k] = v
         for c in ("ndo", "vdo"):
             jobs.append((cfg, c))
-    reduced = _fly_reduced(jobs, settings, lambda f: (_stats(f, _window(f)), f.end_reason),
+    reduced = fly_reduced(jobs, settings, lambda f: (stats(f, window_of(f)), f.end_reason),
                            record="metrics")
     rows = []
     for i, (name, values) in enumerate(variants):
@@ -490,54 +260,6 @@ def ablation(settings: Settings) -> dict[str, Any]:
             "mae_ratio": v["z_mae"] / n["z_mae"] if n["z_mae"] else math.nan,
         })
     return {"available": True, "rows": rows, "effects": effects}
-
-
-#: Fewest flights a 95th percentile is reported over (below it, ``None``).
-MIN_FLIGHTS_FOR_P95 = 30
-
-#: End reasons that only the pack causes: a cut-off or power limit is the controller's own doing
-#: only if another compared controller completed the same draw.
-_PACK_ENDS = ("battery-cutoff", "power-limit")
-
-
-def paired_statistics(per: dict[str, dict[str, list[Any]]]) -> dict[str, Any]:
-    """Statistics that compare like with like over one Monte Carlo's flights.
-
-    ``per[c]`` holds, per draw in draw order, controller ``c``'s ``"z"`` and ``"norm"`` RMSE (m)
-    and ``"end"`` reason. Returns ``common``, the draws that *every* controller completed;
-    ``paired[c]``, ``c``'s mean and p95 of both RMSEs over exactly those draws with their count
-    ``n`` (p95 ``None`` for ``n < 30``, means ``None`` for ``n = 0``); and ``self_caused[c]``,
-    the flights ``c`` failed to complete because of itself, with ``count`` and ``kinds`` (end
-    reason → count): every divergence or controller fault, and a battery cut-off or power limit
-    on a draw that some other controller completed (the pack was enough for it). An interrupted
-    flight is nobody's fault.
-    """
-    controllers = list(per)
-    draws = len(per[controllers[0]]["end"]) if controllers else 0
-    lengths = {c: len(per[c]["end"]) for c in controllers}
-    if any(n != draws for n in lengths.values()):
-        raise _vdrone.InputError(f"per: every controller must fly the same draws, got {lengths}")
-    common = [i for i in range(draws)
-              if all(per[c]["end"][i] == "completed" for c in controllers)]
-    paired: dict[str, dict[str, Any]] = {}
-    self_caused: dict[str, dict[str, Any]] = {}
-    for c in controllers:
-        stats: dict[str, Any] = {"n": len(common)}
-        for key in ("z", "norm"):
-            x = np.asarray([per[c][key][i] for i in common], dtype=float)
-            stats[f"mean_{key}_rmse"] = float(np.mean(x)) if x.size else None
-            stats[f"p95_{key}_rmse"] = (float(np.percentile(x, 95))
-                                        if x.size >= MIN_FLIGHTS_FOR_P95 else None)
-        paired[c] = stats
-        kinds: dict[str, int] = {}
-        for i, end in enumerate(per[c]["end"]):
-            if end in ("completed", "interrupted"):
-                continue
-            others_completed = any(per[o]["end"][i] == "completed" for o in controllers if o != c)
-            if end not in _PACK_ENDS or others_completed:
-                kinds[end] = kinds.get(end, 0) + 1
-        self_caused[c] = {"count": sum(kinds.values()), "kinds": kinds}
-    return {"common": common, "paired": paired, "self_caused": self_caused}
 
 
 def _recovery(f: Flight, t_fault: float, band: float = 0.02) -> dict[str, float]:
@@ -552,30 +274,37 @@ def _recovery(f: Flight, t_fault: float, band: float = 0.02) -> dict[str, float]
     return {"peak_ez": peak, "time_outside_band": recovered}
 
 
+def fault_config(settings: Settings, name: str) -> Config:
+    """The config of the fault ``name`` of :data:`~vdrone.study.catalogue.FAULTS` (a fault with a
+    time acts at ``settings.fault_time``)."""
+    v = dict(FAULTS[name])
+    if any(k.startswith("faults.") for k in v):
+        v["faults.time"] = settings.fault_time
+    return base_config(settings.fault_duration).with_values(v)
+
+
 def faults(settings: Settings) -> dict[str, Any]:
     """Who recovers from each fault, and how fast (|e_z| back inside 2 cm)."""
     out: dict[str, Any] = {}
     jobs = []
     keys = []
-    for name, values in FAULTS.items():
-        cfg = _config(settings.fault_duration)
-        v = dict(values)
-        if any(k.startswith("faults.") for k in v):
-            v["faults.time"] = settings.fault_time
+    for name in FAULTS:
+        cfg = fault_config(settings, name)
         for c in settings.controllers:
-            jobs.append((cfg.with_values(v), c))
+            jobs.append((cfg, c))
             keys.append((name, c))
+
     def reduce(name: str) -> Any:
         def summary(f: Flight) -> dict[str, Any]:
             t_fault = settings.fault_time if "latency" not in name else float(
                 f.config["scenario.transient"])
             return {**_recovery(f, t_fault), "end_reason": f.end_reason,
-                    **_stats(f, (t_fault, f.duration))}
+                    **stats(f, (t_fault, f.duration))}
         return summary
 
     for name in FAULTS:
         idx = [i for i, k in enumerate(keys) if k[0] == name]
-        results = _fly_reduced([jobs[i] for i in idx], settings, reduce(name))
+        results = fly_reduced([jobs[i] for i in idx], settings, reduce(name))
         for i, r in zip(idx, results, strict=True):
             out.setdefault(name, {})[keys[i][1]] = r
     return {"fault_time": settings.fault_time, "result": out}
@@ -594,7 +323,7 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
     record) and fly the hybrid with voltage-sensor noise, filters and latencies to look for
     oscillation.
     """
-    cfg = _config(min(settings.duration, 120.0))
+    cfg = base_config(min(settings.duration, 120.0))
     cases: list[dict[str, Any]] = []
     for tau in (0.002, 0.05, 0.5):
         for latency in (0.0, 0.05):
@@ -610,7 +339,7 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
         c["power_sensor.latency_s"] = case["latency"]
         jobs.append((c, "vdo-vff"))
     jobs.append((cfg.with_values(SENSOR_NOISE), "vdo"))
-    flights = _fly(jobs, settings)
+    flights = fly(jobs, settings)
     batt = cfg["battery"]
     r_pack = batt["cells"] * (batt["r0_per_cell"] + sum(b["r"] for b in batt["rc_branches"]))
     r_pack += batt["wire_resistance"]
@@ -623,7 +352,7 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
             **case, "controller": f.controller, "end_reason": f.end_reason,
             "rho": rho, "loop_gain": 3 * rho / (1 + 2 * rho),
             "voltage_std": float(np.std(np.diff(v))), "current_std": float(np.std(np.diff(i))),
-            **_stats(f, _window(f)),
+            **stats(f, window_of(f)),
         })
     # the worst case the Monte Carlo allows: the most aged pack of its range at the end of the
     # flight (the whole pack resistance scaled by the R0 factor, a conservative bound)
@@ -632,3 +361,4 @@ def feed_forward_loop(settings: Settings) -> dict[str, Any]:
         np.min(flights[0].battery_voltage))
     return {"r_pack": r_pack, "rows": rows, "worst_rho": worst_rho, "worst_r0_factor": factor,
             "worst_loop_gain": 3 * worst_rho / (1 + 2 * worst_rho)}
+

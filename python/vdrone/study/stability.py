@@ -40,7 +40,7 @@ from ..config import Config, preset
 from ..flight import Flight, simulate_many
 from ..plot import save
 from .catalogue import SENSOR_NOISE
-from .sections import Settings
+from .flying import Settings
 
 __all__ = [
     "CONTROLLERS",
