@@ -16,7 +16,7 @@ from vdrone.analysis import axis_coupling_model as model
 from vdrone.analysis.axis_coupling import cfg_for
 from vdrone.study import stability
 from vdrone.study.catalogue import SENSOR_NOISE
-from vdrone.study.sections import Settings
+from vdrone.study.flying import Settings
 
 #: The map's quick ramp (a 0.35 A h pack over 110 s).
 RAMP = stability.QUICK_RAMP

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import vdrone
-from vdrone.study.sections import MIN_FLIGHTS_FOR_P95, paired_statistics
+from vdrone.study.montecarlo import MIN_FLIGHTS_FOR_P95, paired_statistics
 
 
 def _per(ends: dict[str, list[str]], z: dict[str, list[float]]) -> dict[str, dict[str, list]]:

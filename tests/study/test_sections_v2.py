@@ -11,7 +11,7 @@ import pytest
 
 import vdrone
 from vdrone.flight import flatten_metrics
-from vdrone.study import catalogue, report, sections
+from vdrone.study import catalogue, flying, montecarlo, report, sections
 
 
 def test_limit_onset_finds_the_start_of_an_oscillation() -> None:
@@ -59,8 +59,8 @@ def test_monte_carlo_ranges_and_the_worst_draw() -> None:
 
 
 def test_energy_budget_arithmetic() -> None:
-    st = sections.Settings(monte_carlo_duration=100.0)
-    eb = sections.energy_budget(st, {"a": 300.0, "b": 400.0})
+    st = flying.Settings(monte_carlo_duration=100.0)
+    eb = montecarlo.energy_budget(st, {"a": 300.0, "b": 400.0})
     assert eb["power_w"] == 400.0 and eb["power_controller"] == "b"
     assert eb["needed_wh"] == pytest.approx(400.0 * 100.0 / 3600)
     assert eb["usable_wh"] == pytest.approx(400.0 * eb["time_to_cutoff_s"] / 3600)
