@@ -7,7 +7,10 @@ from vdrone.study import catalogue
 
 
 def test_every_controller_of_the_wheel_is_in_the_study_and_described() -> None:
-    assert set(catalogue.CONTROLLERS) == set(vdrone.CONTROLLERS)
+    # a composition (the recommended controller) is flown from config keys by a build without
+    # its kind
+    assert set(catalogue.CONTROLLERS) == set(vdrone.CONTROLLERS) | set(catalogue.COMPOSITIONS)
+    assert catalogue.CONTROLLERS[0] == catalogue.RECOMMENDED
     assert set(catalogue.DESCRIPTIONS) == set(catalogue.CONTROLLERS)
     assert set(catalogue.PAPER_TABLE_II) <= set(catalogue.CONTROLLERS)
     assert all(catalogue.DESCRIPTIONS[c] for c in catalogue.CONTROLLERS)

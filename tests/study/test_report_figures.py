@@ -23,7 +23,12 @@ def test_the_study_modules_import_each_other_without_a_circle() -> None:
             if isinstance(node, ast.ImportFrom) and node.level == 1:
                 deps |= {node.module} if node.module else {a.name for a in node.names}
         graph[path.stem] = deps - {"__init__"}
-    assert graph["report"] == {"catalogue"} and graph["catalogue"] == set()
+    # the Markdown writers read results only: they import each other and the catalogue, never
+    # a module that flies
+    writers = {"report", "format", "conclusions", "narrative", "verdict"}
+    for w in writers:
+        assert graph[w] <= writers | {"catalogue"}, (w, graph[w])
+    assert graph["catalogue"] == set()
     done: set[str] = set()
 
     def visit(name: str, stack: tuple[str, ...]) -> None:

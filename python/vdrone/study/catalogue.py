@@ -43,7 +43,10 @@ INDUSTRY: tuple[str, ...] = ("px4", "ardupilot")
 #: unit test checks that they are the composition's): name → (kind, overrides; a value
 #: ``"@key"`` is copied from that key of the flight's config).
 COMPOSITIONS: dict[str, tuple[str, dict[str, Any]]] = {
-    RECOMMENDED: ("vdo-vff", {}),
+    # chosen on the design set (docs/RECOMMENDED_CONTROLLER.md): the torque-authority gain and
+    # the VDO at λ = 2 s⁻¹
+    RECOMMENDED: ("vdo-vff", {"controller.torque_authority.compensation": "lift-loss-ratio",
+                              "controller.vdo.gain": 2.0}),
 }
 
 #: The controller kinds of this build.
@@ -57,7 +60,8 @@ CONTROLLERS: tuple[str, ...] = (
 
 #: What each controller is, for the tables (``ControllerKind::description`` in vd-sim).
 DESCRIPTIONS: dict[str, str] = {
-    RECOMMENDED: "vdrone's recommended controller: VDO + SMO + bus-voltage feed-forward",
+    RECOMMENDED: ("vdrone's recommended controller: VDO (λ = 2 s⁻¹) + SMO + bus-voltage "
+                  "feed-forward + torque-authority gain"),
     **_vdrone.controller_descriptions()}
 
 #: Motion-capture-like sensor noise (1σ) for the sections that switch noise on.

@@ -158,26 +158,3 @@ def section(settings: Settings, results: dict[str, Any],
             r["mechanism"] = "not explained by these probes"
     return {"rows": rows, "cap": PROBE_CAP, "onset_tilt_error_deg": math.degrees(
         ONSET_TILT_ERROR_RAD), "saturation_share": SATURATION_SHARE, "probes": PROBES}
-
-
-def classes(section_result: dict[str, Any]) -> list[dict[str, Any]]:
-    """The cases grouped by (section, controller, mechanism): count, the probes' completions,
-    the median and range of ρ at the onset and of the saturated share."""
-    groups: dict[tuple[str, str, str], list[dict[str, Any]]] = {}
-    for r in section_result["rows"]:
-        groups.setdefault((r["section"], r["controller"], r["mechanism"]), []).append(r)
-    out = []
-    for (sec, c, mech), rs in groups.items():
-        rho = [r["measured"]["rho"] for r in rs if r["measured"]["rho"] is not None]
-        sat = [r["measured"]["saturated_share"] for r in rs
-               if r["measured"]["saturated_share"] is not None]
-        probes = {p: sum(r["probes"].get(p) == "completed" for r in rs)
-                  for p in PROBES if any(p in r["probes"] for r in rs)}
-        out.append({"section": sec, "controller": c, "mechanism": mech, "n": len(rs),
-                    "ends": sorted({r["end"] for r in rs}),
-                    "reproduced": sum(r["measured"]["end"] == r["end"] for r in rs),
-                    "probes_completed": probes,
-                    "rho": (float(np.median(rho)), min(rho), max(rho)) if rho else None,
-                    "saturated": (float(np.median(sat)), min(sat), max(sat)) if sat else None,
-                    "labels": [r["label"] for r in rs][:6]})
-    return out

@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .divergence import classes
+from .conclusions import classes
 from .format import mm, mm_opt, num
 
 #: What each part of a composition addresses (the mechanism, docs/VDO_AXIS_COUPLING.md and
@@ -20,7 +20,9 @@ PARTS: dict[str, str] = {
         "integral action on the position error (K_i = `controller.integral_gain`, anti-windup): "
         "removes what the scalar lift-loss estimate along the thrust axis does not see (rotor "
         "drag, the residue of the feed-forward's inexact inverse), as the stacks' integrators do"),
-    "controller.vdo.gain": "the VDO's bandwidth λ (its estimation error is Δḟ/λ)",
+    "controller.vdo.gain": ("the VDO's bandwidth λ = {val} s⁻¹ (its estimation error is Δḟ/λ: a "
+                            "lift loss that keeps changing with the sag and the circle's thrust "
+                            "is followed with less lag)"),
 }
 
 
@@ -38,7 +40,8 @@ def recommended(results: dict[str, Any]) -> list[str]:
     L = [f"## 0. The controller vdrone recommends: `{name}`", ""]
     if comp:
         kind, ov = comp
-        parts = [PARTS.get(k, f"`{k}` = {val!r}") for k, val in ov.items()]
+        parts = [PARTS[k].format(val=val) if k in PARTS else f"`{k}` = {val!r}"
+                 for k, val in ov.items()]
         L.append(f"`{name}` = `{kind}` (corrected VDO + SMO + measured bus-voltage feed-forward "
                  "in the ESC map)" + ("" if not parts else " with " + "; ".join(parts)) + "."
                  + (" Flown here as that composition of config keys (this build has no "

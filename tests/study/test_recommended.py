@@ -1,0 +1,106 @@
+"""The recommended controller's bookkeeping: the split, pairwise pairing, the SITL hook, the
+divergence classes and the verdict text, on hand-made data (no flights)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from vdrone.study import (
+    catalogue,
+    conclusions,
+    divergence,
+    montecarlo,
+    recommended,
+    sitl,
+    splits,
+    verdict,
+)
+
+
+def test_the_design_draws_share_no_plant_seed_with_the_test_draws() -> None:
+    design = splits.design_draws()
+    test = catalogue.monte_carlo_draws(200, splits.TEST_SEED)
+    endurance = catalogue.monte_carlo_draws(4, splits.ENDURANCE_SEED)
+    splits.check_disjoint(design, test + endurance)
+    with pytest.raises(ValueError, match="share plant seeds"):
+        splits.check_disjoint(design, design[:1])
+
+
+def _per(ends_a: list[str], ends_b: list[str], a: list[float], b: list[float]
+         ) -> dict[str, dict[str, list[Any]]]:
+    return {"A": {"end": ends_a, "norm": a, "z": a}, "B": {"end": ends_b, "norm": b, "z": b}}
+
+
+def test_pairwise_pairs_over_the_draws_both_completed_only() -> None:
+    n = 40
+    a = [0.001 * (i + 1) for i in range(n)]
+    b = [2 * x for x in a]
+    ends_a = ["completed"] * n
+    ends_b = ["completed"] * (n - 5) + ["diverged"] * 5
+    r = montecarlo.pairwise(_per(ends_a, ends_b, a, b), "A", "B")
+    assert r["n"] == n - 5
+    # by hand: the p95 of the first 35 of each, B = 2 A on every draw
+    assert r["p95_a"] == pytest.approx(float(np.percentile(a[:35], 95)))
+    assert r["ratio"] == pytest.approx(2.0)
+    few = montecarlo.pairwise(_per(ends_a[:10], ends_b[:10], a[:10], b[:10]), "A", "B")
+    assert few["p95_a"] is None and few["ratio"] is None
+
+
+def test_the_sitl_hook_reads_only_a_result_of_the_study_draws(tmp_path: Path) -> None:
+    name, rows, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
+    assert name is None and rows is None and "no docs" in why
+    path = tmp_path / sitl.SITL_RESULTS
+    path.parent.mkdir(parents=True)
+    mc = {"seed": 2026, "duration": 180.0, "end": ["completed"] * 3, "norm": [0.004] * 3,
+          "z": [0.003] * 3}
+    path.write_text(json.dumps({"controller": "arducopter-sitl",
+                                "monte_carlo": {"paper": mc}}), encoding="utf-8")
+    name, rows, _ = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
+    assert name == "arducopter-sitl" and rows is not None and rows["norm"] == [0.004] * 3
+    other_seed = sitl.load(tmp_path, "paper", 7, 180.0, 3)
+    assert other_seed[0] is None and "seed" in other_seed[2]
+    assert sitl.load(tmp_path, "realistic", 2026, 180.0, 3)[0] is None
+
+
+def _mc(per: dict[str, dict[str, list[Any]]]) -> dict[str, Any]:
+    return {"per_flight": per, "seed": 2026, "duration": 180.0}
+
+
+def test_the_verdict_takes_the_best_industry_row_pairwise(tmp_path: Path) -> None:
+    n = 40
+    rec = [0.002] * n
+    px4 = [0.005] * n
+    ap = [0.0035] * n
+    per = {catalogue.RECOMMENDED: {"end": ["completed"] * n, "norm": rec, "z": rec},
+           "px4": {"end": ["completed"] * n, "norm": px4, "z": px4},
+           "ardupilot": {"end": ["completed"] * n, "norm": ap, "z": ap}}
+    v = recommended.verdict({"paper": _mc(per)}, tmp_path)
+    p = v["presets"]["paper"]
+    assert p["best"]["b"] == "ardupilot" and p["best"]["ratio"] == pytest.approx(1.75)
+    assert not p["met"] and not v["met"]
+    assert p["intersection"]["ratio"] == pytest.approx(1.75)
+    text = "\n".join(verdict.recommended({"recommended": {
+        "name": catalogue.RECOMMENDED, "composition": ("vdo-vff", {}), "built": False,
+        "verdict": v, "tick_cost": recommended.tick_cost(tmp_path),
+        "split": splits.describe()}}))
+    assert "1.75×" in text and "**not met**" in text and "2.0 mm" in text
+
+
+def test_divergence_classes_group_and_count_the_probes() -> None:
+    rows = []
+    for k in range(3):
+        rows.append({"section": "monte_carlo", "label": f"draw {k}", "controller": "vdo",
+                     "end": "diverged", "probes": {"torque-authority": "completed"},
+                     "measured": {"end": "diverged", "rho": 0.6 + 0.01 * k,
+                                  "saturated_share": 0.0}, "mechanism": "torque authority"})
+    cl = conclusions.classes({"rows": rows, "probes": divergence.PROBES})
+    assert len(cl) == 1
+    c = cl[0]
+    assert c["n"] == 3 and c["reproduced"] == 3
+    assert c["probes_completed"] == {"torque-authority": 3}
+    assert c["rho"] == (pytest.approx(0.61), pytest.approx(0.6), pytest.approx(0.62))
