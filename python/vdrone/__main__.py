@@ -105,6 +105,7 @@ def _study(args: argparse.Namespace) -> int:
             print(f"error: --monte-carlo = {args.monte_carlo} (expected >= 1)", file=sys.stderr)
             return 2
         settings.monte_carlo = args.monte_carlo
+        settings.monte_carlo_realistic = min(settings.monte_carlo_realistic, args.monte_carlo)
     if args.endurance_draws is not None:
         if args.endurance_draws < 1:
             print(f"error: --endurance-draws = {args.endurance_draws} (expected >= 1)",
