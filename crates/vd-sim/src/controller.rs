@@ -56,6 +56,10 @@ pub enum ControllerKind {
     /// Corrected VDO + SMO + torque-authority compensation `ĝ = f/(f − Δf̂)` of the rate loop
     /// (docs/VDO_AXIS_COUPLING.md).
     VdoTorque,
+    /// The controller vdrone recommends (docs/RECOMMENDED_CONTROLLER.md): `vdo-vff` with the
+    /// torque-authority gain and the VDO at `controller.recommended_vdo` (λ = 2 s⁻¹), chosen on
+    /// the study's design set.
+    Vdrone,
 }
 
 impl ControllerKind {
@@ -101,6 +105,9 @@ impl ControllerKind {
             }
             Self::VdoVff => "VDO + SMO + measured bus-voltage feed-forward (vdrone hybrid)",
             Self::VdoTorque => "VDO + SMO + torque-authority gain f/(f − Δf̂) on α_d (vdrone)",
+            Self::Vdrone => {
+                "vdrone's recommended controller: VDO (λ = 2 s⁻¹) + SMO + bus-voltage feed-forward + torque-authority gain"
+            }
         }
     }
 
@@ -118,6 +125,11 @@ impl ControllerKind {
                 vdo(VdoVariant::Corrected, c.lift_loss_axis)
             }
             Self::VdoLiteral => vdo(VdoVariant::PaperLiteral, LiftLossAxis::Current),
+            Self::Vdrone => ForceObserver::Vdo {
+                params: c.recommended_vdo,
+                variant: VdoVariant::Corrected,
+                lift_loss_axis: c.lift_loss_axis,
+            },
             Self::Baseline
             | Self::Pid
             | Self::Px4Battery
@@ -160,7 +172,8 @@ impl ControllerKind {
             | Self::Px4Hover
             | Self::ArdupilotBattery
             | Self::VdoVff
-            | Self::VdoTorque => c.translational,
+            | Self::VdoTorque
+            | Self::Vdrone => c.translational,
         }
     }
 
@@ -191,7 +204,8 @@ impl ControllerKind {
             | Self::Pid
             | Self::Px4Hover
             | Self::VdoVff
-            | Self::VdoTorque => BatteryCompensation::None,
+            | Self::VdoTorque
+            | Self::Vdrone => BatteryCompensation::None,
         }
     }
 
@@ -209,7 +223,8 @@ impl ControllerKind {
             | Self::Px4Battery
             | Self::ArdupilotBattery
             | Self::VdoVff
-            | Self::VdoTorque => HoverThrust::Nominal,
+            | Self::VdoTorque
+            | Self::Vdrone => HoverThrust::Nominal,
         }
     }
 
@@ -225,7 +240,7 @@ impl ControllerKind {
     /// The voltage of the ESC map, with the feed-forward's parameters from `[controller]`.
     pub fn esc_voltage(self, c: &ControllerConfig) -> EscVoltage<f64> {
         match self {
-            Self::VdoVff => EscVoltage::FeedForward(c.voltage_feed_forward.params()),
+            Self::VdoVff | Self::Vdrone => EscVoltage::FeedForward(c.voltage_feed_forward.params()),
             Self::Baseline
             | Self::Ndo
             | Self::Vdo
@@ -240,10 +255,11 @@ impl ControllerKind {
         }
     }
 
-    /// The torque-authority compensation: `lift-loss-ratio` for `vdo-torque`, else `configured`.
+    /// The torque-authority compensation: `lift-loss-ratio` for `vdo-torque` and `vdrone`, else
+    /// `configured`.
     pub fn torque_authority(self, configured: TorqueAuthority) -> TorqueAuthority {
         match self {
-            Self::VdoTorque => TorqueAuthority::LiftLossRatio,
+            Self::VdoTorque | Self::Vdrone => TorqueAuthority::LiftLossRatio,
             _ => configured,
         }
     }
@@ -264,7 +280,7 @@ mod tests {
         for k in ControllerKind::ALL {
             assert_eq!(ControllerKind::from_name(k.name()).unwrap(), k);
         }
-        assert_eq!(ControllerKind::ALL.len(), 12);
+        assert_eq!(ControllerKind::ALL.len(), 13);
         assert_eq!(ControllerKind::ALL[0], ControllerKind::Baseline);
         assert_eq!(ControllerKind::ALL[11], ControllerKind::VdoTorque);
         // the names as the CLI, the wheel and the logs know them
@@ -283,7 +299,8 @@ mod tests {
                 "ardupilot-battery",
                 "ardupilot",
                 "vdo-vff",
-                "vdo-torque"
+                "vdo-torque",
+                "vdrone"
             ]
         );
         let e = ControllerKind::from_name("pid-tuned")
@@ -292,6 +309,25 @@ mod tests {
         assert!(
             e.contains("`controller` = pid-tuned") && e.contains("vdo-torque"),
             "{e}"
+        );
+    }
+
+    #[test]
+    fn vdrone_is_the_composition_the_study_flies() {
+        // vdrone.study.catalogue.COMPOSITIONS: `vdo-vff` with the torque-authority gain and the
+        // VDO gain λ = 2 (the study flies it that way in a build without the kind)
+        let c = crate::SimConfig::paper();
+        assert_eq!(c.controller.recommended_vdo.gain, 2.0);
+        let mut composed = c.clone();
+        composed.controller.torque_authority.compensation = TorqueAuthority::LiftLossRatio;
+        composed.controller.vdo.gain = 2.0;
+        assert_eq!(
+            c.cascade_params(ControllerKind::Vdrone),
+            composed.cascade_params(ControllerKind::VdoVff)
+        );
+        assert_ne!(
+            c.cascade_params(ControllerKind::Vdrone),
+            c.cascade_params(ControllerKind::VdoVff)
         );
     }
 

@@ -81,7 +81,7 @@ struct CompareArgs {
     #[command(flatten)]
     config: ConfigArgs,
     /// Controllers, comma separated: baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover,
-    /// px4, ardupilot-battery, ardupilot, vdo-vff, vdo-torque.
+    /// px4, ardupilot-battery, ardupilot, vdo-vff, vdo-torque, vdrone.
     #[arg(long, value_name = "LIST", default_value = "baseline,ndo,vdo")]
     controllers: String,
     /// Directory of the MCAP logs (one per run, `<preset>-<controller>-seed<N>.mcap`).
@@ -100,7 +100,7 @@ struct RunArgs {
     #[command(flatten)]
     config: ConfigArgs,
     /// Controller: baseline, ndo, vdo, vdo-literal, pid, px4-battery, px4-hover, px4,
-    /// ardupilot-battery, ardupilot, vdo-vff, vdo-torque.
+    /// ardupilot-battery, ardupilot, vdo-vff, vdo-torque, vdrone.
     #[arg(long, value_name = "NAME")]
     controller: String,
     /// Write the flight's MCAP log to FILE.

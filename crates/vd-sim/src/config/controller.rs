@@ -60,6 +60,9 @@ pub struct ControllerConfig {
     pub voltage_feed_forward: VoltageFeedForwardConfig,
     /// Frozen-sample detection of the translational tick (rejects a bit-identical state estimate).
     pub stale_state: StaleStateParams,
+    /// The VDO of the recommended `vdrone` controller (bandwidth λ = 2 s⁻¹ (1/s), chosen on the
+    /// study's design set, docs/RECOMMENDED_CONTROLLER.md; initial estimate as `vdo`'s).
+    pub recommended_vdo: VdoParams<f64>,
 }
 
 impl Default for ControllerConfig {
@@ -84,6 +87,10 @@ impl Default for ControllerConfig {
             throttle_hover: ThrottleHoverParams::default(),
             voltage_feed_forward: VoltageFeedForwardConfig::default(),
             stale_state: StaleStateParams::default(),
+            recommended_vdo: VdoParams {
+                gain: 2.0,
+                ..VdoParams::default()
+            },
         }
     }
 }
@@ -94,6 +101,7 @@ impl ControllerConfig {
         section("translational", self.translational.validate())?;
         check::each(&self.integral_gain, check::non_negative).key("controller.integral_gain")?;
         section("vdo", self.vdo.validate())?;
+        section("recommended_vdo", self.recommended_vdo.validate())?;
         section("ndo", self.ndo.validate())?;
         section("attitude_reference", self.attitude_reference.validate())?;
         section("rotational", self.rotational.validate())?;
