@@ -36,6 +36,7 @@ pub mod runner;
 pub mod scenario;
 pub mod sensors;
 pub mod simulation;
+pub mod sitl;
 
 pub use batch::{
     BatchOptions, Job, JobProgress, LoggedFlight, MAX_WORKERS, run_batch, run_batch_logged,

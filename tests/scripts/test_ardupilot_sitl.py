@@ -1,0 +1,118 @@
+"""scripts/ardupilot_sitl.py: its scenario references, its table, and (optional) a real flight.
+
+The real-firmware hover needs ArduCopter SITL: set ``VDRONE_ARDUCOPTER`` to the ``arducopter``
+binary and ``VDRONE_ARDUPILOT`` to its source tree (docs/ARDUPILOT_SITL.md §3); otherwise that
+test is skipped with a message.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import os
+import pathlib
+import subprocess
+import sys
+import types
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+SCRIPT = ROOT / "scripts" / "ardupilot_sitl.py"
+
+
+def load() -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location("ardupilot_sitl", SCRIPT)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_circle_reference_is_consistent_and_matches_the_paper_scenario() -> None:
+    s = load()
+    period = 5.0
+    h = 1e-5
+    for t in (0.0, 0.7, 3.1):
+        p0, v0, _a0 = s.reference("paper", period, t - h)
+        p1, v1, _a1 = s.reference("paper", period, t + h)
+        _p, v, a = s.reference("paper", period, t)
+        for i in range(3):
+            assert math.isclose((p1[i] - p0[i]) / (2 * h), v[i], abs_tol=1e-6)
+            assert math.isclose((v1[i] - v0[i]) / (2 * h), a[i], abs_tol=1e-6)
+    # vd-sim's paper circle (scenario.rs): starts at (0, r, -h), radius 2 m, height 2 m
+    assert s.reference("paper", period, 0.0)[0] == [0.0, 2.0, -2.0]
+    assert s.reference("hover", period, 9.0)[0] == [0.0, 0.0, -2.0]
+
+
+def test_the_table_gives_a_verdict_per_metric() -> None:
+    s = load()
+    doc = {
+        "flights": [{"name": "hover", "compensation": True, "rmse_m": {"z": 0.10, "3d": 0.20}}],
+        "port": [{"name": "hover", "rmse_m": {"z": 0.11, "3d": 0.30}}],
+    }
+    text = s.table(doc)
+    lines = [ln for ln in text.splitlines() if ln.startswith("| hover")]
+    assert len(lines) == 2
+    assert "+10.0 %" in lines[0] and "within 20 %" in lines[0]
+    assert "+50.0 %" in lines[1] and "more than 20 %" in lines[1]
+
+
+def test_the_stored_results_regenerate_the_table() -> None:
+    results = ROOT / "docs" / "sitl" / "results.json"
+    if not results.exists():
+        pytest.skip("docs/sitl/results.json not stored yet")
+    out = subprocess.run(
+        [sys.executable, str(SCRIPT), "--table", str(results)],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert out.startswith("| scenario |")
+    json.loads(results.read_text())
+
+
+def test_a_short_hover_on_the_real_arducopter(tmp_path: pathlib.Path) -> None:
+    arducopter = os.environ.get("VDRONE_ARDUCOPTER")
+    ardupilot = os.environ.get("VDRONE_ARDUPILOT")
+    if not arducopter or not ardupilot:
+        pytest.skip(
+            "ArduCopter SITL not configured: set VDRONE_ARDUCOPTER (the arducopter binary) and "
+            "VDRONE_ARDUPILOT (its source tree) to fly a real-firmware hover "
+            "(docs/ARDUPILOT_SITL.md)"
+        )
+    pytest.importorskip("pymavlink")
+    vd_sim = ROOT / "target" / "release" / "vd-sim"
+    if not vd_sim.exists():
+        pytest.skip("build vd-sim first: cargo build --release -p vd-sim")
+    results = tmp_path / "results.json"
+    subprocess.run(
+        [
+            sys.executable,
+            str(SCRIPT),
+            "--arducopter",
+            arducopter,
+            "--ardupilot",
+            ardupilot,
+            "--vd-sim",
+            str(vd_sim),
+            "--scenarios",
+            "hover",
+            "--settle",
+            "15",
+            "--hover-duration",
+            "20",
+            "--out",
+            str(tmp_path / "runs"),
+            "--results",
+            str(results),
+        ],
+        check=True,
+        timeout=900,
+    )
+    flight = json.loads(results.read_text())["flights"][0]
+    # ArduCopter holds 2 m on the plant within 0.15 m RMS (the study's ports hold it within a few
+    # cm; a real firmware with its EKF and default gains is allowed more)
+    assert flight["rmse_m"]["z"] < 0.15, flight["rmse_m"]
+    assert flight["rmse_m"]["3d"] < 0.3, flight["rmse_m"]
