@@ -190,12 +190,19 @@ impl SitlPlant for SitlVehicle {
         let v0 = self.plant.state().velocity;
         for _ in 0..n {
             self.inject_faults()?;
+            let resting_at = self.plant.state().position;
+            let was_on_ground = self.on_ground;
             let step = self.plant.step(commands, h)?;
             self.last_step = Some(step);
             if let Some(ground) = self.ground {
                 let mut s = *self.plant.state();
                 self.on_ground = ground.contact(&mut s);
                 if self.on_ground {
+                    if was_on_ground {
+                        // no sliding: a vehicle resting on the ground stays where it rests
+                        s.position.x = resting_at.x;
+                        s.position.y = resting_at.y;
+                    }
                     self.plant.set_state(s)?;
                 }
             }
