@@ -6,7 +6,7 @@
 //!
 //! | layer | modules | holds |
 //! |---|---|---|
-//! | run | [`batch`] | many flights on a bounded pool ([`compare`], [`run_batch`]); the CLI and the wheel use it |
+//! | run | [`batch`], [`sitl`] | many flights on a bounded pool ([`compare`], [`run_batch`]; the CLI and the wheel use it); the ArduPilot SITL physics backend (another controller flying the plant) |
 //! | output | [`mcap_log`], [`report`] | MCAP logs of a flight (written while it flies, read back); the Table II comparison |
 //! | flight | [`flight`] | [`Simulation`]: the vd-core cascade flying the plant, [`Flight`], [`EndReason`] |
 //! | document | [`config`] | [`SimConfig`], the whole TOML document, presets, validation |
@@ -35,6 +35,7 @@ pub mod plant;
 pub mod record;
 pub mod report;
 pub mod scenario;
+pub mod sitl;
 pub mod toml_io;
 
 pub use batch::{

@@ -15,7 +15,7 @@ const LAYERS: &[&[&str]] = &[
     &["config"],
     &["flight"],
     &["mcap_log", "report"],
-    &["batch"],
+    &["batch", "sitl"],
 ];
 
 fn layer_of(module: &str) -> Option<usize> {
