@@ -31,7 +31,7 @@ from . import _vdrone
 from ._optional import require
 from ._vdrone import LogError
 from .config import Config
-from .flight import FIELDS, Flight
+from .record import FIELDS, Flight
 
 __all__ = ["read_mcap"]
 
