@@ -470,7 +470,7 @@ def test_to_mcap_has_the_simulators_layout(tmp_path: Path, x8: FlightLog) -> Non
     assert not any(p.name.startswith(".vdrone-") for p in tmp_path.iterdir())
     link = tmp_path / "link.mcap"
     link.symlink_to(sim)
-    with pytest.raises(vdrone.LogError, match="not a regular file"):
+    with pytest.raises(vdrone.InputError, match="a symlink is there"):
         logs.to_mcap(x8, link, r)
 
 
@@ -501,7 +501,7 @@ def test_cli_replay(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     (out / "report.md").symlink_to(tmp_path / "elsewhere.md")
     assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
     assert not (tmp_path / "elsewhere.md").exists()
-    assert "not a regular file" in capsys.readouterr().err
+    assert "expected a path where nothing exists yet" in capsys.readouterr().err
     bad = tmp_path / "bad.bin"
     bad.write_bytes(b"\x00" * 100)
     assert main(["replay", str(bad), "--out", str(tmp_path / "out2"), "--no-progress"]) == 2

@@ -64,11 +64,23 @@ def main(argv: list[str] | None = None) -> int:
 
     import vdrone
     from vdrone import plot
+    from vdrone._files import NewFiles, check_dir
 
+    out: Path = args.out
+    controllers = [c.strip() for c in args.controllers.split(",") if c.strip()]
     try:
+        # every file of the report is checked before flying: nothing there may exist
+        check_dir(out, "--out")
+        files = NewFiles()
+        names = ["table.md", "table.json", *(
+            n for n in plot.PAPER_FIGURES
+            if not (n.startswith("fig1") and "baseline" not in controllers)
+            and not (n.startswith("fig5") and "vdo" not in controllers))]
+        for name in names:
+            files.check(out / name, "--out")
         cmp = vdrone.compare(
             args.config,
-            controllers=[c.strip() for c in args.controllers.split(",") if c.strip()],
+            controllers=controllers,
             duration=args.duration,
             workers=args.workers,
             progress=not args.no_progress,
@@ -76,12 +88,17 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     table, document = cmp.report(_label(args.config))
-    (out / "table.md").write_text(cmp.to_markdown(), encoding="utf-8")
-    (out / "table.json").write_text(document, encoding="utf-8")
-    figures = plot.paper_figures(cmp, out)
+    try:
+        with files:  # all the files or none
+            files.write_text(out / "table.md", cmp.to_markdown(), "--out")
+            files.write_text(out / "table.json", document, "--out")
+            figures = plot.paper_figures(cmp, out, files)
+            files.commit()
+    except (ValueError, OSError) as e:
+        print(table, end="")
+        print(f"error: report not written: {e}", file=sys.stderr)
+        return 1
     print(table, end="")
     print(f"wrote {out / 'table.md'}, {out / 'table.json'} and {len(figures)} figures in {out}")
     return 0

@@ -127,6 +127,9 @@ def check_new(path: Any, argument: str, *, create_dirs: bool = False) -> Path:
     except NotADirectoryError:
         raise InputError(f"`{argument}` = {p!r}: its directory is not a directory") from None
     except OSError as e:
+        if e.errno == errno.ENAMETOOLONG:
+            raise InputError(f"`{argument}` = {p!r}: a name is longer than the file system "
+                             "allows") from None
         raise InputError(f"`{argument}` = {p!r}: cannot be inspected ({e.strerror})") from None
     if mode is not None:
         raise InputError(f"`{argument}` = {p!r}: expected a path where nothing exists yet "

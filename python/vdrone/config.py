@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from . import _vdrone
+from ._files import check_new, write_new
 from ._vdrone import ConfigError, ConfigTypeError
 
 __all__ = ["PRESETS", "Config", "preset", "resolve", "to_json"]
@@ -136,8 +137,14 @@ class Config(MutableMapping[str, Any]):
         return _vdrone.json_to_toml(self.to_json())
 
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Validate and write the config as TOML to ``path``."""
-        Path(path).write_text(self.to_toml(), encoding="utf-8")
+        """Validate and write the config as TOML to the new file ``path``.
+
+        Never replaces anything: if ``path`` exists (a file, a symlink, a FIFO, a directory) or
+        cannot name a new file (empty, no directory, too long a name) it is an
+        :class:`~vdrone.InputError` naming it and nothing is written; the file appears complete
+        or not at all (exclusive temporary file, then a link that never clobbers)."""
+        check_new(path, "path")
+        write_new(path, self.to_toml(), "path")
 
     def __reduce__(self) -> tuple[type[Config], tuple[dict[str, Any]]]:
         """Pickle as the nested dict (plain Python values only)."""

@@ -16,6 +16,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from ._files import NewFiles
 from ._optional import require
 
 require("matplotlib", "plot", "vdrone.plot")
@@ -26,6 +27,7 @@ from .flight import Comparison, Flight  # noqa: E402
 
 __all__ = [
     "COLORS",
+    "PAPER_FIGURES",
     "baseline_descent",
     "battery",
     "lift_loss",
@@ -166,16 +168,30 @@ def lift_loss(flights: Any, path: str | os.PathLike[str] | None = None) -> Figur
     return _save(fig, path)
 
 
-def paper_figures(comparison: Comparison, out: str | os.PathLike[str]) -> list[Path]:
-    """Write every figure of a comparison as PNG into directory ``out``; returns the paths."""
+#: The file names :func:`paper_figures` writes (those of flights the comparison has).
+PAPER_FIGURES: tuple[str, ...] = ("fig1_baseline_descent.png", "fig5_vdo_trajectory_3d.png",
+                                  "fig6_tracking.png", "battery.png", "lift_loss.png")
+
+
+def paper_figures(comparison: Comparison, out: str | os.PathLike[str],
+                  files: NewFiles | None = None) -> list[Path]:
+    """Write every figure of a comparison as PNG into directory ``out``; returns the paths.
+
+    ``files``: stage the figures there (as new files, committed by the caller with the rest of
+    its report: :class:`vdrone._files.NewFiles`) instead of writing them at once."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    if files is None:
+        out.mkdir(parents=True, exist_ok=True)
     fl = comparison.flights
     written: list[Path] = []
 
     def put(name: str, fn: Any, arg: Any) -> None:
         p = out / name
-        fn(arg, p)
+        fig = fn(arg)
+        if files is None:
+            save(fig, p)
+        else:
+            files.write_with(p, lambda f: fig.savefig(f, format="png", dpi=120), "--out")
         written.append(p)
 
     if "baseline" in fl:

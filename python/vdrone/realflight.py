@@ -15,10 +15,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from ._files import NewFiles, check_dir
 from ._optional import require
-from ._vdrone import InputError
 from .battery_fit import BatteryFit, fit_battery
-from .logs import FlightLog, MissingSignalError, read_log, to_mcap
+from .logs import FlightLog, MissingSignalError, read_log
+from .logs._mcap import write_mcap_to
 from .replay import Replay, _smooth, replay
 
 __all__ = ["write_report"]
@@ -31,28 +32,22 @@ _PARAMS = ("SYS_AUTOSTART", "CA_AIRFRAME", "FRAME_CLASS", "FRAME_TYPE", "BAT_N_C
 
 
 def _fig_paths(figdir: Path) -> dict[str, Path]:
-    paths = {k: figdir / f"{k}.png" for k in ("battery", "thrust", "lift_loss", "battery_fit")}
-    for p in paths.values():
-        _writable(p)
-    return paths
+    return {k: figdir / f"{k}.png" for k in ("battery", "thrust", "lift_loss", "battery_fit")}
 
 
-def _writable(path: Path) -> Path:
-    """``path``, if it is absent or a regular file (never written through a symlink, FIFO or
-    device); else :class:`vdrone.InputError`."""
-    if path.is_symlink() or (path.exists() and not path.is_file()):
-        raise InputError(f"{path}: not a regular file (refusing to write through it)")
-    return path
+def _save(files: NewFiles, fig: Any, path: Path) -> None:
+    """Stage ``fig`` as the new PNG ``path`` of the report."""
+    files.write_with(path, lambda f: fig.savefig(f, format="png", dpi=110), "--out")
 
 
-def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) -> dict[str, Path]:
+def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path,
+             files: NewFiles) -> dict[str, Path]:
     require("matplotlib", "logs", "the replay report")
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    figdir.mkdir(parents=True, exist_ok=True)
     paths = _fig_paths(figdir)
     a, b = r.window
     if log.battery_voltage is not None:
@@ -67,7 +62,7 @@ def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) ->
             x.axvspan(a, b, color="0.9", zorder=0)
         ax[0].set_title("Battery (hover window shaded)")
         fig.tight_layout()
-        fig.savefig(paths["battery"], dpi=110)
+        _save(files, fig, paths["battery"])
         plt.close(fig)
     else:
         paths.pop("battery")
@@ -81,7 +76,7 @@ def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) ->
     ax.legend(loc="lower center")
     ax.set_title("Thrust command (hover window shaded)")
     fig.tight_layout()
-    fig.savefig(paths["thrust"], dpi=110)
+    _save(files, fig, paths["thrust"])
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(8, 4))
     for name, label in (("measured", "measured −f_z/T (1-s mean)"), ("vdo", "VDO"),
@@ -99,7 +94,7 @@ def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) ->
     ax.set_title("Lift loss over the hover (reference span shaded)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(paths["lift_loss"], dpi=110)
+    _save(files, fig, paths["lift_loss"])
     plt.close(fig)
     if fit is not None:
         fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5),
@@ -115,7 +110,7 @@ def _figures(log: FlightLog, r: Replay, fit: BatteryFit | None, figdir: Path) ->
             x.axvspan(fit.split, fit.t[-1], color="0.9", zorder=0)
         ax[0].set_title("Battery fit (held-out tail shaded)")
         fig.tight_layout()
-        fig.savefig(paths["battery_fit"], dpi=110)
+        _save(files, fig, paths["battery_fit"])
         plt.close(fig)
     else:
         paths.pop("battery_fit")
@@ -137,16 +132,35 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     ``out``) of the figures, the fitted config ``<report stem>_battery.toml`` and the summary;
     ``compare_duration``: fly the paper comparison (s) with the fitted pack;
     ``command``: the command line quoted in the report; ``progress_bar``: a bar while the log is
-    read."""
+    read.
+
+    Files: every file of the report must be new (anything at one of their paths, a symlink
+    included, is an :class:`~vdrone.InputError` naming it, before the log is read); they are
+    staged as exclusive temporary files and linked to their names with no clobber, all of them
+    or none (:class:`vdrone._files.NewFiles`)."""
     step = progress or (lambda _s: None)
-    out_dir = Path(out)
+    out_dir = check_dir(out, "--out")
     stem = Path(report_name).stem
     assets = out_dir / figures
-    toml_path = _writable(assets / f"{stem}_battery.toml")
-    json_path = _writable(assets / f"{stem}.json")
-    md_path = _writable(out_dir / report_name)
-    mcap_path = _writable(out_dir / f"{stem}.mcap")
-    _fig_paths(assets)
+    files = NewFiles()
+    toml_path = files.check(assets / f"{stem}_battery.toml", "--out")
+    json_path = files.check(assets / f"{stem}.json", "--out")
+    md_path = files.check(out_dir / report_name, "--out")
+    mcap_path = files.check(out_dir / f"{stem}.mcap", "--out") if mcap else None
+    for p in _fig_paths(assets).values():
+        files.check(p, "--out")
+    with files:
+        summary = _write(files, log_path, out_dir, assets, stem, toml_path, json_path, md_path,
+                         mcap_path, vehicle, compare_duration, step, command, progress_bar)
+        files.commit()
+    return summary
+
+
+def _write(files: NewFiles, log_path: str | os.PathLike[str], out_dir: Path, assets: Path,
+           stem: str, toml_path: Path, json_path: Path, md_path: Path, mcap_path: Path | None,
+           vehicle: Any, compare_duration: float | None, step: Callable[[str], None],
+           command: str | None, progress_bar: bool) -> dict[str, Any]:
+    """:func:`write_report`'s work: every file staged in ``files``."""
     step("reading the log")
     log = read_log(log_path, progress=progress_bar)
     step("replaying the observers")
@@ -159,8 +173,7 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     except MissingSignalError as e:
         fit_error = str(e)
     step("figures")
-    assets.mkdir(parents=True, exist_ok=True)
-    figs = _figures(log, r, fit, out_dir / figures)
+    figs = _figures(log, r, fit, assets, files)
     summary: dict[str, Any] = {
         "log": os.path.basename(log.path), "format": log.format, "airframe": log.airframe,
         "duration_s": log.duration, "samples": len(log), "warnings": log.warnings,
@@ -172,7 +185,7 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
     toml_name = os.path.relpath(toml_path, out_dir)
     if fit is not None:
         cfg = fit.config(r.config)
-        toml_path.write_text(cfg.to_toml(), encoding="utf-8")
+        files.write_text(toml_path, cfg.to_toml(), "--out")
     table = None
     if compare_duration is not None and fit is not None:
         step(f"flying the paper comparison with the fitted pack ({compare_duration:g} s)")
@@ -182,14 +195,14 @@ def write_report(log_path: str | os.PathLike[str], out: str | os.PathLike[str], 
         table, doc = cmp.report(f"{stem}_battery")
         summary["compare"] = {"duration_s": compare_duration, "table": table,
                               "json": json.loads(doc)}
-    if mcap:
+    if mcap_path is not None:
         step("writing the MCAP")
-        to_mcap(log, mcap_path, r)
+        files.write_with(mcap_path, lambda f: write_mcap_to(
+            log, f, r, directory=os.path.dirname(os.path.abspath(mcap_path))), "--out")
     md = _markdown(log, r, fit, fit_error, figs, out_dir, toml_name, table, compare_duration,
                    summary, command)
-    md_path.write_text(md, encoding="utf-8")
-    json_path.write_text(json.dumps(summary, indent=1, default=str) + "\n",
-                                          encoding="utf-8")
+    files.write_text(md_path, md, "--out")
+    files.write_text(json_path, json.dumps(summary, indent=1, default=str) + "\n", "--out")
     return summary
 
 

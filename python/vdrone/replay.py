@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +35,7 @@ from ._vdrone import NDO, VDO, InputError, LogError
 from .components import HoverThrustEstimator
 from .config import Config, resolve
 from .logs import FlightLog, read_log
+from .record import _time
 
 __all__ = ["Replay", "hover_window", "replay"]
 
@@ -130,6 +132,16 @@ def _vehicle(vehicle: Any) -> tuple[Config | None, float | None, float | None]:
     return cfg, float(cfg["vehicle"]["mass"]), float(thrust_max)
 
 
+def _window(window: Any) -> tuple[float, float]:
+    """``window=(start, end)`` (s) as two floats; else the typed error naming ``window``."""
+    if isinstance(window, str | bytes) or not isinstance(window, Sequence):
+        raise TypeError(f"`window` must be (start, end) in s, got {window!r}")
+    if len(window) != 2:
+        raise TypeError(f"`window` = {window!r}: {len(window)} values (expected (start, end) "
+                        "in s)")
+    return _time(window[0], "start"), _time(window[1], "end")
+
+
 def replay(log: FlightLog | str | os.PathLike[str], *, vehicle: Any = None,
            window: tuple[float, float] | None = None, reference: float = 5.0,
            gain: float | None = None, gravity: float = 9.81) -> Replay:
@@ -149,7 +161,7 @@ def replay(log: FlightLog | str | os.PathLike[str], *, vehicle: Any = None,
     if not (isinstance(reference, int | float) and math.isfinite(reference) and reference > 0):
         raise InputError(f"`reference` = {reference!r} (expected a positive number of seconds)")
     cfg, mass, thrust_max = _vehicle(vehicle)
-    a, b = hover_window(log) if window is None else (float(window[0]), float(window[1]))
+    a, b = hover_window(log) if window is None else _window(window)
     if not (math.isfinite(a) and math.isfinite(b) and b - a > reference):
         raise InputError(f"`window` = ({a}, {b}) (expected start < end, longer than "
                          f"`reference` = {reference} s)")

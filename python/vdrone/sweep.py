@@ -17,8 +17,10 @@ from, ``vdrone._vdrone.GIT_COMMIT``) and ``version``.
 
 Resuming: run the same sweep with the same ``parquet`` directory again; rows whose ``key`` is in
 the table already are skipped (not flown, not yielded). Each part file is written under a hidden
-temporary name and linked to its final name only when complete, so an interrupted sweep leaves a
-readable table of the chunks that finished.
+temporary name and linked to its final name only when complete (:mod:`vdrone._files`), so an
+interrupted sweep leaves a readable table of the chunks that finished. An empty ``parquet`` path,
+or a part that is not a regular, readable Parquet file, is an :class:`~vdrone.InputError` naming
+the table (before anything is flown).
 
 Memory: the sweep keeps each config only as its differences from the first one (the varied
 keys), the keys of the table and at most ``max_pending`` chunks of rows; flights keep no samples.
@@ -32,14 +34,15 @@ import hashlib
 import json
 import numbers
 import os
-import tempfile
+import stat
 import uuid
-from collections.abc import Generator, Iterable, Mapping
+from collections.abc import Callable, Generator, Iterable, Mapping
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from pathlib import Path
 from typing import Any
 
 from . import _vdrone
+from ._files import NewFiles, check_dir
 from ._optional import require
 from .config import Config
 from .flight import (
@@ -85,27 +88,67 @@ def _sweep_chunk(raw: list[tuple[str, str, str | None]]) -> list[dict[str, Any]]
     return [Flight(d).summary() for d in _vdrone.simulate_many(raw, None, None)]
 
 
+def _parts(directory: Path) -> list[Path]:
+    """The part files of the table ``directory``, each checked to be a regular file (a FIFO, a
+    symlink or a directory named like a part is an :class:`~vdrone.InputError` naming the table:
+    never opened, never waited on)."""
+    parts = sorted(directory.glob(f"{PART_PREFIX}*.parquet"))
+    for part in parts:
+        mode = part.lstat().st_mode
+        if not stat.S_ISREG(mode):
+            raise _vdrone.InputError(
+                f"`parquet` = {str(directory)!r}: {part.name} is not a regular file (a sweep "
+                "table holds only the Parquet files a sweep wrote); move it away")
+    return parts
+
+
+def _read_part(directory: Path, part: Path, read: Callable[[Path], Any]) -> Any:
+    """``read(part)``, with any failure of pyarrow one :class:`~vdrone.InputError` naming the
+    table and the part."""
+    try:
+        return read(part)
+    except (OSError, ValueError, KeyError) as e:  # ArrowInvalid is a ValueError
+        raise _vdrone.InputError(
+            f"`parquet` = {str(directory)!r}: {part.name} is not a readable part of a sweep "
+            f"table ({type(e).__name__}: {e}); move it away or use a new directory") from None
+
+
 def read_keys(parquet: str | os.PathLike[str]) -> set[str]:
-    """The ``key`` of every row of the sweep table ``parquet`` (a directory; empty if missing)."""
-    path = Path(parquet)
+    """The ``key`` of every row of the sweep table ``parquet`` (a directory; empty if missing).
+    A part that is not a readable Parquet file with a ``key`` column is an
+    :class:`~vdrone.InputError` naming the table."""
+    path = _table_path(parquet)
     if not path.exists():
         return set()
     require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow.parquet as pq
 
     keys: set[str] = set()
-    for part in sorted(path.glob(f"{PART_PREFIX}*.parquet")):
-        keys.update(pq.read_table(part, columns=["key"]).column("key").to_pylist())
+    for part in _parts(path):
+        keys.update(_read_part(path, part, lambda p: pq.read_table(
+            p, columns=["key"]).column("key").to_pylist()))
     return keys
 
 
+def _table_path(parquet: Any) -> Path:
+    """``parquet`` as a path: not empty (an empty path would be the working directory)."""
+    if not isinstance(parquet, str | os.PathLike):
+        raise TypeError(f"`parquet` must be a directory path, got {type(parquet).__name__}")
+    text = os.fspath(parquet)
+    if not isinstance(text, str) or text.strip() == "":
+        raise _vdrone.InputError(
+            f"`parquet` = {text!r}: an empty path (expected the directory of a sweep table)")
+    return Path(text)
+
+
 def _table_dir(parquet: str | os.PathLike[str]) -> Path:
-    path = Path(parquet)
+    path = _table_path(parquet)
     if path.is_symlink() or (path.exists() and not path.is_dir()):
         raise _vdrone.InputError(
             f"`parquet` = {str(path)!r}: not a directory (a sweep table is a directory of "
             "Parquet files; give a new or an existing sweep directory)")
     if not path.exists():
+        check_dir(path, "parquet")
         path.mkdir()
     return path
 
@@ -118,16 +161,10 @@ def _write_part(directory: Path, rows: list[dict[str, Any]], names: list[str]) -
     import pyarrow.parquet as pq
 
     table = pa.Table.from_pylist(rows, schema=_schema(rows[0], names))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".writing-", suffix=".parquet")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            pq.write_table(table, f)
-            f.flush()
-            os.fsync(f.fileno())
-        final = directory / f"{PART_PREFIX}{uuid.uuid4().hex}.parquet"
-        os.link(tmp, final)
-    finally:
-        os.unlink(tmp)
+    final = directory / f"{PART_PREFIX}{uuid.uuid4().hex}.parquet"
+    with NewFiles() as files:
+        files.write_with(final, lambda f: pq.write_table(table, f), "parquet")
+        files.commit()
     return final
 
 
@@ -150,13 +187,13 @@ def _schema(row: Mapping[str, Any], names: list[str]) -> Any:
 
 
 def _check_columns(directory: Path, names: list[str]) -> None:
-    parts = sorted(directory.glob(f"{PART_PREFIX}*.parquet"))
+    parts = _parts(directory)
     if not parts:
         return
     require("pyarrow", "sweep", "a Parquet sweep table")
     import pyarrow.parquet as pq
 
-    have = pq.read_schema(parts[0]).names
+    have = _read_part(directory, parts[0], lambda p: pq.read_schema(p).names)
     if have != names:
         raise _vdrone.InputError(
             f"`parquet` = {str(directory)!r} holds a sweep with other columns "
@@ -228,6 +265,8 @@ def sweep(
     if record not in RECORD_MODES:
         raise _vdrone.InputError(
             f"`record` = {record!r} (expected one of {', '.join(RECORD_MODES)})")
+    if parquet is not None:
+        _table_path(parquet)
     if executor is not None:
         _check_executor(executor)
     if max_pending is None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from .. import _vdrone
 from .._optional import require
 from .._vdrone import LogError
 from ..config import Config, resolve
-from ..flight import FIELDS
+from ..record import FIELDS
 
 if TYPE_CHECKING:
     from ..replay import Replay
@@ -80,17 +80,44 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
     newtons). ``config``: the config stored in the ``config`` metadata (default: the replay's
     vehicle config, else the ``paper`` preset).
 
-    ``path`` must not be a symlink or a non-regular file; an existing regular file is replaced
-    atomically (write to a temporary file beside it, then rename)."""
+    Never replaces anything: ``path`` must name a new file in an existing directory (anything
+    there — a file, a symlink, a FIFO, a directory —, an empty path or one ending in a separator
+    is an :class:`~vdrone.InputError` naming ``path``, before any work); the log is written to an
+    exclusive temporary file beside it and linked to its name only when complete
+    (:mod:`vdrone._files`)."""
+    from .._files import NewFiles, check_new
+
+    _check_arguments(log, estimates)
+    check_new(path, "path")
+    with NewFiles() as files:
+        files.write_with(path, lambda f: write_mcap_to(log, f, estimates, config=config,
+                                                       directory=os.path.dirname(
+                                                           os.path.abspath(path))), "path")
+        files.commit()
+
+
+def _check_arguments(log: Any, estimates: Any) -> None:
+    from ..replay import Replay
+    from ._flightlog import FlightLog
+
+    if not isinstance(log, FlightLog):
+        raise TypeError(f"`log` must be a vdrone.logs.FlightLog, got {type(log).__name__}")
+    if estimates is not None and not isinstance(estimates, Replay):
+        raise TypeError(f"`estimates` must be a vdrone.Replay (from vdrone.replay) or None, got "
+                        f"{type(estimates).__name__}")
+
+
+def write_mcap_to(log: FlightLog, out: IO[bytes], estimates: Replay | None = None, *,
+                  config: Any = None, directory: str = ".") -> None:
+    """:func:`to_mcap` into the open binary file ``out`` (the caller owns the file and its name;
+    ``directory`` holds the Rust writer's private temporary directory meanwhile)."""
     require("mcap", "logs", "vdrone.logs.to_mcap")
     from mcap.reader import make_reader
     from mcap.writer import CompressionType, Writer
 
     from ..mcap_io import _cdr_dtype
 
-    dest = os.fspath(path)
-    if os.path.islink(dest) or (os.path.exists(dest) and not os.path.isfile(dest)):
-        raise LogError(f"{dest}: not a regular file (refusing to write through it)")
+    _check_arguments(log, estimates)
     if config is None and estimates is not None:
         config = estimates.config
     cfg: Config = resolve(config)
@@ -99,15 +126,12 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
             else v for k, v in arrays.items()}
     rust.update(controller="baseline", end_reason="completed", duration=log.duration,
                 controller_faults=0, wall_time=0.0, config_json=cfg.to_json())
-    directory = os.path.dirname(os.path.abspath(dest))
     # the Rust writer never replaces a file: it gets a new name in a private temporary directory
     tmp_dir = tempfile.mkdtemp(prefix=".vdrone-rust-", dir=directory)
     tmp_rust = os.path.join(tmp_dir, "log.mcap")
-    fd2, tmp_out = tempfile.mkstemp(prefix=".vdrone-out-", suffix=".mcap", dir=directory)
-    out = os.fdopen(fd2, "wb")
     try:
         _vdrone.write_mcap(tmp_rust, rust)
-        with open(tmp_rust, "rb") as src, out:
+        with open(tmp_rust, "rb") as src:
             reader = make_reader(src)
             header = reader.get_header()
             summary = reader.get_summary()
@@ -143,14 +167,6 @@ def to_mcap(log: FlightLog, path: str | os.PathLike[str], estimates: Replay | No
             })
             w.add_metadata("config", {"toml": cfg.to_toml()})
             w.finish()  # type: ignore[no-untyped-call]
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp_out, dest)
-    except BaseException:
-        out.close()
-        if os.path.exists(tmp_out):
-            os.unlink(tmp_out)
-        raise
     finally:
         if os.path.exists(tmp_rust):
             os.unlink(tmp_rust)
