@@ -211,7 +211,8 @@ def test_cli_paper(tmp_path: Path) -> None:
     assert "Paper, Table II" in r.stdout
     assert len(list(out.glob("*.png"))) == 5
     bad = subprocess.run(
-        [sys.executable, "-m", "vdrone", "paper", "--out", str(out), "--duration", "-1"],
+        [sys.executable, "-m", "vdrone", "paper", "--out", str(tmp_path / "bad"), "--duration",
+         "-1"],
         capture_output=True, text=True, check=False, timeout=60,
     )
     assert bad.returncode == 2 and "duration" in bad.stderr
