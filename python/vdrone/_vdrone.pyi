@@ -44,6 +44,7 @@ __all__ = [
     "metrics",
     "normalize_json",
     "preset_json",
+    "read_config_file",
     "record_metrics",
     "simulate_many",
     "toml_to_json",
@@ -78,6 +79,10 @@ class LogError(VdroneError):
 
 def preset_json(name: str) -> str:
     """JSON text of the preset ``name`` (only ``paper``)."""
+
+def read_config_file(path: str) -> str:
+    """The text of a config file: a regular file of at most 1 MiB with at least one key (the rule
+    of ``vd-sim --config``); else ``ConfigError`` naming the file (``OSError`` if unreadable)."""
 
 def toml_to_json(text: str) -> str:
     """Parse and validate a TOML config; returns JSON text."""

@@ -123,8 +123,12 @@ class Config(MutableMapping[str, Any]):
 
     @classmethod
     def from_file(cls, path: str | os.PathLike[str]) -> Config:
-        """Read, parse and validate a TOML file."""
-        return cls.from_toml(Path(path).read_text(encoding="utf-8"))
+        """Read, parse and validate a TOML file, by the one rule of ``vd-sim --config``: a
+        regular file (a FIFO is never opened) of at most 1 MiB with at least one key (an empty
+        file would fly the defaults), else :class:`vdrone.ConfigError` naming the file."""
+        if not isinstance(path, str | os.PathLike):
+            raise TypeError(f"`path` must be a path, got {type(path).__name__}")
+        return cls.from_toml(_vdrone.read_config_file(os.fspath(path)))
 
     # --- conversion ---------------------------------------------------------------------------
     def to_json(self) -> str:

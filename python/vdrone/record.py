@@ -260,7 +260,9 @@ class Flight:
         ``None``: :attr:`endurance_s`), ``controller_faults``, ``seed`` and every metric
         accumulated while flying under a dotted name
         (``whole.z.rmse`` in m, ``after_transient.samples``, ``battery.v_end`` in V, ...; see
-        :meth:`metrics`). Figures of an empty window are NaN, its ``samples`` 0."""
+        :meth:`metrics`). Figures of an empty window are NaN, its ``samples`` 0; so are those of
+        a window whose samples span less than 0.1 s (``vd_sim::metrics::MIN_WINDOW_SPAN``: a
+        flight that ended at its first samples), with its true ``samples``."""
         row: dict[str, Any] = {
             "controller": self.controller,
             "end_reason": self.end_reason,
@@ -324,7 +326,8 @@ class Flight:
         ``"transient"``, ``"auto"``) are the metrics accumulated while flying from every sample
         at ``run.log_hz`` (so also for ``record="metrics"`` or a decimated ``record_hz``); other
         windows are computed from the stored samples. An empty window has NaN figures and
-        ``samples`` 0 (it is not a perfect score)."""
+        ``samples`` 0 (it is not a perfect score); so has a window whose samples span less than
+        0.1 s (``vd_sim::metrics::MIN_WINDOW_SPAN``), with its true ``samples``."""
         start, end = self.window(window)
         fm = self.flight_metrics
         for key in ("whole", "after_transient"):

@@ -12,8 +12,9 @@ occurrence number of a repeated config), ``job`` (its index in ``configs``), the
 vary across the sweep as ``config.<dotted key>`` columns (numbers as float64, lists as JSON text),
 the flight summary (:meth:`vdrone.Flight.summary`: ``controller``, ``end_reason``, ``duration``,
 ``controller_faults``, ``seed`` and ``whole.*``, ``after_transient.*``, ``battery.*`` metrics;
-NaN for an empty window, whose ``samples`` is 0), ``commit`` (the git commit the wheel was built
-from, ``vdrone._vdrone.GIT_COMMIT``) and ``version``.
+NaN for an empty window, whose ``samples`` is 0, and for one spanning less than 0.1 s),
+``commit`` (the git commit the wheel was built from, ``vdrone._vdrone.GIT_COMMIT``) and
+``version``.
 
 Resuming: run the same sweep with the same ``parquet`` directory again; rows whose ``key`` is in
 the table already are skipped (not flown, not yielded). Each part file is written under a hidden

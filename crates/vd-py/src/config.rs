@@ -21,6 +21,12 @@ pub fn from_json(json: &str) -> PyResult<SimConfig> {
             .rsplit_once(" at line ")
             .map_or(inner.as_str(), |(m, _)| m)
             .to_string();
+        // serde_json stops a too-long fixed-size array with "trailing characters": say the lengths
+        let message = if message == "trailing characters" {
+            array_lengths(json, &path).unwrap_or(message)
+        } else {
+            message
+        };
         let class = if is_type_mismatch(&message) {
             ErrorClass::ConfigType
         } else {
@@ -34,6 +40,40 @@ pub fn from_json(json: &str) -> PyResult<SimConfig> {
     vd_sim::config::check_shape(&document, &config).map_err(sim_err)?;
     config.validate().map_err(sim_err)?;
     Ok(config)
+}
+
+/// "expected an array of exactly K value(s), found N" for the array at `path` (a config key path,
+/// `vehicle.inertia[0]`) of the document `json`, K from the `paper` preset's array there.
+fn array_lengths(json: &str, path: &str) -> Option<String> {
+    let document: serde_json::Value = serde_json::from_str(json).ok()?;
+    let preset = serde_json::to_value(SimConfig::paper()).ok()?;
+    let found = value_at(&document, path)?.as_array()?.len();
+    let expected = value_at(&preset, path)?.as_array()?.len();
+    Some(format!(
+        "expected an array of exactly {expected} value(s), found {found}"
+    ))
+}
+
+/// The value at a key path `a.b[0].c` of a JSON tree.
+fn value_at<'a>(mut v: &'a serde_json::Value, path: &str) -> Option<&'a serde_json::Value> {
+    for part in path.split('.') {
+        let mut pieces = part.split('[');
+        let key = pieces.next()?;
+        if !key.is_empty() {
+            v = v.get(key)?;
+        }
+        for index in pieces {
+            v = v.get(index.strip_suffix(']')?.parse::<usize>().ok()?)?;
+        }
+    }
+    Some(v)
+}
+
+/// The text of a config file by the one rule of `vd-sim --config`
+/// ([`vd_sim::config::read_config_file`]: a regular file, at most 1 MiB, at least one key).
+#[pyfunction]
+pub fn read_config_file(path: &str) -> PyResult<String> {
+    vd_sim::config::read_config_file(std::path::Path::new(path)).map_err(sim_err)
 }
 
 /// The config as JSON text.

@@ -15,7 +15,9 @@
 //! The classes are created once per interpreter (their `__module__` is `vdrone`, which
 //! re-exports them) and added to `vdrone._vdrone` by [`register`].
 
-use pyo3::exceptions::{PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{
+    PyFileNotFoundError, PyOSError, PyPermissionError, PyTypeError, PyValueError,
+};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple, PyType};
@@ -171,7 +173,13 @@ pub fn sim_err(e: SimError) -> PyErr {
         SimError::ParseConfig { .. } => ErrorClass::Config,
         SimError::InvalidInput { .. } => ErrorClass::Input,
         SimError::Core(core) => core_class(core),
-        SimError::Io(_) => return PyOSError::new_err(e.to_string()),
+        SimError::Io(io) => {
+            return match io.kind() {
+                std::io::ErrorKind::NotFound => PyFileNotFoundError::new_err(e.to_string()),
+                std::io::ErrorKind::PermissionDenied => PyPermissionError::new_err(e.to_string()),
+                _ => PyOSError::new_err(e.to_string()),
+            };
+        }
     };
     class.err(e.to_string())
 }

@@ -34,6 +34,7 @@ fn _vdrone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FLIGHT_ARRAYS", flight::flight_arrays(m.py())?)?;
     m.add_function(wrap_pyfunction!(config::preset_json, m)?)?;
     m.add_function(wrap_pyfunction!(config::toml_to_json, m)?)?;
+    m.add_function(wrap_pyfunction!(config::read_config_file, m)?)?;
     m.add_function(wrap_pyfunction!(config::json_to_toml, m)?)?;
     m.add_function(wrap_pyfunction!(config::normalize_json, m)?)?;
     m.add_function(wrap_pyfunction!(flight::simulate_many, m)?)?;

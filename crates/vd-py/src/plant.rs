@@ -100,8 +100,10 @@ impl Battery {
         self.inner.set_temperature(temperature).map_err(sim_err)
     }
 
-    /// One step of `dt` (s) at constant discharge current `current` (A, positive = discharge);
-    /// returns the bus voltage after the step (V).
+    /// One step of `dt` (s) at constant discharge current `current` (A, positive = discharge,
+    /// `|I| <= 1e4`); returns the bus voltage after the step (V). A step that would take the SoC
+    /// outside [0, 1] or the temperature outside (-273.15, 1000] °C is an `InputError` naming
+    /// `current`, the state unchanged (the domain of `discharge`).
     fn step(&mut self, current: f64, dt: f64) -> PyResult<f64> {
         check_dt(dt)?;
         finite(current, "current")?;
@@ -113,7 +115,7 @@ impl Battery {
     /// dict of `(N,)` arrays sampled after each step: `t` (s), `current` (A), `voltage` (bus, V),
     /// `cell_voltage` (V), `soc`, `temperature` (°C), and `end_reason`: `"completed"`, or why it
     /// stopped before a step (`"cutoff"`: a cell below the cut-off; `"soc-limit"`: the SoC would
-    /// leave [0, 1]).
+    /// leave [0, 1]; `"temperature-limit"`: the temperature would leave (-273.15, 1000] °C).
     fn discharge<'py>(
         &mut self,
         py: Python<'py>,
@@ -128,7 +130,8 @@ impl Battery {
 
     /// Steps through a bus-power profile (W, one value per step of `dt` s); stops early (shorter
     /// arrays) when the pack cannot deliver (`end_reason` `"power-limit"`), a cell is below the
-    /// cut-off (`"cutoff"`) or the SoC would leave [0, 1] (`"soc-limit"`). Same dict as
+    /// cut-off (`"cutoff"`), the SoC would leave [0, 1] (`"soc-limit"`) or the temperature its
+    /// range (`"temperature-limit"`). Same dict as
     /// `discharge`.
     fn discharge_power<'py>(
         &mut self,

@@ -38,6 +38,19 @@ pub const MAX_CURRENT: f64 = 1e4;
 /// Accepted pack temperatures (°C): above absolute zero, at most 1000 °C (as the config's).
 const TEMPERATURE_DOMAIN: (f64, f64) = (-273.15, 1000.0);
 
+/// A current of the model's domain: finite, `|I| ≤` [`MAX_CURRENT`]; else an error naming `name`.
+fn check_current(name: &str, current: f64) -> Result<()> {
+    check_finite(name, current)?;
+    if current.abs() > MAX_CURRENT {
+        return Err(crate::error::SimError::invalid_input(
+            name,
+            current,
+            format!("|current| <= {MAX_CURRENT} A"),
+        ));
+    }
+    Ok(())
+}
+
 /// Why a [`Battery::discharge`] or [`Battery::discharge_power`] stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DischargeEnd {
@@ -50,16 +63,19 @@ pub enum DischargeEnd {
     SocLimit,
     /// The pack cannot deliver the next step's power (`discharge_power` only).
     PowerLimit,
+    /// The next step would have taken the pack temperature outside `(−273.15, 1000]` °C.
+    TemperatureLimit,
 }
 
 impl DischargeEnd {
-    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`.
+    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`, `temperature-limit`.
     pub fn name(self) -> &'static str {
         match self {
             DischargeEnd::Completed => "completed",
             DischargeEnd::CutOff => "cutoff",
             DischargeEnd::SocLimit => "soc-limit",
             DischargeEnd::PowerLimit => "power-limit",
+            DischargeEnd::TemperatureLimit => "temperature-limit",
         }
     }
 }
@@ -447,9 +463,50 @@ impl Battery {
 
     /// Advances the state over `dt` (s) at constant discharge current `current` (A):
     /// exact RC and thermal exponentials, exact coulomb counting.
+    ///
+    /// The model's domain, the same as [`Battery::discharge`]'s: `current` finite with
+    /// `|I| ≤` [`MAX_CURRENT`], `dt` in `(0, 1]` s, and a step that keeps the state of charge in
+    /// `[0, 1]` and the temperature in `(−273.15, 1000]` °C; else an error naming `current` (or
+    /// `dt`) and the state is unchanged.
     pub fn step(&mut self, current: f64, dt: f64) -> Result<()> {
+        check_time_step(dt)?;
+        check_current("current", current)?;
+        match self.try_step(current, dt)? {
+            Ok(()) => Ok(()),
+            Err((end, value)) => Err(crate::error::SimError::invalid_input(
+                "current",
+                current,
+                match end {
+                    DischargeEnd::SocLimit => format!(
+                        "a step of {dt} s that keeps the state of charge in [0, 1] (it would \
+                         take it from {} to {value})",
+                        self.soc
+                    ),
+                    _ => format!(
+                        "a step of {dt} s that keeps the temperature in (-273.15, 1000] °C (it \
+                         would take it from {} to {value} °C)",
+                        self.temperature
+                    ),
+                },
+            )),
+        }
+    }
+
+    /// Takes the step of [`Battery::step`] if it stays in the model's domain; else leaves the
+    /// state unchanged and returns why not (and the SoC or temperature it would have reached).
+    fn try_step(&mut self, current: f64, dt: f64) -> Result<Result<(), (DischargeEnd, f64)>> {
         let op = self.operating_point();
-        self.step_at(&op, current, dt)
+        let mut next = self.clone();
+        next.step_at(&op, current, dt)?;
+        if !(0.0..=1.0).contains(&next.soc) {
+            return Ok(Err((DischargeEnd::SocLimit, next.soc)));
+        }
+        let (lo, hi) = TEMPERATURE_DOMAIN;
+        if !(next.temperature > lo && next.temperature <= hi) {
+            return Ok(Err((DischargeEnd::TemperatureLimit, next.temperature)));
+        }
+        *self = next;
+        Ok(Ok(()))
     }
 
     /// [`Battery::step`] from `op`, this pack's [`Battery::operating_point`] now (for its `R0`).
@@ -566,14 +623,19 @@ impl Battery {
         Ok(())
     }
 
-    /// Why the next step at `current` (A) over `dt` (s) must not be taken: a cell starting it
-    /// below the cut-off, or a state of charge leaving `[0, 1]`.
-    fn stop_before(&self, cell_voltage: f64, current: f64, dt: f64) -> Option<DischargeEnd> {
+    /// Takes the next step at `current` (A) over `dt` (s) unless it must not be taken: a cell
+    /// starting it below the cut-off, or a state of charge or temperature leaving the domain
+    /// (then the state is unchanged and the reason returned).
+    fn step_or_stop(
+        &mut self,
+        cell_voltage: f64,
+        current: f64,
+        dt: f64,
+    ) -> Result<Option<DischargeEnd>> {
         if cell_voltage < self.config.cutoff_cell_voltage {
-            return Some(DischargeEnd::CutOff);
+            return Ok(Some(DischargeEnd::CutOff));
         }
-        let soc = self.soc - current * dt / (3600.0 * self.config.capacity_ah);
-        (!(0.0..=1.0).contains(&soc)).then_some(DischargeEnd::SocLimit)
+        Ok(self.try_step(current, dt)?.err().map(|(end, _)| end))
     }
 
     /// Steps through a current profile (A, one value per step of `dt` s, each finite with
@@ -584,20 +646,13 @@ impl Battery {
         check_time_step(dt)?;
         for (i, &current) in currents.iter().enumerate() {
             check_finite_at("currents", i, current)?;
-            if current.abs() > MAX_CURRENT {
-                return Err(crate::error::SimError::invalid_input(
-                    format!("currents[{i}]"),
-                    current,
-                    format!("|current| <= {MAX_CURRENT} A"),
-                ));
-            }
+            check_current(&format!("currents[{i}]"), current)?;
         }
         let mut out = Vec::with_capacity(currents.len());
         for (i, &current) in currents.iter().enumerate() {
-            if let Some(end) = self.stop_before(self.cell_voltage_at(current), current, dt) {
+            if let Some(end) = self.step_or_stop(self.cell_voltage_at(current), current, dt)? {
                 return Ok(Discharge { samples: out, end });
             }
-            self.step(current, dt)?;
             out.push(DischargeSample {
                 time: (i as f64 + 1.0) * dt,
                 current,
@@ -630,10 +685,15 @@ impl Battery {
                     end: DischargeEnd::PowerLimit,
                 });
             };
-            if let Some(end) = self.stop_before(load.cell_voltage, load.current, dt) {
+            if load.current.abs() > MAX_CURRENT {
+                return Ok(Discharge {
+                    samples: out,
+                    end: DischargeEnd::PowerLimit,
+                });
+            }
+            if let Some(end) = self.step_or_stop(load.cell_voltage, load.current, dt)? {
                 return Ok(Discharge { samples: out, end });
             }
-            self.step(load.current, dt)?;
             out.push(DischargeSample {
                 time: (i as f64 + 1.0) * dt,
                 current: load.current,

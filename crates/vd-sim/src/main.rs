@@ -206,36 +206,11 @@ fn preset(name: &str) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Largest `--config` file read (bytes): a config is a few kB; anything bigger is a mistake.
-const MAX_CONFIG_BYTES: u64 = 1 << 20;
-
-/// The text of the `--config` file `path`: a regular file (a FIFO or device would block or never
-/// end) of at most [`MAX_CONFIG_BYTES`], with at least one key (an empty file would otherwise
-/// silently fly the defaults, e.g. after a failed `vd-sim preset paper > file`).
+/// The text of the `--config` file `path`, by the one rule of the library and of
+/// `vdrone.Config.from_file` ([`vd_sim::config::read_config_file`]: a regular file of at most
+/// [`vd_sim::config::MAX_CONFIG_BYTES`] with at least one key).
 fn read_config_file(path: &Path) -> Result<String, Failure> {
-    let shown = path.display();
-    let meta = std::fs::metadata(path)
-        .map_err(|e| usage(format!("cannot read config file `{shown}`: {e}")))?;
-    if !meta.is_file() {
-        return Err(usage(format!(
-            "cannot read config file `{shown}`: not a regular file"
-        )));
-    }
-    if meta.len() > MAX_CONFIG_BYTES {
-        return Err(usage(format!(
-            "config file `{shown}` is {} bytes (expected at most {MAX_CONFIG_BYTES})",
-            meta.len()
-        )));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| usage(format!("cannot read config file `{shown}`: {e}")))?;
-    let keys = text.parse::<toml::Table>().map_or(1, |table| table.len());
-    if keys == 0 {
-        return Err(usage(format!(
-            "config file `{shown}` is empty (no keys); use --preset for a built-in config"
-        )));
-    }
-    Ok(text)
+    vd_sim::config::read_config_file(path).map_err(usage)
 }
 
 /// The config of the arguments, overrides applied and validated, and its label for file names.
@@ -323,6 +298,18 @@ fn prepare_dir(dir: &Path, what: &str) -> Result<(), Failure> {
 /// vdrone never replaces a file, a symlink, a FIFO or a device ([`check_log_target`]).
 fn check_target(path: &Path) -> Result<(), Failure> {
     check_log_target(path).map_err(usage)
+}
+
+/// A logged flight needs its samples: `run.record = "metrics"` with a log is refused (exit 2,
+/// before the output directory is created), as the batch runner would refuse every job.
+fn check_logged_record(config: &SimConfig) -> Result<(), Failure> {
+    if config.run.record == vd_sim::RecordMode::Metrics {
+        return Err(usage(
+            "invalid config: `run.record` = \"metrics\" (expected \"full\" when flights are \
+             logged: a log needs the samples; pass --no-log, or no --mcap)",
+        ));
+    }
+    Ok(())
 }
 
 fn install_interrupt_handler() {
@@ -427,6 +414,7 @@ fn compare(args: CompareArgs) -> Result<ExitCode, Failure> {
         (!args.no_log).then(|| out_dir.join(format!("{label}-{}-seed{seed}.mcap", c.name())))
     };
     if !args.no_log {
+        check_logged_record(&config)?;
         for path in controllers.iter().filter_map(|&c| log_path(c)) {
             check_target(&path)?;
         }
@@ -442,6 +430,7 @@ fn run(args: RunArgs) -> Result<ExitCode, Failure> {
     let (config, label) = load_config(&args.config)?;
     let controller = ControllerKind::from_name(&args.controller).map_err(usage)?;
     if let Some(path) = &args.mcap {
+        check_logged_record(&config)?;
         check_target(path)?;
         prepare_dir(path.parent().unwrap_or(Path::new("")), "directory")?;
     }

@@ -9,12 +9,22 @@
 //!
 //! **An empty window is not a perfect score**: every statistic of a window without samples is
 //! NaN (`null` in the JSON documents, NaN in numpy and Parquet), and every window and the battery
-//! summary carry their sample count `samples` beside the figures.
+//! summary carry their sample count `samples` beside the figures. **Nor is a window too short to
+//! say anything** (a flight that ended at its first sample): a window whose samples span less
+//! than [`MIN_WINDOW_SPAN`] (from its first sample's time to its last's) is scored like an empty
+//! one — NaN figures — and keeps its true `samples`.
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 use crate::record::FlightRecord;
+
+/// The shortest span of sample times (s) a tracking window is scored over: 0.1 s, ten ticks of
+/// the paper's 100 Hz translational loop (and of the default 100 Hz record). A window whose
+/// samples span less (a flight that diverged, faulted or was cut off at its first samples) has
+/// NaN figures, as an empty window: one sample has an RMSE of its own error, often 0, which is
+/// not a score.
+pub const MIN_WINDOW_SPAN: f64 = 0.1;
 
 /// Bit identity of two floats (NaN equals NaN; `0.0` differs from `-0.0`): how metrics compare.
 fn same(a: f64, b: f64) -> bool {
@@ -141,8 +151,11 @@ impl PartialEq for TrackingMetrics {
 }
 
 /// Running sums of the tracking errors of one window (O(1) memory).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingAccumulator {
+    /// Time of the first and of the last sample (s; 0 before the first).
+    first: f64,
+    last: f64,
     x: ErrorAccumulator,
     y: ErrorAccumulator,
     z: ErrorAccumulator,
@@ -150,11 +163,36 @@ pub struct TrackingAccumulator {
     lift_loss: ErrorAccumulator,
 }
 
+impl Default for TrackingAccumulator {
+    fn default() -> Self {
+        Self {
+            first: 0.0,
+            last: 0.0,
+            x: ErrorAccumulator::default(),
+            y: ErrorAccumulator::default(),
+            z: ErrorAccumulator::default(),
+            norm: ErrorAccumulator::default(),
+            lift_loss: ErrorAccumulator::default(),
+        }
+    }
+}
+
 impl TrackingAccumulator {
-    /// Adds one sample: position `p` and reference `r` (m, NED), true lift loss `Δf` and its
-    /// estimate `Δf̂` (N). The error is `e = r − p`.
+    /// Adds one sample at time `t` (s): position `p` and reference `r` (m, NED), true lift loss
+    /// `Δf` and its estimate `Δf̂` (N). The error is `e = r − p`.
     #[inline]
-    pub fn push(&mut self, p: &[f64; 3], r: &[f64; 3], lift_loss: f64, lift_loss_estimate: f64) {
+    pub fn push(
+        &mut self,
+        t: f64,
+        p: &[f64; 3],
+        r: &[f64; 3],
+        lift_loss: f64,
+        lift_loss_estimate: f64,
+    ) {
+        if self.x.samples() == 0 {
+            self.first = t;
+        }
+        self.last = t;
         let e = Vector3::from(*r) - Vector3::from(*p);
         self.x.push(e.x);
         self.y.push(e.y);
@@ -168,17 +206,25 @@ impl TrackingAccumulator {
         self.x.samples()
     }
 
-    /// The metrics of the samples so far, as the window `[from, to]` (s).
+    /// The span of the samples' times so far (s; 0 without samples).
+    pub fn span(&self) -> f64 {
+        self.last - self.first
+    }
+
+    /// The metrics of the samples so far, as the window `[from, to]` (s): NaN figures if the
+    /// samples span less than [`MIN_WINDOW_SPAN`] (or there are none), `samples` the true count.
     pub fn metrics(&self, from: f64, to: f64) -> TrackingMetrics {
+        let scored = self.span() >= MIN_WINDOW_SPAN;
+        let stats = |a: &ErrorAccumulator| if scored { a.stats() } else { ErrorStats::EMPTY };
         TrackingMetrics {
             from,
             to,
             samples: self.samples(),
-            x: self.x.stats(),
-            y: self.y.stats(),
-            z: self.z.stats(),
-            norm: self.norm.stats(),
-            lift_loss: self.lift_loss.stats(),
+            x: stats(&self.x),
+            y: stats(&self.y),
+            z: stats(&self.z),
+            norm: stats(&self.norm),
+            lift_loss: stats(&self.lift_loss),
         }
     }
 }
@@ -198,6 +244,7 @@ impl TrackingMetrics {
         for (i, &ti) in t.iter().enumerate() {
             if ti >= from && ti <= to {
                 acc.push(
+                    ti,
                     &position[i],
                     &reference[i],
                     lift_loss[i],
@@ -351,9 +398,11 @@ impl FlightMetricsAccumulator {
     #[inline]
     pub fn push(&mut self, s: &MetricsSample) {
         let (p, r) = (&s.position, &s.position_ref);
-        self.whole.push(p, r, s.lift_loss, s.lift_loss_estimate);
+        self.whole
+            .push(s.t, p, r, s.lift_loss, s.lift_loss_estimate);
         if s.t >= self.transient {
-            self.after.push(p, r, s.lift_loss, s.lift_loss_estimate);
+            self.after
+                .push(s.t, p, r, s.lift_loss, s.lift_loss_estimate);
         }
         self.battery.push(
             s.battery_voltage,
@@ -450,6 +499,38 @@ mod tests {
         let v = serde_json::to_value(m).unwrap();
         assert!(v["z"]["rmse"].is_null(), "{v}");
         assert_eq!(v["samples"], 0);
+    }
+
+    #[test]
+    fn a_window_spanning_less_than_the_minimum_is_not_scored() {
+        // one sample of error 0.5 m: an RMSE of 0.5 would be a score of one instant
+        let one = TrackingMetrics::compute(
+            &[2.0],
+            &[[0.0; 3]],
+            &[[0.0, 0.0, 0.5]],
+            &[0.0],
+            &[0.0],
+            0.0,
+            5.0,
+        );
+        assert_eq!(one.samples, 1);
+        assert!(one.z.is_empty() && one.norm.is_empty() && one.lift_loss.is_empty());
+        // samples 0.05 s apart: scored from a span of MIN_WINDOW_SPAN on
+        let t: Vec<f64> = (0..4).map(|k| f64::from(k) * 0.05).collect();
+        let m = |n: usize| {
+            TrackingMetrics::compute(
+                &t[..n],
+                &vec![[0.0; 3]; n],
+                &vec![[0.0, 0.0, 0.5]; n],
+                &vec![0.0; n],
+                &vec![0.0; n],
+                0.0,
+                5.0,
+            )
+        };
+        assert!(m(2).z.is_empty(), "0.05 s");
+        assert_eq!(m(3).z.rmse, 0.5, "0.1 s");
+        assert_eq!(m(4).z.mae, 0.5);
     }
 
     #[test]

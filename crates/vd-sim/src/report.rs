@@ -27,18 +27,19 @@ pub fn improvement(reference: f64, value: f64) -> f64 {
     (reference - value) / reference * 100.0
 }
 
-/// [`improvement`] as table text, `—` when the window is empty or the reference is zero.
+/// [`improvement`] as table text, `—` when the window is empty or not scored (NaN figures: too
+/// short a span, `metrics::MIN_WINDOW_SPAN`) or the reference is zero.
 fn percent(reference: f64, value: f64, samples: usize) -> String {
-    if samples == 0 || reference == 0.0 {
+    if samples == 0 || reference == 0.0 || reference.is_nan() || value.is_nan() {
         "—".into()
     } else {
         format!("{:.2}", improvement(reference, value))
     }
 }
 
-/// A metric of window `m` as table text, `—` when the window is empty.
+/// A metric of window `m` as table text, `—` when the window is empty or not scored (NaN).
 fn cell(m: &TrackingMetrics, value: f64) -> String {
-    if m.samples == 0 {
+    if m.samples == 0 || value.is_nan() {
         "—".into()
     } else {
         format!("{value:.4}")

@@ -163,7 +163,11 @@ proptest! {
         let mut b = Battery::new(&BatteryConfig::default()).unwrap();
         let mut last = b.soc();
         for i in profile {
-            b.step(i, dt).unwrap();
+            if b.step(i, dt).is_err() {
+                // the step would leave the model's domain (SoC below 0): refused, state kept
+                prop_assert!(b.soc() == last && last - i * dt / (3600.0 * 3.3) < 0.0);
+                break;
+            }
             prop_assert!(b.soc() <= last);
             last = b.soc();
         }
@@ -175,7 +179,9 @@ proptest! {
         let mut b = Battery::new(&cfg).unwrap();
         let v_max = 6.0 * 4.173;
         for i in profile {
-            b.step(i, dt).unwrap();
+            if b.step(i, dt).is_err() {
+                break; // the SoC would leave [0, 1]: the model's domain ends there
+            }
             let v = b.terminal_voltage();
             prop_assert!(v <= v_max + 1e-12);
             prop_assert!(b.emf() <= v_max + 1e-12 && b.emf() > 0.0);

@@ -75,7 +75,11 @@ proptest! {
         let cutoff = cfg.cutoff_cell_voltage;
         let mut soc = b.soc();
         for i in profile {
-            b.step(i, dt).unwrap();
+            if b.step(i, dt).is_err() {
+                // the step would take the SoC below 0: refused with the state kept
+                prop_assert!(b.soc() == soc);
+                break;
+            }
             prop_assert!(b.soc() <= soc, "SoC rose from {} to {}", soc, b.soc());
             soc = b.soc();
             if b.is_cut_off() {

@@ -171,9 +171,13 @@ impl<T: Real> TorqueAuthorityParams<T> {
 /// `PSC_VELXY_D` = 0.5), the velocity and acceleration limits, the integrators' own limits
 /// (the law's `integral_limit` applies), and ArduCopter's vertical acceleration PID on the
 /// *measured* acceleration (its `PSC_ACCZ_I` is taken as the velocity-error integral gain).
+///
+/// `Default` is PX4's ([`PositionCascadeGains::px4`]); a partial table of a config
+/// (`[controller.px4_gains]` with some keys) takes the omitted keys from it, as every other
+/// section does from its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct PositionCascadeGains<T: Real> {
     /// Position gain `K_pos` per axis (s⁻¹; PX4 `MPC_XY_P`/`MPC_Z_P`, ArduPilot `PSC_POSXY_P`/
     /// `PSC_POSZ_P`).
@@ -194,6 +198,13 @@ pub struct PositionCascadeGains<T: Real> {
 fn paper_frequency_scale<T: Real>(xy: T, z: T) -> nalgebra::Vector3<T> {
     let kxy = lit::<T>(5.6) / xy.sqrt();
     nalgebra::Vector3::new(kxy, kxy, lit::<T>(2.8) / z.sqrt())
+}
+
+impl<T: Real> Default for PositionCascadeGains<T> {
+    /// PX4's defaults ([`PositionCascadeGains::px4`]).
+    fn default() -> Self {
+        Self::px4()
+    }
 }
 
 impl<T: Real> PositionCascadeGains<T> {

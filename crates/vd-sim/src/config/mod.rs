@@ -67,7 +67,7 @@ pub(crate) fn finite_vec3(path: &str, v: &[f64; 3]) -> Result<()> {
 /// for a 3-vector) or a table given as an array (`battery = [1, 2.0]`) is an error naming the key,
 /// never truncated or filled by position.
 pub fn parse_toml<T: serde::de::DeserializeOwned + Serialize>(text: &str) -> Result<T> {
-    let de = toml::Deserializer::parse(text).map_err(|e| toml_error(".", &e))?;
+    let de = toml::Deserializer::parse(text).map_err(|e| toml_error(text, &e))?;
     let value: T = serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -78,7 +78,7 @@ pub fn parse_toml<T: serde::de::DeserializeOwned + Serialize>(text: &str) -> Res
         };
         SimError::ParseConfig { path, message }
     })?;
-    let document: toml::Table = text.parse().map_err(|e| toml_error(".", &e))?;
+    let document: toml::Table = text.parse().map_err(|e| toml_error(text, &e))?;
     let document = serde_json::to_value(document).map_err(|e| SimError::ParseConfig {
         path: ".".into(),
         message: one_line(&e.to_string()),
@@ -161,6 +161,50 @@ fn shape_at(
     }
 }
 
+/// Largest config file [`read_config_file`] reads (bytes): a config is a few kB; anything bigger
+/// is a mistake.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// The text of the config file `path`, by the one rule of `vd-sim --config` and of
+/// `vdrone.Config.from_file`: a regular file (a FIFO or a device would block or never end; its
+/// type is checked before it is opened) of at most [`MAX_CONFIG_BYTES`], with at least one key (an
+/// empty file, or one of comments only, would otherwise silently fly the defaults, e.g. after a
+/// failed `vd-sim preset paper > file`). Errors name the file: [`SimError::Io`] if it cannot be
+/// read, [`SimError::ParseConfig`] (path `.`) for the rest.
+pub fn read_config_file(path: &std::path::Path) -> Result<String> {
+    let shown = path.display();
+    let refuse = |message: String| SimError::ParseConfig {
+        path: ".".into(),
+        message,
+    };
+    let io = |e: std::io::Error| {
+        SimError::Io(std::io::Error::new(
+            e.kind(),
+            format!("cannot read config file `{shown}`: {e}"),
+        ))
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(refuse(format!(
+            "config file `{shown}` is not a regular file"
+        )));
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        return Err(refuse(format!(
+            "config file `{shown}` is {} bytes (expected at most {MAX_CONFIG_BYTES})",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path).map_err(io)?;
+    let keys = text.parse::<toml::Table>().map_or(1, |table| table.len());
+    if keys == 0 {
+        return Err(refuse(format!(
+            "config file `{shown}` is empty (no keys); use a preset for a built-in config"
+        )));
+    }
+    Ok(text)
+}
+
 /// Serialises any config type as pretty TOML.
 pub fn to_toml_string<T: Serialize>(value: &T) -> Result<String> {
     toml::to_string(value).map_err(|e| SimError::SerializeConfig {
@@ -168,10 +212,24 @@ pub fn to_toml_string<T: Serialize>(value: &T) -> Result<String> {
     })
 }
 
-fn toml_error(path: &str, e: &toml::de::Error) -> SimError {
+/// A TOML syntax error (a duplicate key, a bad value): the message with the text it points at
+/// (the key, for a duplicate) and its line.
+fn toml_error(text: &str, e: &toml::de::Error) -> SimError {
+    let mut message = one_line(e.message());
+    if let Some(span) = e.span() {
+        let found = text
+            .get(span.clone())
+            .map(|s| one_line(s.lines().next().unwrap_or("")))
+            .unwrap_or_default();
+        if !found.is_empty() && !message.contains(&found) {
+            let shown: String = found.chars().take(60).collect();
+            message = format!("{message}: `{shown}`");
+        }
+        message = format!("{message} (line {})", line_of(text, span.start));
+    }
     SimError::ParseConfig {
-        path: path.to_string(),
-        message: one_line(e.message()),
+        path: ".".into(),
+        message,
     }
 }
 

@@ -282,12 +282,26 @@ impl SimConfig {
         self.vehicle_params()
             .validate()
             .and_then(|_| self.allocation_params().validate())
+            // the derived model too (`B⁺`, `1/k_T`, `k_Q/k_T` finite, `B` of full rank): a flight
+            // must not start with a config that validates and then fails in the allocator
+            .and_then(|_| vd_core::allocation::Allocator::new(self.allocation_params()).map(|_| ()))
             .map_err(|e| match e {
                 vd_core::Error::InvalidParameter {
                     field,
                     value,
                     expected,
-                } => SimError::invalid_config(model_key(field), value, expected.to_string()),
+                } => {
+                    let expected = expected.to_string();
+                    // the effectiveness matrix is the arm geometry with the torque ratio
+                    // `k_Q/k_T` in its yaw row: a rank-deficient one is set by all three keys
+                    let key = if expected.contains("full-rank") {
+                        "rotors.arm_length, rotors.thrust_coefficient, rotors.torque_coefficient"
+                            .into()
+                    } else {
+                        model_key(field)
+                    };
+                    SimError::invalid_config(key, value, expected)
+                }
                 other => SimError::Core(other),
             })
     }
@@ -325,6 +339,11 @@ const HOVER_KEYS: &str = "vehicle.mass, vehicle.gravity, rotors.*, electrical.ef
 fn model_key(field: &str) -> String {
     match field.split_once('.') {
         Some(("allocation", "reference_voltage")) => "controller.reference_voltage".into(),
+        // the derived model as a whole (`B⁺`, `1/k_T`, `T_max`, `√(T_max/k_T)` not finite)
+        None if field == "allocation" => "rotors.thrust_coefficient, rotors.torque_coefficient, \
+                                          rotors.arm_length, rotors.speed_constant, \
+                                          controller.reference_voltage"
+            .into(),
         Some(("allocation", key)) => format!("rotors.{key}"),
         _ => field.into(),
     }

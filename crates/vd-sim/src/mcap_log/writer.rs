@@ -344,6 +344,11 @@ impl Drop for FlightLogWriter {
     }
 }
 
+/// The longest file name (bytes) of the file systems vdrone writes to (`NAME_MAX` of Linux's ext4,
+/// xfs, btrfs, tmpfs): a longer log name is refused before flying, and the temporary name is cut
+/// to fit it.
+const NAME_MAX: usize = 255;
+
 /// Checks that a log can be created at `path` without destroying anything: `path` has a file name
 /// and nothing exists there — no file (vdrone never replaces one), no symlink (dangling or not),
 /// directory, FIFO, socket or device. The check does not follow symlinks.
@@ -351,8 +356,16 @@ impl Drop for FlightLogWriter {
 /// Errors are [`SimError::InvalidInput`] naming `mcap` and the path, and saying what is there.
 pub fn check_log_target(path: &Path) -> Result<()> {
     let bad = |what: String| SimError::invalid_input("mcap", path.display(), what);
-    if path.file_name().is_none() {
+    if path.file_name().is_none() || path.as_os_str().as_encoded_bytes().ends_with(b"/") {
         return Err(bad("a file path (it has no file name)".into()));
+    }
+    if path
+        .file_name()
+        .is_some_and(|n| n.as_encoded_bytes().len() > NAME_MAX)
+    {
+        return Err(bad(format!(
+            "a file name of at most {NAME_MAX} bytes (the file system's limit)"
+        )));
     }
     match std::fs::symlink_metadata(path) {
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(()),
@@ -384,7 +397,13 @@ fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let prefix = format!(".{name}.");
+    // `.<name>.<6 random>.partial` must fit the file system's name limit: the name is cut
+    let room = NAME_MAX.saturating_sub(".".len() + ".".len() + 6 + ".partial".len());
+    let mut end = name.len().min(room);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    let prefix = format!(".{}.", name.get(..end).unwrap_or_default());
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".partial");
     #[cfg(unix)]
