@@ -28,7 +28,9 @@ from . import realflight_md as md
 from ._vdrone import InputError, LogError
 from .battery_fit import BatteryFit, fit_battery
 from .battery_predict import CrossSegment, cross_segment
-from .logs import FlightLog, MissingSignalError, read_log, to_mcap
+from ._files import NewFiles, check_dir
+from .logs import FlightLog, MissingSignalError, read_log
+from .logs._mcap import write_mcap_to
 from .pack_params import Suggestion, compensated_share, parameters_to_set, stack_compensation
 from .realflight_md import PARAMS
 from .replay import Replay, hover_window, replay
@@ -201,21 +203,18 @@ def _figure_bytes(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def _write_outputs(files: dict[Path, bytes]) -> None:
-    """Write every file of the report (the only place that writes; a file that exists must be
-    a regular file: never written through a symlink, FIFO or device)."""
-    for path in files:
-        if path.is_symlink() or (path.exists() and not path.is_file()):
-            raise InputError(f"{path}: not a regular file (refusing to write through it)")
-    for path, data in files.items():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_bytes(data)
-
-
-def _check_targets(paths: Sequence[Path]) -> None:
-    for path in paths:
-        if path.is_symlink() or (path.exists() and not path.is_file()):
-            raise InputError(f"{path}: not a regular file (refusing to write through it)")
+def _write_outputs(files: dict[Path, bytes], mcaps: dict[Path, Any]) -> None:
+    """Write every file of the report, the only place that writes: each staged as an exclusive
+    temporary file and linked to its name with no clobber, all of them or none
+    (:class:`vdrone._files.NewFiles`; anything at a path, a symlink included, is refused).
+    ``mcaps``: the MCAP logs to write, path → ``(log, replay)``."""
+    with NewFiles() as staged:
+        for path, data in files.items():
+            staged.write_bytes(path, data, "--out")
+        for path, (log, estimates) in mcaps.items():
+            staged.write_with(path, lambda f, log=log, estimates=estimates: write_mcap_to(
+                log, f, estimates, directory=os.path.dirname(os.path.abspath(path))), "--out")
+        staged.commit()
 
 
 def write_report(log_path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
@@ -235,14 +234,19 @@ def write_report(log_path: str | os.PathLike[str] | Sequence[str | os.PathLike[s
     paths = [log_path] if isinstance(log_path, str | os.PathLike) else list(log_path)
     if not paths:
         raise InputError("`log_path`: no log given")
-    out_dir = Path(out)
+    out_dir = check_dir(out, "--out")
     stem = Path(report_name).stem
     assets = out_dir / figures
     many = len(paths) > 1
     names = [Path(os.fspath(p)).stem for p in paths]
     if len(set(names)) != len(names):
         raise InputError("two logs have the same file name: their figures would collide")
-    _check_targets([out_dir / report_name, assets / f"{stem}.json", out_dir / f"{stem}.mcap"])
+    # every fixed name checked before the logs are read (the figures' are checked when staged)
+    precheck = NewFiles()
+    for p in [out_dir / report_name, assets / f"{stem}.json"] + (
+            [out_dir / (f"{stem}_{n}.mcap" if many else f"{stem}.mcap") for n in names]
+            if mcap else []):
+        precheck.check(p, "--out")
     analyses = [analyse(p, vehicle=vehicle, progress_bar=progress_bar, step=step) for p in paths]
     files: dict[Path, bytes] = {}
     sections: list[str] = []
@@ -283,13 +287,10 @@ def write_report(log_path: str | os.PathLike[str] | Sequence[str | os.PathLike[s
     files[out_dir / report_name] = text.encode()
     files[assets / f"{stem}.json"] = (json.dumps(_clean(result), indent=1, default=_json)
                                       + "\n").encode()
-    _write_outputs(files)
-    if mcap:
-        for i, a in enumerate(analyses):
-            if a.hover is not None:
-                step(f"writing the MCAP of {a.name}")
-                to_mcap(a.log, out_dir / (f"{stem}_{names[i]}.mcap" if many else f"{stem}.mcap"),
-                        a.hover)
+    mcaps = {out_dir / (f"{stem}_{names[i]}.mcap" if many else f"{stem}.mcap"): (a.log, a.hover)
+             for i, a in enumerate(analyses) if mcap and a.hover is not None}
+    step("writing the report")
+    _write_outputs(files, mcaps)
     return result
 
 

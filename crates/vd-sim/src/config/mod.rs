@@ -28,7 +28,9 @@ pub use crate::plant::config::{
     BatteryConfig, ElectricalConfig, FULL_CELL_VOLTAGE, LIPO_OCV_TABLE, PlantConfig,
     PowerSensorConfig, RcBranch, RotorConfig, SensorConfig, SensorFaultKind, VehicleConfig,
 };
-pub use crate::toml_io::{Key, check_shape, parse_toml, to_toml_string};
+pub use crate::toml_io::{
+    Key, MAX_CONFIG_BYTES, check_shape, parse_toml, read_config_file, to_toml_string,
+};
 pub use faults::FaultConfig;
 pub use run::{LogEncoding, MAX_PLANT_HZ, RecordMode, RunConfig};
 pub use sim::{MAX_DURATION, MAX_RECORD_BYTES, SimConfig};

@@ -103,7 +103,7 @@ impl SessionLog {
             return Ok(());
         }
         let v = session.plant();
-        let s = v.plant().state();
+        let s = v.plant().true_state();
         let q = s.attitude.quaternion();
         let line = session.reply();
         let measured: serde_json::Value =

@@ -33,9 +33,9 @@ use super::protocol::StateLine;
 use super::session::SitlPlant;
 use crate::config::{FaultConfig, PowerSensorConfig, SimConfig};
 use crate::error::{Result, SimError};
-use crate::plant::{Plant, PlantStep, RigidBodyInput};
 use crate::plant::propulsion::PerRotor;
 use crate::plant::rigid_body::RigidBodyState;
+use crate::plant::{Plant, PlantStep, RigidBodyInput};
 
 /// The flat ground at `z = 0` (module doc).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]

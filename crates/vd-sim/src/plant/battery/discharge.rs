@@ -1,8 +1,8 @@
 //! Discharges of a pack on its own, without the plant: a current or a bus-power profile stepped
 //! through [`Battery::step`] and sampled after each step, stopping where the plant would.
 
-use super::{Battery, MAX_CURRENT};
-use crate::error::{Result, SimError, check_finite_at, check_time_step};
+use super::{Battery, MAX_CURRENT, check_current};
+use crate::error::{Result, check_finite_at, check_time_step};
 
 /// Why a [`Battery::discharge`] or [`Battery::discharge_power`] stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,16 +16,19 @@ pub enum DischargeEnd {
     SocLimit,
     /// The pack cannot deliver the next step's power (`discharge_power` only).
     PowerLimit,
+    /// The next step would have taken the pack temperature outside `(−273.15, 1000]` °C.
+    TemperatureLimit,
 }
 
 impl DischargeEnd {
-    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`.
+    /// The name: `completed`, `cutoff`, `soc-limit`, `power-limit`, `temperature-limit`.
     pub fn name(self) -> &'static str {
         match self {
             DischargeEnd::Completed => "completed",
             DischargeEnd::CutOff => "cutoff",
             DischargeEnd::SocLimit => "soc-limit",
             DischargeEnd::PowerLimit => "power-limit",
+            DischargeEnd::TemperatureLimit => "temperature-limit",
         }
     }
 }
@@ -57,14 +60,19 @@ pub struct DischargeSample {
 }
 
 impl Battery {
-    /// Why the next step at `current` (A) over `dt` (s) must not be taken: a cell starting it
-    /// below the cut-off, or a state of charge leaving `[0, 1]`.
-    fn stop_before(&self, cell_voltage: f64, current: f64, dt: f64) -> Option<DischargeEnd> {
+    /// Takes the next step at `current` (A) over `dt` (s) unless it must not be taken: a cell
+    /// starting it below the cut-off, or a state of charge or temperature leaving the domain
+    /// (then the state is unchanged and the reason returned).
+    fn step_or_stop(
+        &mut self,
+        cell_voltage: f64,
+        current: f64,
+        dt: f64,
+    ) -> Result<Option<DischargeEnd>> {
         if cell_voltage < self.config().cutoff_cell_voltage {
-            return Some(DischargeEnd::CutOff);
+            return Ok(Some(DischargeEnd::CutOff));
         }
-        let soc = self.soc() - current * dt / (3600.0 * self.config().capacity_ah);
-        (!(0.0..=1.0).contains(&soc)).then_some(DischargeEnd::SocLimit)
+        Ok(self.try_step(current, dt)?.err().map(|(end, _)| end))
     }
 
     /// Steps through a current profile (A, one value per step of `dt` s, each finite with
@@ -75,20 +83,14 @@ impl Battery {
         check_time_step(dt)?;
         for (i, &current) in currents.iter().enumerate() {
             check_finite_at("currents", i, current)?;
-            if current.abs() > MAX_CURRENT {
-                return Err(SimError::invalid_input(
-                    format!("currents[{i}]"),
-                    current,
-                    format!("|current| <= {MAX_CURRENT} A"),
-                ));
-            }
+            check_current(&format!("currents[{i}]"), current)?;
         }
         let mut out = Vec::with_capacity(currents.len());
         for (i, &current) in currents.iter().enumerate() {
-            if let Some(end) = self.stop_before(self.cell_voltage_at(current), current, dt) {
+            if let Some(end) = self.step_or_stop(self.cell_voltage_at(current), current, dt)? {
                 return Ok(Discharge { samples: out, end });
             }
-            out.push(self.sampled_step(i, current, dt)?);
+            out.push(self.sample_after(i, current, dt));
         }
         Ok(Discharge {
             samples: out,
@@ -113,10 +115,16 @@ impl Battery {
                     end: DischargeEnd::PowerLimit,
                 });
             };
-            if let Some(end) = self.stop_before(load.cell_voltage, load.current, dt) {
+            if load.current.abs() > MAX_CURRENT {
+                return Ok(Discharge {
+                    samples: out,
+                    end: DischargeEnd::PowerLimit,
+                });
+            }
+            if let Some(end) = self.step_or_stop(load.cell_voltage, load.current, dt)? {
                 return Ok(Discharge { samples: out, end });
             }
-            out.push(self.sampled_step(i, load.current, dt)?);
+            out.push(self.sample_after(i, load.current, dt));
         }
         Ok(Discharge {
             samples: out,
@@ -124,16 +132,15 @@ impl Battery {
         })
     }
 
-    /// Step `i` of a discharge at `current` (A) over `dt` (s), and the sample after it.
-    fn sampled_step(&mut self, i: usize, current: f64, dt: f64) -> Result<DischargeSample> {
-        self.step(current, dt)?;
-        Ok(DischargeSample {
+    /// The sample after step `i` of a discharge at `current` (A) over `dt` (s).
+    fn sample_after(&self, i: usize, current: f64, dt: f64) -> DischargeSample {
+        DischargeSample {
             time: (i as f64 + 1.0) * dt,
             current,
             bus_voltage: self.terminal_voltage(),
             cell_voltage: self.cell_voltage(),
             soc: self.soc(),
             temperature: self.temperature(),
-        })
+        }
     }
 }

@@ -44,6 +44,19 @@ pub const MAX_CURRENT: f64 = 1e4;
 /// Accepted pack temperatures (°C): above absolute zero, at most 1000 °C (as the config's).
 const TEMPERATURE_DOMAIN: (f64, f64) = (-273.15, 1000.0);
 
+/// A current of the model's domain: finite, `|I| ≤` [`MAX_CURRENT`]; else an error naming `name`.
+pub(super) fn check_current(name: &str, current: f64) -> Result<()> {
+    check_finite(name, current)?;
+    if current.abs() > MAX_CURRENT {
+        return Err(crate::error::SimError::invalid_input(
+            name,
+            current,
+            format!("|current| <= {MAX_CURRENT} A"),
+        ));
+    }
+    Ok(())
+}
+
 /// Solution of the load loop `I V_bus = P`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Load {
@@ -333,9 +346,50 @@ impl Battery {
 
     /// Advances the state over `dt` (s) at constant discharge current `current` (A):
     /// exact RC and thermal exponentials, exact coulomb counting.
+    ///
+    /// The model's domain, the same as [`Battery::discharge`]'s: `current` finite with
+    /// `|I| ≤` [`MAX_CURRENT`], `dt` in `(0, 1]` s, and a step that keeps the state of charge in
+    /// `[0, 1]` and the temperature in `(−273.15, 1000]` °C; else an error naming `current` (or
+    /// `dt`) and the state is unchanged.
     pub fn step(&mut self, current: f64, dt: f64) -> Result<()> {
+        check_time_step(dt)?;
+        check_current("current", current)?;
+        match self.try_step(current, dt)? {
+            Ok(()) => Ok(()),
+            Err((end, value)) => Err(crate::error::SimError::invalid_input(
+                "current",
+                current,
+                match end {
+                    DischargeEnd::SocLimit => format!(
+                        "a step of {dt} s that keeps the state of charge in [0, 1] (it would \
+                         take it from {} to {value})",
+                        self.soc
+                    ),
+                    _ => format!(
+                        "a step of {dt} s that keeps the temperature in (-273.15, 1000] °C (it \
+                         would take it from {} to {value} °C)",
+                        self.temperature
+                    ),
+                },
+            )),
+        }
+    }
+
+    /// Takes the step of [`Battery::step`] if it stays in the model's domain; else leaves the
+    /// state unchanged and returns why not (and the SoC or temperature it would have reached).
+    fn try_step(&mut self, current: f64, dt: f64) -> Result<Result<(), (DischargeEnd, f64)>> {
         let op = self.operating_point();
-        self.step_at(&op, current, dt)
+        let mut next = self.clone();
+        next.step_at(&op, current, dt)?;
+        if !(0.0..=1.0).contains(&next.soc) {
+            return Ok(Err((DischargeEnd::SocLimit, next.soc)));
+        }
+        let (lo, hi) = TEMPERATURE_DOMAIN;
+        if !(next.temperature > lo && next.temperature <= hi) {
+            return Ok(Err((DischargeEnd::TemperatureLimit, next.temperature)));
+        }
+        *self = next;
+        Ok(Ok(()))
     }
 
     /// [`Battery::step`] from `op`, this pack's [`Battery::operating_point`] now (for its `R0`).
