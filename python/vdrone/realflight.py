@@ -20,15 +20,15 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
 from . import realflight_md as md
+from ._files import NewFiles, check_dir
 from ._vdrone import InputError, LogError
 from .battery_fit import BatteryFit, fit_battery
 from .battery_predict import CrossSegment, cross_segment
-from ._files import NewFiles, check_dir
 from .logs import FlightLog, MissingSignalError, read_log
 from .logs._mcap import write_mcap_to
 from .pack_params import Suggestion, compensated_share, parameters_to_set, stack_compensation
@@ -212,9 +212,18 @@ def _write_outputs(files: dict[Path, bytes], mcaps: dict[Path, Any]) -> None:
         for path, data in files.items():
             staged.write_bytes(path, data, "--out")
         for path, (log, estimates) in mcaps.items():
-            staged.write_with(path, lambda f, log=log, estimates=estimates: write_mcap_to(
-                log, f, estimates, directory=os.path.dirname(os.path.abspath(path))), "--out")
+            staged.write_with(path, _mcap_writer(log, estimates, path), "--out")
         staged.commit()
+
+
+def _mcap_writer(log: FlightLog, estimates: Replay, path: Path) -> Callable[[IO[bytes]], None]:
+    """The writer of ``log``'s MCAP (with ``estimates``) into an open file staged for ``path``."""
+    directory = os.path.dirname(os.path.abspath(path))
+
+    def write(f: IO[bytes]) -> None:
+        write_mcap_to(log, f, estimates, directory=directory)
+
+    return write
 
 
 def write_report(log_path: str | os.PathLike[str] | Sequence[str | os.PathLike[str]],
