@@ -181,13 +181,13 @@ def test_replay_report_is_all_or_nothing_when_a_name_is_taken_meanwhile(
     from vdrone import realflight
 
     # the files, not the reader, are under test: a synthetic hover stands in for the log
-    monkeypatch.setattr(realflight, "read_log", lambda _path, progress=False: _hover_log())
+    monkeypatch.setattr(realflight, "read_log", lambda _path, **_kw: _hover_log())
     out = tmp_path / "out"
     victim = tmp_path / "victim"
     victim.write_text("precious")
 
     def plant(step: str) -> None:
-        if step == "figures":  # after the check, while the report is being staged
+        if step.startswith("figures"):  # after the check, while the report is being staged
             out.mkdir(exist_ok=True)
             (out / "report.md").symlink_to(victim)
 
