@@ -29,7 +29,7 @@ use nalgebra::Vector3;
 mod hover;
 mod integrate;
 
-use super::battery::{Battery, Load, PowerLimit};
+use super::battery::{Battery, PowerLimit};
 use super::config::PlantConfig;
 use super::propulsion::{PerRotor, Propulsion, ROTORS, RotorLoads, Wrench};
 use super::rigid_body::{RigidBody, RigidBodyInput, RigidBodyState, all_finite};
