@@ -35,18 +35,20 @@
 //!
 //! let mut plant = Plant::new(&PlantConfig::default(), 1000.0, 7).unwrap();
 //! let hover = plant.set_hover(Vector3::new(0.0, 0.0, -5.0)).unwrap(); // 5 m up, NED
-//! let u0 = hover.iter().sum::<f64>() / 8.0;
 //! for _ in 0..5_000 {
-//!     // a P law on height and vertical speed only (the rotors are balanced by `set_hover`)
+//!     // a P law on height and vertical speed, the same change on every rotor (their hover
+//!     // commands from `set_hover` balance the torques; no attitude control here)
 //!     let m = plant.measure().unwrap().state;
 //!     let dz = m.position.z + 5.0; // > 0: below the set point
-//!     let u = (u0 + 0.05 * dz + 0.02 * m.velocity.z).clamp(0.0, 1.0);
-//!     let step = plant.step(&[u; 8], &RigidBodyInput::default(), 1e-3).unwrap();
+//!     let du = 0.05 * dz + 0.02 * m.velocity.z;
+//!     let u: [f64; 8] = core::array::from_fn(|i| (hover[i] + du).clamp(0.0, 1.0));
+//!     let step = plant.step(&u, &RigidBodyInput::default(), 1e-3).unwrap();
 //!     assert!(step.end.is_none(), "{:?}", step.end);
 //! }
 //! let z = plant.true_state().position.z;
 //! assert!((z + 5.0).abs() < 0.2, "held 5 m: z = {z}");
-//! assert!(plant.power_reading().voltage < 16.8); // the pack sags under the hover load
+//! // the pack sags under the hover load: the power module reads less than its EMF
+//! assert!(plant.power_reading().voltage < plant.battery().emf());
 //! ```
 
 pub mod battery;
