@@ -86,7 +86,7 @@ impl Every {
     }
 }
 
-/// The translational, rotational and log events of [`Simulation::step`] ([`Every`]).
+/// The translational, rotational and log events of [`Simulation::step`](super::Simulation::step) ([`Every`]).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Due {
     pub(super) trans: Every,

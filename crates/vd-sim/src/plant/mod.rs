@@ -85,7 +85,7 @@ const SENSOR_SEED: u64 = 0x5EED_5EED_5EED_5EED;
 /// Seed offset of the power module's noise.
 const POWER_SENSOR_SEED: u64 = 0x0B0A_77E2_0B0A_77E2;
 
-/// What the power module reports (or, in [`PlantStep::load`], what the pack delivered).
+/// What the power module reports (or, in [`Plant::load`], what the pack delivered).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PowerReading {
     /// Bus voltage (V).

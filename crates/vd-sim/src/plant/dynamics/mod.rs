@@ -72,7 +72,7 @@ impl PowerStatus {
 /// the
 /// step (solved at its start); rotor and wrench quantities are at the **end** of the step,
 /// consistent
-/// with [`Dynamics::state`].
+/// with [`Plant::true_state`](crate::plant::Plant::true_state).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlantStep {
     /// Simulation time at the end of the step (s).
