@@ -4,7 +4,7 @@
 //! eight ESC-driven rotors with their lag, coaxial loss and mismatch ([`propulsion`]), the
 //! electro-thermal pack with its sag ([`battery`]), the state sensors and the power module
 //! ([`sensors`]) and the pack protector ([`protector`]) — and it is the **only way in**: the
-//! vd-core closed loop ([`crate::flight::Simulation`]), the wheel's `vdrone.Plant`, the ArduPilot
+//! vd-core closed loop (`crate::flight::Simulation`), the wheel's `vdrone.Plant`, the ArduPilot
 //! SITL bridge and a user's own loop all fly it through the same methods, and none of them
 //! reaches the parts.
 //!
