@@ -6,7 +6,21 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n==> %s\n' "$*"; }
+# Each step's wall time goes to a table printed at the end (also when a step fails), so a slow CI
+# run shows where its time went.
+STEP_NAME="" STEP_START=$SECONDS TIMES=()
+step_done() {
+  [ -n "$STEP_NAME" ] && TIMES+=("$(printf '%6d s  %s' $((SECONDS - STEP_START)) "$STEP_NAME")")
+  STEP_NAME=""
+}
+step() { step_done; STEP_NAME="$*" STEP_START=$SECONDS; printf '\n==> %s\n' "$*"; }
+print_times() {
+  step_done
+  printf '\nwall time per step:\n'
+  printf '%s\n' "${TIMES[@]}"
+  printf '%6d s  total\n' "$SECONDS"
+}
+trap print_times EXIT
 
 step "cargo fetch"
 cargo fetch
