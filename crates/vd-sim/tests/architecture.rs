@@ -1,7 +1,8 @@
-//! The layers of vd-sim's source (docs/DESIGN.md §8.1), checked on the source text: every
-//! top-level module names only the modules below it (`crate::<module>` paths, doc links
+//! The layers of vd-sim's library source (docs/DESIGN.md §8.1), checked on the source text:
+//! every top-level module names only the modules below it (`crate::<module>` paths, doc links
 //! included; test code excluded), so the imports run one way and no module reaches, directly or
-//! through others, a module that reaches it back.
+//! through others, a module that reaches it back. The binary (`src/bin/vd-sim/`) is a client of
+//! the public API and is not scanned.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
@@ -30,7 +31,10 @@ fn references(src: &Path) -> BTreeMap<String, BTreeSet<String>> {
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
-                stack.push(path);
+                // `src/bin/`: the `vd-sim` binary, its own crate over the library's public API
+                if path != src.join("bin") {
+                    stack.push(path);
+                }
                 continue;
             }
             if path.extension().is_none_or(|e| e != "rs") {
