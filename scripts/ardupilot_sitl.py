@@ -1,27 +1,33 @@
 #!/usr/bin/env python3
 """Fly the real ArduCopter (SITL, ``--model JSON``) on vdrone's plant (``vd-sim sitl``).
 
-docs/ARDUPILOT_SITL.md says how to build ArduCopter SITL and what this script does. In short, per
-flight it
+docs/ARDUPILOT_SITL.md says how to build ArduCopter SITL and what this script does. Commands:
 
-1. starts ``vd-sim sitl`` (the plant, on the ground at home; its MCAP log and bridge report go to
-   ``--out``) and ``arducopter --model JSON:127.0.0.1`` in a temporary working directory, with
-   ArduPilot's ``copter.parm`` and ``copter-octaquad.parm`` defaults plus the vdrone parameters
-   this script writes (OctaQuad X, the pack's ``MOT_BAT_VOLT_MAX/MIN``, hover learning on);
-2. over MAVLink (pymavlink, tcp 5760): waits for the pre-arm checks, GUIDED, arms, takes off,
-   flies to the scenario's start point, holds it, then streams ``SET_POSITION_TARGET_LOCAL_NED``
-   (position, velocity, acceleration of the vdrone scenario's reference) at 50 Hz, and lands;
-3. reads ArduCopter's own dataflash log of the flight (``CTUN``: throttle out and the learnt hover
-   throttle ``ThH``; ``MOTB``: ``LiftMax``, the voltage-compensation state; ``PSCN/PSCE/PSCD``:
-   the position controller's target and position; ``BAT``) and writes the metrics as JSON.
+``fly``
+    per scenario and compensation setting: start ``vd-sim sitl`` (the plant on the ground at home;
+    its MCAP log goes to ``--out``) and ``arducopter --model JSON:127.0.0.1`` in a temporary working
+    directory with ArduPilot's ``copter.parm`` + ``copter-octaquad.parm`` defaults and the vdrone
+    parameters (:func:`vdrone_params`: OctaQuad X, the pack's ``MOT_BAT_VOLT_MAX/MIN``, hover
+    learning on, the tune of ``--tune``); over MAVLink (pymavlink, tcp 5760) wait for the pre-arm
+    checks, GUIDED, arm, take off, hold the scenario's start point, stream
+    ``SET_POSITION_TARGET_LOCAL_NED`` (position, velocity, acceleration of the scenario's
+    reference) at 50 Hz, land; then score the flight on the plant's *true* state (the MCAP log)
+    exactly as vd-sim scores its own flights, and read ArduCopter's dataflash log (``CTUN.ThH``
+    the learnt hover throttle, ``MOTB.LiftMax`` the voltage compensation, ``BAT``).
+``port``
+    fly the study's ``ardupilot`` port through the wheel on the same plant, scenario, seed and pack
+    state as each stored firmware flight (paired: same state of charge at the scenario's start,
+    same bus step at the same scenario time, compensation on or off alike).
+``autotune``
+    run ArduCopter's own ``AUTOTUNE`` on the plant (roll, pitch, yaw) and store the gains it
+    saves, for ``fly --tune autotune``.
+``table``
+    print the comparison table (markdown) of a results document: no ArduPilot needed.
 
-``--results FILE`` appends the flights' results to a JSON document (``docs/sitl/results.json``)
-from which ``--table`` regenerates the comparison table without ArduPilot.
-
-Needs: pymavlink (PyPI), the ``vd-sim`` binary (``cargo build --release -p vd-sim``) and an
-ArduCopter SITL binary built with the JSON battery fields (``--arducopter`` or the environment
-variable ``VDRONE_ARDUCOPTER``) and its source tree (``--ardupilot``, for the default parameter
-files).
+Needs: pymavlink, numpy, mcap (PyPI), the ``vd-sim`` binary (``cargo build --release -p vd-sim``),
+the ``vdrone`` wheel (for ``port``), and an ArduCopter SITL binary built with the JSON battery
+fields (``--arducopter`` or ``VDRONE_ARDUCOPTER``) with its source tree (``--ardupilot`` or
+``VDRONE_ARDUPILOT``, for the default parameter files).
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+import tomllib
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -44,14 +51,24 @@ REPO = Path(__file__).resolve().parents[1]
 
 # The study's scenarios, as vd-sim defines them (crates/vd-sim/src/scenario.rs, preset `paper`):
 # the paper circle x = r sin wt, y = r cos wt, z = -h - a sin wt, r = 2 m, h = 2 m, a = 0.5 m.
+# `step10`: a hover through a sudden 10 % bus-voltage drop (a failing cell link) `step_at` s into
+# the scenario.
 SCENARIOS: dict[str, dict[str, Any]] = {
     "hover": {"kind": "hover", "duration": 60.0},
     "circle-T10": {"kind": "paper", "period": 10.0, "duration": 60.0},
     "circle-T5": {"kind": "paper", "period": 5.0, "duration": 60.0},
-    # the 10 % bus step needs the fault at a known physics time: not placed yet (docs §6)
+    "step10": {"kind": "hover", "duration": 60.0, "voltage_step": 0.10, "step_at": 30.0},
 }
 RADIUS, HEIGHT, AMPLITUDE = 2.0, 2.0, 0.5
+#: vd-sim's metrics window starts after this transient (s of scenario time).
 TRANSIENT = 10.0
+#: Physics time of the `step10` bus step: late enough for the pre-arm checks (~41 s), the take-off
+#: and the hold at the start point (s).
+STEP_PHYSICS_TIME = 150.0
+#: Streaming rate of the position targets (Hz).
+TARGET_HZ = 50.0
+#: Bounds of what a user can ask for.
+MAX_SPEEDUP, MAX_SETTLE_S, MAX_DURATION_S = 1000, 300.0, 600.0
 
 
 def reference(kind: str, period: float, t: float) -> tuple[list[float], list[float], list[float]]:
@@ -68,18 +85,28 @@ def reference(kind: str, period: float, t: float) -> tuple[list[float], list[flo
     )
 
 
-def vdrone_params(cells: int, capacity_ah: float, compensation: bool) -> str:
-    """The parameters this script sets on top of ArduPilot's octaquad defaults."""
-    vmax = 4.2 * cells if compensation else 0.0  # MOT_BAT_VOLT_MAX 0 turns the compensation off
-    lines = {
+def preset_config(vd_sim: str, preset: str) -> dict[str, Any]:
+    """The preset as vd-sim prints it (TOML), parsed."""
+    text = subprocess.run(
+        [vd_sim, "preset", preset], check=True, capture_output=True, text=True
+    ).stdout
+    return tomllib.loads(text)
+
+
+def vdrone_params(config: dict[str, Any], compensation: bool, gains: dict[str, float]) -> str:
+    """The parameters set on top of ArduPilot's octaquad defaults, for the pack of ``config``."""
+    cells = int(config["battery"]["cells"])
+    capacity_ah = float(config["battery"]["capacity_ah"])
+    lines: dict[str, float | int] = {
         "FRAME_CLASS": 4,  # OctaQuad
         "FRAME_TYPE": 1,  # X (copter.parm sets 0, PLUS; copter-octaquad.parm does not override)
         "SIM_RATE_HZ": 1200,
-        # vdrone's open-loop ESC: thrust ~ (duty)^2 at an ideal motor -> the usual 0.65 fit over
-        # SPIN_MIN..SPIN_MAX = 0.15..0.95 (the winding resistance flattens the curve a little)
+        # vdrone's open-loop ESC: thrust ~ duty^2 at an ideal motor; over SPIN_MIN..SPIN_MAX =
+        # 0.15..0.95 the least-squares MOT_THST_EXPO of (0.15 + 0.8 a)^2 is 0.65
         "MOT_THST_EXPO": 0.65,
         "MOT_HOVER_LEARN": 2,
-        "MOT_BAT_VOLT_MAX": vmax,
+        # MOT_BAT_VOLT_MAX 0 turns the voltage compensation off (AP_MotorsMulticopter.cpp)
+        "MOT_BAT_VOLT_MAX": 4.2 * cells if compensation else 0.0,
         "MOT_BAT_VOLT_MIN": 3.3 * cells,
         "BATT_MONITOR": 4,
         "BATT_CAPACITY": int(capacity_ah * 1000),
@@ -89,7 +116,12 @@ def vdrone_params(cells: int, capacity_ah: float, compensation: bool) -> str:
         "BATT_FS_CRT_ACT": 0,
         "BATT_ARM_VOLT": 0,
         "LOG_DISARMED": 0,
+        # the plant's sensors are exact (`sensors.enabled = false`, as the port's flights): no
+        # SITL sensor noise or drift on top (copter.parm already sets SIM_BARO_RND 0)
+        "SIM_DRIFT_SPEED": 0,
+        "SIM_DRIFT_TIME": 0,
     }
+    lines.update(gains)
     return "".join(f"{k} {v}\n" for k, v in lines.items())
 
 
@@ -100,8 +132,8 @@ class Procs:
         self.procs: list[subprocess.Popen[bytes]] = []
 
     def start(self, args: list[str], cwd: Path, log: Path) -> subprocess.Popen[bytes]:
-        out = open(log, "wb")
-        p = subprocess.Popen(args, cwd=cwd, stdout=out, stderr=subprocess.STDOUT)
+        with open(log, "xb") as out:
+            p = subprocess.Popen(args, cwd=cwd, stdout=out, stderr=subprocess.STDOUT)
         self.procs.append(p)
         return p
 
@@ -116,7 +148,7 @@ class Procs:
                     p.wait()
 
 
-def wait_for(pred: Any, timeout: float, what: str) -> Any:
+def wait_for(pred: Callable[[], Any], timeout: float, what: str) -> Any:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         r = pred()
@@ -125,36 +157,127 @@ def wait_for(pred: Any, timeout: float, what: str) -> Any:
     raise RuntimeError(f"timed out waiting for {what}")
 
 
-def fly(args: argparse.Namespace, name: str, compensation: bool) -> dict[str, Any]:
-    from pymavlink import mavutil
+class Vehicle:
+    """The MAVLink side of one flight: ArduCopter on tcp 5760."""
 
-    sc = SCENARIOS[name]
-    tag = f"{name}-{'comp' if compensation else 'nocomp'}"
-    out = Path(args.out).resolve()
-    out.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(prefix=f"vdrone-sitl-{tag}-"))
-    procs = Procs()
-    try:
-        parm = work / "vdrone.parm"
-        parm.write_text(vdrone_params(6, 3.3, compensation))
-        mcap = out / f"{tag}.mcap"
-        report = out / f"{tag}.bridge.json"
-        for p in (mcap, report):
+    def __init__(self) -> None:
+        from pymavlink import mavutil
+
+        self.mavutil = mavutil
+        self.m: Any = mavutil.mavlink_connection("tcp:127.0.0.1:5760", retries=120)
+        self.m.wait_heartbeat(timeout=120)
+        self.m.mav.request_data_stream_send(
+            self.m.target_system, self.m.target_component, mavutil.mavlink.MAV_DATA_STREAM_ALL,
+            10, 1,
+        )
+        # LOCAL_POSITION_NED at the target rate: the scenario's clock and the clock-offset fit
+        self.command(mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+                     mavutil.mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 1e6 / TARGET_HZ)
+        # the estimated position at every LOCAL_POSITION_NED: (SITL boot time s, x, y, z)
+        self.track: list[tuple[float, float, float, float]] = []
+        self.statustext: list[str] = []
+
+    def recv(self, types: list[str], timeout: float = 1.0) -> Any:
+        """The next message of ``types``; positions and status texts are kept on the way."""
+        want = [*types, "LOCAL_POSITION_NED", "STATUSTEXT"]
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self.m.recv_match(type=want, blocking=True, timeout=0.2)
+            if msg is None:
+                continue
+            typ = msg.get_type()
+            if typ == "LOCAL_POSITION_NED":
+                self.track.append((msg.time_boot_ms / 1000.0, msg.x, msg.y, msg.z))
+            elif typ == "STATUSTEXT":
+                self.statustext.append(str(msg.text))
+            if typ in types:
+                return msg
+        return None
+
+    def wait_armable(self, timeout: float) -> None:
+        ok = self.mavutil.mavlink.MAV_SYS_STATUS_PREARM_CHECK
+
+        def armable() -> bool:
+            msg = self.recv(["SYS_STATUS"])
+            return msg is not None and bool(msg.onboard_control_sensors_health & ok)
+
+        wait_for(armable, timeout, "the pre-arm checks")
+
+    def command(self, cmd: int, *params: float) -> None:
+        p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
+        self.m.mav.command_long_send(self.m.target_system, self.m.target_component, cmd, 0, *p)
+
+    def take_off(self, height: float, timeout: float) -> None:
+        self.m.set_mode("GUIDED")
+        self.m.arducopter_arm()
+        self.m.motors_armed_wait()
+        self.command(self.mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, height)
+
+        def up() -> bool:
+            p = self.recv(["LOCAL_POSITION_NED"])
+            return p is not None and p.z < -0.95 * height
+
+        wait_for(up, timeout, "the take-off")
+
+    def target(self, p: list[float], v: list[float], a: list[float]) -> None:
+        mask = 0b110000000000  # use position, velocity, acceleration; ignore yaw and yaw rate
+        self.m.mav.set_position_target_local_ned_send(
+            0, self.m.target_system, self.m.target_component,
+            self.mavutil.mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a, 0, 0,
+        )
+
+    def boot_time(self) -> float:
+        """SITL's time (s) of the latest position message (lockstep: the physics time)."""
+        msg = self.recv(["LOCAL_POSITION_NED"], timeout=5.0)
+        if msg is None:
+            raise RuntimeError("ArduCopter sends no LOCAL_POSITION_NED")
+        return float(msg.time_boot_ms) / 1000.0
+
+    def land(self, timeout: float) -> None:
+        self.m.set_mode("LAND")
+        wait_for(lambda: not self._armed(), timeout, "the landing and disarm")
+
+    def _armed(self) -> bool:
+        msg = self.recv(["HEARTBEAT"])
+        if msg is None or msg.get_srcComponent() != 1:
+            return True
+        return bool(msg.base_mode & self.mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    def params(self, names: list[str]) -> dict[str, float]:
+        out: dict[str, float] = {}
+        for name in names:
+            self.m.param_fetch_one(name)
+            msg = wait_for(lambda: self.recv(["PARAM_VALUE"]), 10.0, f"parameter {name}")
+            out[str(msg.param_id)] = float(msg.param_value)
+        return out
+
+    def close(self) -> None:
+        self.m.close()
+
+
+class Session:
+    """One ``vd-sim sitl`` + ``arducopter`` pair in a scratch directory."""
+
+    def __init__(self, args: argparse.Namespace, tag: str, compensation: bool,
+                 extra_vd_sim: list[str], gains: dict[str, float]) -> None:
+        self.out = Path(args.out).resolve()
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.mcap = self.out / f"{tag}.mcap"
+        self.report = self.out / f"{tag}.bridge.json"
+        for p in (self.mcap, self.report):
             if p.exists():
                 raise SystemExit(f"{p} exists; choose another --out")
+        self.work = Path(tempfile.mkdtemp(prefix=f"vdrone-sitl-{tag}-"))
+        self.keep = bool(args.keep)
+        self.procs = Procs()
+        self.config = preset_config(args.vd_sim, args.preset)
+        parm = self.work / "vdrone.parm"
+        parm.write_text(vdrone_params(self.config, compensation, gains))
         vd = [
-            args.vd_sim,
-            "sitl",
-            "--preset",
-            args.preset,
-            "--mcap",
-            str(mcap),
-            "--report",
-            str(report),
-            "--idle-timeout",
-            "5",
+            args.vd_sim, "sitl", "--preset", args.preset, "--mcap", str(self.mcap),
+            "--report", str(self.report), "--idle-timeout", "5", *extra_vd_sim,
         ]
-        procs.start(vd, work, out / f"{tag}.vd-sim.log")
+        self.procs.start(vd, self.work, self.out / f"{tag}.vd-sim.log")
         time.sleep(0.5)
         ap = Path(args.ardupilot).resolve()
         defaults = ",".join(
@@ -165,305 +288,436 @@ def fly(args: argparse.Namespace, name: str, compensation: bool) -> dict[str, An
                 parm,
             ]
         )
-        procs.start(
-            [
-                args.arducopter,
-                "--model",
-                "JSON:127.0.0.1",
-                "--speedup",
-                str(args.speedup),
-                "-I0",
-                "-w",
-                "--defaults",
-                defaults,
-            ],
-            work,
-            out / f"{tag}.arducopter.log",
+        self.procs.start(
+            [args.arducopter, "--model", "JSON:127.0.0.1", "--speedup", str(args.speedup),
+             "-I0", "-w", "--defaults", defaults],
+            self.work,
+            self.out / f"{tag}.arducopter.log",
         )
-        m = mavutil.mavlink_connection("tcp:127.0.0.1:5760", retries=60)
-        m.wait_heartbeat(timeout=60)
-        m.mav.request_data_stream_send(
-            m.target_system, m.target_component, mavutil.mavlink.MAV_DATA_STREAM_ALL, 10, 1
-        )
+        self.wall0 = time.monotonic()
 
-        def armable() -> bool:
-            msg = m.recv_match(type="SYS_STATUS", blocking=True, timeout=1)
-            if msg is None:
-                return False
-            ok = mavutil.mavlink.MAV_SYS_STATUS_PREARM_CHECK
-            return bool(msg.onboard_control_sensors_health & ok)
+    def dataflash(self) -> Path:
+        logs = sorted((self.work / "logs").glob("*.BIN"))
+        if not logs:
+            raise RuntimeError(f"ArduCopter wrote no dataflash log in {self.work}")
+        return logs[-1]
 
-        wait_for(armable, 600, "the pre-arm checks")
-        m.set_mode("GUIDED")
-        m.arducopter_arm()
-        m.motors_armed_wait()
-        m.mav.command_long_send(
-            m.target_system,
-            m.target_component,
-            mavutil.mavlink.MAV_CMD_NAV_TAKEOFF,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            0,
-            HEIGHT,
-        )
+    def finish(self) -> None:
+        self.procs.stop()
+        if not self.keep:
+            shutil.rmtree(self.work, ignore_errors=True)
 
-        def local() -> Any:
-            return m.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=1)
 
-        wait_for(
-            lambda: (lambda p: p is not None and p.z < -0.95 * HEIGHT)(local()), 300, "the take-off"
-        )
-        kind, period = sc["kind"], sc.get("period", 10.0)
-        mask = 0b110000000000  # use position, velocity, acceleration; ignore yaw and yaw rate
-        boot0 = None
-
-        def target(t: float) -> None:
-            p, v, a = reference(kind, period, t)
-            m.mav.set_position_target_local_ned_send(
-                0,
-                m.target_system,
-                m.target_component,
-                mavutil.mavlink.MAV_FRAME_LOCAL_NED,
-                mask,
-                *p,
-                *v,
-                *a,
-                0,
-                0,
-            )
-
-        # go to the start point and hold it (hover learning settles, tau = 10 s)
-        settle = args.settle
-        t_start = None
+def fly(args: argparse.Namespace, name: str, compensation: bool,
+        gains: dict[str, float]) -> dict[str, Any]:
+    """One firmware flight of scenario ``name``; its results (see module doc)."""
+    sc = SCENARIOS[name]
+    tag = f"{name}-{'comp' if compensation else 'nocomp'}"
+    extra: list[str] = []
+    if "voltage_step" in sc:
+        extra = ["--voltage-step", str(sc["voltage_step"]), "--fault-time",
+                 str(STEP_PHYSICS_TIME)]
+    session = Session(args, tag, compensation, extra, gains)
+    try:
+        v = Vehicle()
+        v.wait_armable(900)
+        v.take_off(HEIGHT, 300)
+        kind, period = sc["kind"], float(sc.get("period", 10.0))
+        # hold the start point: at least --settle s (the hover learning's time constant is
+        # 10 s), and for the bus step until the step falls `step_at` s into the scenario
+        hold_until = v.boot_time() + args.settle
+        if "step_at" in sc:
+            start = STEP_PHYSICS_TIME - float(sc["step_at"])
+            if start < hold_until:
+                raise RuntimeError(
+                    f"the take-off ended at {hold_until - args.settle:.1f} s: too late for the "
+                    f"bus step at {STEP_PHYSICS_TIME} s; raise STEP_PHYSICS_TIME"
+                )
+            hold_until = start
+        p0, _, _ = reference(kind, period, 0.0)
+        next_send = 0.0
         while True:
-            msg = m.recv_match(type="LOCAL_POSITION_NED", blocking=True, timeout=1)
-            if msg is None:
-                continue
-            if boot0 is None:
-                boot0 = msg.time_boot_ms
-            el = (msg.time_boot_ms - boot0) / 1000.0
-            if t_start is None:
-                target(0.0)
-                if el >= settle:
-                    t_start = msg.time_boot_ms
-            else:
-                t = (msg.time_boot_ms - t_start) / 1000.0
-                if t > sc["duration"]:
-                    break
-                target(t)
-        m.set_mode("LAND")
-        m.motors_disarmed_wait()
-        m.close()
-        procs.stop()
-        logs = sorted((work / "logs").glob("*.BIN"))
-        result = analyse(logs[-1], t_start / 1000.0, sc, kind, period)
-        result.update(name=name, compensation=compensation, scenario=sc, speedup=args.speedup)
-        if report.exists():
-            result["bridge"] = json.loads(report.read_text())
+            now = v.boot_time()
+            if now >= hold_until:
+                break
+            if now >= next_send:
+                v.target(p0, [0.0] * 3, [0.0] * 3)
+                next_send = now + 1.0 / TARGET_HZ
+        t_start = v.boot_time()
+        next_send = t_start
+        while True:
+            now = v.boot_time()
+            t = now - t_start
+            if t > sc["duration"]:
+                break
+            if now >= next_send:
+                v.target(*reference(kind, period, t))
+                next_send = now + 1.0 / TARGET_HZ
+        v.land(300)
+        track = v.track
+        messages = v.statustext
+        v.close()
+        wall = time.monotonic() - session.wall0
+        session.procs.stop()
+        result = analyse(session.mcap, session.dataflash(), track, t_start, sc)
+        result.update(
+            name=name, compensation=compensation, scenario=sc, speedup=args.speedup,
+            preset=args.preset, seed=int(session.config["seed"]), wall_time_s=wall,
+            statustext=[m for m in messages if "PreArm" not in m][:40],
+            mcap=session.mcap.name,
+        )
+        if session.report.exists():
+            result["bridge"] = json.loads(session.report.read_text())
         return result
     finally:
-        procs.stop()
-        if not args.keep:
-            shutil.rmtree(work, ignore_errors=True)
+        session.finish()
 
 
-def analyse(
-    binlog: Path, t0: float, sc: dict[str, Any], kind: str, period: float
-) -> dict[str, Any]:
-    """Metrics of the scenario window from ArduCopter's dataflash log."""
+def read_mcap(path: Path) -> dict[str, Any]:
+    """The ``/sitl`` channel of a ``vd-sim sitl`` log as numpy arrays by field."""
+    import numpy as np
+    from mcap.reader import make_reader
+
+    rows: list[dict[str, Any]] = []
+    with open(path, "rb") as f:
+        for _schema, _channel, message in make_reader(f).iter_messages(topics=["/sitl"]):
+            rows.append(json.loads(message.data))
+    if not rows:
+        raise RuntimeError(f"{path}: no /sitl messages")
+    keys = ["t", "position", "velocity", "measured_position", "bus_voltage", "current", "soc",
+            "on_ground"]
+    return {k: np.asarray([r[k] for r in rows], dtype=float) for k in keys}
+
+
+def clock_offset(log: dict[str, Any], track: list[tuple[float, float, float, float]],
+                 t_start: float, duration: float) -> float:
+    """``physics time − SITL boot time`` (s) over the scenario: the shift that best matches
+    ArduCopter's position estimate (``LOCAL_POSITION_NED``) to the position the plant told SITL
+    (``measured_position`` of the MCAP log). In lockstep it is a constant (SITL advances its clock
+    by the timestamp differences; an answered resend advances it by one frame without physics),
+    found here to the millisecond by a grid search of ±0.5 s."""
+    import numpy as np
+
+    tr = np.asarray([r for r in track if t_start <= r[0] <= t_start + duration])
+    if len(tr) < 20:
+        raise RuntimeError("too few position messages in the scenario window")
+    best = (math.inf, 0.0)
+    for shift in np.arange(-0.5, 0.5005, 0.001):
+        t = tr[:, 0] + shift
+        err = 0.0
+        for i in range(3):
+            err += float(np.mean((np.interp(t, log["t"], log["measured_position"][:, i])
+                                  - tr[:, 1 + i]) ** 2))
+        best = min(best, (err, float(shift)))
+    return best[1]
+
+
+def window_metrics(t: Any, position: Any, ref: Any) -> dict[str, Any]:
+    """vd-sim's tracking metrics of one window: RMSE, MAE and max |e| per axis and of the norm."""
+    import numpy as np
+
+    e = position - ref
+    out: dict[str, Any] = {"samples": int(len(t))}
+    for i, axis in enumerate("xyz"):
+        out[axis] = {"rmse": float(np.sqrt(np.mean(e[:, i] ** 2))),
+                     "mae": float(np.mean(np.abs(e[:, i]))), "max": float(np.max(np.abs(e[:, i])))}
+    n = np.linalg.norm(e, axis=1)
+    out["norm"] = {"rmse": float(np.sqrt(np.mean(n**2))), "mae": float(np.mean(n)),
+                   "max": float(np.max(n))}
+    return out
+
+
+def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, float]],
+            t_start: float, sc: dict[str, Any]) -> dict[str, Any]:
+    """Metrics of the scenario on the plant's true state, and ArduCopter's own log."""
+    import numpy as np
     from pymavlink import DFReader
 
-    log = DFReader.DFReader_binary(str(binlog))
-    psc: dict[str, list[tuple[float, float, float]]] = {"PSCN": [], "PSCE": [], "PSCD": []}
-    ctun: list[tuple[float, float, float]] = []
-    motb: list[tuple[float, float, float]] = []
+    log = read_mcap(mcap)
+    dur = float(sc["duration"])
+    offset = clock_offset(log, track, t_start, dur)
+    t0 = t_start + offset  # physics time of the scenario's start
+    kind, period = sc["kind"], float(sc.get("period", 10.0))
+    sel = (log["t"] >= t0 + TRANSIENT) & (log["t"] <= t0 + dur)
+    ts = log["t"][sel] - t0
+    ref = np.asarray([reference(kind, period, float(t))[0] for t in ts])
+    pos = log["position"][sel]
+    metrics = window_metrics(ts, pos, ref)
+    # descent: how far below the reference the vehicle sank (NED z − z_ref > 0), worst and mean
+    dz = pos[:, 2] - ref[:, 2]
+    i0 = int(np.searchsorted(log["t"], t0))
+    df = DFReader.DFReader_binary(str(binlog))
+    ctun: list[list[float]] = []
+    motb: list[list[float]] = []
+    bat: list[list[float]] = []
     while True:
-        msg = log.recv_match(type=["PSCN", "PSCE", "PSCD", "CTUN", "MOTB"])
+        msg = df.recv_match(type=["CTUN", "MOTB", "BAT"])
         if msg is None:
             break
-        t = msg.TimeUS / 1e6 - t0
+        t = msg.TimeUS / 1e6 + offset - t0  # scenario time
         typ = msg.get_type()
-        if typ in psc:
-            axis = typ[-1]
-            psc[typ].append((t, getattr(msg, f"TP{axis}"), getattr(msg, f"P{axis}")))
-        elif typ == "CTUN":
-            ctun.append((t, msg.ThO, msg.ThH))
+        if typ == "CTUN":
+            ctun.append([t, msg.ThO, msg.ThH])
         elif typ == "MOTB":
-            motb.append((t, msg.LiftMax, msg.BatVolt))
-    dur = sc["duration"]
+            motb.append([t, msg.LiftMax, msg.BatVolt])
+        elif typ == "BAT":
+            bat.append([t, msg.Volt, msg.Curr])
 
-    errs: dict[str, list[float]] = {"N": [], "E": [], "D": []}
-    for key, axis, idx in (("PSCN", "N", 0), ("PSCE", "E", 1), ("PSCD", "D", 2)):
-        for t, _tp, p in psc[key]:
-            if TRANSIENT <= t <= dur:
-                ref = reference(kind, period, t)[0][idx]
-                errs[axis].append(p - ref)
-    n = min(len(v) for v in errs.values())
-    rmse = {
-        a: math.sqrt(sum(x * x for x in v) / len(v)) if v else float("nan") for a, v in errs.items()
-    }
-    rmse_3d = math.sqrt(sum(rmse[a] ** 2 for a in rmse))
-
-    def series(
-        rows: list[tuple[float, float, float]], col: int, step: float = 1.0
-    ) -> list[list[float]]:
-        outp: list[list[float]] = []
-        nxt = rows[0][0] if rows else 0.0
+    def series(rows: list[list[float]], step: float = 1.0) -> list[list[float]]:
+        out: list[list[float]] = []
+        nxt = -math.inf
         for r in rows:
-            if r[0] >= nxt:
-                outp.append([round(r[0], 3), r[col]])
+            if r[0] >= nxt and -60.0 <= r[0] <= dur:
+                out.append([round(v, 5) for v in r])
                 nxt = r[0] + step
-        return outp
+        return out
+
+    def at(rows: list[list[float]], col: int, t: float) -> float:
+        prior = [r[col] for r in rows if r[0] <= t]
+        return float(prior[-1]) if prior else math.nan
 
     return {
-        "rmse_m": {"x": rmse["N"], "y": rmse["E"], "z": rmse["D"], "3d": rmse_3d},
-        "samples": n,
-        "hover_throttle": series(ctun, 2),
-        "throttle_out": series(ctun, 1),
-        "lift_max": series(motb, 1),
-        "battery_voltage": series(motb, 2),
+        "clock_offset_s": offset,
+        "scenario_start_physics_s": t0,
+        "after_transient": metrics,
+        "rmse_m": {"x": metrics["x"]["rmse"], "y": metrics["y"]["rmse"],
+                   "z": metrics["z"]["rmse"], "3d": metrics["norm"]["rmse"]},
+        "descent_m": {"max": float(np.max(dz)), "mean": float(np.mean(dz))},
+        "pack_at_start": {"soc": float(log["soc"][i0]), "bus_voltage": float(log["bus_voltage"][i0])},
+        "pack_at_end": {"soc": float(log["soc"][sel][-1]),
+                        "bus_voltage": float(log["bus_voltage"][sel][-1])},
+        "hover_throttle": {"start": at(ctun, 2, 0.0), "end": at(ctun, 2, dur),
+                           "series": series([[r[0], r[2]] for r in ctun])},
+        "throttle_out": series([[r[0], r[1]] for r in ctun]),
+        "lift_max": {"start": at(motb, 1, 0.0), "end": at(motb, 1, dur),
+                     "series": series([[r[0], r[1], r[2]] for r in motb])},
+        "battery_monitor": series(bat),
     }
 
 
-def port_flight(vd_sim: str, preset: str, name: str) -> dict[str, Any]:
-    """The study's `ardupilot` port on the same plant, scenario, seed and pack (vd-sim run)."""
-    sc = SCENARIOS[name]
-    cmd = [
-        vd_sim,
-        "run",
-        "--controller",
-        "ardupilot",
-        "--preset",
-        preset,
-        "--json",
-        "--scenario",
-        sc["kind"],
-        "--duration",
-        str(sc["duration"]),
-    ]
-    if "period" in sc:
-        cmd += ["--period", str(sc["period"])]
-    doc = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
-    run = doc["runs"][0]
-    at = run["after_transient"]
+def port_flight(preset: str, flight: dict[str, Any]) -> dict[str, Any]:
+    """The study's ``ardupilot`` port on the plant, scenario, seed and pack state of a firmware
+    ``flight`` (its state of charge at the scenario's start; its bus step at the same scenario
+    time; compensation off as ``MOT_BAT_VOLT_MAX 0``)."""
+    import numpy as np
+    import vdrone
+
+    sc = flight["scenario"]
+    values: dict[str, Any] = {
+        "seed": flight["seed"],
+        "scenario.kind": sc["kind"],
+        "scenario.duration": sc["duration"],
+        "scenario.period": sc.get("period", 10.0),
+        "battery.soc0": flight["pack_at_start"]["soc"],
+    }
+    if "voltage_step" in sc:
+        values["faults.voltage_step_fraction"] = sc["voltage_step"]
+        values["faults.time"] = sc["step_at"]
+    if not flight["compensation"]:
+        values["controller.ardupilot_lift.max_voltage"] = 0.0
+    cfg = vdrone.preset(preset).with_values(values)
+    f = vdrone.simulate(cfg, controller="ardupilot")
+    m = f.metrics("transient")
+    sel = f.t >= TRANSIENT
+    dz = f.position[sel, 2] - f.position_ref[sel, 2]
     return {
-        "name": name,
+        "name": flight["name"],
+        "compensation": flight["compensation"],
         "controller": "ardupilot",
-        "rmse_m": {**at["rmse_m"], "3d": at["rmse_3d_m"]},
-        "battery": run["battery"],
+        "end_reason": f.end_reason,
+        "after_transient": {k: m[k] for k in ("samples", "x", "y", "z", "norm")},
+        "rmse_m": {"x": m["x"]["rmse"], "y": m["y"]["rmse"], "z": m["z"]["rmse"],
+                   "3d": m["norm"]["rmse"]},
+        "descent_m": {"max": float(np.max(dz)), "mean": float(np.mean(dz))},
+        "pack_at_end": {"soc": float(f.soc[-1]), "bus_voltage": float(f.battery_voltage[-1])},
     }
 
 
-def _z(r: dict[str, Any]) -> float:
-    return float(r["rmse_m"]["z"])
+def _get(path: str) -> Callable[[dict[str, Any]], float]:
+    def get(r: dict[str, Any]) -> float:
+        v: Any = r
+        for k in path.split("."):
+            v = v[k]
+        return float(v)
+
+    return get
 
 
-def _3d(r: dict[str, Any]) -> float:
-    return float(r["rmse_m"]["3d"])
-
-
+#: The metrics judged, each with the 20 % rule (relative to the firmware's figure).
 METRICS: list[tuple[str, Callable[[dict[str, Any]], float]]] = [
-    ("z RMSE (m)", _z),
-    ("3-D RMSE (m)", _3d),
+    ("z RMSE (m)", _get("rmse_m.z")),
+    ("3-D RMSE (m)", _get("rmse_m.3d")),
+    ("max descent below z_ref (m)", _get("descent_m.max")),
 ]
+
+
+def pairs(doc: dict[str, Any]) -> Iterator[tuple[dict[str, Any], dict[str, Any] | None]]:
+    ports = {(p["name"], p["compensation"]): p for p in doc.get("port", [])}
+    for f in doc.get("flights", []):
+        yield f, ports.get((f["name"], f["compensation"]))
 
 
 def table(doc: dict[str, Any]) -> str:
     """The comparison table (markdown) of a results document: ArduCopter SITL beside the port,
     the relative difference and the 20 % verdict per metric."""
     rows = [
-        "| scenario | metric | ArduCopter (SITL, real firmware) | `ardupilot` (port) | "
-        "port − SITL | verdict |",
-        "|---|---|---|---|---|---|",
+        "| scenario | compensation | metric | ArduCopter (SITL, real firmware) | `ardupilot` "
+        "(port) | port − SITL | verdict |",
+        "|---|---|---|---|---|---|---|",
     ]
-    ports = {p["name"]: p for p in doc.get("port", [])}
-    for f in doc.get("flights", []):
-        if not f.get("compensation", True):
-            continue
-        p = ports.get(f["name"])
+    for f, p in pairs(doc):
         for label, get in METRICS:
             a = get(f)
-            b = get(p) if p else float("nan")
-            rel = (b - a) / a if a else float("nan")
-            verdict = "within 20 %" if abs(rel) <= 0.2 else "differs by more than 20 %"
+            b = get(p) if p else math.nan
+            rel = (b - a) / abs(a) if a else math.nan
             if math.isnan(rel):
                 verdict = "no port figure"
+            elif abs(rel) <= 0.2:
+                verdict = "within 20 %"
+            else:
+                verdict = "differs by more than 20 %"
+            comp = "on" if f.get("compensation", True) else "off"
             rows.append(
-                f"| {f['name']} | {label} | {a:.4f} | {b:.4f} | {100 * rel:+.1f} % | {verdict} |"
+                f"| {f['name']} | {comp} | {label} | {a:.4f} | {b:.4f} | {100 * rel:+.1f} % | "
+                f"{verdict} |"
             )
     return "\n".join(rows) + "\n"
 
 
+def write_results(path: Path, doc: dict[str, Any]) -> None:
+    """Replaces the results document ``path`` (this script's own output) atomically."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    with open(tmp, "x") as f:
+        f.write(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(path)
+
+
+def read_results(path: Path) -> dict[str, Any]:
+    doc: dict[str, Any] = json.loads(path.read_text()) if path.exists() else {}
+    doc.setdefault("flights", [])
+    return doc
+
+
+#: The ArduCopter gains AUTOTUNE sets (and `fly --tune autotune` applies).
+TUNED = [
+    "ATC_RAT_RLL_P", "ATC_RAT_RLL_I", "ATC_RAT_RLL_D", "ATC_RAT_PIT_P", "ATC_RAT_PIT_I",
+    "ATC_RAT_PIT_D", "ATC_RAT_YAW_P", "ATC_RAT_YAW_I", "ATC_ANG_RLL_P", "ATC_ANG_PIT_P",
+    "ATC_ANG_YAW_P", "ATC_ACCEL_R_MAX", "ATC_ACCEL_P_MAX", "ATC_ACCEL_Y_MAX",
+]
+
+
+def autotune(args: argparse.Namespace) -> dict[str, float]:
+    """ArduCopter's AUTOTUNE (all axes) in a hover on the plant; the gains it saved."""
+    session = Session(args, "autotune", True, [], {"AUTOTUNE_AXES": 7})
+    try:
+        v = Vehicle()
+        v.wait_armable(900)
+        v.take_off(HEIGHT, 300)
+        before = v.params(TUNED)
+        v.m.set_mode("AUTOTUNE")
+        deadline = time.monotonic() + args.autotune_timeout
+
+        def done() -> bool:
+            v.recv(["HEARTBEAT"])
+            return any("AutoTune: Success" in s or "AutoTune: Failed" in s for s in v.statustext)
+
+        while time.monotonic() < deadline and not done():
+            pass
+        texts = [s for s in v.statustext if "AutoTune" in s]
+        if not any("Success" in s for s in texts):
+            raise RuntimeError(f"AUTOTUNE did not finish: {texts[-5:]}")
+        # landing in AUTOTUNE mode and disarming saves the tuned gains
+        v.command(v.mavutil.mavlink.MAV_CMD_NAV_LAND)
+        v.m.set_mode("LAND")
+        wait_for(lambda: not v._armed(), 300, "the landing")
+        after = v.params(TUNED)
+        v.close()
+        print(json.dumps({"before": before, "after": after, "messages": texts[-10:]}, indent=1))
+        return after
+    finally:
+        session.finish()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("command", choices=["fly", "port", "autotune", "table"])
+    ap.add_argument("results", nargs="?", default=str(REPO / "docs/sitl/results.json"),
+                    help="the results document (default docs/sitl/results.json)")
     ap.add_argument("--arducopter", default=os.environ.get("VDRONE_ARDUCOPTER"))
-    ap.add_argument("--ardupilot", help="ArduPilot source tree (its Tools/autotest/default_params)")
+    ap.add_argument("--ardupilot", default=os.environ.get("VDRONE_ARDUPILOT"),
+                    help="ArduPilot source tree (its Tools/autotest/default_params)")
     ap.add_argument("--vd-sim", default=str(REPO / "target/release/vd-sim"))
     ap.add_argument("--preset", default="paper")
     ap.add_argument("--scenarios", default="hover", help=f"comma list of {', '.join(SCENARIOS)}")
     ap.add_argument("--compensation", default="on", choices=["on", "off", "both"])
-    ap.add_argument("--speedup", type=int, default=20)
+    ap.add_argument("--tune", default="default", choices=["default", "autotune"],
+                    help="ArduCopter's default gains, or the AUTOTUNE gains stored in RESULTS")
+    ap.add_argument("--speedup", type=int, default=100)
     ap.add_argument("--settle", type=float, default=30.0, help="hold before the scenario (s)")
-    ap.add_argument("--hover-duration", type=float, help="override the hover's duration (s)")
-    ap.add_argument("--out", default="runs/sitl")
-    ap.add_argument("--results", help="JSON document to add the flights' results to")
+    ap.add_argument("--duration", type=float, help="override the scenarios' duration (s)")
+    ap.add_argument("--autotune-timeout", type=float, default=1800.0, help="wall clock (s)")
+    ap.add_argument("--out", default="runs/sitl", help="folder of the MCAP logs and process logs")
     ap.add_argument("--keep", action="store_true", help="keep ArduPilot's working directories")
-    ap.add_argument(
-        "--port",
-        action="store_true",
-        help="fly the `ardupilot` port on the same scenarios (no ArduPilot needed)",
-    )
-    ap.add_argument("--table", metavar="RESULTS", help="print the comparison table of RESULTS")
     args = ap.parse_args()
-    if args.table:
-        print(table(json.loads(Path(args.table).read_text())), end="")
+    path = Path(args.results)
+    if args.command == "table":
+        print(table(read_results(path)), end="")
         return 0
-    if args.port:
-        if not args.results:
-            print("--port needs --results", file=sys.stderr)
-            return 2
-        path = Path(args.results)
-        doc = json.loads(path.read_text()) if path.exists() else {"flights": []}
-        doc["port"] = [port_flight(args.vd_sim, args.preset, n) for n in args.scenarios.split(",")]
-        tmp = path.with_suffix(".json.partial")
-        tmp.write_text(json.dumps(doc, indent=1) + "\n")
-        tmp.replace(path)
+    if args.command == "port":
+        doc = read_results(path)
+        doc["port"] = [port_flight(f.get("preset", args.preset), f) for f in doc["flights"]]
+        write_results(path, doc)
+        print(table(doc), end="")
         return 0
     if not args.arducopter or not args.ardupilot:
-        print("needs --arducopter (or VDRONE_ARDUCOPTER) and --ardupilot", file=sys.stderr)
+        print("needs --arducopter (or VDRONE_ARDUCOPTER) and --ardupilot (or VDRONE_ARDUPILOT)",
+              file=sys.stderr)
         return 2
-    if not 1 <= args.speedup <= 1000:
-        print(f"--speedup {args.speedup}: expected 1..1000", file=sys.stderr)
+    if not 1 <= args.speedup <= MAX_SPEEDUP:
+        print(f"--speedup {args.speedup}: expected 1..{MAX_SPEEDUP}", file=sys.stderr)
         return 2
-    if args.hover_duration:
-        if not 10.0 < args.hover_duration <= 600.0:
-            print(f"--hover-duration {args.hover_duration}: expected (10, 600] s", file=sys.stderr)
+    if not 0.0 <= args.settle <= MAX_SETTLE_S:
+        print(f"--settle {args.settle}: expected [0, {MAX_SETTLE_S}] s", file=sys.stderr)
+        return 2
+    if args.duration is not None:
+        if not TRANSIENT < args.duration <= MAX_DURATION_S:
+            print(f"--duration {args.duration}: expected ({TRANSIENT}, {MAX_DURATION_S}] s",
+                  file=sys.stderr)
             return 2
-        SCENARIOS["hover"]["duration"] = args.hover_duration
-    if not 0.0 <= args.settle <= 300.0:
-        print(f"--settle {args.settle}: expected [0, 300] s", file=sys.stderr)
+        for sc in SCENARIOS.values():
+            sc["duration"] = args.duration
+            if "step_at" in sc:
+                sc["step_at"] = min(sc["step_at"], args.duration / 2)
+    if not 1.0 <= args.autotune_timeout <= 7200.0:
+        print(f"--autotune-timeout {args.autotune_timeout}: expected [1, 7200] s", file=sys.stderr)
         return 2
+    doc = read_results(path)
+    if args.command == "autotune":
+        doc["autotune"] = autotune(args)
+        write_results(path, doc)
+        return 0
+    gains: dict[str, float] = {}
+    if args.tune == "autotune":
+        if "autotune" not in doc:
+            print(f"--tune autotune: {path} holds no AUTOTUNE gains (run `autotune` first)",
+                  file=sys.stderr)
+            return 2
+        gains = {k: float(v) for k, v in doc["autotune"].items()}
     comps = {"on": [True], "off": [False], "both": [True, False]}[args.compensation]
-    results = []
-    for name in args.scenarios.split(","):
+    names = args.scenarios.split(",")
+    for name in names:
         if name not in SCENARIOS:
-            print(f"--scenarios: unknown {name!r}", file=sys.stderr)
+            print(f"--scenarios: unknown {name!r} (expected one of {', '.join(SCENARIOS)})",
+                  file=sys.stderr)
             return 2
+    for name in names:
         for c in comps:
-            r = fly(args, name, c)
-            print(json.dumps({k: r[k] for k in ("name", "compensation", "rmse_m")}))
-            results.append(r)
-    if args.results:
-        path = Path(args.results)
-        doc = json.loads(path.read_text()) if path.exists() else {"flights": []}
-        doc["flights"].extend(results)
-        tmp = path.with_suffix(".json.partial")
-        tmp.write_text(json.dumps(doc, indent=1) + "\n")
-        tmp.replace(path)
+            r = fly(args, name, c, gains)
+            r["tune"] = args.tune
+            print(json.dumps({k: r[k] for k in ("name", "compensation", "rmse_m", "descent_m")}))
+            doc["flights"] = [f for f in doc["flights"]
+                              if (f["name"], f["compensation"]) != (name, c)] + [r]
+            write_results(path, doc)
     return 0
 
 

@@ -31,7 +31,10 @@ use super::{SagCompensation, SagLaw};
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LiftCompensationParams<T: Real> {
-    /// `V_max`, `MOT_BAT_VOLT_MAX` (V, whole pack).
+    /// `V_max`, `MOT_BAT_VOLT_MAX` (V, whole pack). `0` turns the compensation off, as upstream
+    /// (`Thrust_Linearization::update_lift_max_from_batt_voltage`,
+    /// `AP_Motors_Thrust_Linearization.cpp` line 160 at `90700977c5`: `batt_voltage_max <= 0` resets
+    /// the filtered ratio to 1 and `lift_max = 1`), so the output is the nominal command.
     pub max_voltage: T,
     /// `MOT_BAT_VOLT_MIN` (V, whole pack; default 0): the resting voltage is constrained to at
     /// least `max(min_voltage, 0.6 V_max)`.
@@ -57,17 +60,22 @@ impl<T: Real> Default for LiftCompensationParams<T> {
 impl<T: Real> LiftCompensationParams<T> {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
-        check::positive(self.max_voltage).named("ardupilot_lift.max_voltage")?;
+        check::non_negative(self.max_voltage).named("ardupilot_lift.max_voltage")?;
         check::non_negative(self.min_voltage).named("ardupilot_lift.min_voltage")?;
         check::that(
             self.min_voltage,
-            self.min_voltage < self.max_voltage,
+            !self.enabled() || self.min_voltage < self.max_voltage,
             "< ardupilot_lift.max_voltage",
         )
         .named("ardupilot_lift.min_voltage")?;
         check::in_range(self.thrust_expo, Interval::closed(0.0, 1.0))
             .named("ardupilot_lift.thrust_expo")?;
         check::positive(self.filter_hz).named("ardupilot_lift.filter_hz")
+    }
+
+    /// Whether the compensation acts (`max_voltage > 0`; `MOT_BAT_VOLT_MAX 0` turns it off).
+    pub fn enabled(&self) -> bool {
+        self.max_voltage > T::zero()
     }
 
     /// `lift_max = v (1 − e) + e v²` for the filtered ratio `v`.
@@ -122,8 +130,12 @@ impl<T: Real> SagLaw<T> for LiftCompensationParams<T> {
         dt / (dt + SagLaw::time_constant(self))
     }
 
-    /// `clamp(V_rest, V_min, V_max) / V_max` with `V_rest = V + I R̂ n` (dimensionless).
+    /// `clamp(V_rest, V_min, V_max) / V_max` with `V_rest = V + I R̂ n` (dimensionless); 1 when
+    /// the compensation is off (`max_voltage = 0`).
     fn measured(&self, voltage: T, current: T, resistance: T, cells: T) -> T {
+        if !self.enabled() {
+            return T::one();
+        }
         let floor = self.min_voltage.max(self.max_voltage * lit(0.6));
         (voltage + current * resistance * cells)
             .max(floor)
@@ -180,6 +192,39 @@ mod tests {
         assert_eq!(next.scale(), t.scale);
         // net command curve⁻¹(curve(u)) / v = u / v
         assert!((next.command(0.45) - 0.45 / 0.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn max_voltage_zero_turns_it_off_as_upstream() {
+        // upstream: `batt_voltage_max <= 0` → filtered ratio 1, lift_max 1: the nominal command
+        let p = LiftCompensationParams::<f64> {
+            max_voltage: 0.0,
+            min_voltage: 19.8,
+            ..Default::default()
+        };
+        p.validate().unwrap();
+        let mut c = ArduPilotLift::new(p, ResistanceParams::default()).unwrap();
+        for (v, i) in [(25.0, 10.0), (21.0, 40.0), (18.0, 60.0)] {
+            let (t, next) = c
+                .evaluate(&PowerInput {
+                    bus_voltage: v,
+                    current: i,
+                    dt: 0.01,
+                })
+                .unwrap();
+            assert_eq!(t.scale, 1.0);
+            for u in [0.1, 0.45, 0.9] {
+                assert!((next.command(u) - u).abs() < 1e-12, "{u}");
+            }
+            c = next;
+        }
+        // enabled, the floor below `V_max` is still checked
+        let bad = LiftCompensationParams::<f64> {
+            max_voltage: 19.0,
+            min_voltage: 19.8,
+            ..Default::default()
+        };
+        assert!(bad.validate().is_err());
     }
 
     #[test]
