@@ -417,7 +417,7 @@ def window_metrics(t: Any, position: Any, ref: Any) -> dict[str, Any]:
     import numpy as np
 
     e = position - ref
-    out: dict[str, Any] = {"samples": int(len(t))}
+    out: dict[str, Any] = {"samples": len(t)}
     for i, axis in enumerate("xyz"):
         out[axis] = {"rmse": float(np.sqrt(np.mean(e[:, i] ** 2))),
                      "mae": float(np.mean(np.abs(e[:, i]))), "max": float(np.max(np.abs(e[:, i])))}
@@ -483,7 +483,8 @@ def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, flo
         "rmse_m": {"x": metrics["x"]["rmse"], "y": metrics["y"]["rmse"],
                    "z": metrics["z"]["rmse"], "3d": metrics["norm"]["rmse"]},
         "descent_m": {"max": float(np.max(dz)), "mean": float(np.mean(dz))},
-        "pack_at_start": {"soc": float(log["soc"][i0]), "bus_voltage": float(log["bus_voltage"][i0])},
+        "pack_at_start": {"soc": float(log["soc"][i0]),
+                          "bus_voltage": float(log["bus_voltage"][i0])},
         "pack_at_end": {"soc": float(log["soc"][sel][-1]),
                         "bus_voltage": float(log["bus_voltage"][sel][-1])},
         "hover_throttle": {"start": at(ctun, 2, 0.0), "end": at(ctun, 2, dur),
@@ -500,6 +501,7 @@ def port_flight(preset: str, flight: dict[str, Any]) -> dict[str, Any]:
     ``flight`` (its state of charge at the scenario's start; its bus step at the same scenario
     time; compensation off as ``MOT_BAT_VOLT_MAX 0``)."""
     import numpy as np
+
     import vdrone
 
     sc = flight["scenario"]

@@ -49,14 +49,60 @@ def test_the_circle_reference_is_consistent_and_matches_the_paper_scenario() -> 
 def test_the_table_gives_a_verdict_per_metric() -> None:
     s = load()
     doc = {
-        "flights": [{"name": "hover", "compensation": True, "rmse_m": {"z": 0.10, "3d": 0.20}}],
-        "port": [{"name": "hover", "rmse_m": {"z": 0.11, "3d": 0.30}}],
+        "flights": [{"name": "hover", "compensation": True, "rmse_m": {"z": 0.10, "3d": 0.20},
+                     "descent_m": {"max": 0.05}}],
+        "port": [{"name": "hover", "compensation": True, "rmse_m": {"z": 0.11, "3d": 0.30},
+                  "descent_m": {"max": 0.03}}],
     }
     text = s.table(doc)
     lines = [ln for ln in text.splitlines() if ln.startswith("| hover")]
-    assert len(lines) == 2
+    assert len(lines) == 3
     assert "+10.0 %" in lines[0] and "within 20 %" in lines[0]
     assert "+50.0 %" in lines[1] and "more than 20 %" in lines[1]
+    assert "-40.0 %" in lines[2] and "more than 20 %" in lines[2]
+    # a firmware flight without its port flight has no verdict, not a made-up one
+    doc["port"] = []
+    assert all("no port figure" in ln for ln in s.table(doc).splitlines()[2:])
+
+
+def test_the_clock_offset_is_recovered_from_the_positions() -> None:
+    np = pytest.importorskip("numpy")
+    s = load()
+    # the plant's log at 100 Hz of physics time, a T = 5 s circle; ArduCopter's estimate at
+    # 50 Hz of SITL time, which runs 0.137 s behind the physics
+    t = np.arange(0.0, 80.0, 0.01)
+    pos = np.asarray([s.reference("paper", 5.0, float(x))[0] for x in t])
+    log = {"t": t, "measured_position": pos}
+    shift = 0.137
+    boot = np.arange(20.0, 70.0, 0.02)
+    track = [(float(b), *s.reference("paper", 5.0, float(b + shift))[0]) for b in boot]
+    assert abs(s.clock_offset(log, track, 20.0, 45.0) - shift) <= 0.0015
+
+
+def test_window_metrics_match_the_closed_form() -> None:
+    np = pytest.importorskip("numpy")
+    s = load()
+    # e = (0.3, -0.4, 0) everywhere: RMSE 0.3/0.4/0, norm 0.5
+    t = np.linspace(0.0, 1.0, 11)
+    ref = np.zeros((11, 3))
+    pos = ref + np.asarray([0.3, -0.4, 0.0])
+    m = s.window_metrics(t, pos, ref)
+    assert m["samples"] == 11
+    assert math.isclose(m["x"]["rmse"], 0.3) and math.isclose(m["y"]["mae"], 0.4)
+    assert m["z"]["max"] == 0.0 and math.isclose(m["norm"]["rmse"], 0.5)
+
+
+def test_the_parameters_follow_the_pack() -> None:
+    s = load()
+    config = {"battery": {"cells": 4, "capacity_ah": 5.0}}
+    on = dict(line.split() for line in s.vdrone_params(config, True, {}).splitlines())
+    off = dict(line.split() for line in s.vdrone_params(config, False, {"ATC_RAT_RLL_P": 0.2})
+               .splitlines())
+    assert float(on["MOT_BAT_VOLT_MAX"]) == pytest.approx(16.8)
+    assert float(on["MOT_BAT_VOLT_MIN"]) == pytest.approx(13.2)
+    assert on["BATT_CAPACITY"] == "5000" and on["FRAME_CLASS"] == "4" and on["FRAME_TYPE"] == "1"
+    assert float(off["MOT_BAT_VOLT_MAX"]) == 0.0  # compensation off, as upstream
+    assert off["ATC_RAT_RLL_P"] == "0.2"
 
 
 def test_the_stored_results_regenerate_the_table() -> None:
@@ -64,13 +110,14 @@ def test_the_stored_results_regenerate_the_table() -> None:
     if not results.exists():
         pytest.skip("docs/sitl/results.json not stored yet")
     out = subprocess.run(
-        [sys.executable, str(SCRIPT), "--table", str(results)],
+        [sys.executable, str(SCRIPT), "table", str(results)],
         check=True,
         capture_output=True,
         text=True,
     ).stdout
     assert out.startswith("| scenario |")
-    json.loads(results.read_text())
+    doc = json.loads(results.read_text())
+    assert doc["flights"], "no firmware flight stored"
 
 
 def test_a_short_hover_on_the_real_arducopter(tmp_path: pathlib.Path) -> None:
@@ -91,6 +138,8 @@ def test_a_short_hover_on_the_real_arducopter(tmp_path: pathlib.Path) -> None:
         [
             sys.executable,
             str(SCRIPT),
+            "fly",
+            str(results),
             "--arducopter",
             arducopter,
             "--ardupilot",
@@ -101,18 +150,16 @@ def test_a_short_hover_on_the_real_arducopter(tmp_path: pathlib.Path) -> None:
             "hover",
             "--settle",
             "15",
-            "--hover-duration",
+            "--duration",
             "20",
             "--out",
             str(tmp_path / "runs"),
-            "--results",
-            str(results),
         ],
         check=True,
         timeout=900,
     )
     flight = json.loads(results.read_text())["flights"][0]
-    # ArduCopter holds 2 m on the plant within 0.15 m RMS (the study's ports hold it within a few
-    # cm; a real firmware with its EKF and default gains is allowed more)
+    # ArduCopter holds 2 m on the plant within 0.15 m RMS of the true position (the study's ports
+    # hold it within a few mm on this noiseless plant; the firmware flies on its EKF's estimate)
     assert flight["rmse_m"]["z"] < 0.15, flight["rmse_m"]
     assert flight["rmse_m"]["3d"] < 0.3, flight["rmse_m"]
