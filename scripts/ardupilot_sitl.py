@@ -496,10 +496,15 @@ def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, flo
     }
 
 
-def port_flight(preset: str, flight: dict[str, Any]) -> dict[str, Any]:
-    """The study's ``ardupilot`` port on the plant, scenario, seed and pack state of a firmware
-    ``flight`` (its state of charge at the scenario's start; its bus step at the same scenario
-    time; compensation off as ``MOT_BAT_VOLT_MAX 0``)."""
+#: The controllers flown beside each firmware flight: the port first, then vdrone's.
+PAIRED_CONTROLLERS = ("ardupilot", "vdrone", "vdo", "baseline")
+
+
+def port_flight(preset: str, flight: dict[str, Any], controller: str = "ardupilot"
+                ) -> dict[str, Any]:
+    """A study controller (the ``ardupilot`` port by default) on the plant, scenario, seed and
+    pack state of a firmware ``flight`` (its state of charge at the scenario's start; its bus step
+    at the same scenario time; for the port, compensation off as ``MOT_BAT_VOLT_MAX 0``)."""
     import numpy as np
 
     import vdrone
@@ -518,14 +523,14 @@ def port_flight(preset: str, flight: dict[str, Any]) -> dict[str, Any]:
     if not flight["compensation"]:
         values["controller.ardupilot_lift.max_voltage"] = 0.0
     cfg = vdrone.preset(preset).with_values(values)
-    f = vdrone.simulate(cfg, controller="ardupilot")
+    f = vdrone.simulate(cfg, controller=controller)
     m = f.metrics("transient")
     sel = f.t >= TRANSIENT
     dz = f.position[sel, 2] - f.position_ref[sel, 2]
     return {
         "name": flight["name"],
         "compensation": flight["compensation"],
-        "controller": "ardupilot",
+        "controller": controller,
         "end_reason": f.end_reason,
         "after_transient": {k: m[k] for k in ("samples", "x", "y", "z", "norm")},
         "rmse_m": {"x": m["x"]["rmse"], "y": m["y"]["rmse"], "z": m["z"]["rmse"],
@@ -668,6 +673,11 @@ def main() -> int:
     if args.command == "port":
         doc = read_results(path)
         doc["port"] = [port_flight(f.get("preset", args.preset), f) for f in doc["flights"]]
+        # vdrone's controllers on the same flights (compensation is the firmware's setting only)
+        doc["paired"] = [
+            port_flight(f.get("preset", args.preset), f, c)
+            for f in doc["flights"] if f["compensation"] for c in PAIRED_CONTROLLERS[1:]
+        ]
         write_results(path, doc)
         print(table(doc), end="")
         return 0

@@ -24,6 +24,7 @@ from . import (
     recommended,
     report,
     sections,
+    sitl,
     splits,
     stability,
     upstream,
@@ -119,6 +120,7 @@ def run(out: Path, settings: Settings) -> dict[str, Any]:
         by_comparator.setdefault(check["comparator"], []).append(check)
     results["upstream_by_comparator"] = by_comparator
     root = out.resolve().parent
+    results["sitl"] = sitl.read(root)
     mcs = {"paper": results["monte_carlo"]}
     if "monte_carlo_realistic" in results:
         mcs["realistic"] = results["monte_carlo_realistic"]

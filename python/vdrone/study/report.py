@@ -21,6 +21,7 @@ from .conclusions import (
 )
 from .format import img, mm, mm_opt, num, pct, table_ii
 from .narrative import caveats, claims, gain, open_questions, why
+from .sitl import markdown as sitl_markdown
 from .verdict import divergences, recommended
 
 __all__ = ["CAUSES", "conclusions", "markdown", "questions", "what_changed"]
@@ -86,6 +87,7 @@ def markdown(results: dict[str, Any], flown: dict[str, str] | None = None) -> st
     L += _questions(results)
     L += _stability((flown or {}).get("stability_map"))
     L += _upstream(results)
+    L += sitl_markdown(results.get("sitl"))
     L += _faults(results)
     L += _feed_forward(results)
     L += caveats(results)

@@ -1,50 +1,145 @@
-"""The hook for a stored real-ArduCopter SITL result (issue 22): ``docs/sitl/results.json``.
+"""The real ArduCopter on vdrone's plant (issue 22), from the stored runs (``docs/sitl/``).
 
-The study does not fly ArduPilot. When that file exists, its Monte Carlo rows join the industry
-rows the recommended controller is scored against (pairwise, over the draws both completed).
-Format (JSON; lists aligned with the study's draws, draw ``i`` = the ``i``-th draw of ``seed``)::
+The study does not fly ArduPilot: ``scripts/ardupilot_sitl.py fly`` flew the firmware through
+``vd-sim sitl`` and stored each flight's metrics on the plant's true state; ``... port`` flew the
+study's ``ardupilot`` port and vdrone's controllers on the same plant, scenario, seed, pack state
+and bus step (``port``, ``paired``). This module turns that document into the study's section
+(:func:`markdown`) and tells the Monte Carlo verdict why it has no SITL row (:func:`load`).
 
-    {"controller": "arducopter-sitl",
-     "description": "ArduCopter x.y.z SITL, ...",
-     "monte_carlo": {
-        "paper": {"seed": 2026, "duration": 180.0,
-                  "end": ["completed", ...],      # the study's end reasons
-                  "norm": [0.0041, ...],          # 3-D RMSE after the transient (m)
-                  "z": [0.0035, ...]},            # z RMSE after the transient (m)
-        "realistic": {...}}}
+Format (what the script writes)::
 
-A preset whose ``seed`` or ``duration`` differ from the study's Monte Carlo is not used (the
-reason is returned), so a SITL row is never paired with other flights than its own draws.
+    {"flights": [{"name": "hover", "compensation": true, "tune": "default",
+                  "rmse_m": {"x", "y", "z", "3d"}, "descent_m": {"max", "mean"},
+                  "hover_throttle": {"start", "end", "series"}, "lift_max": {...}, ...}],
+     "port":   [{"name", "compensation", "controller": "ardupilot", "rmse_m", "descent_m"}],
+     "paired": [{"name", "compensation": true, "controller": "vdrone", ...}],
+     "autotune": {"ATC_RAT_RLL_P": ..., ...}}
 """
 
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 #: Where the SITL result is stored (relative to the repository root).
 SITL_RESULTS = Path("docs") / "sitl" / "results.json"
 
+#: The 20 % rule of issue 22 §3 (relative to the firmware's figure).
+TOLERANCE = 0.20
+
+#: The metrics judged: (label, key path).
+METRICS: tuple[tuple[str, str], ...] = (
+    ("z RMSE* (m)", "rmse_m.z"),
+    ("3-D RMSE* (m)", "rmse_m.3d"),
+    ("max descent below z_ref* (m)", "descent_m.max"),
+)
+
+
+def read(root: Path) -> dict[str, Any] | None:
+    """The stored SITL document, or ``None`` when there is none (or it is unreadable)."""
+    path = root / SITL_RESULTS
+    if not path.is_file():
+        return None
+    try:
+        doc: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return doc if doc.get("flights") else None
+
 
 def load(root: Path, preset_name: str, seed: int, duration: float, draws: int
          ) -> tuple[str | None, dict[str, list[Any]] | None, str]:
-    """``(name, per-draw rows, status)`` of the stored SITL Monte Carlo on ``preset_name``;
-    ``(None, None, why)`` when there is none that matches the study's draws."""
-    path = root / SITL_RESULTS
-    if not path.is_file():
-        return None, None, f"no {SITL_RESULTS} (issue 22 has not stored a SITL result yet)"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-        name = str(data["controller"])
-        mc = data["monte_carlo"][preset_name]
-        rows = {k: list(mc[k]) for k in ("end", "norm", "z")}
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        return None, None, f"{SITL_RESULTS} unreadable for `{preset_name}`: {e!r}"
-    if int(mc.get("seed", -1)) != seed or float(mc.get("duration", -1)) != duration:
-        return None, None, (f"{SITL_RESULTS} `{preset_name}`: seed/duration "
-                            f"{mc.get('seed')}/{mc.get('duration')} ≠ the study's "
-                            f"{seed}/{duration:g}")
-    if any(len(v) < draws for v in rows.values()):
-        return None, None, f"{SITL_RESULTS} `{preset_name}`: fewer than {draws} draws"
-    return name, {k: v[:draws] for k, v in rows.items()}, f"{SITL_RESULTS} used"
+    """The Monte Carlo verdict's SITL row: there is none. The firmware flies in lockstep at a few
+    times real time, so it flew the study's scenarios (§9b), not the Monte Carlo's draws; a row is
+    never paired with flights other than its own. Returns ``(None, None, why)``."""
+    doc = read(root)
+    if doc is None:
+        return None, None, f"no {SITL_RESULTS} stored"
+    return None, None, (f"the real ArduCopter flew the scenarios of §9b ({SITL_RESULTS}), not "
+                        f"the {draws} Monte Carlo draws on `{preset_name}`")
+
+
+def value(row: dict[str, Any] | None, path: str) -> float:
+    """The figure at ``path`` (dotted keys) of ``row``; NaN if absent."""
+    v: Any = row
+    for k in path.split("."):
+        if not isinstance(v, dict) or k not in v:
+            return math.nan
+        v = v[k]
+    return float(v)
+
+
+def verdicts(doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """Per firmware flight and metric: the firmware's and the port's figure, their relative
+    difference ``(port − SITL)/|SITL|`` and whether it is within :data:`TOLERANCE`."""
+    ports = {(p["name"], p["compensation"]): p for p in doc.get("port", [])}
+    out = []
+    for f in doc["flights"]:
+        p = ports.get((f["name"], f["compensation"]))
+        for label, path in METRICS:
+            a, b = value(f, path), value(p, path)
+            rel = (b - a) / abs(a) if a and not math.isnan(a) else math.nan
+            out.append({"scenario": f["name"], "compensation": bool(f["compensation"]),
+                        "metric": label, "sitl": a, "port": b, "relative": rel,
+                        "within": None if math.isnan(rel) else abs(rel) <= TOLERANCE})
+    return out
+
+
+def _f(x: float) -> str:
+    return "—" if math.isnan(x) else f"{x:.4f}"
+
+
+def markdown(doc: dict[str, Any] | None) -> list[str]:
+    """§9b: the firmware beside the port and vdrone's controllers, and the 20 % verdicts."""
+    L = ["## 9b. The `ardupilot` port against the real ArduCopter (SITL)", ""]
+    if doc is None:
+        return [*L, f"No stored SITL runs (`{SITL_RESULTS}`): see docs/ARDUPILOT_SITL.md.", ""]
+    fl = doc["flights"]
+    tune = sorted({str(f.get("tune", "default")) for f in fl})
+    L += ["ArduCopter SITL (the real firmware) flew vdrone's plant through `vd-sim sitl`; the "
+          "port and vdrone's controllers flew the same plant, scenario, seed, pack state at the "
+          "scenario's start and bus step (`scripts/ardupilot_sitl.py port`). Every figure is on "
+          f"the plant's true state after the transient. Tune: {', '.join(tune)}. Read from the "
+          f"stored runs `{SITL_RESULTS}` (docs/ARDUPILOT_SITL.md has the versions, parameters "
+          "and commands).", ""]
+    paired = [*doc.get("port", []), *doc.get("paired", [])]
+    names = list(dict.fromkeys(f["name"] for f in fl))
+    ctrls = list(dict.fromkeys(p["controller"] for p in paired))
+    L += ["| scenario | metric | ArduCopter (SITL, real firmware) | "
+          + " | ".join(f"`{c}`" + (" (port)" if c == "ardupilot" else "") for c in ctrls) + " |",
+          "|---|---|---|" + "---|" * len(ctrls)]
+    for n in names:
+        f = next((x for x in fl if x["name"] == n and x["compensation"]), None)
+        if f is None:
+            continue
+        for label, path in METRICS:
+            cells = [_f(value(next((p for p in paired if p["name"] == n and p["compensation"]
+                                    and p["controller"] == c), None), path)) for c in ctrls]
+            L.append(f"| {n} | {label} | {_f(value(f, path))} | " + " | ".join(cells) + " |")
+    v = verdicts(doc)
+    L += ["", f"The port judged against the firmware (the {100 * TOLERANCE:.0f} % rule, relative "
+          "to the firmware's figure; compensation off = `MOT_BAT_VOLT_MAX 0` on both):", "",
+          "| scenario | compensation | metric | SITL | port | port − SITL | verdict |",
+          "|---|---|---|---|---|---|---|"]
+    for r in v:
+        verdict = ("no port figure" if r["within"] is None
+                   else "within 20 %" if r["within"] else "**differs by more than 20 %**")
+        rel = "—" if math.isnan(r["relative"]) else f"{100 * r['relative']:+.1f} %"
+        L.append(f"| {r['scenario']} | {'on' if r['compensation'] else 'off'} | {r['metric']} | "
+                 f"{_f(r['sitl'])} | {_f(r['port'])} | {rel} | {verdict} |")
+    within = sum(1 for r in v if r["within"])
+    judged = sum(1 for r in v if r["within"] is not None)
+    L += ["", f"{within} of {judged} judged figures are within 20 %. Learnt hover throttle "
+          "(`CTUN.ThH`) and lift compensation (`MOTB.LiftMax`) of the firmware at the scenario's "
+          "start → end:", "",
+          "| scenario | compensation | ThH start → end | LiftMax start → end |",
+          "|---|---|---|---|"]
+    for f in fl:
+        h, lm = f.get("hover_throttle", {}), f.get("lift_max", {})
+        L.append(f"| {f['name']} | {'on' if f['compensation'] else 'off'} | "
+                 f"{_f(value(h, 'start'))} → {_f(value(h, 'end'))} | "
+                 f"{_f(value(lm, 'start'))} → {_f(value(lm, 'end'))} |")
+    L += ["", "Why the port and the firmware differ where they do: docs/ARDUPILOT_SITL.md §5.", ""]
+    return L
