@@ -537,13 +537,33 @@ def port_flight(preset: str, flight: dict[str, Any], controller: str = "ardupilo
                    "3d": m["norm"]["rmse"]},
         "descent_m": {"max": float(np.max(dz)), "mean": float(np.mean(dz))},
         "pack_at_end": {"soc": float(f.soc[-1]), "bus_voltage": float(f.battery_voltage[-1])},
+        # the port's learnt MOT_THST_HOVER (T̂_h) and its lift_max = 1/battery_scale, as the
+        # firmware's CTUN.ThH and MOTB.LiftMax
+        "hover_throttle": {"start": float(f.hover_throttle[0]), "end": float(f.hover_throttle[-1]),
+                           "series": _every_second(f.t, f.hover_throttle)},
+        "lift_max": {"start": float(1.0 / f.battery_scale[0]),
+                     "end": float(1.0 / f.battery_scale[-1]),
+                     "series": _every_second(f.t, 1.0 / f.battery_scale)},
     }
+
+
+def _every_second(t: Any, x: Any) -> list[list[float]]:
+    """``[t, x]`` pairs of a flight's samples, one per second."""
+    out: list[list[float]] = []
+    nxt = -math.inf
+    for ti, xi in zip(t, x, strict=True):
+        if ti >= nxt:
+            out.append([round(float(ti), 5), round(float(xi), 5)])
+            nxt = ti + 1.0
+    return out
 
 
 def _get(path: str) -> Callable[[dict[str, Any]], float]:
     def get(r: dict[str, Any]) -> float:
         v: Any = r
         for k in path.split("."):
+            if not isinstance(v, dict) or k not in v:
+                return math.nan
             v = v[k]
         return float(v)
 
@@ -555,6 +575,8 @@ METRICS: list[tuple[str, Callable[[dict[str, Any]], float]]] = [
     ("z RMSE (m)", _get("rmse_m.z")),
     ("3-D RMSE (m)", _get("rmse_m.3d")),
     ("max descent below z_ref (m)", _get("descent_m.max")),
+    ("learnt hover throttle at the end", _get("hover_throttle.end")),
+    ("lift_max at the end", _get("lift_max.end")),
 ]
 
 

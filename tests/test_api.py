@@ -14,7 +14,8 @@ N3 = ["position", "position_ref", "velocity", "velocity_ref", "euler", "euler_re
       "body_rate", "torque_command", "force_estimate", "torque_disturbance",
       "torque_disturbance_estimate"]
 N1 = ["t", "thrust_command", "battery_voltage", "battery_current", "soc",
-      "battery_temperature", "battery_ocv", "lift_loss", "lift_loss_estimate"]
+      "battery_temperature", "battery_ocv", "lift_loss", "lift_loss_estimate", "hover_throttle",
+      "battery_scale"]
 
 
 def test_flight_arrays_shapes_and_dtypes(flight: vdrone.Flight) -> None:

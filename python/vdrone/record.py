@@ -152,6 +152,8 @@ class Flight:
     force_estimate: npt.NDArray[np.float64]
     torque_disturbance: npt.NDArray[np.float64]
     torque_disturbance_estimate: npt.NDArray[np.float64]
+    hover_throttle: npt.NDArray[np.float64]
+    battery_scale: npt.NDArray[np.float64]
     saturated: npt.NDArray[np.bool_]
     controller: str
     end_reason: str

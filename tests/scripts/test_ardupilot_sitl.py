@@ -56,7 +56,7 @@ def test_the_table_gives_a_verdict_per_metric() -> None:
     }
     text = s.table(doc)
     lines = [ln for ln in text.splitlines() if ln.startswith("| hover")]
-    assert len(lines) == 3
+    assert len(lines) == 5
     assert "+10.0 %" in lines[0] and "within 20 %" in lines[0]
     assert "+50.0 %" in lines[1] and "more than 20 %" in lines[1]
     assert "-40.0 %" in lines[2] and "more than 20 %" in lines[2]

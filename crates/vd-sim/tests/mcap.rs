@@ -281,6 +281,8 @@ fn json_layout_topics_schemas_counts_and_metadata() {
     assert_eq!(control["throttle"].as_array().unwrap().len(), 8);
     assert_eq!(control["rotor_speed"].as_array().unwrap().len(), 8);
     assert!(control["saturated"].is_boolean());
+    assert_eq!(control["hover_throttle"], r.hover_throttle[i]);
+    assert_eq!(control["battery_scale"], r.battery_scale[i]);
     let battery = &per_topic["/battery"][i];
     assert_eq!(battery["voltage"], r.battery_voltage[i]);
     for k in ["t", "current", "soc", "temperature", "ocv"] {

@@ -72,7 +72,8 @@ def _arrays(log: FlightLog, estimates: Estimates | None) -> dict[str, Any]:
         "battery_current": log.battery_current if log.battery_current is not None else nan,
         "soc": nan, "battery_temperature": nan, "battery_ocv": nan, "lift_loss": nan,
         "lift_loss_estimate": nan, "force_estimate": nan3, "torque_disturbance": nan3,
-        "torque_disturbance_estimate": nan3, "saturated": np.zeros(n, dtype=bool),
+        "torque_disturbance_estimate": nan3, "hover_throttle": nan, "battery_scale": nan,
+        "saturated": np.zeros(n, dtype=bool),
     }
     if estimates is not None and estimates.thrust_max is not None:
         idx = estimates.indices

@@ -34,6 +34,8 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("z RMSE* (m)", "rmse_m.z"),
     ("3-D RMSE* (m)", "rmse_m.3d"),
     ("max descent below z_ref* (m)", "descent_m.max"),
+    ("learnt hover throttle T̂_h at the end", "hover_throttle.end"),
+    ("lift_max at the end", "lift_max.end"),
 )
 
 

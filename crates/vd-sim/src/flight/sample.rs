@@ -84,5 +84,16 @@ impl Simulation {
         r.torque_disturbance.push(a(&(wrench.torque - tau_alloc)));
         r.torque_disturbance_estimate.push(a(&tau_hat));
         r.saturated.push(sat);
+        // T̂_h = m̂ g / f_max with f_max = 8 T_max of the controller's rotor model (nominal mass
+        // before the first translational tick)
+        let f_max = self.ctrl.allocator().thrust_limits().1 * ROTORS as f64;
+        let mass = trans.map_or(self.config.vehicle.mass, |o| o.effective_mass);
+        r.hover_throttle
+            .push(mass * self.config.vehicle.gravity / f_max);
+        r.battery_scale.push(
+            trans
+                .and_then(|o| o.compensation)
+                .map_or(1.0, |c| c.scale),
+        );
     }
 }

@@ -119,7 +119,7 @@ pub struct Simulation {
     controller: ControllerKind,
     pub(super) schedule: Schedule,
     pub(super) plant: Plant,
-    ctrl: CascadeController<f64>,
+    pub(super) ctrl: CascadeController<f64>,
     pub(super) last: LastOutputs,
     faults: FaultTracking,
     /// Time added to the flight's time to read the reference (s): 0, or `−settle_duration` in a

@@ -24,7 +24,7 @@
 //! | `/reference` | `vdrone_msgs/msg/Reference` / `vdrone.Reference` | `t`, `position`, `velocity`,
 //! `euler` |
 //! | `/control` | `vdrone_msgs/msg/Control` / `vdrone.Control` | `t`, `thrust`, `torque`,
-//! `throttle[8]`, `rotor_speed[8]`, `saturated` |
+//! `throttle[8]`, `rotor_speed[8]`, `hover_throttle`, `battery_scale`, `saturated` |
 //! | `/battery` | `vdrone_msgs/msg/Battery` / `vdrone.Battery` | `t`, `voltage`, `current`, `soc`,
 //! `temperature`, `ocv` |
 //! | `/observers` | `vdrone_msgs/msg/Observers` / `vdrone.Observers` | `t`, `lift_loss`,

@@ -398,6 +398,17 @@ flight_record! {
     torque_disturbance_estimate: [f64; 3], "N m, τ̂_dis",
         Observers."torque_disturbance_estimate", "estimated (N m)",
         "Estimated torque disturbance (N m)";
+    /// Hover throttle the position loop assumes, `T̂_h = m̂ g / f_max` (dimensionless, fraction of
+    /// the full collective thrust `f_max` at `V_ref`): ArduCopter's learnt `MOT_THST_HOVER`, PX4's
+    /// hover-thrust estimate, else the nominal `m g / f_max`.
+    hover_throttle: f64, "dimensionless, T̂_h = m̂ g / f_max",
+        Control."hover_throttle", "hover throttle the position loop assumes, m_hat g / f_max",
+        "Hover throttle the position loop assumes, m_hat g / f_max (dimensionless)";
+    /// The battery compensation's scale of the normalised thrust and torque (dimensionless; 1
+    /// without): PX4's `s`, ArduPilot's `1 / lift_max`.
+    battery_scale: f64, "dimensionless, 1 without battery compensation",
+        Control."battery_scale", "battery compensation scale, PX4 s or ArduPilot 1/lift_max",
+        "Battery compensation scale: PX4 s, ArduPilot 1/lift_max, 1 without (dimensionless)";
     /// Whether the allocation saturated.
     saturated: bool, "bool, allocation saturated",
         Control."saturated", "whether the allocation saturated",
