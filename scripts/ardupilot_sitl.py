@@ -207,10 +207,28 @@ class Vehicle:
         p = [*params, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0][:7]
         self.m.mav.command_long_send(self.m.target_system, self.m.target_component, cmd, 0, *p)
 
+    def arm(self, timeout: float) -> None:
+        """GUIDED and arm, retried: the pre-arm flag can be set a moment before the EKF's
+        position estimate is ready ("Arm: Need Position Estimate")."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.m.set_mode("GUIDED")
+            self.m.arducopter_arm()
+            tried = time.monotonic()
+            while time.monotonic() - tried < 2.0:
+                if self.armed_state() is True:
+                    return
+        raise RuntimeError(f"ArduCopter did not arm: {self.statustext[-5:]}")
+
+    def armed_state(self) -> bool | None:
+        """Armed or not from the autopilot's next heartbeat (``None`` if none came)."""
+        msg = self.recv(["HEARTBEAT"])
+        if msg is None or msg.get_srcComponent() != 1:
+            return None
+        return bool(msg.base_mode & self.mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
     def take_off(self, height: float, timeout: float) -> None:
-        self.m.set_mode("GUIDED")
-        self.m.arducopter_arm()
-        self.m.motors_armed_wait()
+        self.arm(120)
         self.command(self.mavutil.mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, height)
 
         def up() -> bool:
@@ -238,10 +256,7 @@ class Vehicle:
         wait_for(lambda: not self._armed(), timeout, "the landing and disarm")
 
     def _armed(self) -> bool:
-        msg = self.recv(["HEARTBEAT"])
-        if msg is None or msg.get_srcComponent() != 1:
-            return True
-        return bool(msg.base_mode & self.mavutil.mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+        return self.armed_state() is not False
 
     def params(self, names: list[str]) -> dict[str, float]:
         out: dict[str, float] = {}
@@ -391,16 +406,17 @@ def read_mcap(path: Path) -> dict[str, Any]:
 
 def clock_offset(log: dict[str, Any], track: list[tuple[float, float, float, float]],
                  t_start: float, duration: float) -> float:
-    """``physics time − SITL boot time`` (s) over the scenario: the shift that best matches
-    ArduCopter's position estimate (``LOCAL_POSITION_NED``) to the position the plant told SITL
-    (``measured_position`` of the MCAP log). In lockstep it is a constant (SITL advances its clock
-    by the timestamp differences; an answered resend advances it by one frame without physics),
-    found here to the millisecond by a grid search of ±0.5 s."""
+    """``physics time − SITL boot time`` (s): the shift that best matches ArduCopter's position
+    estimate (``LOCAL_POSITION_NED``, from the take-off to the scenario's end: the climb makes
+    the fit sharp even for a hover) to the position the plant told SITL (``measured_position`` of
+    the MCAP log). In lockstep it is a constant (SITL advances its clock by the timestamp
+    differences; an answered resend advances it by one frame without physics), found here to the
+    millisecond by a grid search of ±0.5 s; a fit on the grid's edge is an error."""
     import numpy as np
 
-    tr = np.asarray([r for r in track if t_start <= r[0] <= t_start + duration])
+    tr = np.asarray([r for r in track if r[0] <= t_start + duration])
     if len(tr) < 20:
-        raise RuntimeError("too few position messages in the scenario window")
+        raise RuntimeError("too few position messages to align the clocks")
     best = (math.inf, 0.0)
     for shift in np.arange(-0.5, 0.5005, 0.001):
         t = tr[:, 0] + shift
@@ -409,6 +425,8 @@ def clock_offset(log: dict[str, Any], track: list[tuple[float, float, float, flo
             err += float(np.mean((np.interp(t, log["t"], log["measured_position"][:, i])
                                   - tr[:, 1 + i]) ** 2))
         best = min(best, (err, float(shift)))
+    if abs(best[1]) >= 0.5:
+        raise RuntimeError(f"clock offset fit on the edge of its grid ({best[1]:+.3f} s)")
     return best[1]
 
 
@@ -610,7 +628,40 @@ def table(doc: dict[str, Any]) -> str:
                 f"| {f['name']} | {comp} | {label} | {a:.4f} | {b:.4f} | {100 * rel:+.1f} % | "
                 f"{verdict} |"
             )
+    rows += [
+        "",
+        "Lockstep (each flight's whole session, from `vd-sim sitl`'s report: wall time per frame "
+        "spent in the bridge and waiting for ArduCopter):",
+        "",
+        "| flight | frames | physics (s) | wall (s) | real-time factor | bridge (µs/frame) | "
+        "ArduCopter (µs/frame) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for f, _p in pairs(doc):
+        b = f.get("bridge")
+        if not b or not b.get("wall_time"):
+            continue
+        frames = b["stats"]["frames"]
+        comp = "on" if f.get("compensation", True) else "off"
+        rows.append(
+            f"| {f['name']} ({comp}) | {frames} | {b['sim_time']:.1f} | {b['wall_time']:.1f} | "
+            f"{b['sim_time'] / b['wall_time']:.1f}× | {1e6 * b['bridge_time'] / frames:.1f} | "
+            f"{1e6 * b['peer_time'] / max(b['peer_gaps'], 1):.1f} |"
+        )
     return "\n".join(rows) + "\n"
+
+
+#: The block of docs/ARDUPILOT_SITL.md that ``table --docs`` regenerates.
+DOCS_BEGIN = "<!-- sitl-table: generated by `python scripts/ardupilot_sitl.py table --docs` -->"
+DOCS_END = "<!-- sitl-table: end -->"
+
+
+def docs_with_table(text: str, doc: dict[str, Any]) -> str:
+    """``text`` (docs/ARDUPILOT_SITL.md) with its generated block replaced by :func:`table`."""
+    i, j = text.find(DOCS_BEGIN), text.find(DOCS_END)
+    if i < 0 or j < i:
+        raise ValueError(f"no block {DOCS_BEGIN!r} ... {DOCS_END!r} in the docs")
+    return text[: i + len(DOCS_BEGIN)] + "\n" + table(doc) + text[j:]
 
 
 def write_results(path: Path, doc: dict[str, Any]) -> None:
@@ -632,36 +683,63 @@ TUNED = [
     "ATC_RAT_RLL_P", "ATC_RAT_RLL_I", "ATC_RAT_RLL_D", "ATC_RAT_PIT_P", "ATC_RAT_PIT_I",
     "ATC_RAT_PIT_D", "ATC_RAT_YAW_P", "ATC_RAT_YAW_I", "ATC_ANG_RLL_P", "ATC_ANG_PIT_P",
     "ATC_ANG_YAW_P", "ATC_ACCEL_R_MAX", "ATC_ACCEL_P_MAX", "ATC_ACCEL_Y_MAX",
+    # learnt in AUTOTUNE's altitude hold (zero pilot climb rate) and saved on the disarm
+    # (MOT_HOVER_LEARN 2); GUIDED position streaming never learns (its desired climb rate is the
+    # shaped, never exactly zero, velocity: Copter::update_throttle_hover, ArduCopter/Attitude.cpp)
+    "MOT_THST_HOVER",
 ]
 
 
 def autotune(args: argparse.Namespace) -> dict[str, float]:
-    """ArduCopter's AUTOTUNE (all axes) in a hover on the plant; the gains it saved."""
+    """ArduCopter's AUTOTUNE (roll, pitch, yaw) in a hover on the plant, as upstream's own test
+    (``Tools/autotest/arducopter.py`` ``AutoTuneSwitch``): take off, AUTOTUNE with the throttle
+    stick centred (RC override), wait for ``AutoTune: Success``, then land *in AUTOTUNE mode*
+    (throttle stick down) so that the disarm saves the tuned gains; returns them."""
     session = Session(args, "autotune", True, [], {"AUTOTUNE_AXES": 7})
     try:
         v = Vehicle()
         v.wait_armable(900)
         v.take_off(HEIGHT, 300)
         before = v.params(TUNED)
-        v.m.set_mode("AUTOTUNE")
+        ignore = 65535  # RC_CHANNELS_OVERRIDE: leave this channel alone
+
+        def stick(throttle_us: int) -> None:
+            v.m.mav.rc_channels_override_send(
+                v.m.target_system, v.m.target_component,
+                ignore, ignore, throttle_us, ignore, ignore, ignore, ignore, ignore,
+            )
+
+        # AUTOTUNE is entered from a mode that allows it (AltHold, Loiter, PosHold:
+        # `Mode::allows_autotune`), not from GUIDED
+        def mode_is(number: int) -> bool:
+            stick(1500)
+            msg = v.recv(["HEARTBEAT"])
+            return msg is not None and msg.get_srcComponent() == 1 and msg.custom_mode == number
+
+        for name, number in (("LOITER", 5), ("AUTOTUNE", 15)):
+            v.m.set_mode(name)
+            wait_for(lambda n=number: mode_is(n), 60, f"mode {name}")
         deadline = time.monotonic() + args.autotune_timeout
-
-        def done() -> bool:
-            v.recv(["HEARTBEAT"])
-            return any("AutoTune: Success" in s or "AutoTune: Failed" in s for s in v.statustext)
-
-        while time.monotonic() < deadline and not done():
-            pass
-        texts = [s for s in v.statustext if "AutoTune" in s]
-        if not any("Success" in s for s in texts):
+        last = 0.0
+        while time.monotonic() < deadline:
+            if time.monotonic() - last > 0.2:
+                stick(1500)
+                last = time.monotonic()
+            v.recv(["HEARTBEAT"], timeout=0.2)
+            if any("AutoTune: Success" in t or "Failed" in t for t in v.statustext):
+                break
+        texts = [t for t in v.statustext if "AutoTune" in t]
+        if not any("Success" in t for t in texts):
             raise RuntimeError(f"AUTOTUNE did not finish: {texts[-5:]}")
-        # landing in AUTOTUNE mode and disarming saves the tuned gains
-        v.command(v.mavutil.mavlink.MAV_CMD_NAV_LAND)
-        v.m.set_mode("LAND")
-        wait_for(lambda: not v._armed(), 300, "the landing")
+
+        def landed() -> bool:
+            stick(1000)
+            return not v._armed()
+
+        wait_for(landed, 600, "the landing in AUTOTUNE mode")
         after = v.params(TUNED)
         v.close()
-        print(json.dumps({"before": before, "after": after, "messages": texts[-10:]}, indent=1))
+        print(json.dumps({"before": before, "after": after, "messages": texts[-12:]}, indent=1))
         return after
     finally:
         session.finish()
@@ -687,10 +765,21 @@ def main() -> int:
     ap.add_argument("--autotune-timeout", type=float, default=1800.0, help="wall clock (s)")
     ap.add_argument("--out", default="runs/sitl", help="folder of the MCAP logs and process logs")
     ap.add_argument("--keep", action="store_true", help="keep ArduPilot's working directories")
+    ap.add_argument("--docs", nargs="?", const=str(REPO / "docs/ARDUPILOT_SITL.md"),
+                    help="table: rewrite the generated block of this file (default "
+                    "docs/ARDUPILOT_SITL.md) instead of printing")
     args = ap.parse_args()
     path = Path(args.results)
     if args.command == "table":
-        print(table(read_results(path)), end="")
+        if args.docs:
+            docs = Path(args.docs)
+            text = docs_with_table(docs.read_text(encoding="utf-8"), read_results(path))
+            tmp = docs.with_name(f".{docs.name}.{os.getpid()}.partial")
+            with open(tmp, "x", encoding="utf-8") as f:
+                f.write(text)
+            tmp.replace(docs)
+        else:
+            print(table(read_results(path)), end="")
         return 0
     if args.command == "port":
         doc = read_results(path)

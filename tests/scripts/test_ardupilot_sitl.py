@@ -62,7 +62,8 @@ def test_the_table_gives_a_verdict_per_metric() -> None:
     assert "-40.0 %" in lines[2] and "more than 20 %" in lines[2]
     # a firmware flight without its port flight has no verdict, not a made-up one
     doc["port"] = []
-    assert all("no port figure" in ln for ln in s.table(doc).splitlines()[2:])
+    judged = [ln for ln in s.table(doc).splitlines() if ln.startswith("| hover")]
+    assert len(judged) == 5 and all("no port figure" in ln for ln in judged)
 
 
 def test_the_clock_offset_is_recovered_from_the_positions() -> None:
@@ -118,6 +119,9 @@ def test_the_stored_results_regenerate_the_table() -> None:
     assert out.startswith("| scenario |")
     doc = json.loads(results.read_text())
     assert doc["flights"], "no firmware flight stored"
+    # docs/ARDUPILOT_SITL.md carries exactly the table of the stored runs
+    docs = (ROOT / "docs" / "ARDUPILOT_SITL.md").read_text(encoding="utf-8")
+    assert load().docs_with_table(docs, doc) == docs, "regenerate: ardupilot_sitl.py table --docs"
 
 
 def test_a_short_hover_on_the_real_arducopter(tmp_path: pathlib.Path) -> None:

@@ -90,10 +90,7 @@ impl Simulation {
         let mass = trans.map_or(self.config.vehicle.mass, |o| o.effective_mass);
         r.hover_throttle
             .push(mass * self.config.vehicle.gravity / f_max);
-        r.battery_scale.push(
-            trans
-                .and_then(|o| o.compensation)
-                .map_or(1.0, |c| c.scale),
-        );
+        r.battery_scale
+            .push(trans.and_then(|o| o.compensation).map_or(1.0, |c| c.scale));
     }
 }

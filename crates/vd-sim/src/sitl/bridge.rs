@@ -196,6 +196,8 @@ pub fn serve<P: SitlPlant>(
             // a previous answer's port was closed (ICMP "port unreachable" surfaces here on
             // Linux): not this datagram's problem
             Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => continue,
+            // a signal (Ctrl-C / SIGTERM sets `cancel`) interrupted the wait: check and go on
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e.into()),
         };
         let rx = Instant::now();
@@ -204,7 +206,7 @@ pub fn serve<P: SitlPlant>(
         let handled = session.handle(&buf[..n], rx)?;
         match handled {
             Handled::Stepped { .. } | Handled::Resend => {
-                socket.send_to(session.reply().as_bytes(), from)?;
+                send_to(socket, session.reply().as_bytes(), from)?;
                 let tx = Instant::now();
                 report.bridge_time += (tx - rx).as_secs_f64();
                 if let Some(prev) = last_tx {
@@ -235,4 +237,15 @@ pub fn serve<P: SitlPlant>(
         _ => 0.0,
     };
     Ok(report)
+}
+
+/// `socket.send_to`, retried when a signal interrupts it (the answer must not be lost to a
+/// Ctrl-C that only asks the session to end after this frame).
+fn send_to(socket: &UdpSocket, bytes: &[u8], to: SocketAddr) -> std::io::Result<usize> {
+    loop {
+        match socket.send_to(bytes, to) {
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            r => return r,
+        }
+    }
 }
