@@ -33,6 +33,7 @@ fields (``--arducopter`` or ``VDRONE_ARDUCOPTER``) with its source tree (``--ard
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import os
@@ -65,6 +66,22 @@ TRANSIENT = 10.0
 #: Physics time of the `step10` bus step: late enough for the pre-arm checks (~41 s), the take-off
 #: and the hold at the start point (s).
 STEP_PHYSICS_TIME = 150.0
+#: SITL's frame rate (`SIM_RATE_HZ`) set by :func:`vdrone_params`.
+FRAME_RATE = 1200
+#: Physics time per second of SITL time. SITL's JSON backend advances its clock by each frame's
+#: timestamp difference in whole microseconds (`time_now_us += deltat * 1.0e6` into a uint64:
+#: libraries/SITL/SIM_JSON.cpp), so a 1/1200 s frame moves it 833 µs, not 833.33: its clock runs
+#: 0.04 % slow, 24 ms per minute. Every SITL time (MAVLink `time_boot_ms`, dataflash `TimeUS`) is
+#: turned into physics time with this factor (exact while no frame is resent; the bridge report
+#: counts resends).
+SITL_CLOCK_SCALE = (1e6 / FRAME_RATE) / math.floor(1e6 / FRAME_RATE)
+
+
+def physics_time(sitl_s: float) -> float:
+    """The physics time (s) of a SITL time (s): :data:`SITL_CLOCK_SCALE`."""
+    return sitl_s * SITL_CLOCK_SCALE
+
+
 #: Streaming rate of the position targets (Hz).
 TARGET_HZ = 50.0
 #: Bounds of what a user can ask for.
@@ -100,7 +117,7 @@ def vdrone_params(config: dict[str, Any], compensation: bool, gains: dict[str, f
     lines: dict[str, float | int] = {
         "FRAME_CLASS": 4,  # OctaQuad
         "FRAME_TYPE": 1,  # X (copter.parm sets 0, PLUS; copter-octaquad.parm does not override)
-        "SIM_RATE_HZ": 1200,
+        "SIM_RATE_HZ": FRAME_RATE,
         # vdrone's open-loop ESC: thrust ~ duty^2 at an ideal motor; over SPIN_MIN..SPIN_MAX =
         # 0.15..0.95 the least-squares MOT_THST_EXPO of (0.15 + 0.8 a)^2 is 0.65
         "MOT_THST_EXPO": 0.65,
@@ -187,7 +204,7 @@ class Vehicle:
                 continue
             typ = msg.get_type()
             if typ == "LOCAL_POSITION_NED":
-                self.track.append((msg.time_boot_ms / 1000.0, msg.x, msg.y, msg.z))
+                self.track.append((physics_time(msg.time_boot_ms / 1000.0), msg.x, msg.y, msg.z))
             elif typ == "STATUSTEXT":
                 self.statustext.append(str(msg.text))
             if typ in types:
@@ -245,11 +262,11 @@ class Vehicle:
         )
 
     def boot_time(self) -> float:
-        """SITL's time (s) of the latest position message (lockstep: the physics time)."""
+        """The physics time (s) of the latest position message (its SITL time, scaled)."""
         msg = self.recv(["LOCAL_POSITION_NED"], timeout=5.0)
         if msg is None:
             raise RuntimeError("ArduCopter sends no LOCAL_POSITION_NED")
-        return float(msg.time_boot_ms) / 1000.0
+        return physics_time(float(msg.time_boot_ms) / 1000.0)
 
     def land(self, timeout: float) -> None:
         self.m.set_mode("LAND")
@@ -333,6 +350,7 @@ def fly(args: argparse.Namespace, name: str, compensation: bool,
         extra = ["--voltage-step", str(sc["voltage_step"]), "--fault-time",
                  str(STEP_PHYSICS_TIME)]
     session = Session(args, tag, compensation, extra, gains)
+    load = os.getloadavg()[0]
     try:
         v = Vehicle()
         v.wait_armable(900)
@@ -342,7 +360,7 @@ def fly(args: argparse.Namespace, name: str, compensation: bool,
         # 10 s), and for the bus step until the step falls `step_at` s into the scenario
         hold_until = v.boot_time() + args.settle
         if "step_at" in sc:
-            start = STEP_PHYSICS_TIME - float(sc["step_at"])
+            start = STEP_PHYSICS_TIME - float(sc["step_at"])  # physics time
             if start < hold_until:
                 raise RuntimeError(
                     f"the take-off ended at {hold_until - args.settle:.1f} s: too late for the "
@@ -378,7 +396,7 @@ def fly(args: argparse.Namespace, name: str, compensation: bool,
         result.update(
             name=name, compensation=compensation, scenario=sc, speedup=args.speedup,
             preset=args.preset, seed=int(session.config["seed"]), wall_time_s=wall,
-            statustext=[m for m in messages if "PreArm" not in m][:40],
+            statustext=[m for m in messages if "PreArm" not in m][:40], load_average=load,
             mcap=session.mcap.name,
         )
         if session.report.exists():
@@ -406,12 +424,12 @@ def read_mcap(path: Path) -> dict[str, Any]:
 
 def clock_offset(log: dict[str, Any], track: list[tuple[float, float, float, float]],
                  t_start: float, duration: float) -> float:
-    """``physics time − SITL boot time`` (s): the shift that best matches ArduCopter's position
-    estimate (``LOCAL_POSITION_NED``, from the take-off to the scenario's end: the climb makes
-    the fit sharp even for a hover) to the position the plant told SITL (``measured_position`` of
-    the MCAP log). In lockstep it is a constant (SITL advances its clock by the timestamp
-    differences; an answered resend advances it by one frame without physics), found here to the
-    millisecond by a grid search of ±0.5 s; a fit on the grid's edge is an error."""
+    """The time shift (s) that best matches ArduCopter's position estimate
+    (``LOCAL_POSITION_NED`` at the times of ``track``, from the take-off to the scenario's end: the
+    climb makes the fit sharp even for a hover) to the position the plant told SITL
+    (``measured_position`` of the MCAP log), by a grid search of ±0.5 s in 1 ms steps; a fit on
+    the grid's edge is an error. With ``track`` in physics time (:func:`physics_time`) it is the
+    check of the clock mapping plus the EKF's lag, a few ms."""
     import numpy as np
 
     tr = np.asarray([r for r in track if r[0] <= t_start + duration])
@@ -453,8 +471,8 @@ def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, flo
 
     log = read_mcap(mcap)
     dur = float(sc["duration"])
-    offset = clock_offset(log, track, t_start, dur)
-    t0 = t_start + offset  # physics time of the scenario's start
+    shift = clock_offset(log, track, t_start, dur)
+    t0 = t_start  # physics time of the scenario's start
     kind, period = sc["kind"], float(sc.get("period", 10.0))
     sel = (log["t"] >= t0 + TRANSIENT) & (log["t"] <= t0 + dur)
     ts = log["t"][sel] - t0
@@ -468,18 +486,48 @@ def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, flo
     ctun: list[list[float]] = []
     motb: list[list[float]] = []
     bat: list[list[float]] = []
+    # the position controller's own target (after its kinematic shaping) and estimate, per axis
+    psc: dict[str, list[list[float]]] = {"N": [], "E": [], "D": []}
     while True:
-        msg = df.recv_match(type=["CTUN", "MOTB", "BAT"])
+        msg = df.recv_match(type=["CTUN", "MOTB", "BAT", "PSCN", "PSCE", "PSCD"])
         if msg is None:
             break
-        t = msg.TimeUS / 1e6 + offset - t0  # scenario time
+        t = physics_time(msg.TimeUS / 1e6) - t0  # scenario time
         typ = msg.get_type()
-        if typ == "CTUN":
+        if typ.startswith("PSC"):
+            a = typ[-1]
+            psc[a].append([t, getattr(msg, f"TP{a}"), getattr(msg, f"P{a}")])
+        elif typ == "CTUN":
             ctun.append([t, msg.ThO, msg.ThH])
         elif typ == "MOTB":
             motb.append([t, msg.LiftMax, msg.BatVolt])
         elif typ == "BAT":
             bat.append([t, msg.Volt, msg.Curr])
+
+    # where the firmware's error comes from (RMS over the window, 3-D): its shaped target against
+    # the reference, its estimate against the truth, its estimate against its own target
+    def decomposition() -> dict[str, float]:
+        if not all(psc[a] for a in "NED"):
+            return {}
+        n = min(len(psc[a]) for a in "NED")
+        rows = np.asarray([[psc[a][k] for a in "NED"] for k in range(n)])  # (n, axis, 3)
+        tt = rows[:, 0, 0]
+        keep = (tt >= TRANSIENT) & (tt <= dur)
+        rows, tt = rows[keep], tt[keep]
+        if len(tt) == 0:
+            return {}
+        target, est = rows[:, :, 1], rows[:, :, 2]
+        ref_t = np.asarray([reference(kind, period, float(x))[0] for x in tt])
+        true_t = np.stack([np.interp(tt + t0, log["t"], log["position"][:, i]) for i in range(3)],
+                          axis=1)
+
+        def rms(e: Any) -> float:
+            return float(np.sqrt(np.mean(np.sum(e * e, axis=1))))
+
+        return {"target_vs_reference_m": rms(target - ref_t),
+                "estimate_vs_truth_m": rms(est - true_t),
+                "estimate_vs_target_m": rms(est - target),
+                "samples": len(tt)}
 
     def series(rows: list[list[float]], step: float = 1.0) -> list[list[float]]:
         out: list[list[float]] = []
@@ -495,7 +543,8 @@ def analyse(mcap: Path, binlog: Path, track: list[tuple[float, float, float, flo
         return float(prior[-1]) if prior else math.nan
 
     return {
-        "clock_offset_s": offset,
+        "estimate_time_shift_s": shift,
+        "error_sources_3d_rms": decomposition(),
         "scenario_start_physics_s": t0,
         "after_transient": metrics,
         "rmse_m": {"x": metrics["x"]["rmse"], "y": metrics["y"]["rmse"],
@@ -638,15 +687,15 @@ def table(doc: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for f, _p in pairs(doc):
-        b = f.get("bridge")
-        if not b or not b.get("wall_time"):
+        br: dict[str, Any] | None = f.get("bridge")
+        if not br or not br.get("wall_time"):
             continue
-        frames = b["stats"]["frames"]
+        frames = br["stats"]["frames"]
         comp = "on" if f.get("compensation", True) else "off"
         rows.append(
-            f"| {f['name']} ({comp}) | {frames} | {b['sim_time']:.1f} | {b['wall_time']:.1f} | "
-            f"{b['sim_time'] / b['wall_time']:.1f}× | {1e6 * b['bridge_time'] / frames:.1f} | "
-            f"{1e6 * b['peer_time'] / max(b['peer_gaps'], 1):.1f} |"
+            f"| {f['name']} ({comp}) | {frames} | {br['sim_time']:.1f} | {br['wall_time']:.1f} | "
+            f"{br['sim_time'] / br['wall_time']:.1f}× | {1e6 * br['bridge_time'] / frames:.1f} | "
+            f"{1e6 * br['peer_time'] / max(br['peer_gaps'], 1):.1f} |"
         )
     return "\n".join(rows) + "\n"
 
@@ -690,7 +739,7 @@ TUNED = [
 ]
 
 
-def autotune(args: argparse.Namespace) -> dict[str, float]:
+def autotune(args: argparse.Namespace) -> dict[str, Any]:
     """ArduCopter's AUTOTUNE (roll, pitch, yaw) in a hover on the plant, as upstream's own test
     (``Tools/autotest/arducopter.py`` ``AutoTuneSwitch``): take off, AUTOTUNE with the throttle
     stick centred (RC override), wait for ``AutoTune: Success``, then land *in AUTOTUNE mode*
@@ -704,9 +753,10 @@ def autotune(args: argparse.Namespace) -> dict[str, float]:
         ignore = 65535  # RC_CHANNELS_OVERRIDE: leave this channel alone
 
         def stick(throttle_us: int) -> None:
+            # roll, pitch and yaw sticks centred (no pilot input: AUTOTUNE pauses on one)
             v.m.mav.rc_channels_override_send(
                 v.m.target_system, v.m.target_component,
-                ignore, ignore, throttle_us, ignore, ignore, ignore, ignore, ignore,
+                1500, 1500, throttle_us, 1500, ignore, ignore, ignore, ignore,
             )
 
         # AUTOTUNE is entered from a mode that allows it (AltHold, Loiter, PosHold:
@@ -718,7 +768,7 @@ def autotune(args: argparse.Namespace) -> dict[str, float]:
 
         for name, number in (("LOITER", 5), ("AUTOTUNE", 15)):
             v.m.set_mode(name)
-            wait_for(lambda n=number: mode_is(n), 60, f"mode {name}")
+            wait_for(functools.partial(mode_is, number), 60, f"mode {name}")
         deadline = time.monotonic() + args.autotune_timeout
         last = 0.0
         while time.monotonic() < deadline:
@@ -729,8 +779,11 @@ def autotune(args: argparse.Namespace) -> dict[str, float]:
             if any("AutoTune: Success" in t or "Failed" in t for t in v.statustext):
                 break
         texts = [t for t in v.statustext if "AutoTune" in t]
+        # the distinct messages in order (AUTOTUNE repeats its progress lines)
+        distinct = list(dict.fromkeys(texts))
         if not any("Success" in t for t in texts):
-            raise RuntimeError(f"AUTOTUNE did not finish: {texts[-5:]}")
+            print(json.dumps({"status": "failed", "messages": distinct}, indent=1))
+            return {"status": "failed", "messages": distinct, "gains": before}
 
         def landed() -> bool:
             stick(1000)
@@ -739,8 +792,8 @@ def autotune(args: argparse.Namespace) -> dict[str, float]:
         wait_for(landed, 600, "the landing in AUTOTUNE mode")
         after = v.params(TUNED)
         v.close()
-        print(json.dumps({"before": before, "after": after, "messages": texts[-12:]}, indent=1))
-        return after
+        print(json.dumps({"before": before, "after": after, "messages": distinct}, indent=1))
+        return {"status": "success", "messages": distinct, "gains": after, "defaults": before}
     finally:
         session.finish()
 
@@ -821,11 +874,11 @@ def main() -> int:
         return 0
     gains: dict[str, float] = {}
     if args.tune == "autotune":
-        if "autotune" not in doc:
-            print(f"--tune autotune: {path} holds no AUTOTUNE gains (run `autotune` first)",
+        if doc.get("autotune", {}).get("status") != "success":
+            print(f"--tune autotune: {path} holds no successful AUTOTUNE (run `autotune` first)",
                   file=sys.stderr)
             return 2
-        gains = {k: float(v) for k, v in doc["autotune"].items()}
+        gains = {k: float(v) for k, v in doc["autotune"]["gains"].items()}
     comps = {"on": [True], "off": [False], "both": [True, False]}[args.compensation]
     names = args.scenarios.split(",")
     for name in names:
