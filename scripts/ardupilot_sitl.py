@@ -679,6 +679,26 @@ def table(doc: dict[str, Any]) -> str:
             )
     rows += [
         "",
+        "Where the firmware's error comes from (3-D RMS after the transient, m, from its own "
+        "dataflash `PSCN/PSCE/PSCD`: its kinematically shaped target `TP` and its EKF estimate "
+        "`P`, against the scenario's reference and the plant's true position):",
+        "",
+        "| flight | true − reference (the score) | target − reference (shaping) | "
+        "estimate − truth (EKF) | estimate − target (its own tracking) |",
+        "|---|---|---|---|---|",
+    ]
+    for f, _p in pairs(doc):
+        e = f.get("error_sources_3d_rms") or {}
+        if not e:
+            continue
+        comp = "on" if f.get("compensation", True) else "off"
+        rows.append(
+            f"| {f['name']} ({comp}) | {_get('rmse_m.3d')(f):.4f} | "
+            f"{e['target_vs_reference_m']:.4f} | {e['estimate_vs_truth_m']:.4f} | "
+            f"{e['estimate_vs_target_m']:.4f} |"
+        )
+    rows += [
+        "",
         "Lockstep (each flight's whole session, from `vd-sim sitl`'s report: wall time per frame "
         "spent in the bridge and waiting for ArduCopter):",
         "",

@@ -174,7 +174,8 @@ fn cdr_layout_matches_the_hand_derived_xcdr1_bytes() {
     let expect_len = [
         ("/state", 4 + 8 * 17),
         ("/reference", 4 + 8 * 10),
-        ("/control", 4 + 8 * 21 + 1),
+        // t, thrust, torque[3], throttle[8], rotor_speed[8], hover_throttle, battery_scale
+        ("/control", 4 + 8 * 23 + 1),
         ("/battery", 4 + 8 * 6),
         ("/observers", 4 + 8 * 12),
     ];
@@ -190,7 +191,9 @@ fn cdr_layout_matches_the_hand_derived_xcdr1_bytes() {
     assert_eq!(f64_at(control, 12), r.thrust_command[i]);
     assert_eq!(f64_at(control, 4 + 8 * 5), r.throttle[i][0]);
     assert_eq!(f64_at(control, 4 + 8 * 13), r.rotor_speed[i][0]);
-    assert_eq!(control[4 + 8 * 21], u8::from(r.saturated[i]));
+    assert_eq!(f64_at(control, 4 + 8 * 21), r.hover_throttle[i]);
+    assert_eq!(f64_at(control, 4 + 8 * 22), r.battery_scale[i]);
+    assert_eq!(control[4 + 8 * 23], u8::from(r.saturated[i]));
     let obs = &per_topic["/observers"][i];
     assert_eq!(f64_at(obs, 12), r.lift_loss[i]);
     assert_eq!(f64_at(obs, 20), r.lift_loss_estimate[i]);
