@@ -1,5 +1,6 @@
-//! Regenerates `include/vdrone.h` with cbindgen (the version pinned in Cargo.toml) from
-//! `src/lib.rs` and `cbindgen.toml`: `cargo run -p vd-ffi --example write_header`.
+//! Regenerates `include/vdrone.h` with cbindgen (the version pinned in Cargo.toml) from `src/`
+//! (lib.rs and the modules it declares) and `cbindgen.toml`:
+//! `cargo run -p vd-ffi --example write_header`.
 //! `tests/header.rs` fails while the committed header differs from this generation.
 
 use std::path::Path;
