@@ -70,6 +70,12 @@ static void hex(float x) {
     printf(" %08x", bits);
 }
 
+static void hex3(const VdVec3 *v) {
+    hex(v->x);
+    hex(v->y);
+    hex(v->z);
+}
+
 static VdVec3 vec3(const float a[3]) {
     VdVec3 v = {a[0], a[1], a[2]};
     return v;
@@ -130,12 +136,8 @@ int main(void) {
                 hex(t.thrust);
                 hex(t.lift_loss);
                 hex(t.applied_thrust);
-                hex(t.euler_setpoint.x);
-                hex(t.euler_setpoint.y);
-                hex(t.euler_setpoint.z);
-                hex(t.body_rate_setpoint.x);
-                hex(t.body_rate_setpoint.y);
-                hex(t.body_rate_setpoint.z);
+                hex3(&t.euler_setpoint);
+                hex3(&t.body_rate_setpoint);
             } else {
                 printf(" error %u", (unsigned)s);
             }
@@ -148,12 +150,8 @@ int main(void) {
         if (s == VD_STATUS_OK) {
             for (int i = 0; i < 8; i++) hex(r.commands[i]);
             hex(r.collective);
-            hex(r.torque.x);
-            hex(r.torque.y);
-            hex(r.torque.z);
-            hex(r.torque_disturbance.x);
-            hex(r.torque_disturbance.y);
-            hex(r.torque_disturbance.z);
+            hex3(&r.torque);
+            hex3(&r.torque_disturbance);
             printf(" %u", (unsigned)r.saturation);
             f = r.collective;
             tau[0] = r.torque.x;
