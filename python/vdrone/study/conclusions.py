@@ -139,18 +139,17 @@ def conclusions(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
         out["baseline_descends"] = {"verdict": "agrees" if sink < 0 else "does not agree",
                                     "value": 1000 * sink, "unit": "mm",
                                     "text": "the baseline sinks further the longer it flies"}
-    if b and v:
-        r, m = pct(v["whole"]["z_rmse"], b["whole"]["z_rmse"]), pct(
-            v["whole"]["z_mae"], b["whole"]["z_mae"])
-        out["vdo_vs_baseline"] = {"verdict": "agrees" if r > 90 and m > 90 else "does not agree",
-                                  "value": r, "unit": "%",
-                                  "text": "VDO ≈ 97 % better than the baseline (z RMSE)"}
-    if n and v:
-        r, m = pct(v["whole"]["z_rmse"], n["whole"]["z_rmse"]), pct(
-            v["whole"]["z_mae"], n["whole"]["z_mae"])
-        out["vdo_vs_ndo"] = {"verdict": "reproduces" if r > 5 and m > 5 else "does not reproduce",
-                             "value": r, "unit": "%",
-                             "text": "VDO 8 % better than NDO in z RMSE (paper preset)"}
+    # the VDO against another scheme: (key, other, threshold %, verdicts if above / not, text)
+    for key, other, limit, yes, no, text in (
+            ("vdo_vs_baseline", b, 90, "agrees", "does not agree",
+             "VDO ≈ 97 % better than the baseline (z RMSE)"),
+            ("vdo_vs_ndo", n, 5, "reproduces", "does not reproduce",
+             "VDO 8 % better than NDO in z RMSE (paper preset)")):
+        if other and v:
+            r, m = pct(v["whole"]["z_rmse"], other["whole"]["z_rmse"]), pct(
+                v["whole"]["z_mae"], other["whole"]["z_mae"])
+            out[key] = {"verdict": yes if r > limit and m > limit else no,
+                        "value": r, "unit": "%", "text": text}
     scored = {c: r["after"]["norm_rmse"] for c, r in rows.items()
               if r["end_reason"] == "completed" and math.isfinite(r["after"]["norm_rmse"])}
     if scored:
