@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import vdrone
+from vdrone.logs._flightlog import euler_to_quat
 
 M, G = 2.8, 9.81
 CONFIG = json.loads(vdrone._vdrone.preset_json("paper"))
@@ -18,19 +19,6 @@ OCV_FULL = max(v for _, v in CONFIG["battery"]["ocv_table"])
 CUTOFF = CONFIG["battery"]["cutoff_cell_voltage"]
 
 small = settings(max_examples=15, deadline=None)
-
-
-def euler_to_quaternion(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """ZYX Euler angles → quaternions [w, x, y, z] (R = Rz(ψ) Ry(θ) Rx(φ))."""
-    cr, sr = np.cos(phi / 2), np.sin(phi / 2)
-    cp, sp = np.cos(theta / 2), np.sin(theta / 2)
-    cy, sy = np.cos(psi / 2), np.sin(psi / 2)
-    return np.stack([
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    ], axis=-1)
 
 
 def thrust_axis(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray) -> np.ndarray:
@@ -77,7 +65,7 @@ def test_vdo_error_bound(a0: float, a1: float, w1: float, amp: tuple[float, floa
         -dtheta * np.sin(phi) + dpsi * np.cos(phi) * np.cos(theta),
     ], axis=-1)
     k = slice(None, None, sub)
-    q = euler_to_quaternion(phi, theta, psi)[k]
+    q = euler_to_quat(phi, theta, psi)[k]
     vdo = vdrone.VDO(gain=gain, mass=M, gravity=G)
     est = vdo.run(v[k], q, rate[k], np.full(q.shape[0], thrust), dt)
     t = tf[k]
