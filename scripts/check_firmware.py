@@ -32,7 +32,7 @@ import struct
 import subprocess
 import sys
 
-from check_instructions import compare
+from check_instructions import compare, measured_entries
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BASELINE = ROOT / "benches" / "instructions.json"
@@ -197,15 +197,12 @@ def main() -> int:
         if elf is not None:
             sizes.update({f"{prefix}_{k}": v for k, v in footprint(elf).items()})
     limits: dict[str, int] = config["footprint"]
-    for name, limit in limits.items():
-        got = sizes.get(name)
-        if got is None:
-            print(f"footprint: {name}: not measured", file=sys.stderr)
-            ok = False
-            continue
+    missing: list[str] = []
+    for name, limit, got in measured_entries("footprint", limits, sizes, missing):
         status = "ok" if got <= limit else "OVER THE LIMIT"
         ok &= got <= limit
         print(f"footprint: {name:24} {got:8d} bytes (limit {limit:8d}) {status}")
+    ok &= not missing
 
     MEASURED.parent.mkdir(exist_ok=True)
     MEASURED.write_text(json.dumps({"instructions": measured, "footprint": sizes}, indent=2) + "\n")

@@ -22,6 +22,7 @@ import re
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BASELINE = ROOT / "benches" / "instructions.json"
@@ -74,22 +75,32 @@ def measure_flight(
     return parse_callgrind_total(proc.stderr)
 
 
+def measured_entries(
+    kind: str, expected: dict[str, int], measured: dict[str, int], missing: list[str]
+) -> Iterator[tuple[str, int, int]]:
+    """`(name, expected, measured)` of each entry of `expected` that was measured, in order; one
+    that was not is printed (`kind: name: not measured`, stderr) and appended to `missing`."""
+    for name, want in expected.items():
+        got = measured.get(name)
+        if got is None:
+            print(f"{kind}: {name}: not measured", file=sys.stderr)
+            missing.append(name)
+            continue
+        yield name, want, got
+
+
 def compare(baseline: dict[str, int], measured: dict[str, int], tolerance: float) -> bool:
     """Prints one line per baseline entry; `True` if every one is measured and within tolerance."""
     ok = True
-    for name, base in baseline.items():
-        got = measured.get(name)
-        if got is None:
-            print(f"instructions: {name}: not measured", file=sys.stderr)
-            ok = False
-            continue
+    missing: list[str] = []
+    for name, base, got in measured_entries("instructions", baseline, measured, missing):
         change = (got - base) / base
         status = "ok"
         if change > tolerance:
             status = f"REGRESSED (> {tolerance:.0%})"
             ok = False
         print(f"instructions: {name:24} {got:11d} (baseline {base:11d}, {change:+.1%}) {status}")
-    return ok
+    return ok and not missing
 
 
 def main() -> int:
