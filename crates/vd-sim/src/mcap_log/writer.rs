@@ -305,16 +305,7 @@ impl FlightLogWriter {
             metadata: BTreeMap::from([("toml".to_string(), toml)]),
         })
         .map_err(err)?;
-        w.finish().map_err(err)?;
-        let file = w
-            .into_inner()
-            .into_inner()
-            .map_err(|e| mcap_err(&path, e.into_error()))?;
-        file.sync_all().map_err(|e| mcap_err(&path, e))?;
-        drop(file);
-        let Some(tmp) = self.tmp.take() else {
-            return Err(mcap_err(&path, "the log is already finished"));
-        };
+        let tmp = finish_synced(&path, w, self.tmp.take(), |p, e| mcap_err(p, e))?;
         // on failure the error holds the temporary path, whose drop removes the file
         tmp.persist_noclobber(&path).map_err(|e| {
             let reason = if e.error.kind() == io::ErrorKind::AlreadyExists {
@@ -334,6 +325,25 @@ impl FlightLogWriter {
         })?;
         Ok(())
     }
+}
+
+/// Ends the MCAP file `w` of the log at `path`, syncs it to disk and closes it; returns its
+/// temporary path `tmp` (still to be persisted), an error if the log was already finished.
+/// `err` makes the caller's error of a failure at `path`.
+pub(crate) fn finish_synced(
+    path: &Path,
+    mut w: mcap::Writer<BufWriter<File>>,
+    tmp: Option<tempfile::TempPath>,
+    err: impl Fn(&Path, &dyn std::fmt::Display) -> SimError,
+) -> Result<tempfile::TempPath> {
+    w.finish().map_err(|e| err(path, &e))?;
+    let file = w
+        .into_inner()
+        .into_inner()
+        .map_err(|e| err(path, &e.into_error()))?;
+    file.sync_all().map_err(|e| err(path, &e))?;
+    drop(file);
+    tmp.ok_or_else(|| err(path, &"the log is already finished"))
 }
 
 impl Drop for FlightLogWriter {
@@ -387,9 +397,9 @@ pub fn check_log_target(path: &Path) -> Result<()> {
     }
 }
 
-/// Creates the temporary file of the log at `path`: exclusively (`O_EXCL`, so nothing existing is
-/// opened or followed), with a random name `.<name>.<random>.partial` in `path`'s directory.
-fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
+/// The directory of `path` (`.` for a bare name) and its file name (lossy UTF-8, empty if none):
+/// where a log's temporary file is made and what it is named after.
+pub(crate) fn dir_and_name(path: &Path) -> (&Path, String) {
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -398,6 +408,13 @@ fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
+    (dir, name)
+}
+
+/// Creates the temporary file of the log at `path`: exclusively (`O_EXCL`, so nothing existing is
+/// opened or followed), with a random name `.<name>.<random>.partial` in `path`'s directory.
+fn create_temporary(path: &Path) -> Result<(File, tempfile::TempPath)> {
+    let (dir, name) = dir_and_name(path);
     // `.<name>.<6 random>.partial` must fit the file system's name limit: the name is cut
     let room = NAME_MAX.saturating_sub(".".len() + ".".len() + 6 + ".partial".len());
     let mut end = name.len().min(room);

@@ -24,6 +24,7 @@ use super::session::Session;
 use super::vehicle::SitlVehicle;
 use crate::error::{Result, SimError};
 use crate::mcap_log::check_log_target;
+use crate::mcap_log::writer::{dir_and_name, finish_synced};
 
 fn mcap_err(path: &Path, e: impl std::fmt::Display) -> SimError {
     SimError::Io(io::Error::other(format!(
@@ -48,14 +49,7 @@ impl SessionLog {
     /// logging one frame in `every` (≥ 1).
     pub fn create(path: &Path, every: u64, config_toml: &str) -> Result<Self> {
         check_log_target(path)?;
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let (dir, name) = dir_and_name(path);
         let named = tempfile::Builder::new()
             .prefix(&format!(".{name}."))
             .suffix(".partial")
@@ -163,16 +157,7 @@ impl SessionLog {
             ]),
         })
         .map_err(err)?;
-        w.finish().map_err(err)?;
-        let file = w
-            .into_inner()
-            .into_inner()
-            .map_err(|e| mcap_err(&path, e.into_error()))?;
-        file.sync_all().map_err(|e| mcap_err(&path, e))?;
-        drop(file);
-        let Some(tmp) = self.tmp.take() else {
-            return Err(mcap_err(&path, "the log is already finished"));
-        };
+        let tmp = finish_synced(&path, w, self.tmp.take(), |p, e| mcap_err(p, e))?;
         tmp.persist_noclobber(&path)
             .map_err(|e| mcap_err(&path, format!("cannot move it into place: {}", e.error)))?;
         Ok(())
