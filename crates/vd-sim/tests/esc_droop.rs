@@ -2,24 +2,14 @@
 //! droops with the motor current through the winding resistance, `ω = K_v (u V − I_m R_m)`, the
 //! bus pays shaft plus copper power, and `R_m = 0` is exactly the ideal ESC of before.
 
+mod common;
+
 use approx::assert_relative_eq;
-use vd_sim::config::{BatteryConfig, ElectricalConfig, PlantConfig, RcBranch, RotorConfig};
+use vd_sim::config::{ElectricalConfig, PlantConfig, RotorConfig};
 use vd_sim::plant::propulsion::{Propulsion, ROTORS};
 use vd_sim::plant::{Plant, RigidBodyInput};
 
-/// A battery whose voltage does not sag: no resistance to speak of, practically infinite capacity.
-fn stiff_battery() -> BatteryConfig {
-    BatteryConfig {
-        capacity_ah: 1e9,
-        r0_per_cell: 0.0,
-        wire_resistance: 0.0,
-        rc_branches: vec![RcBranch {
-            r: 1e-12,
-            c: 2500.0,
-        }],
-        ..BatteryConfig::default()
-    }
-}
+use common::stiff_battery;
 
 fn rotors(winding_resistance: f64) -> RotorConfig {
     RotorConfig {

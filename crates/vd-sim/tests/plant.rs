@@ -1,27 +1,17 @@
 //! The assembled plant: hover equilibrium, thrust ∝ V², coaxial loss, agreement with the vd-core
 //! allocator, determinism by seed, end-of-flight reporting without NaN.
 
+mod common;
+
 use approx::assert_relative_eq;
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use vd_core::allocation::{AllocationParams, Allocator};
-use vd_sim::config::{BatteryConfig, PlantConfig, RcBranch, RotorConfig};
+use vd_sim::config::{BatteryConfig, PlantConfig, RotorConfig};
 use vd_sim::plant::propulsion::Propulsion;
 use vd_sim::plant::{Plant, PowerStatus, RigidBodyInput};
 
-/// A battery whose voltage does not sag: no resistance to speak of, practically infinite capacity.
-fn stiff_battery() -> BatteryConfig {
-    BatteryConfig {
-        capacity_ah: 1e9,
-        r0_per_cell: 0.0,
-        wire_resistance: 0.0,
-        rc_branches: vec![RcBranch {
-            r: 1e-12,
-            c: 2500.0,
-        }],
-        ..BatteryConfig::default()
-    }
-}
+use common::stiff_battery;
 
 #[test]
 fn exact_hover_commands_hold_position_with_a_stiff_battery() {
