@@ -9,7 +9,7 @@ use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{files_in, text, vd_sim};
+use common::{files_in, text, vd_sim, vd_sim_words};
 use vd_sim::mcap_log::{FlightLogWriter, read_flight, write_flight};
 use vd_sim::{BatchOptions, ControllerKind, Job, MAX_WORKERS, RunHooks, SimConfig, run_batch};
 
@@ -71,18 +71,7 @@ fn existing_log_targets_are_refused_and_left_untouched() {
         ("fifo.mcap", "FIFO"),
         ("dir.mcap", "directory"),
     ] {
-        let out = vd_sim(
-            &[
-                "run",
-                "--controller",
-                "vdo",
-                "--duration",
-                "0.2",
-                "--mcap",
-                name,
-            ],
-            d,
-        );
+        let out = vd_sim_words("run --controller vdo --duration 0.2 --mcap", &[name], d);
         assert_usage_error(&out, &[name, what]);
         // compare into a directory where the log's name is taken: the same refusal, before flying
         let sub = d.join("cmp");
@@ -97,16 +86,9 @@ fn existing_log_targets_are_refused_and_left_untouched() {
             "fifo.mcap" => mkfifo(&taken),
             _ => std::fs::create_dir(&taken).unwrap(),
         }
-        let out = vd_sim(
-            &[
-                "compare",
-                "--duration",
-                "0.2",
-                "--controllers",
-                "ndo,vdo",
-                "--out-dir",
-                "cmp",
-            ],
+        let out = vd_sim_words(
+            "compare --duration 0.2 --controllers ndo,vdo --out-dir cmp",
+            &[],
             d,
         );
         assert_usage_error(&out, &["cmp/paper-vdo-seed1.mcap", what]);
@@ -153,18 +135,7 @@ fn a_planted_partial_symlink_is_not_followed() {
     let d = dir.path();
     std::fs::write(d.join("victim"), b"precious").unwrap();
     std::os::unix::fs::symlink("victim", d.join("f.mcap.partial")).unwrap();
-    let out = vd_sim(
-        &[
-            "run",
-            "--controller",
-            "vdo",
-            "--duration",
-            "0.5",
-            "--mcap",
-            "f.mcap",
-        ],
-        d,
-    );
+    let out = vd_sim_words("run --controller vdo --duration 0.5 --mcap f.mcap", &[], d);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert_eq!(std::fs::read(d.join("victim")).unwrap(), b"precious");
     assert_eq!(
@@ -354,16 +325,9 @@ fn an_empty_config_file_is_an_error() {
     std::fs::write(d.join("comments.toml"), b"# nothing\n\n  \n").unwrap();
     mkfifo(&d.join("fifo.toml"));
     for name in ["empty.toml", "comments.toml", "fifo.toml"] {
-        let out = vd_sim(
-            &[
-                "compare",
-                "--config",
-                name,
-                "--duration",
-                "0.2",
-                "--out-dir",
-                "out",
-            ],
+        let out = vd_sim_words(
+            "compare --config",
+            &[name, "--duration", "0.2", "--out-dir", "out"],
             d,
         );
         assert_usage_error(&out, &[name]);

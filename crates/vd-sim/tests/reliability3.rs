@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{files_in, text, vd_sim};
+use common::{files_in, text, vd_sim_words};
 use vd_sim::config::BatteryConfig;
 use vd_sim::plant::battery::Battery;
 use vd_sim::record::metrics::{MIN_WINDOW_SPAN, TrackingMetrics};
@@ -116,16 +116,9 @@ fn the_cli_table_shows_an_unscored_window_as_a_dash() {
     let dir = tempfile::tempdir().unwrap();
     let cfg = dir.path().join("abort.toml");
     std::fs::write(&cfg, "[run]\nabort_distance = 1e-9\n").unwrap();
-    let out = vd_sim(
-        &[
-            "compare",
-            "--config",
-            "abort.toml",
-            "--duration",
-            "1",
-            "--no-log",
-            "--json",
-        ],
+    let out = vd_sim_words(
+        "compare --config abort.toml --duration 1 --no-log --json",
+        &[],
         dir.path(),
     );
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -134,15 +127,9 @@ fn the_cli_table_shows_an_unscored_window_as_a_dash() {
         // every window's 3-D RMSE is null, never a 0.0 "score"
         assert!(!run.to_string().contains("\"rmse_3d_m\":0.0"), "{run}");
     }
-    let out = vd_sim(
-        &[
-            "compare",
-            "--config",
-            "abort.toml",
-            "--duration",
-            "1",
-            "--no-log",
-        ],
+    let out = vd_sim_words(
+        "compare --config abort.toml --duration 1 --no-log",
+        &[],
         dir.path(),
     );
     let table = text(&out.stdout);
@@ -156,16 +143,9 @@ fn the_cli_table_shows_an_unscored_window_as_a_dash() {
 fn record_metrics_with_logs_is_refused_before_the_out_dir_is_made() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("m.toml"), "[run]\nrecord = \"metrics\"\n").unwrap();
-    let out = vd_sim(
-        &[
-            "compare",
-            "--config",
-            "m.toml",
-            "--duration",
-            "0.2",
-            "--out-dir",
-            "out",
-        ],
+    let out = vd_sim_words(
+        "compare --config m.toml --duration 0.2 --out-dir out",
+        &[],
         dir.path(),
     );
     let err = text(&out.stderr);
@@ -182,17 +162,9 @@ fn a_log_path_that_cannot_be_written_is_refused_before_flying() {
     let dir = tempfile::tempdir().unwrap();
     let long = format!("{}.mcap", "n".repeat(240)); // legal, but `.<name>.<random>.partial` is not
     for (path, ok) in [("newdir/", false), (long.as_str(), true)] {
-        let out = vd_sim(
-            &[
-                "run",
-                "--controller",
-                "vdo",
-                "--duration",
-                "0.2",
-                "--mcap",
-                path,
-                "--json",
-            ],
+        let out = vd_sim_words(
+            "run --controller vdo --duration 0.2 --mcap",
+            &[path, "--json"],
             dir.path(),
         );
         let err = text(&out.stderr);
@@ -265,16 +237,9 @@ fn configs_that_validate_fly_to_an_end_reason_or_are_refused() {
     for (name, doc) in cases {
         let file = format!("{name}.toml");
         std::fs::write(dir.path().join(&file), doc).unwrap();
-        let out = vd_sim(
-            &[
-                "compare",
-                "--config",
-                &file,
-                "--duration",
-                "1",
-                "--no-log",
-                "--json",
-            ],
+        let out = vd_sim_words(
+            "compare --config",
+            &[&file, "--duration", "1", "--no-log", "--json"],
             dir.path(),
         );
         let err = text(&out.stderr);
