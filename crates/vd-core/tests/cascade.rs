@@ -580,7 +580,7 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
     // PX4 fuses the vertical component of its thrust set-point; fusing the allocated magnitude
     // instead reads m g / cos(tilt) as the hover thrust. On a 4 s circle of radius 2 m the tilt is
     // atan(2 ω² / g) = 26.7°, a 12 % bias; the estimate must come out at m g / f_max.
-    use vd_core::{AuxiliaryMeasurements, HoverThrust, ROTOR_COUNT};
+    use vd_core::{HoverThrust, ROTOR_COUNT};
     let mut p = params(ForceObserver::None);
     p.hover_thrust = HoverThrust::Estimator(Default::default());
     let mut ctrl = CascadeController::new(p).unwrap();
@@ -588,29 +588,19 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
     let period = 4.0;
     let start = circle(0.0, period).position;
     let mut body = Body::at_rest(start);
-    let (mut thrust, mut torque) = (M * G, Vector3::zeros());
-    let mut v_prev = body.v;
     let mut estimates = vec![];
-    for k in 0..40_000 {
-        let t = k as f64 * 1e-3;
-        if k % 10 == 0 {
-            let aux = AuxiliaryMeasurements {
-                acceleration: Some((body.v - v_prev) / 1e-3),
-                ..Default::default()
-            };
-            let out = ctrl
-                .translational_tick_with(&circle(t, period), &body.state(), &aux, 0.01)
-                .unwrap();
+    fly_with_acceleration(
+        &mut ctrl,
+        &mut body,
+        40_000,
+        1.0,
+        |t| circle(t, period),
+        |t, out, _| {
             if t > 20.0 {
                 estimates.push(out.hover_thrust.unwrap().estimate);
             }
-        }
-        if k % 2 == 0 {
-            (thrust, torque) = rotational_tick(&mut ctrl, &body);
-        }
-        v_prev = body.v;
-        body.step(thrust, &torque, 1e-3);
-    }
+        },
+    );
     let mean = estimates.iter().sum::<f64>() / estimates.len() as f64;
     let truth = M * G / f_max;
     assert!(
@@ -625,7 +615,7 @@ fn hover_thrust_estimate_is_unbiased_on_a_tilted_circle() {
 /// the nominal hover fraction `m g / f_max`).
 fn arducopter_hover(efficiency: f64, duration: f64) -> (Vec<f64>, f64, f64) {
     use vd_core::cascade::ArduCopterGains;
-    use vd_core::{AuxiliaryMeasurements, HoverThrust, ROTOR_COUNT};
+    use vd_core::{HoverThrust, ROTOR_COUNT};
     let gains = ArduCopterGains::<f64>::default();
     let mut p = params(ForceObserver::None);
     p.translational = gains.translational(p.translational);
@@ -635,10 +625,41 @@ fn arducopter_hover(efficiency: f64, duration: f64) -> (Vec<f64>, f64, f64) {
     let f_max = ctrl.allocator().thrust_limits().1 * ROTOR_COUNT as f64;
     let hold = Vector3::new(0.0, 0.0, -2.0);
     let mut body = Body::at_rest(hold);
+    let (mut errors, mut learnt) = (vec![], 0.0);
+    fly_with_acceleration(
+        &mut ctrl,
+        &mut body,
+        (duration * 1000.0) as usize,
+        efficiency,
+        |_| TrajectoryPoint::hold(hold, 0.0),
+        |t, out, body| {
+            learnt = out.throttle_hover.unwrap().estimate;
+            assert!(out.vertical.is_some());
+            if t > 40.0 {
+                errors.push((hold - body.p).z);
+            }
+        },
+    );
+    (errors, learnt, M * G / f_max)
+}
+
+/// Flies `body` for `steps` steps of 1 ms under `ctrl`, starting from hover thrust: a
+/// translational tick every 10 ms towards `reference(t)` with the measured acceleration (the
+/// velocity change of the last step), a rotational tick every 2 ms, the rotors producing
+/// `efficiency` of the allocated thrust. `each(t, out, body)` sees every translational output
+/// (with the body before that step).
+fn fly_with_acceleration(
+    ctrl: &mut CascadeController<f64>,
+    body: &mut Body,
+    steps: usize,
+    efficiency: f64,
+    reference: impl Fn(f64) -> TrajectoryPoint<f64>,
+    mut each: impl FnMut(f64, &vd_core::TranslationalTickOutput<f64>, &Body),
+) {
+    use vd_core::AuxiliaryMeasurements;
     let (mut thrust, mut torque) = (M * G, Vector3::zeros());
     let mut v_prev = body.v;
-    let (mut errors, mut learnt) = (vec![], 0.0);
-    for k in 0..(duration * 1000.0) as usize {
+    for k in 0..steps {
         let t = k as f64 * 1e-3;
         if k % 10 == 0 {
             let aux = AuxiliaryMeasurements {
@@ -646,26 +667,17 @@ fn arducopter_hover(efficiency: f64, duration: f64) -> (Vec<f64>, f64, f64) {
                 ..Default::default()
             };
             let out = ctrl
-                .translational_tick_with(
-                    &TrajectoryPoint::hold(hold, 0.0),
-                    &body.state(),
-                    &aux,
-                    0.01,
-                )
+                .translational_tick_with(&reference(t), &body.state(), &aux, 0.01)
                 .unwrap();
-            learnt = out.throttle_hover.unwrap().estimate;
-            assert!(out.vertical.is_some());
-            if t > 40.0 {
-                errors.push((hold - body.p).z);
-            }
+            each(t, &out, body);
         }
         if k % 2 == 0 {
-            (thrust, torque) = rotational_tick(&mut ctrl, &body);
+            (thrust, torque) = rotational_tick(ctrl, body);
         }
         v_prev = body.v;
+        // `thrust * 1.0` is `thrust` exactly
         body.step(thrust * efficiency, &torque, 1e-3);
     }
-    (errors, learnt, M * G / f_max)
 }
 
 #[test]
