@@ -100,27 +100,16 @@ mod firmware {
         }
     }
 
+    /// `N` `nop` instructions in a row.
     #[inline(always)]
-    fn nops_1000() {
+    fn nops<const N: usize>() {
         // SAFETY: `nop` has no effect on memory, registers or flags.
         unsafe {
             core::arch::asm!(
-                ".rept 1000",
+                ".rept {n}",
                 "nop",
                 ".endr",
-                options(nomem, nostack, preserves_flags)
-            )
-        }
-    }
-
-    #[inline(always)]
-    fn nops_5000() {
-        // SAFETY: as above.
-        unsafe {
-            core::arch::asm!(
-                ".rept 5000",
-                "nop",
-                ".endr",
+                n = const N,
                 options(nomem, nostack, preserves_flags)
             )
         }
@@ -135,8 +124,8 @@ mod firmware {
 
         let ((), overhead) = Instructions::raw(|| ());
         let mut meter = Instructions { overhead };
-        let ((), n1000) = meter.measure(nops_1000);
-        let ((), n5000) = meter.measure(nops_5000);
+        let ((), n1000) = meter.measure(nops::<1000>);
+        let ((), n5000) = meter.measure(nops::<5000>);
         writeln!(
             out,
             "calibration: read overhead {overhead}, 1000 nops {n1000}, 5000 nops {n5000}"
