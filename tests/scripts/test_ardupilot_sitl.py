@@ -7,7 +7,6 @@ test is skipped with a message.
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
 import os
@@ -17,17 +16,14 @@ import sys
 import types
 
 import pytest
+import script_loader
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SCRIPT = ROOT / "scripts" / "ardupilot_sitl.py"
 
 
 def load() -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location("ardupilot_sitl", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_loader.load("ardupilot_sitl")
 
 
 def test_the_circle_reference_is_consistent_and_matches_the_paper_scenario() -> None:

@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 import pathlib
 import types
 
 import pytest
+import script_loader
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "check_instructions.py"
 
 
 def load() -> types.ModuleType:
-    spec = importlib.util.spec_from_file_location("check_instructions", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return script_loader.load("check_instructions")
 
 
 def test_counts_above_the_tolerance_fail_and_others_pass(

@@ -125,6 +125,58 @@ fn force_inputs(
         .collect()
 }
 
+/// The `#[pymethods]` of a force-observer class (`self.inner` a vd-core force observer): the
+/// class's own methods, then `update` (one sample; returns `|py, o| …` of the observer's output
+/// `o`) and `run` (every sample, committed only if all succeed; `|o| …` of each output, the
+/// results collected into an array by the path after the comma).
+macro_rules! force_observer_pymethods {
+    (
+        impl $ty:ident { $($methods:tt)* }
+        #[doc = $update_doc:literal]
+        fn update -> $update_ret:ty { |$py:ident, $o:ident| $update:expr }
+        #[doc = $run_doc:literal]
+        fn run -> $run_ret:ty { |$r:ident| $row:expr, $collect:path }
+    ) => {
+        #[pymethods]
+        impl $ty {
+            $($methods)*
+
+            #[doc = $update_doc]
+            #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+            fn update<'py>(
+                &mut self,
+                py: Python<'py>,
+                velocity: &Bound<'py, PyAny>,
+                attitude: &Bound<'py, PyAny>,
+                body_rate: &Bound<'py, PyAny>,
+                applied_thrust: f64,
+                dt: f64,
+            ) -> PyResult<$update_ret> {
+                let input = force_input(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+                let $o = self.inner.update(&input).map_err(core_err)?;
+                let $py = py;
+                Ok($update)
+            }
+
+            #[doc = $run_doc]
+            #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
+            fn run<'py>(
+                &mut self,
+                py: Python<'py>,
+                velocity: &Bound<'py, PyAny>,
+                attitude: &Bound<'py, PyAny>,
+                body_rate: &Bound<'py, PyAny>,
+                applied_thrust: &Bound<'py, PyAny>,
+                dt: &Bound<'py, PyAny>,
+            ) -> PyResult<$run_ret> {
+                let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
+                let out = run_all(py, &mut self.inner, inputs.into_iter(), |$r| $row)?;
+                Ok($collect(py, &out))
+            }
+        }
+    };
+}
+
 /// The voltage drop observer (VDO, `docs/DESIGN.md`): estimates the lift loss `Δf` (N) along the
 /// thrust axis.
 #[pyclass(module = "vdrone._vdrone", name = "VDO")]
@@ -132,94 +184,68 @@ pub struct Vdo {
     inner: VoltageDropObserver<f64>,
 }
 
-#[pymethods]
-impl Vdo {
-    #[new]
-    #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None, variant="corrected"))]
-    fn new(
-        gain: Option<f64>,
-        initial_estimate: Option<f64>,
-        mass: Option<f64>,
-        gravity: Option<f64>,
-        variant: &str,
-    ) -> PyResult<Self> {
-        let d = VdoParams::<f64>::default();
-        let variant = match variant {
-            "corrected" => VdoVariant::Corrected,
-            "literal" | "paper-literal" => VdoVariant::PaperLiteral,
-            other => {
-                return Err(ErrorClass::Config.err(format!(
-                    "`variant` = {other:?} (expected \"corrected\" or \"literal\")"
-                )));
-            }
-        };
-        let (m, g) = vehicle_mass_gravity(mass, gravity)?;
-        let params = VdoParams {
-            gain: gain.unwrap_or(d.gain),
-            initial_estimate: initial_estimate.unwrap_or(d.initial_estimate),
-        };
-        Ok(Self {
-            inner: VoltageDropObserver::new(params, variant, m, g).map_err(core_err)?,
-        })
-    }
+force_observer_pymethods! {
+    impl Vdo {
+        #[new]
+        #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None, variant="corrected"))]
+        fn new(
+            gain: Option<f64>,
+            initial_estimate: Option<f64>,
+            mass: Option<f64>,
+            gravity: Option<f64>,
+            variant: &str,
+        ) -> PyResult<Self> {
+            let d = VdoParams::<f64>::default();
+            let variant = match variant {
+                "corrected" => VdoVariant::Corrected,
+                "literal" | "paper-literal" => VdoVariant::PaperLiteral,
+                other => {
+                    return Err(ErrorClass::Config.err(format!(
+                        "`variant` = {other:?} (expected \"corrected\" or \"literal\")"
+                    )));
+                }
+            };
+            let (m, g) = vehicle_mass_gravity(mass, gravity)?;
+            let params = VdoParams {
+                gain: gain.unwrap_or(d.gain),
+                initial_estimate: initial_estimate.unwrap_or(d.initial_estimate),
+            };
+            Ok(Self {
+                inner: VoltageDropObserver::new(params, variant, m, g).map_err(core_err)?,
+            })
+        }
 
-    /// Latest estimate `Δf̂` (N).
-    #[getter]
-    fn lift_loss(&self) -> f64 {
-        self.inner.lift_loss()
-    }
+        /// Latest estimate `Δf̂` (N).
+        #[getter]
+        fn lift_loss(&self) -> f64 {
+            self.inner.lift_loss()
+        }
 
-    /// Observer bandwidth `λ` (1/s).
-    #[getter]
-    fn gain(&self) -> f64 {
-        self.inner.params().gain
-    }
+        /// Observer bandwidth `λ` (1/s).
+        #[getter]
+        fn gain(&self) -> f64 {
+            self.inner.params().gain
+        }
 
-    /// Forget all history; the next update re-initialises.
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
+        /// Forget all history; the next update re-initialises.
+        fn reset(&mut self) {
+            self.inner.reset();
+        }
 
+        fn __repr__(&self) -> String {
+            let p = self.inner.params();
+            format!(
+                "VDO(gain={}, initial_estimate={}, variant={:?})",
+                p.gain,
+                p.initial_estimate,
+                self.inner.variant()
+            )
+        }
+    }
     /// One update; returns `Δf̂` (N).
-    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
-    fn update(
-        &mut self,
-        py: Python<'_>,
-        velocity: &Bound<'_, PyAny>,
-        attitude: &Bound<'_, PyAny>,
-        body_rate: &Bound<'_, PyAny>,
-        applied_thrust: f64,
-        dt: f64,
-    ) -> PyResult<f64> {
-        let input = force_input(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        Ok(self.inner.update(&input).map_err(core_err)?.lift_loss)
-    }
-
+    fn update -> f64 { |_py, o| o.lift_loss }
     /// One update per sample; returns `Δf̂` per sample (N), shape `(N,)`.
-    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
-    fn run<'py>(
-        &mut self,
-        py: Python<'py>,
-        velocity: &Bound<'py, PyAny>,
-        attitude: &Bound<'py, PyAny>,
-        body_rate: &Bound<'py, PyAny>,
-        applied_thrust: &Bound<'py, PyAny>,
-        dt: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        let out = run_all(py, &mut self.inner, inputs.into_iter(), |o| o.lift_loss)?;
-        Ok(py_vec(py, &out))
-    }
-
-    fn __repr__(&self) -> String {
-        let p = self.inner.params();
-        format!(
-            "VDO(gain={}, initial_estimate={}, variant={:?})",
-            p.gain,
-            p.initial_estimate,
-            self.inner.variant()
-        )
-    }
+    fn run -> Bound<'py, PyArray1<f64>> { |o| o.lift_loss, py_vec }
 }
 
 /// The nonlinear disturbance observer (NDO, `docs/DESIGN.md`): estimates the force disturbance
@@ -229,84 +255,57 @@ pub struct Ndo {
     inner: NonlinearDisturbanceObserver<f64>,
 }
 
-#[pymethods]
-impl Ndo {
-    #[new]
-    #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None))]
-    fn new(
-        py: Python<'_>,
-        gain: Option<&Bound<'_, PyAny>>,
-        initial_estimate: Option<&Bound<'_, PyAny>>,
-        mass: Option<f64>,
-        gravity: Option<f64>,
-    ) -> PyResult<Self> {
-        let d = NdoParams::<f64>::default();
-        let (m, g) = vehicle_mass_gravity(mass, gravity)?;
-        let params = NdoParams {
-            gain: vec3_or_scalar(py, gain, "gain", d.gain)?,
-            initial_estimate: vec3_or_scalar(
-                py,
-                initial_estimate,
-                "initial_estimate",
-                d.initial_estimate,
-            )?,
-        };
-        Ok(Self {
-            inner: NonlinearDisturbanceObserver::new(params, m, g).map_err(core_err)?,
-        })
-    }
+force_observer_pymethods! {
+    impl Ndo {
+        #[new]
+        #[pyo3(signature = (gain=None, initial_estimate=None, *, mass=None, gravity=None))]
+        fn new(
+            py: Python<'_>,
+            gain: Option<&Bound<'_, PyAny>>,
+            initial_estimate: Option<&Bound<'_, PyAny>>,
+            mass: Option<f64>,
+            gravity: Option<f64>,
+        ) -> PyResult<Self> {
+            let d = NdoParams::<f64>::default();
+            let (m, g) = vehicle_mass_gravity(mass, gravity)?;
+            let params = NdoParams {
+                gain: vec3_or_scalar(py, gain, "gain", d.gain)?,
+                initial_estimate: vec3_or_scalar(
+                    py,
+                    initial_estimate,
+                    "initial_estimate",
+                    d.initial_estimate,
+                )?,
+            };
+            Ok(Self {
+                inner: NonlinearDisturbanceObserver::new(params, m, g).map_err(core_err)?,
+            })
+        }
 
-    /// Latest estimate `ΔF̂` (N, NED), shape `(3,)`.
-    #[getter]
-    fn force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        py_vec(py, self.inner.force().as_slice())
-    }
+        /// Latest estimate `ΔF̂` (N, NED), shape `(3,)`.
+        #[getter]
+        fn force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+            py_vec(py, self.inner.force().as_slice())
+        }
 
-    /// Forget all history; the next update re-initialises.
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
+        /// Forget all history; the next update re-initialises.
+        fn reset(&mut self) {
+            self.inner.reset();
+        }
 
+        fn __repr__(&self) -> String {
+            let p = self.inner.params();
+            format!(
+                "NDO(gain={:?}, initial_estimate={:?})",
+                p.gain.as_slice(),
+                p.initial_estimate.as_slice()
+            )
+        }
+    }
     /// One update; returns `ΔF̂` (N, NED), shape `(3,)`.
-    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
-    fn update<'py>(
-        &mut self,
-        py: Python<'py>,
-        velocity: &Bound<'py, PyAny>,
-        attitude: &Bound<'py, PyAny>,
-        body_rate: &Bound<'py, PyAny>,
-        applied_thrust: f64,
-        dt: f64,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = force_input(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        let o = self.inner.update(&input).map_err(core_err)?;
-        Ok(py_vec(py, o.force.as_slice()))
-    }
-
+    fn update -> Bound<'py, PyArray1<f64>> { |py, o| py_vec(py, o.force.as_slice()) }
     /// One update per sample; returns `ΔF̂` per sample (N, NED), shape `(N, 3)`.
-    #[pyo3(signature = (velocity, attitude, body_rate, applied_thrust, dt))]
-    fn run<'py>(
-        &mut self,
-        py: Python<'py>,
-        velocity: &Bound<'py, PyAny>,
-        attitude: &Bound<'py, PyAny>,
-        body_rate: &Bound<'py, PyAny>,
-        applied_thrust: &Bound<'py, PyAny>,
-        dt: &Bound<'py, PyAny>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let inputs = force_inputs(py, velocity, attitude, body_rate, applied_thrust, dt)?;
-        let out = run_all(py, &mut self.inner, inputs.into_iter(), |o| o.force.into())?;
-        Ok(py_rows(py, &out))
-    }
-
-    fn __repr__(&self) -> String {
-        let p = self.inner.params();
-        format!(
-            "NDO(gain={:?}, initial_estimate={:?})",
-            p.gain.as_slice(),
-            p.initial_estimate.as_slice()
-        )
-    }
+    fn run -> Bound<'py, PyArray2<f64>> { |o| o.force.into(), py_rows }
 }
 
 /// The fixed-time sliding mode observer (SMO, `docs/DESIGN.md`): estimates the torque disturbance
