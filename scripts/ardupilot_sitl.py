@@ -626,15 +626,10 @@ def _every_second(t: Any, x: Any) -> list[list[float]]:
 
 
 def _get(path: str) -> Callable[[dict[str, Any]], float]:
-    def get(r: dict[str, Any]) -> float:
-        v: Any = r
-        for k in path.split("."):
-            if not isinstance(v, dict) or k not in v:
-                return math.nan
-            v = v[k]
-        return float(v)
+    """The figure at ``path`` (dotted keys) of a result; NaN if absent (the study's reader)."""
+    from vdrone.study.sitl import value
 
-    return get
+    return lambda r: value(r, path)
 
 
 #: The metrics judged, each with the 20 % rule (relative to the firmware's figure).
