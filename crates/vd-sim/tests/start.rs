@@ -2,12 +2,18 @@
 //! on `main` before the option existed); the flight on the reference starts with no position or
 //! velocity error and without a launch transient in its metrics.
 
-use vd_sim::record::Column;
+use vd_sim::record::{Column, FIELDS};
 use vd_sim::scenario::StartMode;
 use vd_sim::{ControllerKind, EndReason, Flight, SimConfig, simulate};
 
-/// FNV-1a (64 bit) over the bits of every record column, the end reason, the duration and the
-/// whole-flight z RMSE: any change of any sample changes it.
+/// The record columns added after the golden checksums were taken (issue 22: the position loop's
+/// hover throttle and the battery compensation's scale); [`checksum`] leaves them out, so the
+/// checksums still prove every column that existed then bit for bit.
+const ADDED_AFTER_GOLDEN: [&str; 2] = ["hover_throttle", "battery_scale"];
+
+/// FNV-1a (64 bit) over the bits of every record column of the golden time (all but
+/// [`ADDED_AFTER_GOLDEN`]), the end reason, the duration and the whole-flight z RMSE: any change
+/// of any of those samples changes it.
 fn checksum(f: &Flight) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     let mut eat = |x: u64| {
@@ -16,7 +22,10 @@ fn checksum(f: &Flight) -> u64 {
             h = h.wrapping_mul(0x0000_0100_0000_01b3);
         }
     };
-    for column in f.record.columns() {
+    for (spec, column) in FIELDS.iter().zip(f.record.columns()) {
+        if ADDED_AFTER_GOLDEN.contains(&spec.name) {
+            continue;
+        }
         match column {
             Column::Float { flat, .. } => flat.iter().for_each(|x| eat(x.to_bits())),
             Column::Bool(b) => b.iter().for_each(|x| eat(u64::from(*x))),
