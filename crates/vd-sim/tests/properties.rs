@@ -10,7 +10,7 @@ use vd_sim::config::{BatteryConfig, PlantConfig};
 use vd_sim::flight::RunHooks;
 use vd_sim::plant::battery::Battery;
 use vd_sim::plant::{Plant, RigidBodyInput};
-use vd_sim::scenario::ScenarioKind;
+use vd_sim::scenario::{ScenarioKind, StartMode};
 use vd_sim::{ControllerKind, SimConfig, simulate};
 
 fn norm_error(q: &[f64; 4]) -> f64 {
@@ -36,6 +36,10 @@ proptest! {
         c.sensors.attitude_noise_std = noise;
         c.sensors.rate_noise_std = noise;
         c.battery.capacity_ah *= 10.0;
+        // from rest, so that every flight has samples: with the on-reference start a controller
+        // that diverges in the 30 s pre-flight (`vdo-literal` on a tight figure-8) ends the
+        // flight at t = 0 with an empty record, about which the law says nothing
+        c.scenario.start = StartMode::Rest;
         let f = simulate(&c, ControllerKind::ALL[controller], RunHooks::default()).unwrap();
         prop_assert!(!f.record.is_empty());
         let worst = f.record.attitude.iter().map(norm_error).fold(0.0, f64::max);
