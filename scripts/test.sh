@@ -56,8 +56,8 @@ if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupil
 fi
 
 step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
-cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target --bin vd-fuzz -- \
-  --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz-artifacts
+cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
+  --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check
