@@ -51,20 +51,18 @@ def test_pairwise_pairs_over_the_draws_both_completed_only() -> None:
     assert few["p95_a"] is None and few["ratio"] is None
 
 
-def test_the_sitl_hook_reads_only_a_result_of_the_study_draws(tmp_path: Path) -> None:
+def test_the_sitl_hook_never_pairs_scenario_flights_with_the_draws(tmp_path: Path) -> None:
+    # the stored SITL runs are scenario flights (§9b), not the Monte Carlo's draws: the verdict
+    # gets no SITL row, and says why, with or without a stored document
     name, rows, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
     assert name is None and rows is None and "no docs" in why
     path = tmp_path / sitl.SITL_RESULTS
     path.parent.mkdir(parents=True)
-    mc = {"seed": 2026, "duration": 180.0, "end": ["completed"] * 3, "norm": [0.004] * 3,
-          "z": [0.003] * 3}
-    path.write_text(json.dumps({"controller": "arducopter-sitl",
-                                "monte_carlo": {"paper": mc}}), encoding="utf-8")
-    name, rows, _ = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
-    assert name == "arducopter-sitl" and rows is not None and rows["norm"] == [0.004] * 3
-    other_seed = sitl.load(tmp_path, "paper", 7, 180.0, 3)
-    assert other_seed[0] is None and "seed" in other_seed[2]
-    assert sitl.load(tmp_path, "realistic", 2026, 180.0, 3)[0] is None
+    flight = {"name": "hover", "compensation": True, "rmse_m": {"z": 0.003, "3d": 0.004}}
+    path.write_text(json.dumps({"flights": [flight]}), encoding="utf-8")
+    name, rows, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
+    assert name is None and rows is None and "§9b" in why and "3 Monte Carlo draws" in why
+    assert sitl.read(tmp_path) == {"flights": [flight]}
 
 
 def _mc(per: dict[str, dict[str, list[Any]]]) -> dict[str, Any]:

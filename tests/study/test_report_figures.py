@@ -25,7 +25,7 @@ def test_the_study_modules_import_each_other_without_a_circle() -> None:
         graph[path.stem] = deps - {"__init__"}
     # the Markdown writers read results only: they import each other and the catalogue, never
     # a module that flies
-    writers = {"report", "format", "conclusions", "narrative", "verdict"}
+    writers = {"report", "format", "conclusions", "narrative", "verdict", "sitl"}
     for w in writers:
         assert graph[w] <= writers | {"catalogue"}, (w, graph[w])
     assert graph["catalogue"] == set()
