@@ -89,6 +89,32 @@ def test_the_verdict_takes_the_best_industry_row_pairwise(tmp_path: Path) -> Non
     assert "1.75×" in text and "**not met**" in text and "2.0 mm" in text
 
 
+def test_the_cost_line_reads_the_recommended_tick_baselines(tmp_path: Path) -> None:
+    # tick_cost reads `recommended_<tick>` beside each paper tick; the text gives both and the
+    # relative difference (hand values: 1100 vs 1000 is +10 %), or says it is not measured
+    (tmp_path / "benches").mkdir()
+    keys = ("translational_tick_f64", "translational_tick_f32", "rotational_tick_f64",
+            "rotational_tick_f32")
+    ins = {k: 1000 for k in keys} | {f"recommended_{k}": 1100 for k in keys}
+    (tmp_path / "benches" / "instructions.json").write_text(
+        json.dumps({"instructions": ins}), encoding="utf-8")
+    tc = recommended.tick_cost(tmp_path)
+    assert tc["recommended"] == {k: 1100 for k in keys}
+    assert tc["reference"] == {k: 1000 for k in keys}
+    rec = {"name": catalogue.RECOMMENDED, "composition": ("vdo-vff", {}), "tick_cost": tc}
+    text = "\n".join(verdict._cost({"recommended": rec}, catalogue.RECOMMENDED,
+                                    rec["composition"]))
+    assert "rotational_f32 1100 (VDO + SMO 1000, +10 %)" in text, text
+    assert "bus voltage" in text
+    del ins["recommended_rotational_tick_f32"]
+    (tmp_path / "benches" / "instructions.json").write_text(
+        json.dumps({"instructions": ins}), encoding="utf-8")
+    rec["tick_cost"] = recommended.tick_cost(tmp_path)
+    text = "\n".join(verdict._cost({"recommended": rec}, catalogue.RECOMMENDED,
+                                    rec["composition"]))
+    assert "not measured" in text and "rotational_f32 1000" in text, text
+
+
 def test_divergence_classes_group_and_count_the_probes() -> None:
     rows = []
     for k in range(3):

@@ -118,10 +118,13 @@ def _cost(results: dict[str, Any], name: str, comp: Any) -> list[str]:
     rec = results["recommended"]
     tc = rec["tick_cost"]
     ref, own = tc["reference"], tc["recommended"]
-    L = ["**Cost.** Instructions per tick (callgrind, `benches/instructions.json`): "]
+    L = ["**Cost.** Instructions per tick (callgrind, x86-64 release, `benches/instructions.json`; "
+         "the same warmed-up state and reference as the paper's VDO + SMO cascade beside it): "]
     if all(own.get(k) is not None for k in own):
-        L[0] += ", ".join(f"{k.replace('_tick', '')} {own[k]} (reference fixture {ref[k]})"
-                          for k in own) + "."
+        L[0] += ", ".join(
+            f"{k.replace('_tick', '')} {own[k]} (VDO + SMO {ref[k]}, "
+            f"{100.0 * (own[k] - ref[k]) / ref[k]:+.0f} %)" if ref.get(k) else
+            f"{k.replace('_tick', '')} {own[k]}" for k in own) + "."
     else:
         L[0] += ("not measured for this composition in this build (reference fixture: "
                  + ", ".join(f"{k.replace('_tick', '')} {num(ref[k])}" for k in ref) + ").")
