@@ -41,13 +41,17 @@ RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 step "cargo test --workspace"
 cargo test --workspace
 
-step "vd-sim as a library: builds without its CLI dependencies (--no-default-features)"
-cargo build -p vd-sim --no-default-features --lib
+step "vd-sim as a library: compiles without its CLI dependencies (--no-default-features)"
+cargo check -p vd-sim --no-default-features --lib
 
-step "packages: the declared rust-version covers every dependency; cargo package --workspace"
+step "packages: the declared rust-version covers every dependency; cargo package of the published crates (vd-core, vd-sim)"
 python3 scripts/check_msrv.py
-# --allow-dirty: the test command also runs in a working tree with uncommitted changes
-cargo package --workspace --allow-dirty --quiet
+# --allow-dirty: the test command also runs in a working tree with uncommitted changes. The
+# verification builds the packaged crates, whose manifests carry no profile: --config gives it
+# the workspace's dev profile (Cargo.toml), so it reuses the dependencies `cargo test` built.
+cargo package -p vd-core -p vd-sim --allow-dirty --quiet \
+  --config 'profile.dev.opt-level=1' --config 'profile.dev.debug="line-tables-only"' \
+  --config 'profile.dev.package."*".debug=false'
 
 step "packages: the GPL test logs (tests/data/ardupilot-gpl) are in no crate"
 if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupilot-gpl|tests/data/'; then
@@ -55,8 +59,8 @@ if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupil
   exit 1
 fi
 
-step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each (docs/RELIABILITY.md)"
-cargo run --release --manifest-path fuzz/Cargo.toml --target-dir target/fuzz --bin vd-fuzz -- \
+step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each, dev profile (docs/RELIABILITY.md)"
+cargo run -p vd-fuzz --bin vd-fuzz -- \
   --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"

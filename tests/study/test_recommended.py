@@ -104,7 +104,7 @@ def test_the_cost_line_reads_the_recommended_tick_baselines(tmp_path: Path) -> N
     rec = {"name": catalogue.RECOMMENDED, "composition": ("vdo-vff", {}), "tick_cost": tc}
     text = "\n".join(verdict._cost({"recommended": rec}, catalogue.RECOMMENDED,
                                     rec["composition"]))
-    assert "rotational_f32 1100 (VDO + SMO 1000, +10 %)" in text, text
+    assert "rotational_f32 1100 (VDO + SMO 1000, +10.0 %)" in text, text
     assert "bus voltage" in text
     del ins["recommended_rotational_tick_f32"]
     (tmp_path / "benches" / "instructions.json").write_text(

@@ -1,6 +1,6 @@
 //! The `vd-sim` binary: presets, JSON output, logs, error handling, interruption.
 
-mod common;
+use crate::common;
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

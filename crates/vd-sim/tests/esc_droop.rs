@@ -2,7 +2,7 @@
 //! droops with the motor current through the winding resistance, `ω = K_v (u V − I_m R_m)`, the
 //! bus pays shaft plus copper power, and `R_m = 0` is exactly the ideal ESC of before.
 
-mod common;
+use crate::common;
 
 use approx::assert_relative_eq;
 use vd_sim::config::{ElectricalConfig, PlantConfig, RotorConfig};

@@ -1,7 +1,7 @@
 //! The assembled plant: hover equilibrium, thrust ∝ V², coaxial loss, agreement with the vd-core
 //! allocator, determinism by seed, end-of-flight reporting without NaN.
 
-mod common;
+use crate::common;
 
 use approx::assert_relative_eq;
 use nalgebra::Vector3;

@@ -2,7 +2,7 @@
 //! stdout failures are never silent. Every test works in its own temporary directory (FIFOs and
 //! symlinks are made inside it); none touches `/dev`.
 
-mod common;
+use crate::common;
 
 use std::os::unix::fs::FileTypeExt as _;
 use std::path::Path;

@@ -2,7 +2,7 @@
 //! flying or fly to an end reason, config messages that name what they found, and no crash
 //! scored as perfect. Every test works in its own temporary directory.
 
-mod common;
+use crate::common;
 
 use common::{files_in, text, vd_sim_words};
 use vd_sim::config::BatteryConfig;

@@ -10,7 +10,7 @@
 //! `soak_ten_minutes` runs in the test command; the 3-hour soak is ignored by default:
 //!
 //! ```text
-//! cargo test --release -p vd-sim --test soak -- --ignored --nocapture
+//! cargo test --release -p vd-sim --test integration soak:: -- --ignored --nocapture
 //! ```
 //!
 //! Both print their drift figures (docs/RELIABILITY.md quotes the 3-hour ones).
@@ -237,7 +237,7 @@ fn soak_ten_minutes() {
 }
 
 #[test]
-#[ignore = "3 simulated hours (~10 s in release, ~1 min in the dev profile): cargo test --release -p vd-sim --test soak -- --ignored --nocapture"]
+#[ignore = "3 simulated hours (~10 s in release, ~1 min in the dev profile): cargo test --release -p vd-sim --test integration soak:: -- --ignored --nocapture"]
 fn soak_three_hours() {
     let f = soak(3.0 * 3600.0);
     check_and_print(3.0 * 3600.0, &f);

@@ -106,7 +106,9 @@ def endurance(settings: Settings, seed: int = ENDURANCE_SEED) -> dict[str, Any]:
         p = f.battery_voltage * f.battery_current
         energy = float(np.trapezoid(p, f.t)) if len(f.t) > 1 else 0.0
         return {"end_reason": f.end_reason, "duration": f.duration,
-                "endurance_s": endurance_of(f), "mean_power_w": float(np.mean(p)),
+                "endurance_s": endurance_of(f),
+                # None for a flight that ended in its pre-flight (no sample)
+                "mean_power_w": float(np.mean(p)) if p.size else None,
                 "energy_wh": energy / 3600, **stats(f, window_of(f))}
 
     reduced = fly_reduced(jobs, settings, reduce, record_hz=1)

@@ -123,7 +123,7 @@ def _cost(results: dict[str, Any], name: str, comp: Any) -> list[str]:
     if all(own.get(k) is not None for k in own):
         L[0] += ", ".join(
             f"{k.replace('_tick', '')} {own[k]} (VDO + SMO {ref[k]}, "
-            f"{100.0 * (own[k] - ref[k]) / ref[k]:+.0f} %)" if ref.get(k) else
+            f"{100.0 * (own[k] - ref[k]) / ref[k]:+.1f} %)" if ref.get(k) else
             f"{k.replace('_tick', '')} {own[k]}" for k in own) + "."
     else:
         L[0] += ("not measured for this composition in this build (reference fixture: "
