@@ -22,6 +22,11 @@ print_times() {
 }
 trap print_times EXIT
 
+# CI builds from scratch: incremental compilation would only write caches nobody reads
+if [ "${CI:-}" = true ]; then
+  export CARGO_INCREMENTAL=0
+fi
+
 step "cargo fetch"
 cargo fetch
 
@@ -38,11 +43,10 @@ cargo clippy -p vd-core --lib -- -D warnings -D clippy::unwrap_used -D clippy::e
 step "cargo doc (workspace, warnings are errors: broken or ambiguous intra-doc links)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
 
-step "cargo test --workspace"
+# also the short fuzz run: fuzz/tests/short_run.rs drives the stable fuzz driver over every
+# target, 20000 inputs each, in the test profile (docs/RELIABILITY.md)
+step "cargo test --workspace (with the short fuzz run)"
 cargo test --workspace
-
-step "vd-sim as a library: compiles without its CLI dependencies (--no-default-features)"
-cargo check -p vd-sim --no-default-features --lib
 
 step "packages: the declared rust-version covers every dependency; cargo package of the published crates (vd-core, vd-sim)"
 python3 scripts/check_msrv.py
@@ -58,10 +62,6 @@ if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupil
   echo "error: test data (GPLv3 logs) would be published in a crate" >&2
   exit 1
 fi
-
-step "fuzz (short): every target of fuzz/ through the stable driver, 20000 inputs each, dev profile (docs/RELIABILITY.md)"
-cargo run -p vd-fuzz --bin vd-fuzz -- \
-  --target all --runs 20000 --corpus fuzz/corpus --artifacts target/fuzz/artifacts
 
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check
@@ -132,11 +132,13 @@ fi
 if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
   cargo install --locked gungraun-runner --version "$GUNGRAUN_VERSION"
 fi
-cargo bench -p vd-benches --bench instructions > target/instructions.txt
+# -p vd-sim: the bench and the vd-sim binary below resolve the same features (one release build)
+cargo bench -p vd-benches -p vd-sim --bench instructions > target/instructions.txt
 python3 scripts/check_instructions.py < target/instructions.txt
 
 step "instruction counts of whole 10 s flights (callgrind, the whole vd-sim process, without and with its MCAP log) against benches/instructions.json"
-cargo build --release -p vd-sim --bin vd-sim
+# the bench's packages, targets and profile: its artifacts are reused, only the binary is linked
+cargo build --profile bench -p vd-benches -p vd-sim --bench instructions --bin vd-sim
 python3 scripts/check_instructions.py --flights target/release/vd-sim
 
 # ---------------------------------------------------------------------------------------------
@@ -148,10 +150,12 @@ if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
 fi
 VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow distributed
+"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest pytest-xdist mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow distributed
 RUFF=1
 "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
 
+# vd-py depends on vd-sim without its default features: this build is also the proof that vd-sim
+# as a library compiles without its CLI dependencies (clap, indicatif, ctrlc)
 step "python: pip install . (builds the vdrone wheel with maturin)"
 "$VPY" -m pip install "${PIP_FLAGS[@]}" --no-build-isolation --no-deps --force-reinstall .
 
@@ -172,8 +176,8 @@ if [ "$RUFF" = 1 ]; then
   "$VPY" -m ruff check python tests scripts
 fi
 
-step "python: pytest (warnings are errors)"
+step "python: pytest (warnings are errors), one worker per core (pytest-xdist)"
 # the CLI signal test drives the binary `cargo test` built above
-VD_SIM="$PWD/target/debug/vd-sim" "$VPY" -m pytest -q tests
+VD_SIM="$PWD/target/debug/vd-sim" "$VPY" -m pytest -q -n auto tests
 
 printf '\nall checks passed\n'
