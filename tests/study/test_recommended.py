@@ -58,11 +58,25 @@ def test_the_sitl_hook_never_pairs_scenario_flights_with_the_draws(tmp_path: Pat
     assert name is None and rows is None and "no docs" in why
     path = tmp_path / sitl.SITL_RESULTS
     path.parent.mkdir(parents=True)
-    flight = {"name": "hover", "compensation": True, "rmse_m": {"z": 0.003, "3d": 0.004}}
+    flight = {"name": "hover", "compensation": True, "preset": "paper",
+              "rmse_m": {"z": 0.003, "3d": 0.004}}
     path.write_text(json.dumps({"flights": [flight]}), encoding="utf-8")
     name, rows, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
     assert name is None and rows is None and "§9b" in why and "3 Monte Carlo draws" in why
     assert sitl.read(tmp_path) == {"flights": [flight]}
+    # with the recommended controller's paired flight, the verdict quotes both (hand values:
+    # 4 mm vs 0.5 mm is 8.0×), never a flight of another preset or with compensation off
+    paired = [{"name": "hover", "compensation": True, "controller": catalogue.RECOMMENDED,
+               "rmse_m": {"3d": 0.0005}},
+              {"name": "hover", "compensation": True, "controller": "vdo",
+               "rmse_m": {"3d": 0.0001}}]
+    off = {**flight, "compensation": False, "rmse_m": {"3d": 0.1}}
+    path.write_text(json.dumps({"flights": [flight, off], "paired": paired}), encoding="utf-8")
+    _, _, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
+    assert "hover 0.50 vs 4.0 mm (8.0×)" in why and "EKF" in why, why
+    assert why.count(" vs ") == 1
+    _, _, why = sitl.load(tmp_path, "realistic", 2026, 180.0, 3)
+    assert " vs " not in why, why
 
 
 def _mc(per: dict[str, dict[str, list[Any]]]) -> dict[str, Any]:

@@ -23,6 +23,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from .catalogue import RECOMMENDED
+
 #: Where the SITL result is stored (relative to the repository root).
 SITL_RESULTS = Path("docs") / "sitl" / "results.json"
 
@@ -59,8 +61,39 @@ def load(root: Path, preset_name: str, seed: int, duration: float, draws: int
     doc = read(root)
     if doc is None:
         return None, None, f"no {SITL_RESULTS} stored"
-    return None, None, (f"the real ArduCopter flew the scenarios of §9b ({SITL_RESULTS}), not "
-                        f"the {draws} Monte Carlo draws on `{preset_name}`")
+    why = (f"the real ArduCopter flew the scenarios of §9b ({SITL_RESULTS}), not the {draws} "
+           f"Monte Carlo draws on `{preset_name}`")
+    ratios = scenario_ratios(doc, RECOMMENDED, preset_name)
+    if ratios:
+        why += ("; on those flights (same plant, seed, pack and bus step; 3-D RMSE* with "
+                f"compensation on) `{RECOMMENDED}` against the firmware: "
+                + ", ".join(f"{n} {1e3 * own:.2f} vs {1e3 * fw:.1f} mm ({_ratio(fw / own)})"
+                            for n, fw, own in ratios)
+                + ". Most of that gap is not control: the firmware flies on its EKF's estimate "
+                "(vdrone's flights on the plant's state) and GUIDED shapes the reference "
+                "(docs/ARDUPILOT_SITL.md §5)")
+    return None, None, why
+
+
+def scenario_ratios(doc: dict[str, Any], controller: str, preset_name: str
+                    ) -> list[tuple[str, float, float]]:
+    """Per stored firmware flight on ``preset_name`` with the compensation on, and its paired
+    flight of ``controller``: ``(scenario, firmware 3-D RMSE*, controller's 3-D RMSE*)`` (m)."""
+    paired = {p["name"]: p for p in doc.get("paired", [])
+              if p.get("controller") == controller and p.get("compensation")}
+    out = []
+    for f in doc["flights"]:
+        if not f.get("compensation") or f.get("preset", preset_name) != preset_name:
+            continue
+        own = value(paired.get(f["name"]), "rmse_m.3d")
+        fw = value(f, "rmse_m.3d")
+        if own > 0 and math.isfinite(fw):
+            out.append((f["name"], fw, own))
+    return out
+
+
+def _ratio(r: float) -> str:
+    return f"{r:.0f}×" if r >= 10 else f"{r:.1f}×"
 
 
 def value(row: dict[str, Any] | None, path: str) -> float:
