@@ -63,9 +63,6 @@ if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupil
   exit 1
 fi
 
-step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\" (host)"
-cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check
-
 # ---------------------------------------------------------------------------------------------
 # On the flight controller: Cortex-M7 (QEMU mps2-an500) and the C ABI (docs/EMBEDDING.md)
 # ---------------------------------------------------------------------------------------------
@@ -91,7 +88,8 @@ for tool in cc c++; do
 done
 qemu-system-arm --version | head -n 1
 
-step "no_std check: thumbv7em-none-eabihf (Cortex-M7)"
+# on a target without std (no host build: there std is always at hand, so it proves less)
+step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\", thumbv7em-none-eabihf (Cortex-M7)"
 cargo build --release --manifest-path ci/nostd-check/Cargo.toml --target-dir target/nostd-check \
   --target thumbv7em-none-eabihf
 

@@ -73,7 +73,7 @@ def test_the_sitl_hook_never_pairs_scenario_flights_with_the_draws(tmp_path: Pat
     off = {**flight, "compensation": False, "rmse_m": {"3d": 0.1}}
     path.write_text(json.dumps({"flights": [flight, off], "paired": paired}), encoding="utf-8")
     _, _, why = sitl.load(tmp_path, "paper", 2026, 180.0, 3)
-    assert "hover 0.50 vs 4.0 mm (8.0×)" in why and "EKF" in why, why
+    assert "hover 0.5 vs 4 mm (8.0×)" in why and "EKF" in why, why
     assert why.count(" vs ") == 1
     _, _, why = sitl.load(tmp_path, "realistic", 2026, 180.0, 3)
     assert " vs " not in why, why

@@ -67,7 +67,7 @@ def load(root: Path, preset_name: str, seed: int, duration: float, draws: int
     if ratios:
         why += ("; on those flights (same plant, seed, pack and bus step; 3-D RMSE* with "
                 f"compensation on) `{RECOMMENDED}` against the firmware: "
-                + ", ".join(f"{n} {1e3 * own:.2f} vs {1e3 * fw:.1f} mm ({_ratio(fw / own)})"
+                + ", ".join(f"{n} {1e3 * own:.3g} vs {1e3 * fw:.3g} mm ({_ratio(fw / own)})"
                             for n, fw, own in ratios)
                 + ". Most of that gap is not control: the firmware flies on its EKF's estimate "
                 "(vdrone's flights on the plant's state) and GUIDED shapes the reference "
