@@ -32,26 +32,36 @@ pub fn nudged<T: Real>(s: &VehicleState<T>, k: usize) -> VehicleState<T> {
     s
 }
 
-/// A VDO + SMO cascade after one second of ticks on (nudged copies of) `flight_state`.
-pub fn warm_cascade<T: Real>() -> CascadeController<T> {
-    let mut c = CascadeController::new(CascadeParams::<T> {
-        force_observer: ForceObserver::vdo(VdoVariant::Corrected),
-        ..Default::default()
-    })
-    .expect("default parameters are valid");
+/// `c` after one second of ticks on (nudged copies of) `flight_state`, with the measurements
+/// `aux(k)` at tick `k`.
+fn warm<T: Real>(
+    mut c: CascadeController<T>,
+    aux: impl Fn(usize) -> AuxiliaryMeasurements<T>,
+) -> CascadeController<T> {
     let s = flight_state::<T>();
     let (dt_t, dt_r) = (nalgebra::convert(0.01), nalgebra::convert(0.002));
     for k in 0..100 {
+        let aux = aux(k);
         // the estimate changes from tick to tick (a bit-identical one is rejected as frozen), and
         // the last warm-up state differs from `flight_state`, so the benchmarked tick is accepted
-        c.translational_tick(&reference(k as f64 * 0.01), &nudged(&s, k + 1), dt_t)
+        c.translational_tick_with(&reference(k as f64 * 0.01), &nudged(&s, k + 1), &aux, dt_t)
             .expect("valid tick");
         for _ in 0..5 {
-            c.rotational_tick(&s.attitude, &s.body_rate, dt_r)
+            c.rotational_tick_with(&s.attitude, &s.body_rate, &aux, dt_r)
                 .expect("valid tick");
         }
     }
     c
+}
+
+/// A VDO + SMO cascade after one second of ticks on (nudged copies of) `flight_state`.
+pub fn warm_cascade<T: Real>() -> CascadeController<T> {
+    let c = CascadeController::new(CascadeParams::<T> {
+        force_observer: ForceObserver::vdo(VdoVariant::Corrected),
+        ..Default::default()
+    })
+    .expect("default parameters are valid");
+    warm(c, |_| AuxiliaryMeasurements::default())
 }
 
 /// The parameters of vdrone's recommended controller, `vdrone` (VDO with λ = 2 s⁻¹ + SMO +
@@ -76,19 +86,8 @@ pub fn bus_voltage<T: Real>(k: usize) -> AuxiliaryMeasurements<T> {
 /// The recommended controller (`recommended_params`) after one second of ticks on (nudged
 /// copies of) `flight_state`, each with its bus voltage (`bus_voltage`).
 pub fn warm_recommended<T: Real + serde::de::DeserializeOwned>() -> CascadeController<T> {
-    let mut c = CascadeController::new(recommended_params::<T>()).expect("vd-sim's parameters");
-    let s = flight_state::<T>();
-    let (dt_t, dt_r) = (nalgebra::convert(0.01), nalgebra::convert(0.002));
-    for k in 0..100 {
-        let aux = bus_voltage::<T>(k);
-        c.translational_tick_with(&reference(k as f64 * 0.01), &nudged(&s, k + 1), &aux, dt_t)
-            .expect("valid tick");
-        for _ in 0..5 {
-            c.rotational_tick_with(&s.attitude, &s.body_rate, &aux, dt_r)
-                .expect("valid tick");
-        }
-    }
-    c
+    let c = CascadeController::new(recommended_params::<T>()).expect("vd-sim's parameters");
+    warm(c, bus_voltage::<T>)
 }
 
 /// A force-observer input at the representative state.
