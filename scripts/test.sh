@@ -142,7 +142,8 @@ python3 scripts/check_instructions.py --flights target/release/vd-sim
 # ---------------------------------------------------------------------------------------------
 # Python: build the wheel into a venv (.venv) and test it as a user sees it
 # ---------------------------------------------------------------------------------------------
-PIP_FLAGS=(-q --disable-pip-version-check --no-input)
+# --no-compile: Python compiles what it imports; precompiling every installed module cost CI time
+PIP_FLAGS=(-q --disable-pip-version-check --no-input --no-compile)
 step "python: venv .venv with the build and test tools"
 if [ ! -x .venv/bin/python ]; then
   "${PYTHON:-python3}" -m venv .venv
