@@ -20,12 +20,88 @@ print_times() {
   printf '%s\n' "${TIMES[@]}"
   printf '%6d s  total\n' "$SECONDS"
 }
-trap print_times EXIT
+
+# Background jobs: the tool installs, which mostly wait on the network, run while the Rust steps
+# keep the CPU busy. Each job writes target/ci/NAME.log, printed where the run awaits it; a run
+# that fails or is interrupted first waits for its jobs, so none is left writing into .venv or
+# the toolchain.
+declare -A JOB_PID=()
+background() { # background NAME FUNCTION
+  mkdir -p target/ci
+  "$2" > "target/ci/$1.log" 2>&1 &
+  JOB_PID[$1]=$!
+}
+await() { # await NAME: the job's log, and the run fails if the job did
+  local status=0
+  wait "${JOB_PID[$1]}" || status=$?
+  unset "JOB_PID[$1]"
+  cat "target/ci/$1.log"
+  if [ "$status" != 0 ]; then
+    echo "error: the background job '$1' failed (exit $status; its log is above)" >&2
+    exit 1
+  fi
+}
+on_exit() {
+  local status=$? pid
+  for pid in "${JOB_PID[@]}"; do
+    wait "$pid" 2>/dev/null || true
+  done
+  print_times
+  exit "$status"
+}
+trap on_exit EXIT
+
+# --no-compile: Python compiles what it imports; precompiling every installed module cost CI time
+PIP_FLAGS=(-q --disable-pip-version-check --no-input --no-compile)
+VPY=.venv/bin/python
+python_tools() {
+  set -euo pipefail
+  local start=$SECONDS
+  if [ ! -x "$VPY" ]; then
+    "${PYTHON:-python3}" -m venv .venv
+  fi
+  "$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest pytest-xdist mypy numpy \
+    matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow \
+    distributed
+  "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || echo "note: ruff not installable; skipping it"
+  echo "python tools: installed in $((SECONDS - start)) s"
+}
+
+# the Rust target and QEMU (the Cortex-M7 section), the C and C++ compilers (the C ABI)
+cortex_m7_tools() {
+  set -euo pipefail
+  local start=$SECONDS
+  if ! rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
+    rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 || {
+      echo "error: the Rust target thumbv7em-none-eabihf is missing and 'rustup target add' failed" >&2
+      exit 1
+    }
+  fi
+  if ! command -v qemu-system-arm >/dev/null 2>&1; then
+    if command -v apt-get >/dev/null 2>&1; then
+      apt-get install -y -qq qemu-system-arm >/dev/null 2>&1 \
+        || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq qemu-system-arm >/dev/null 2>&1; } || true
+    fi
+    command -v qemu-system-arm >/dev/null 2>&1 || {
+      echo "error: qemu-system-arm is missing and could not be installed (apt-get install qemu-system-arm)" >&2
+      exit 1
+    }
+  fi
+  local tool
+  for tool in cc c++; do
+    command -v "$tool" >/dev/null 2>&1 || { echo "error: $tool (a C/C++ compiler) is missing" >&2; exit 1; }
+  done
+  qemu-system-arm --version | head -n 1
+  echo "Cortex-M7 tools: ready in $((SECONDS - start)) s"
+}
 
 # CI builds from scratch: incremental compilation would only write caches nobody reads
 if [ "${CI:-}" = true ]; then
   export CARGO_INCREMENTAL=0
 fi
+
+background python-tools python_tools
+background cortex-m7-tools cortex_m7_tools
 
 step "cargo fetch"
 cargo fetch
@@ -33,12 +109,10 @@ cargo fetch
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
+# also the vd-core library's no-panic lints (unwrap, expect, panic!, slice indexing): its lib.rs
+# denies them outside its unit tests
 step "cargo clippy (workspace, all targets)"
 cargo clippy --workspace --all-targets -- -D warnings
-
-step "cargo clippy (vd-core library: no unwrap/expect/panic/indexing)"
-cargo clippy -p vd-core --lib -- -D warnings -D clippy::unwrap_used -D clippy::expect_used \
-  -D clippy::panic -D clippy::indexing_slicing
 
 step "cargo doc (workspace, warnings are errors: broken or ambiguous intra-doc links)"
 RUSTDOCFLAGS="-D warnings" cargo doc --no-deps --workspace
@@ -51,11 +125,10 @@ cargo test --workspace
 step "packages: the declared rust-version covers every dependency; cargo package of the published crates (vd-core, vd-sim)"
 python3 scripts/check_msrv.py
 # --allow-dirty: the test command also runs in a working tree with uncommitted changes. The
-# verification builds the packaged crates, whose manifests carry no profile: --config gives it
-# the workspace's dev profile (Cargo.toml), so it reuses the dependencies `cargo test` built.
-cargo package -p vd-core -p vd-sim --allow-dirty --quiet \
-  --config 'profile.dev.opt-level=1' --config 'profile.dev.debug="line-tables-only"' \
-  --config 'profile.dev.package."*".debug=false'
+# verification builds the packaged crates alone, with other features than the workspace's test
+# build, so it reuses almost nothing of that build; it only compiles (nothing runs), so it gets
+# Cargo's default dev profile (opt-level 0) without debug info: the fastest build of the check.
+cargo package -p vd-core -p vd-sim --allow-dirty --quiet --config 'profile.dev.debug=false'
 
 step "packages: the GPL test logs (tests/data/ardupilot-gpl) are in no crate"
 if cargo package --workspace --allow-dirty --list 2>/dev/null | grep -E 'ardupilot-gpl|tests/data/'; then
@@ -66,27 +139,8 @@ fi
 # ---------------------------------------------------------------------------------------------
 # On the flight controller: Cortex-M7 (QEMU mps2-an500) and the C ABI (docs/EMBEDDING.md)
 # ---------------------------------------------------------------------------------------------
-step "Cortex-M7 tools: the Rust target thumbv7em-none-eabihf, qemu-system-arm, cc and c++"
-if ! rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
-  rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 || {
-    echo "error: the Rust target thumbv7em-none-eabihf is missing and 'rustup target add' failed" >&2
-    exit 1
-  }
-fi
-if ! command -v qemu-system-arm >/dev/null 2>&1; then
-  if command -v apt-get >/dev/null 2>&1; then
-    apt-get install -y -qq qemu-system-arm >/dev/null 2>&1 \
-      || { apt-get update -qq >/dev/null 2>&1 && apt-get install -y -qq qemu-system-arm >/dev/null 2>&1; } || true
-  fi
-  command -v qemu-system-arm >/dev/null 2>&1 || {
-    echo "error: qemu-system-arm is missing and could not be installed (apt-get install qemu-system-arm)" >&2
-    exit 1
-  }
-fi
-for tool in cc c++; do
-  command -v "$tool" >/dev/null 2>&1 || { echo "error: $tool (a C/C++ compiler) is missing" >&2; exit 1; }
-done
-qemu-system-arm --version | head -n 1
+step "Cortex-M7 tools: the Rust target thumbv7em-none-eabihf, qemu-system-arm, cc and c++ (installed in the background since the start)"
+await cortex-m7-tools
 
 # on a target without std (no host build: there std is always at hand, so it proves less)
 step "no_std check: vd-core in a #![no_std] staticlib with panic = \"abort\", thumbv7em-none-eabihf (Cortex-M7)"
@@ -128,7 +182,9 @@ if ! command -v valgrind >/dev/null 2>&1; then
   exit 1
 fi
 if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
-  cargo install --locked gungraun-runner --version "$GUNGRAUN_VERSION"
+  # --debug: the runner only starts valgrind and reads its output files; an optimised build of
+  # it took two minutes of a fresh machine's CI and saved nothing measurable when it runs
+  cargo install --locked --debug gungraun-runner --version "$GUNGRAUN_VERSION"
 fi
 # -p vd-sim: the bench and the vd-sim binary below resolve the same features (one release build)
 cargo bench -p vd-benches -p vd-sim --bench instructions > target/instructions.txt
@@ -142,16 +198,8 @@ python3 scripts/check_instructions.py --flights target/release/vd-sim
 # ---------------------------------------------------------------------------------------------
 # Python: build the wheel into a venv (.venv) and test it as a user sees it
 # ---------------------------------------------------------------------------------------------
-# --no-compile: Python compiles what it imports; precompiling every installed module cost CI time
-PIP_FLAGS=(-q --disable-pip-version-check --no-input --no-compile)
-step "python: venv .venv with the build and test tools"
-if [ ! -x .venv/bin/python ]; then
-  "${PYTHON:-python3}" -m venv .venv
-fi
-VPY=.venv/bin/python
-"$VPY" -m pip install "${PIP_FLAGS[@]}" "maturin>=1.9.4,<2" pytest pytest-xdist mypy numpy matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow distributed
-RUFF=1
-"$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || { RUFF=0; echo "note: ruff not installable; skipping it"; }
+step "python: venv .venv with the build and test tools (installed in the background since the start)"
+await python-tools
 
 # vd-py depends on vd-sim without its default features: this build is also the proof that vd-sim
 # as a library compiles without its CLI dependencies (clap, indicatif, ctrlc)
@@ -170,7 +218,7 @@ step "python: stubtest of vdrone._vdrone against python/vdrone/_vdrone.pyi"
 step "python: mypy --strict python/vdrone scripts"
 "$VPY" -m mypy python/vdrone scripts
 
-if [ "$RUFF" = 1 ]; then
+if "$VPY" -m ruff --version >/dev/null 2>&1; then
   step "python: ruff check python tests scripts"
   "$VPY" -m ruff check python tests scripts
 fi

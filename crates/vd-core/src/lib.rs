@@ -1,9 +1,16 @@
 #![no_std]
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+// The library never panics (docs/RELIABILITY.md, invariant 1): no unwrap, expect, panic! or
+// slice indexing outside its unit tests. The workspace clippy of the test command enforces it.
 #![cfg_attr(
     not(test),
-    deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing
+    )
 )]
 
 pub use nalgebra;
