@@ -21,14 +21,18 @@ print_times() {
   printf '%6d s  total\n' "$SECONDS"
 }
 
-# Background jobs: the tool installs, which mostly wait on the network, run while the Rust steps
-# keep the CPU busy. Each job writes target/ci/NAME.log, printed where the run awaits it; a run
-# that fails or is interrupted first waits for its jobs, so none is left writing into .venv or
-# the toolchain.
+# Background jobs: the tool installs run beside the Rust steps. They mostly wait on the network,
+# and at the lowest CPU priority they compute only while a step leaves a core idle (a serial
+# compile, a single-threaded valgrind or QEMU run). Each job writes target/ci/NAME.log, printed
+# where the run awaits it; a run that fails or is interrupted first waits for its jobs, so none
+# is left writing into .venv, ~/.cargo/bin or the toolchain.
 declare -A JOB_PID=()
 background() { # background NAME FUNCTION
   mkdir -p target/ci
-  "$2" > "target/ci/$1.log" 2>&1 &
+  (
+    renice -n 19 -p "$BASHPID" >/dev/null 2>&1 || true
+    "$2"
+  ) > "target/ci/$1.log" 2>&1 &
   JOB_PID[$1]=$!
 }
 await() { # await NAME: the job's log, and the run fails if the job did
@@ -95,6 +99,20 @@ cortex_m7_tools() {
   echo "Cortex-M7 tools: ready in $((SECONDS - start)) s"
 }
 
+# gungraun's runner of the instruction-count benches, at the version of the gungraun library in
+# benches/Cargo.toml
+GUNGRAUN_VERSION=0.20.0
+gungraun_runner() {
+  set -euo pipefail
+  local start=$SECONDS
+  if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
+    # --debug: the runner only starts valgrind and reads its output files; an optimised build
+    # of it doubled its compile time and saved nothing measurable when it runs
+    cargo install --quiet --locked --debug gungraun-runner --version "$GUNGRAUN_VERSION"
+  fi
+  echo "gungraun-runner $GUNGRAUN_VERSION: ready in $((SECONDS - start)) s"
+}
+
 # CI builds from scratch: incremental compilation would only write caches nobody reads
 if [ "${CI:-}" = true ]; then
   export CARGO_INCREMENTAL=0
@@ -102,6 +120,7 @@ fi
 
 background python-tools python_tools
 background cortex-m7-tools cortex_m7_tools
+background gungraun-runner gungraun_runner
 
 step "cargo fetch"
 cargo fetch
@@ -176,16 +195,11 @@ python3 scripts/check_firmware.py \
   --host target/cortex-m7/host_replay.txt --c target/c/cascade.txt
 
 step "instruction counts of the control ticks (callgrind via gungraun) against benches/instructions.json"
-GUNGRAUN_VERSION=0.20.0
 if ! command -v valgrind >/dev/null 2>&1; then
   echo "error: valgrind is required for the instruction-count check" >&2
   exit 1
 fi
-if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
-  # --debug: the runner only starts valgrind and reads its output files; an optimised build of
-  # it took two minutes of a fresh machine's CI and saved nothing measurable when it runs
-  cargo install --locked --debug gungraun-runner --version "$GUNGRAUN_VERSION"
-fi
+await gungraun-runner
 # -p vd-sim: the bench and the vd-sim binary below resolve the same features (one release build)
 cargo bench -p vd-benches -p vd-sim --bench instructions > target/instructions.txt
 python3 scripts/check_instructions.py < target/instructions.txt
