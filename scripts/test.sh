@@ -99,12 +99,16 @@ cortex_m7_tools() {
   echo "Cortex-M7 tools: ready in $((SECONDS - start)) s"
 }
 
-# gungraun's runner of the instruction-count benches, at the version of the gungraun library in
-# benches/Cargo.toml
-GUNGRAUN_VERSION=0.20.0
+# gungraun's runner of the instruction-count benches: it must have the version of the gungraun
+# library the benches link (Cargo.lock)
 gungraun_runner() {
   set -euo pipefail
   local start=$SECONDS
+  GUNGRAUN_VERSION=$(awk '$0 == "name = \"gungraun\"" { getline; split($0, v, "\""); print v[2] }' Cargo.lock)
+  if [ -z "$GUNGRAUN_VERSION" ]; then
+    echo "error: Cargo.lock has no gungraun package" >&2
+    exit 1
+  fi
   if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
     # --debug: the runner only starts valgrind and reads its output files; an optimised build
     # of it doubled its compile time and saved nothing measurable when it runs
