@@ -31,7 +31,9 @@ background() { # background NAME FUNCTION
   mkdir -p target/ci
   (
     renice -n 19 -p "$BASHPID" >/dev/null 2>&1 || true
+    start=$SECONDS
     "$2"
+    echo "$1: done in $((SECONDS - start)) s (in the background)"
   ) > "target/ci/$1.log" 2>&1 &
   JOB_PID[$1]=$!
 }
@@ -60,7 +62,6 @@ PIP_FLAGS=(-q --disable-pip-version-check --no-input --no-compile)
 VPY=.venv/bin/python
 python_tools() {
   set -euo pipefail
-  local start=$SECONDS
   if [ ! -x "$VPY" ]; then
     "${PYTHON:-python3}" -m venv .venv
   fi
@@ -68,13 +69,11 @@ python_tools() {
     matplotlib mcap mcap-ros2-support tqdm pandas hypothesis scipy pyulog pymavlink pyarrow \
     distributed
   "$VPY" -m pip install "${PIP_FLAGS[@]}" ruff || echo "note: ruff not installable; skipping it"
-  echo "python tools: installed in $((SECONDS - start)) s"
 }
 
 # the Rust target and QEMU (the Cortex-M7 section), the C and C++ compilers (the C ABI)
 cortex_m7_tools() {
   set -euo pipefail
-  local start=$SECONDS
   if ! rustup target list --installed 2>/dev/null | grep -qx thumbv7em-none-eabihf; then
     rustup target add thumbv7em-none-eabihf >/dev/null 2>&1 || {
       echo "error: the Rust target thumbv7em-none-eabihf is missing and 'rustup target add' failed" >&2
@@ -96,14 +95,12 @@ cortex_m7_tools() {
     command -v "$tool" >/dev/null 2>&1 || { echo "error: $tool (a C/C++ compiler) is missing" >&2; exit 1; }
   done
   qemu-system-arm --version | head -n 1
-  echo "Cortex-M7 tools: ready in $((SECONDS - start)) s"
 }
 
 # gungraun's runner of the instruction-count benches: it must have the version of the gungraun
 # library the benches link (Cargo.lock)
 gungraun_runner() {
   set -euo pipefail
-  local start=$SECONDS
   GUNGRAUN_VERSION=$(awk '$0 == "name = \"gungraun\"" { getline; split($0, v, "\""); print v[2] }' Cargo.lock)
   if [ -z "$GUNGRAUN_VERSION" ]; then
     echo "error: Cargo.lock has no gungraun package" >&2
@@ -111,10 +108,9 @@ gungraun_runner() {
   fi
   if [ "$(gungraun-runner --version 2>/dev/null | awk '{print $NF}')" != "$GUNGRAUN_VERSION" ]; then
     # --debug: the runner only starts valgrind and reads its output files; an optimised build
-    # of it doubled its compile time and saved nothing measurable when it runs
+    # of it took 125 s instead of 72 s on a fresh machine and ran no faster (4 s either way)
     cargo install --quiet --locked --debug gungraun-runner --version "$GUNGRAUN_VERSION"
   fi
-  echo "gungraun-runner $GUNGRAUN_VERSION: ready in $((SECONDS - start)) s"
 }
 
 # CI builds from scratch: incremental compilation would only write caches nobody reads
